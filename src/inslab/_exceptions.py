@@ -1,0 +1,88 @@
+"""The configuration error, shared by :mod:`inslab.units` and :mod:`inslab.config`.
+
+It lives in its own module so that both can import it without a cycle; the public name is
+:class:`inslab.config.ConfigError`.
+"""
+from __future__ import annotations
+
+import json
+
+#: marker for "no value" (a missing key, a file that could not be read)
+MISSING = object()
+
+
+def show_value(value) -> str:
+    """A value as it would be written in TOML-ish form for an error message.
+
+    Strings get double quotes (``"5 m"``), numbers and lists their JSON form, anything else
+    its ``repr``.
+    """
+    try:
+        return json.dumps(value, ensure_ascii=False)
+    except (TypeError, ValueError):
+        return repr(value)
+
+
+class ConfigError(ValueError):
+    """A scenario configuration that cannot be used.
+
+    Parameters
+    ----------
+    key : str or None
+        Dotted path of the offending entry, e.g. ``"errors.accel_bias[1]"`` (None when the
+        problem is with the whole source, such as an unreadable file).
+    value : object, optional
+        The offending value as written (omit when there is none, e.g. a missing key).
+    expected : str, optional
+        What would have been accepted, e.g. ``'an acceleration (e.g. "100 ug")'``.
+    got : str, optional
+        What the value turned out to be, e.g. ``"a length"``.
+    message : str, optional
+        A complete message replacing the standard ``key = value: expected ..., got ...``.
+    path : str, optional
+        The scenario file the entry came from; prefixed to the message.
+
+    Attributes
+    ----------
+    key, value, expected, got, path
+        As given. ``value`` is :data:`MISSING` when there is none.
+
+    Examples
+    --------
+    >>> str(ConfigError("errors.accel_bias[1]", "5 m",
+    ...                 'an acceleration (e.g. "100 ug")', got="a length"))
+    'errors.accel_bias[1] = "5 m": expected an acceleration (e.g. "100 ug"), got a length'
+    """
+
+    def __init__(self, key, value=MISSING, expected: str = "", *, got: str | None = None,
+                 message: str | None = None, path: str | None = None):
+        self.key = key
+        self.value = value
+        self.expected = expected
+        self.got = got
+        self.path = path
+        self._message = message
+        super().__init__(self._render())
+
+    def _render(self) -> str:
+        if self._message is not None:
+            text = self._message
+        else:
+            head = self.key if self.key is not None else "scenario"
+            if self.value is not MISSING:
+                head = f"{head} = {show_value(self.value)}"
+            text = f"{head}: expected {self.expected}" if self.expected else head
+            if self.got:
+                text += f", got {self.got}"
+        if self.path is not None:
+            text = f"{self.path}: {text}"
+        return text
+
+    def with_path(self, path) -> "ConfigError":
+        """A copy of this error that names the scenario file ``path``."""
+        err = ConfigError(self.key, self.value, self.expected, got=self.got,
+                          message=self._message, path=str(path))
+        return err
+
+    def __str__(self) -> str:
+        return self._render()

@@ -1,0 +1,342 @@
+"""Numba kernels of the direct simulation: truth, ideal computer, real computer + platform.
+
+Layout of the packed vectors (all float64, SI):
+
+- Earth vector ``E`` (see :data:`E_SIZE`): a, e2, eps (inverse-radii form), f, gravity code,
+  constant gravity, gamma_e, k, m, GM, U, coriolis flag, gravity-projection flag.
+- Leg table ``legs`` (n_legs, 7): t0, s0, sdot, th0, thdot, h0, hdot (inslab.motion).
+- Error vector ``err`` (inslab.errors layout, :data:`inslab.errors.N_ERROR_PARAMS`).
+- Ideal state (8): u11 u21 u31 u12 u22 u32 V_xi V_eta. Real state (11): the same + alpha x y z.
+- Stage buffer ``stage_buf`` (chunk, stages, 8): a_xi, a_eta, a_zeta, hdot, h (truth at the
+  stage time) and omega_xi, omega_eta, omega_zeta (the ideal computer's stage rate).
+- Shared output rows (18): t, truth u (6), h, v'_xi, v'_eta, ideal state (8).
+
+The equations are those of ``docs/model.md``; the NumPy twin implements the same page
+independently.
+"""
+import numpy as np
+from numba import njit, prange
+
+from inslab._kernels.geodesy import (
+    GRAVITY_CONSTANT,
+    GRAVITY_SPHERE,
+    relative_rates,
+    somigliana_gravity,
+    sphere_gravity,
+    trihedron_inverse_radii,
+)
+
+# Earth vector indices
+E_A, E_E2, E_EPS, E_F, E_GKIND, E_GCONST, E_GAMMA_E, E_K, E_M, E_GM, E_U, E_CORIOLIS, E_GPROJ = range(13)
+E_SIZE = 13
+
+# error vector indices (must match inslab.errors.FACTORS order)
+ER_TILT_X, ER_TILT_Y, ER_AZIMUTH, ER_TRACK, ER_DVX, ER_DVY, ER_DLAT, ER_DLON = range(8)
+ER_DRIFT = 8        # 3
+ER_BIAS = 11        # 2
+ER_I1_OFF = 13      # 2
+ER_I2_OFF = 15      # 2
+ER_SCALE = 17       # 2
+ER_I1_GAIN = 19     # 2
+ER_I2_GAIN = 21     # 2
+ER_CORR_GAIN = 23   # 3
+
+N_ERR = 26
+N_IDEAL = 8
+N_REAL = 11
+N_STAGE = 8
+N_SHARED_OUT = 18
+
+
+@njit(cache=True, inline="always")
+def leg_index(legs, t, i0):
+    """Index of the leg containing t, searching forward from i0."""
+    i = i0
+    n = legs.shape[0]
+    while i + 1 < n and t >= legs[i + 1, 0]:
+        i += 1
+    while i > 0 and t < legs[i, 0]:
+        i -= 1
+    return i
+
+
+@njit(cache=True, inline="always")
+def profile(legs, i, t):
+    """Ground velocity v'_xi, v'_eta, its derivative, h, hdot at t in leg i [SI]."""
+    dt = t - legs[i, 0]
+    s = legs[i, 1] + legs[i, 2] * dt
+    sd = legs[i, 2]
+    th = legs[i, 3] + legs[i, 4] * dt
+    thd = legs[i, 4]
+    c = np.cos(th)
+    sn = np.sin(th)
+    vx = s * c
+    vy = -s * sn
+    vdx = sd * c - s * sn * thd
+    vdy = -sd * sn - s * c * thd
+    h = legs[i, 5] + legs[i, 6] * dt
+    return vx, vy, vdx, vdy, h, legs[i, 6]
+
+
+@njit(cache=True, inline="always")
+def gravity(E, sin_lat, h):
+    """Normal gravity of the packed Earth vector [m/s^2]."""
+    kind = E[E_GKIND]
+    if kind == GRAVITY_CONSTANT:
+        return E[E_GCONST]
+    if kind == GRAVITY_SPHERE:
+        return sphere_gravity(E[E_GM], E[E_A], E[E_U], np.sqrt(max(0.0, 1.0 - sin_lat * sin_lat)), h)
+    return somigliana_gravity(E[E_A], E[E_F], E[E_E2], E[E_GAMMA_E], E[E_K], E[E_M], sin_lat, h)
+
+
+@njit(cache=True, inline="always")
+def truth_deriv(u, vx, vy, h, E, du):
+    """Continuous Poisson equation of the true trihedron, columns 1 and 2."""
+    re, irx, iry, irxy = trihedron_inverse_radii(E[E_A], E[E_E2], E[E_EPS], u[0], u[1], u[2], h)
+    wx, wy = relative_rates(irx, iry, irxy, vx, vy)
+    for j in range(2):
+        o = 3 * j
+        du[o] = -wy * u[o + 2]
+        du[o + 1] = wx * u[o + 2]
+        du[o + 2] = wy * u[o] - wx * u[o + 1]
+
+
+@njit(cache=True)
+def truth_rk4_step(u, t, dt, legs, ileg, E, k1, k2, k3, k4, tmp):
+    """Advance the true cosines ``u`` (6) by one RK4 step of ``dt`` from ``t`` in place."""
+    i = leg_index(legs, t, ileg)
+    vx, vy, _, _, h, _ = profile(legs, i, t)
+    truth_deriv(u, vx, vy, h, E, k1)
+    th = t + 0.5 * dt
+    i = leg_index(legs, th, i)
+    vx, vy, _, _, h, _ = profile(legs, i, th)
+    for n in range(6):
+        tmp[n] = u[n] + 0.5 * dt * k1[n]
+    truth_deriv(tmp, vx, vy, h, E, k2)
+    for n in range(6):
+        tmp[n] = u[n] + 0.5 * dt * k2[n]
+    truth_deriv(tmp, vx, vy, h, E, k3)
+    te = t + dt
+    i = leg_index(legs, te, i)
+    vx, vy, _, _, h, _ = profile(legs, i, te)
+    for n in range(6):
+        tmp[n] = u[n] + dt * k3[n]
+    truth_deriv(tmp, vx, vy, h, E, k4)
+    for n in range(6):
+        u[n] += dt / 6.0 * (k1[n] + 2.0 * k2[n] + 2.0 * k3[n] + k4[n])
+    return i
+
+
+@njit(cache=True)
+def truth_signals(u, legs, ileg, t, E, out):
+    """True apparent accelerations a_xi, a_eta, a_zeta, hdot and h at time t into out[0:5]."""
+    i = leg_index(legs, t, ileg)
+    vx, vy, vdx, vdy, h, hd = profile(legs, i, t)
+    u11 = u[0]
+    u21 = u[1]
+    u31 = u[2]
+    a = E[E_A]
+    e2 = E[E_E2]
+    U = E[E_U]
+    re, irx, iry, irxy = trihedron_inverse_radii(a, e2, E[E_EPS], u11, u21, u31, h)
+    wpx, wpy = relative_rates(irx, iry, irxy, vx, vy)
+    du11 = -wpy * u31
+    du21 = wpx * u31
+    du31 = wpy * u11 - wpx * u21
+    w2 = 1.0 - e2 * u31 * u31
+    red = a * e2 * u31 * du31 / (w2 * np.sqrt(w2)) + hd
+    Vx = vx + U * re * u21
+    Vy = vy - U * re * u11
+    Vdx = vdx + U * (red * u21 + re * du21)
+    Vdy = vdy - U * (red * u11 + re * du11)
+    wx = wpx + U * u11
+    wy = wpy + U * u21
+    wz = U * u31
+    Wx = wy * hd - wz * Vy
+    Wy = wz * Vx - wx * hd
+    gx = U * U * re * u11 * u31
+    gy = U * U * re * u21 * u31
+    out[0] = Vdx + Wx - gx
+    out[1] = Vdy + Wy - gy
+    out[2] = gravity(E, u31, h) + U * U * re * (1.0 - u31 * u31) + wx * Vy - wy * Vx
+    out[3] = hd
+    out[4] = h
+    return i
+
+
+@njit(cache=True)
+def computer_rhs(x, with_alpha, sig, E, err, om_ref, dx, om_out):
+    """Right-hand side of a computer (ideal: with_alpha False, err zero; real: True).
+
+    ``sig`` holds the truth a_xi, a_eta, a_zeta, hdot, h at the stage time; ``om_ref`` the
+    ideal (reference) absolute rate used by the platform equation. Writes dx and the
+    computed absolute rate omega~ into om_out.
+    """
+    u11 = x[0]
+    u21 = x[1]
+    u31 = x[2]
+    Vx = x[6]
+    Vy = x[7]
+    U = E[E_U]
+    hd = sig[3]
+    re, irx, iry, irxy = trihedron_inverse_radii(E[E_A], E[E_E2], E[E_EPS], u11, u21, u31, sig[4])
+    wx, wy = relative_rates(irx, iry, irxy, Vx, Vy)
+    wz = U * u31
+    om_out[0] = wx
+    om_out[1] = wy
+    om_out[2] = wz
+    rx = (1.0 + err[ER_I2_GAIN]) * (wx - U * u11) + err[ER_I2_OFF]
+    ry = (1.0 + err[ER_I2_GAIN + 1]) * (wy - U * u21) + err[ER_I2_OFF + 1]
+    rz = wz - U * u31
+    for j in range(2):
+        o = 3 * j
+        dx[o] = rz * x[o + 1] - ry * x[o + 2]
+        dx[o + 1] = rx * x[o + 2] - rz * x[o]
+        dx[o + 2] = ry * x[o] - rx * x[o + 1]
+    ax = sig[0]
+    ay = sig[1]
+    if with_alpha:
+        az = sig[2]
+        alx = x[8]
+        aly = x[9]
+        alz = x[10]
+        mx = (1.0 + err[ER_SCALE]) * (ax + alz * ay - aly * az) + err[ER_BIAS]
+        my = (1.0 + err[ER_SCALE + 1]) * (-alz * ax + ay + alx * az) + err[ER_BIAS + 1]
+    else:
+        mx = ax
+        my = ay
+    Wx = 0.0
+    Wy = 0.0
+    if E[E_CORIOLIS] != 0.0:
+        Wx = wy * hd - wz * Vy
+        Wy = wz * Vx - wx * hd
+    gx = 0.0
+    gy = 0.0
+    if E[E_GPROJ] != 0.0:
+        gx = U * U * re * u11 * u31
+        gy = U * U * re * u21 * u31
+    dx[6] = (1.0 + err[ER_I1_GAIN]) * (mx - Wx + gx + err[ER_I1_OFF])
+    dx[7] = (1.0 + err[ER_I1_GAIN + 1]) * (my - Wy + gy + err[ER_I1_OFF + 1])
+    if with_alpha:
+        ox = om_ref[0]
+        oy = om_ref[1]
+        oz = om_ref[2]
+        dx[8] = (1.0 + err[ER_CORR_GAIN]) * wx - ox + err[ER_DRIFT] - (oy * alz - oz * aly)
+        dx[9] = (1.0 + err[ER_CORR_GAIN + 1]) * wy - oy + err[ER_DRIFT + 1] - (oz * alx - ox * alz)
+        dx[10] = (1.0 + err[ER_CORR_GAIN + 2]) * wz - oz + err[ER_DRIFT + 2] - (ox * aly - oy * alx)
+
+
+def _shared_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, truth_u, ileg_arr, ideal_x,
+                  stage_buf, out_shared, decim):
+    """Advance truth and the ideal computer over steps k0..k1-1; fill stage_buf and outputs.
+
+    ``ta``/``tb`` the tableau, ``tsub`` each stage's index on the substep grid (m_sub substeps
+    per step). ``ileg_arr[0]`` carries the current leg index between chunks.
+    """
+    ns = tb.shape[0]
+    k1v = np.empty(6)
+    k2v = np.empty(6)
+    k3v = np.empty(6)
+    k4v = np.empty(6)
+    tmp = np.empty(6)
+    sub = np.empty((m_sub + 1, 5))
+    K = np.empty((ns, N_IDEAL))
+    xs = np.empty(N_IDEAL)
+    om = np.empty(3)
+    zero_err = np.zeros(N_ERR)
+    zero_om = np.zeros(3)
+    ileg = ileg_arr[0]
+    dsub = tau / m_sub
+    for k in range(k0, k1):
+        t = k * tau
+        ileg = truth_signals(truth_u, legs, ileg, t, E_true, sub[0])
+        for j in range(1, m_sub + 1):
+            ileg = truth_rk4_step(truth_u, t + (j - 1) * dsub, dsub, legs, ileg, E_true,
+                                  k1v, k2v, k3v, k4v, tmp)
+            ileg = truth_signals(truth_u, legs, ileg, t + j * dsub, E_true, sub[j])
+        row = k - k0
+        for i in range(ns):
+            for n in range(N_IDEAL):
+                acc = ideal_x[n]
+                for l in range(i):
+                    acc += tau * ta[i, l] * K[l, n]
+                xs[n] = acc
+            sg = sub[tsub[i]]
+            computer_rhs(xs, False, sg, E_true, zero_err, zero_om, K[i], om)
+            for n in range(5):
+                stage_buf[row, i, n] = sg[n]
+            stage_buf[row, i, 5] = om[0]
+            stage_buf[row, i, 6] = om[1]
+            stage_buf[row, i, 7] = om[2]
+        for n in range(N_IDEAL):
+            acc = 0.0
+            for i in range(ns):
+                acc += tb[i] * K[i, n]
+            ideal_x[n] += tau * acc
+        if (k + 1) % decim == 0:
+            r = (k + 1) // decim
+            tt = (k + 1) * tau
+            write_shared_row(out_shared, r, tt, truth_u, legs, leg_index(legs, tt, ileg), ideal_x)
+    ileg_arr[0] = ileg
+
+
+@njit(cache=True)
+def write_shared_row(out, r, t, truth_u, legs, ileg, ideal_x):
+    """Write output row r of the shared (truth + ideal) buffer."""
+    vx, vy, _, _, h, _ = profile(legs, ileg, t)
+    out[r, 0] = t
+    for n in range(6):
+        out[r, 1 + n] = truth_u[n]
+    out[r, 7] = h
+    out[r, 8] = vx
+    out[r, 9] = vy
+    for n in range(N_IDEAL):
+        out[r, 10 + n] = ideal_x[n]
+
+
+def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_members, decim):
+    """Advance every member's real computer and platform over steps k0..k1-1.
+
+    ``errs`` (members, n_err), ``real_x`` (members, 11) updated in place, ``out_members``
+    (members, n_out, 11) receives the state at every decim-th step.
+    """
+    nm = errs.shape[0]
+    ns = tb.shape[0]
+    for mbr in prange(nm):
+        x = real_x[mbr].copy()
+        err = errs[mbr]
+        K = np.empty((ns, N_REAL))
+        xs = np.empty(N_REAL)
+        om = np.empty(3)
+        sig = np.empty(5)
+        oref = np.empty(3)
+        for k in range(k0, k1):
+            row = k - k0
+            for i in range(ns):
+                for n in range(N_REAL):
+                    acc = x[n]
+                    for l in range(i):
+                        acc += tau * ta[i, l] * K[l, n]
+                    xs[n] = acc
+                for n in range(5):
+                    sig[n] = stage_buf[row, i, n]
+                oref[0] = stage_buf[row, i, 5]
+                oref[1] = stage_buf[row, i, 6]
+                oref[2] = stage_buf[row, i, 7]
+                computer_rhs(xs, True, sig, E_comp, err, oref, K[i], om)
+            for n in range(N_REAL):
+                acc = 0.0
+                for i in range(ns):
+                    acc += tb[i] * K[i, n]
+                x[n] += tau * acc
+            if (k + 1) % decim == 0:
+                r = (k + 1) // decim
+                for n in range(N_REAL):
+                    out_members[mbr, r, n] = x[n]
+        for n in range(N_REAL):
+            real_x[mbr, n] = x[n]
+
+
+shared_chunk = njit(cache=True)(_shared_chunk)
+members_chunk = njit(cache=True)(_members_chunk)
+members_chunk_parallel = njit(cache=True, parallel=True)(_members_chunk)

@@ -1,0 +1,113 @@
+"""The scenario: everything one run needs, in SI units and radians.
+
+A :class:`Scenario` is what :func:`inslab.config.load_scenario` makes of a TOML file or a
+dict; it can also be built directly in Python. It holds no engineering units.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, asdict, replace
+
+from inslab.errors import ErrorFactors
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """``[run]``: duration [s] (None: a route's arrival time, else 3600), step tau [s],
+    output interval [s] (a whole multiple of the step), integrator name (see
+    :data:`inslab.mechanization.schemes.METHODS`)."""
+
+    duration: float | None = 3600.0
+    step: float = 0.1
+    output_interval: float = 10.0
+    integrator: str = "rectangle"
+
+    @property
+    def decimation(self) -> int:
+        """Steps per output sample."""
+        return int(round(self.output_interval / self.step))
+
+
+@dataclass(frozen=True)
+class EarthSettings:
+    """``[earth]``: the true Earth. ``model`` WGS84 | PZ90 | Krasovsky | sphere;
+    ``radius`` [m] for the sphere; ``gravity`` None for normal gravity, else a constant
+    [m/s^2]."""
+
+    model: str = "WGS84"
+    radius: float = 6371.0e3
+    gravity: float | None = None
+
+
+@dataclass(frozen=True)
+class StartPoint:
+    """``[start]``: latitude, longitude, track [rad], altitude [m]."""
+
+    latitude: float = math.radians(55.75)
+    longitude: float = math.radians(37.62)
+    track: float = math.radians(45.0)
+    altitude: float = 0.0
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One leg of ``legs`` motion.
+
+    duration [s]; speed: ground speed at the end of the leg [m/s] (None keeps the speed; the
+    change is linear in time); turn: change of the velocity direction relative to the
+    orthodrome axis xi over the leg [rad], positive to the right (clockwise seen from above),
+    uniform in time; climb_rate: dh/dt during the leg [m/s].
+    """
+
+    duration: float
+    speed: float | None = None
+    turn: float = 0.0
+    climb_rate: float = 0.0
+
+
+@dataclass(frozen=True)
+class Motion:
+    """``[motion]``: kind parked | cruise | route | legs; speed [m/s] (cruise, route);
+    destination (lat, lon) [rad] (route); legs (legs); initial_speed [m/s] (legs)."""
+
+    kind: str = "parked"
+    speed: float = 0.0
+    destination: tuple[float, float] | None = None
+    legs: tuple[Leg, ...] = ()
+    initial_speed: float = 0.0
+
+
+@dataclass(frozen=True)
+class ComputerModel:
+    """``[model]``: what the computer's equations of real operation include.
+
+    earth: "same" (the true Earth) or "sphere" (radius ``sphere_radius`` [m]; None means the
+    mean radius (2a + b)/3 of the true ellipsoid); coriolis: include W; gravity_projection:
+    include g'; inverse_radii: "exact" (e'^2) or "first_order" (the manual's e^2 form).
+    """
+
+    earth: str = "same"
+    sphere_radius: float | None = None
+    coriolis: bool = True
+    gravity_projection: bool = True
+    inverse_radii: str = "exact"
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete run description (SI)."""
+
+    run: RunSettings = field(default_factory=RunSettings)
+    earth: EarthSettings = field(default_factory=EarthSettings)
+    start: StartPoint = field(default_factory=StartPoint)
+    motion: Motion = field(default_factory=Motion)
+    errors: ErrorFactors = field(default_factory=ErrorFactors)
+    model: ComputerModel = field(default_factory=ComputerModel)
+
+    def to_dict(self) -> dict:
+        """The scenario as plain data (SI units, radians), for ``summary.json``."""
+        return asdict(self)
+
+    def replace(self, **sections) -> "Scenario":
+        """A copy with whole sections replaced (``errors=ErrorFactors(...)``)."""
+        return replace(self, **sections)
