@@ -117,3 +117,77 @@ def test_accelerometer_bias_gives_the_schuler_position_error():
     assert dev < 0.02 * peak, (dev, peak)
     # the ideal computer stays put
     assert np.max(np.abs(lat_i - math.radians(45.0))) < 1e-12
+
+
+def _smooth_manoeuvre():
+    """One leg: accelerating, turning right, climbing (smooth: no leg boundaries)."""
+    return one_leg(s0=150.0, sdot=0.1, th0=0.3, thdot=math.radians(0.2), h0=100.0, hdot=7.0)
+
+
+def test_ideal_method_error_has_the_order_of_the_scheme():
+    """Ideal - truth on a smooth manoeuvre shrinks like tau, tau^2 and (to roundoff) tau^4."""
+    worst = {}
+    for scheme in TABLEAUX:
+        for tau in (1.0, 0.5):
+            sc = Scenario(
+                run=RunSettings(duration=1000.0, step=tau, output_interval=10.0, integrator=scheme),
+                earth=EarthSettings(model="WGS84"),
+                start=StartPoint(latitude=math.radians(70.0), longitude=1.0,
+                                 track=math.radians(-30.0)),
+            )
+            res = run_twin(sc, _smooth_manoeuvre())
+            lat_t, lon_t, _ = angles(res.truth_u)
+            lat_i, lon_i, _ = angles(res.ideal[:, :6])
+            worst[scheme, tau] = max(np.max(np.abs(lat_i - lat_t)),
+                                     np.max(np.abs(wrap(lon_i - lon_t)) * np.cos(lat_t))) * 6.4e6
+            # without error factors the real computer is the ideal one
+            assert np.array_equal(res.real[:, :8], res.ideal) and not np.any(res.real[:, 8:])
+    assert 1.8 < worst["rectangle", 1.0] / worst["rectangle", 0.5] < 2.2
+    assert 3.6 < worst["heun", 1.0] / worst["heun", 0.5] < 4.4
+    assert worst["heun", 1.0] < 1e-3 * worst["rectangle", 1.0]
+    assert worst["rk4", 1.0] < 1e-6                         # metres
+
+
+@pytest.mark.parametrize("model", ["WGS84", "sphere"])
+def test_truth_accelerations_are_the_specific_force_of_the_truth_path(model):
+    """a from docs/model.md equals r'' + 2 U x r' + gamma up (Greenwich frame, finite
+    differences of the true position), projected on xi, eta, zeta; v' is r' in the trihedron.
+
+    The check is exact for h = 0 on an ellipsoid and for any h on a sphere (at altitude the
+    model's inverse radii with R_E = N + h are not the principal radii M + h, N + h of the
+    parallel surface, a ~1e-6 relative effect that is part of the model).
+    """
+    from inslab.earth import earth_model
+    from inslab.mechanization import numpy_twin as tw
+
+    h0, hdot = (0.0, 0.0) if model == "WGS84" else (100.0, 7.0)
+    legs = one_leg(s0=150.0, sdot=0.3, th0=0.3, thdot=math.radians(1.0), h0=h0, hdot=hdot)
+    sc = Scenario(
+        run=RunSettings(duration=200.0, step=1.0, output_interval=1.0, integrator="rk4"),
+        earth=EarthSettings(model=model),
+        start=StartPoint(latitude=math.radians(70.0), longitude=1.0, track=math.radians(-30.0)),
+    )
+    res = run_twin(sc, legs)
+    ell = earth_model(model, 6371.0e3)
+    u, h = res.truth_u, res.truth_h
+    u11, u21, u31, u12, u22, u32 = u.T
+    u13, u23, u33 = u21 * u32 - u31 * u22, u31 * u12 - u11 * u32, u11 * u22 - u21 * u12
+    n_rad = ell.a / np.sqrt(1.0 - ell.e2 * u31**2)
+    r = np.stack([(n_rad * (1.0 - ell.e2) + h) * u31, (n_rad + h) * u32, (n_rad + h) * u33], 1)
+    d = res.t[1] - res.t[0]
+    rd = (r[:-4] - 8 * r[1:-3] + 8 * r[3:-1] - r[4:]) / (12 * d)
+    rdd = (-r[:-4] + 16 * r[1:-3] - 30 * r[2:-2] + 16 * r[3:-1] - r[4:]) / (12 * d * d)
+    sl = slice(2, -2)
+    up = np.stack([u31, u32, u33], 1)[sl]
+    xi = np.stack([u11, u12, u13], 1)[sl]
+    eta = np.stack([u21, u22, u23], 1)[sl]
+    gamma = tw._Gravity(ell, None)
+    g = np.array([gamma(s, hh) for s, hh in zip(u31[sl], h[sl])])
+    f = rdd + 2.0 * np.cross([EARTH_RATE, 0.0, 0.0], rd) + g[:, None] * up
+    f_tri = np.stack([(f * xi).sum(1), (f * eta).sum(1), (f * up).sum(1)], 1)
+    truth = tw._Truth(ell, gamma, tw._Legs(legs))
+    a = np.array([truth.accelerations(u[i], res.t[i]) for i in range(2, len(res.t) - 2)])
+    assert np.max(np.abs(f_tri - a)) < 2e-8
+    v_tri = np.stack([(rd * xi).sum(1), (rd * eta).sum(1), (rd * up).sum(1)], 1)
+    assert np.max(np.abs(v_tri[:, :2] - res.truth_v[sl])) < 2e-6
+    assert np.max(np.abs(v_tri[:, 2] - hdot)) < 1e-7

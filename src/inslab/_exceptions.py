@@ -37,6 +37,8 @@ class ConfigError(ValueError):
         What would have been accepted, e.g. ``'an acceleration (e.g. "100 ug")'``.
     got : str, optional
         What the value turned out to be, e.g. ``"a length"``.
+    hint : str, optional
+        Appended to the standard message, e.g. ``'; did you mean "WGS84"?'``.
     message : str, optional
         A complete message replacing the standard ``key = value: expected ..., got ...``.
     path : str, optional
@@ -55,11 +57,12 @@ class ConfigError(ValueError):
     """
 
     def __init__(self, key, value=MISSING, expected: str = "", *, got: str | None = None,
-                 message: str | None = None, path: str | None = None):
+                 hint: str = "", message: str | None = None, path: str | None = None):
         self.key = key
         self.value = value
         self.expected = expected
         self.got = got
+        self.hint = hint
         self.path = path
         self._message = message
         super().__init__(self._render())
@@ -74,6 +77,7 @@ class ConfigError(ValueError):
             text = f"{head}: expected {self.expected}" if self.expected else head
             if self.got:
                 text += f", got {self.got}"
+            text += self.hint
         if self.path is not None:
             text = f"{self.path}: {text}"
         return text
@@ -81,7 +85,7 @@ class ConfigError(ValueError):
     def with_path(self, path) -> "ConfigError":
         """A copy of this error that names the scenario file ``path``."""
         err = ConfigError(self.key, self.value, self.expected, got=self.got,
-                          message=self._message, path=str(path))
+                          hint=self.hint, message=self._message, path=str(path))
         return err
 
     def __str__(self) -> str:

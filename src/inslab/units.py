@@ -127,7 +127,7 @@ def quantity_kind(q) -> str:
         plain number, no units at all) or a description such as
         ``"a quantity of dimension [length] * [radian]"``.
     """
-    if not isinstance(q, ureg.Quantity):
+    if not isinstance(q, ureg.Quantity) or not dict(q.unit_items()):
         return "number"
     base = q.to_base_units()
     units = dict(base.unit_items())

@@ -102,13 +102,15 @@ def truth_deriv(u, vx, vy, h, E, du):
 
 
 @njit(cache=True)
-def truth_rk4_step(u, t, dt, legs, ileg, E, k1, k2, k3, k4, tmp):
-    """Advance the true cosines ``u`` (6) by one RK4 step of ``dt`` from ``t`` in place."""
-    i = leg_index(legs, t, ileg)
+def truth_rk4_step(u, t, dt, legs, i, E, k1, k2, k3, k4, tmp):
+    """Advance the true cosines ``u`` (6) by one RK4 step of ``dt`` from ``t`` in place.
+
+    The whole step uses leg ``i`` (the leg of the step's midpoint; its linear profile is
+    exact up to the step's ends, so a leg boundary on the grid costs no accuracy).
+    """
     vx, vy, _, _, h, _ = profile(legs, i, t)
     truth_deriv(u, vx, vy, h, E, k1)
     th = t + 0.5 * dt
-    i = leg_index(legs, th, i)
     vx, vy, _, _, h, _ = profile(legs, i, th)
     for n in range(6):
         tmp[n] = u[n] + 0.5 * dt * k1[n]
@@ -117,20 +119,20 @@ def truth_rk4_step(u, t, dt, legs, ileg, E, k1, k2, k3, k4, tmp):
         tmp[n] = u[n] + 0.5 * dt * k2[n]
     truth_deriv(tmp, vx, vy, h, E, k3)
     te = t + dt
-    i = leg_index(legs, te, i)
     vx, vy, _, _, h, _ = profile(legs, i, te)
     for n in range(6):
         tmp[n] = u[n] + dt * k3[n]
     truth_deriv(tmp, vx, vy, h, E, k4)
     for n in range(6):
         u[n] += dt / 6.0 * (k1[n] + 2.0 * k2[n] + 2.0 * k3[n] + k4[n])
-    return i
 
 
 @njit(cache=True)
-def truth_signals(u, legs, ileg, t, E, out):
-    """True apparent accelerations a_xi, a_eta, a_zeta, hdot and h at time t into out[0:5]."""
-    i = leg_index(legs, t, ileg)
+def truth_signals(u, legs, i, t, E, out):
+    """True apparent accelerations a_xi, a_eta, a_zeta, hdot and h at time t into out[0:5].
+
+    Uses the profile of leg ``i`` (the current step's leg: at a leg boundary the left limit).
+    """
     vx, vy, vdx, vdy, h, hd = profile(legs, i, t)
     u11 = u[0]
     u21 = u[1]
@@ -161,7 +163,6 @@ def truth_signals(u, legs, ileg, t, E, out):
     out[2] = gravity(E, u31, h) + U * U * re * (1.0 - u31 * u31) + wx * Vy - wy * Vx
     out[3] = hd
     out[4] = h
-    return i
 
 
 @njit(cache=True)
@@ -249,11 +250,12 @@ def _shared_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, truth_u, ileg_
     dsub = tau / m_sub
     for k in range(k0, k1):
         t = k * tau
-        ileg = truth_signals(truth_u, legs, ileg, t, E_true, sub[0])
+        ileg = leg_index(legs, t + 0.5 * tau, ileg)
+        truth_signals(truth_u, legs, ileg, t, E_true, sub[0])
         for j in range(1, m_sub + 1):
-            ileg = truth_rk4_step(truth_u, t + (j - 1) * dsub, dsub, legs, ileg, E_true,
-                                  k1v, k2v, k3v, k4v, tmp)
-            ileg = truth_signals(truth_u, legs, ileg, t + j * dsub, E_true, sub[j])
+            truth_rk4_step(truth_u, (k + (j - 1) / m_sub) * tau, dsub, legs, ileg, E_true,
+                           k1v, k2v, k3v, k4v, tmp)
+            truth_signals(truth_u, legs, ileg, (k + j / m_sub) * tau, E_true, sub[j])
         row = k - k0
         for i in range(ns):
             for n in range(N_IDEAL):

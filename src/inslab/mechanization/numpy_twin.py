@@ -234,10 +234,16 @@ class _Legs:
         if arrs["t0"][0] != 0.0 or np.any(np.diff(arrs["t0"]) <= 0.0):
             raise ValueError("legs: t0 must start at 0 and increase strictly")
         self.__dict__.update(arrs)
+        self.pinned: int | None = None
+
+    def index(self, t: float) -> int:
+        """Index of the leg containing t."""
+        return max(int(np.searchsorted(self.t0, t, side="right")) - 1, 0)
 
     def __call__(self, t: float) -> _MotionSample:
-        i = int(np.searchsorted(self.t0, t, side="right")) - 1
-        i = max(i, 0)
+        # within a step every evaluation uses the leg of the step's midpoint (``pinned``):
+        # at a boundary on the grid that is the left limit (docs/model.md, "The truth")
+        i = self.index(t) if self.pinned is None else self.pinned
         dt = t - self.t0[i]
         s = self.s0[i] + self.sdot[i] * dt
         th = self.th0[i] + self.thdot[i] * dt
@@ -561,6 +567,7 @@ def run_twin(scenario, legs: dict, n_steps: int | None = None) -> TwinStates:
     row = 1
     dt_truth = tau / n_sub
     for k in range(n_steps):
+        motion.pinned = motion.index((k + 0.5) * tau)
         # truth on its grid t_k + j tau / n_sub, j = 0..n_sub
         u_grid = [u_true]
         for j in range(n_sub):
@@ -585,6 +592,7 @@ def run_twin(scenario, legs: dict, n_steps: int | None = None) -> TwinStates:
         x = x + tau * sum(bi * Ki for bi, Ki in zip(tab.b, K_ideal))
         xr = xr + tau * sum(bi * Ki for bi, Ki in zip(tab.b, K_real))
         u_true = u_grid[-1]
+        motion.pinned = None
         if (k + 1) % dec == 0:
             record(row, k + 1)
             row += 1

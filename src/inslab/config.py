@@ -1,0 +1,624 @@
+"""Scenario configuration: a TOML file (or a dict of the same shape) to a :class:`Scenario`.
+
+The structure (sections, keys, tables and lists) is checked by pydantic models with
+``extra="forbid"``; the quantities are then read with pint (:mod:`inslab.units`) into SI
+floats. Every problem is reported as one :class:`ConfigError` naming the dotted key, the value
+as written and what was expected, e.g.::
+
+    errors.accel_bias[1] = "5 m": expected an acceleration (e.g. "100 ug", "1e-4 g",
+    "0.001 m/s^2"), got a length
+
+``docs/config.md`` documents every key.
+"""
+from __future__ import annotations
+
+import difflib
+import math
+import os
+import tomllib
+import typing
+from pathlib import Path
+from typing import Any, Optional
+
+from pydantic import BaseModel, ConfigDict, StrictBool, StrictStr, ValidationError, create_model
+
+from inslab._exceptions import MISSING, ConfigError, show_value
+from inslab.earth import ELLIPSOIDS, earth_model
+from inslab.errors import FACTORS, ErrorFactors
+from inslab.scenario import (
+    ComputerModel,
+    EarthSettings,
+    Leg,
+    Motion,
+    RunSettings,
+    Scenario,
+    StartPoint,
+)
+from inslab.units import expected_text, parse_any, parse_quantity
+
+__all__ = [
+    "ConfigError",
+    "load_scenario",
+    "load_default",
+    "DEFAULT_SCENARIO_PATH",
+    "EARTH_MODELS",
+    "MOTION_KINDS",
+    "INVERSE_RADII",
+    "COMPUTER_EARTHS",
+    "integrator_names",
+]
+
+#: the built-in demo scenario shipped with the package
+DEFAULT_SCENARIO_PATH = Path(__file__).with_name("data") / "default.toml"
+
+#: accepted ``[earth] model`` names
+EARTH_MODELS = (*ELLIPSOIDS, "sphere")
+#: accepted ``[motion] kind`` names
+MOTION_KINDS = ("parked", "cruise", "route", "legs")
+#: accepted ``[model] inverse_radii`` names
+INVERSE_RADII = ("exact", "first_order")
+#: accepted ``[model] earth`` names
+COMPUTER_EARTHS = ("same", "sphere")
+
+#: a route destination closer than this to the start is an error [m]
+MIN_ROUTE_DISTANCE = 1.0
+#: a route longer than this fraction of the half meridian is (near-)antipodal: an error
+MAX_ROUTE_FRACTION = 0.999
+#: relative tolerance of "output interval is a whole multiple of the step"
+MULTIPLE_RTOL = 1e-9
+#: latitudes up to this much past +-90 deg (rounding of the unit conversion) are clamped [rad]
+_LAT_SLACK = 1e-12
+
+_FALLBACK_INTEGRATORS = ("rectangle", "heun", "rk4")
+
+
+def integrator_names() -> tuple[str, ...]:
+    """Names accepted for ``[run] integrator``.
+
+    Returns
+    -------
+    tuple of str
+        The keys of :data:`inslab.mechanization.schemes.METHODS`, or ``("rectangle",
+        "heun", "rk4")`` while that module does not exist.
+    """
+    try:
+        from inslab.mechanization.schemes import METHODS
+    except ModuleNotFoundError as exc:
+        if exc.name not in ("inslab.mechanization", "inslab.mechanization.schemes"):
+            raise
+        return _FALLBACK_INTEGRATORS
+    return tuple(METHODS)
+
+
+# --------------------------------------------------------------------------------------------
+# structure: pydantic models of the raw (unit-bearing) input
+# --------------------------------------------------------------------------------------------
+class _Section(BaseModel):
+    """Base of the raw-input models: unknown keys are errors, quantities stay as written."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, protected_namespaces=())
+
+
+class _RunIn(_Section):
+    duration: Any = None
+    step: Any = None
+    output_interval: Any = None
+    integrator: Optional[StrictStr] = None
+
+
+class _EarthIn(_Section):
+    model: Optional[StrictStr] = None
+    radius: Any = None
+    gravity: Any = None
+
+
+class _StartIn(_Section):
+    latitude: Any = None
+    longitude: Any = None
+    track: Any = None
+    altitude: Any = None
+
+
+class _PointIn(_Section):
+    latitude: Any
+    longitude: Any
+
+
+class _LegIn(_Section):
+    duration: Any
+    speed: Any = None
+    turn: Any = None
+    climb_rate: Any = None
+
+
+class _MotionIn(_Section):
+    kind: Optional[StrictStr] = None
+    speed: Any = None
+    to: Optional[_PointIn] = None
+    initial_speed: Any = None
+    legs: Optional[list[_LegIn]] = None
+
+
+_ErrorsIn = create_model(
+    "_ErrorsIn", __base__=_Section, **{key: (Any, None) for key in FACTORS}
+)
+
+
+class _ModelIn(_Section):
+    earth: Optional[StrictStr] = None
+    sphere_radius: Any = None
+    coriolis: Optional[StrictBool] = None
+    gravity_projection: Optional[StrictBool] = None
+    inverse_radii: Optional[StrictStr] = None
+
+
+class _ScenarioIn(_Section):
+    run: _RunIn = _RunIn()
+    earth: _EarthIn = _EarthIn()
+    start: _StartIn = _StartIn()
+    motion: _MotionIn = _MotionIn()
+    errors: _ErrorsIn = _ErrorsIn()
+    model: _ModelIn = _ModelIn()
+
+
+# --------------------------------------------------------------------------------------------
+# pydantic errors -> ConfigError
+# --------------------------------------------------------------------------------------------
+def _dotted(loc) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += f".{part}" if out else str(part)
+    return out
+
+
+def _model_of(annotation):
+    """The pydantic model inside ``Optional[list[M]]``-like annotations, else None."""
+    while True:
+        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+            return annotation
+        args = [a for a in typing.get_args(annotation) if a is not type(None)]
+        if not args:
+            return None
+        annotation = args[0]
+
+
+def _parent_model(loc):
+    cls = _ScenarioIn
+    for part in loc:
+        if isinstance(part, int):
+            continue
+        field = cls.model_fields.get(part) if cls is not None else None
+        cls = _model_of(field.annotation) if field is not None else None
+        if cls is None:
+            return None
+    return cls
+
+
+def _suggest(name: str, choices) -> str:
+    choices = list(choices)
+    close = difflib.get_close_matches(str(name), choices, n=1, cutoff=0.6)
+    return close[0] if close else ""
+
+
+_TYPE_NOUNS = {str: "a string", int: "an integer", float: "a number", bool: "a boolean",
+               list: "a list", tuple: "a list", dict: "a table"}
+
+
+def _type_noun(value) -> str:
+    return _TYPE_NOUNS.get(type(value), f"a {type(value).__name__}")
+
+
+def _translate(exc: ValidationError) -> ConfigError:
+    """One problem of a pydantic :class:`ValidationError` as a :class:`ConfigError`.
+
+    Unknown keys are reported first (their message suggests the intended name, which also
+    explains a "missing" error for the same table).
+    """
+    errors = exc.errors()
+    err = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
+    loc = tuple(err["loc"])
+    key = _dotted(loc)
+    value = err.get("input", MISSING)
+    kind = err["type"]
+    if kind == "extra_forbidden":
+        parent = _parent_model(loc[:-1])
+        valid = list(parent.model_fields) if parent is not None else []
+        prefix = _dotted(loc[:-1])
+        what = "key" if prefix else "section"
+        best = _suggest(loc[-1], valid)
+        if best:
+            hint = f'; did you mean "{prefix + "." + best if prefix else best}"?'
+        elif valid:
+            where = f"keys of {prefix}" if prefix else "sections"
+            hint = f"; valid {where}: " + ", ".join(valid)
+        else:
+            hint = ""
+        return ConfigError(key, value, f"a known {what}", message=f'unknown {what} "{key}"{hint}')
+    if kind == "missing":
+        return ConfigError(key, expected="a value", message=f'missing required key "{key}"')
+    if kind in ("model_type", "model_attributes_type", "dict_type"):
+        return ConfigError(key, value, "a table (a TOML section or an inline { ... } table)",
+                           got=_type_noun(value))
+    if kind == "list_type":
+        return ConfigError(key, value, "a list of tables ([[" + key + "]] sections)",
+                           got=_type_noun(value))
+    if kind == "string_type":
+        return ConfigError(key, value, "a string", got=_type_noun(value))
+    if kind == "bool_type":
+        return ConfigError(key, value, "true or false", got=_type_noun(value))
+    return ConfigError(key, value, err.get("msg", "a valid value"))
+
+
+# --------------------------------------------------------------------------------------------
+# quantities and names
+# --------------------------------------------------------------------------------------------
+def _wrap_pi(x: float) -> float:
+    """Wrap an angle to (-pi, pi] [rad] (values already in range are returned unchanged)."""
+    y = math.remainder(x, 2.0 * math.pi)
+    return math.pi if y == -math.pi else y
+
+
+def _name(value: str, key: str, choices) -> str:
+    """Match a name case-insensitively against ``choices``; return the canonical spelling."""
+    for c in choices:
+        if value.strip().lower() == str(c).lower():
+            return c
+    best = _suggest(value, choices)
+    hint = f'; did you mean "{best}"?' if best else ""
+    raise ConfigError(key, value, "one of " + ", ".join(f'"{c}"' for c in choices), hint=hint)
+
+
+def _positive(value, dimension: str, key: str, *, allow_zero: bool = False) -> float:
+    x = parse_quantity(value, dimension, key)
+    if x < 0 or (x == 0 and not allow_zero):
+        need = "non-negative" if allow_zero else "positive"
+        noun = expected_text(dimension).split(" ", 1)[1]
+        raise ConfigError(key, value, f"a {need} {noun}",
+                          got="a negative value" if x < 0 else "zero")
+    return x
+
+
+def _latitude(value, key: str) -> float:
+    lat = parse_quantity(value, "angle", key)
+    if abs(lat) > math.pi / 2 + _LAT_SLACK:
+        raise ConfigError(key, value, "a latitude between -90 deg and 90 deg",
+                          got=f"{math.degrees(lat):.10g} deg")
+    return max(-math.pi / 2, min(math.pi / 2, lat))
+
+
+def _unused(value, key: str, reason: str):
+    if value is not None:
+        raise ConfigError(key, value, f"no {key} {reason}", message=(
+            f"{key} = {show_value(value)} is not used {reason}; remove it"))
+
+
+# --------------------------------------------------------------------------------------------
+# sections
+# --------------------------------------------------------------------------------------------
+def _build_run(r: _RunIn, kind: str) -> RunSettings:
+    kw: dict[str, Any] = {}
+    d = RunSettings()
+    if r.step is not None:
+        kw["step"] = _positive(r.step, "time", "run.step")
+    step = kw.get("step", d.step)
+    if r.duration is not None:
+        duration = _positive(r.duration, "time", "run.duration")
+        if duration < step * (1.0 - MULTIPLE_RTOL):
+            raise ConfigError("run.duration", r.duration,
+                              f"at least one step (run.step = {step:g} s)",
+                              got=f"{duration:g} s")
+        kw["duration"] = duration
+    elif kind == "route":
+        kw["duration"] = None
+    if r.output_interval is not None:
+        kw["output_interval"] = _positive(r.output_interval, "time", "run.output_interval")
+    out = kw.get("output_interval", d.output_interval)
+    n = round(out / step)
+    if n < 1 or abs(out - n * step) > MULTIPLE_RTOL * out:
+        key = "run.output_interval" if r.output_interval is not None else "run.step"
+        value = r.output_interval if r.output_interval is not None else r.step
+        raise ConfigError(key, value, "an output interval that is a whole multiple of the step",
+                          message=(
+            f"{key} = {show_value(value)}: expected the output interval ({out:g} s) to be a whole "
+            f"multiple of the step ({step:g} s)"))
+    if r.integrator is not None:
+        kw["integrator"] = _name(r.integrator, "run.integrator", integrator_names())
+    return RunSettings(**kw)
+
+
+def _build_earth(e: _EarthIn) -> EarthSettings:
+    kw: dict[str, Any] = {}
+    model = _name(e.model, "earth.model", EARTH_MODELS) if e.model is not None else "WGS84"
+    kw["model"] = model
+    if e.radius is not None:
+        if model != "sphere":
+            _unused(e.radius, "earth.radius", f'with earth.model = "{model}" (only with "sphere")')
+        kw["radius"] = _positive(e.radius, "length", "earth.radius")
+    if e.gravity is not None:
+        if isinstance(e.gravity, str) and e.gravity.strip().lower() == "normal":
+            kw["gravity"] = None
+        else:
+            try:
+                kw["gravity"] = _positive(e.gravity, "acceleration", "earth.gravity")
+            except ConfigError as err:
+                raise ConfigError("earth.gravity", e.gravity,
+                                  '"normal" or ' + err.expected.replace("an acceleration",
+                                                                        "a positive acceleration",
+                                                                        1),
+                                  got=err.got) from None
+    return EarthSettings(**kw)
+
+
+def _build_start(s: _StartIn) -> StartPoint:
+    kw: dict[str, Any] = {}
+    if s.latitude is not None:
+        kw["latitude"] = _latitude(s.latitude, "start.latitude")
+    if s.longitude is not None:
+        kw["longitude"] = _wrap_pi(parse_quantity(s.longitude, "angle", "start.longitude"))
+    if s.track is not None:
+        kw["track"] = _wrap_pi(parse_quantity(s.track, "angle", "start.track"))
+    if s.altitude is not None:
+        kw["altitude"] = parse_quantity(s.altitude, "length", "start.altitude")
+    return StartPoint(**kw)
+
+
+def _check_route(m_in: _MotionIn, start: StartPoint, earth: EarthSettings, dest) -> None:
+    """A route's destination must be >= 1 m from the start and not (near-)antipodal."""
+    from geographiclib.geodesic import Geodesic
+
+    ell = earth_model(earth.model, earth.radius)
+    geod = Geodesic(ell.a, ell.f)
+    lat0, lon0 = math.degrees(start.latitude), math.degrees(start.longitude)
+    lat1, lon1 = math.degrees(dest[0]), math.degrees(dest[1])
+    s12 = geod.Inverse(lat0, lon0, lat1, lon1)["s12"]
+    half_meridian = geod.Inverse(90.0, 0.0, -90.0, 0.0)["s12"]
+    raw = m_in.to.model_dump()
+    if s12 < MIN_ROUTE_DISTANCE:
+        raise ConfigError("motion.to", raw, "a destination at least 1 m from the start",
+                          message=(
+            f"motion.to = {show_value(raw)}: expected a destination at least "
+            f"{MIN_ROUTE_DISTANCE:g} m from the start point, got {s12:.3g} m"))
+    if s12 > MAX_ROUTE_FRACTION * half_meridian:
+        raise ConfigError("motion.to", raw, "a destination not (nearly) antipodal to the start",
+                          message=(
+            f"motion.to = {show_value(raw)}: expected a destination that is not (nearly) antipodal "
+            f"to the start point, got a geodesic distance of {s12 / 1e3:.1f} km, more than "
+            f"{MAX_ROUTE_FRACTION:g} x the half meridian ({half_meridian / 1e3:.1f} km) = "
+            f"{MAX_ROUTE_FRACTION * half_meridian / 1e3:.1f} km; near the antipode the "
+            f"geodesic's direction is ill-defined"))
+
+
+def _build_motion(m: _MotionIn, start: StartPoint, earth: EarthSettings) -> Motion:
+    kind = _name(m.kind, "motion.kind", MOTION_KINDS) if m.kind is not None else "parked"
+    kw: dict[str, Any] = {"kind": kind}
+    why = f'with motion.kind = "{kind}"'
+    needs = f'motion.kind = "{kind}" needs'
+    if kind in ("cruise", "route"):
+        if m.speed is None:
+            raise ConfigError("motion.speed", expected="a positive speed", message=(
+                f'missing required key "motion.speed": {needs} a positive speed '
+                f'(e.g. "250 m/s", "900 km/h")'))
+        kw["speed"] = _positive(m.speed, "speed", "motion.speed")
+    else:
+        _unused(m.speed, "motion.speed", why + ' (only with "cruise" and "route")')
+    if kind == "route":
+        if m.to is None:
+            raise ConfigError("motion.to", expected="a destination table", message=(
+                f'missing required key "motion.to": {needs} a destination, e.g. '
+                f'to = {{ latitude = "55.03 deg", longitude = "82.92 deg" }}'))
+        dest = (_latitude(m.to.latitude, "motion.to.latitude"),
+                _wrap_pi(parse_quantity(m.to.longitude, "angle", "motion.to.longitude")))
+        _check_route(m, start, earth, dest)
+        kw["destination"] = dest
+    else:
+        _unused(m.to.model_dump() if m.to is not None else None, "motion.to",
+                why + ' (only with "route")')
+    if kind == "legs":
+        if not m.legs:
+            need = "at least one [[motion.legs]] table with a duration"
+            if m.legs is None:
+                raise ConfigError("motion.legs", expected=need, message=(
+                    f'missing required key "motion.legs": {needs} {need}'))
+            raise ConfigError("motion.legs", [], need,
+                              message=f"motion.legs = []: {needs} {need}")
+        legs = []
+        for i, leg in enumerate(m.legs):
+            p = f"motion.legs[{i}]"
+            legs.append(Leg(
+                duration=_positive(leg.duration, "time", f"{p}.duration"),
+                speed=(None if leg.speed is None
+                       else _positive(leg.speed, "speed", f"{p}.speed", allow_zero=True)),
+                turn=0.0 if leg.turn is None else parse_quantity(leg.turn, "angle", f"{p}.turn"),
+                climb_rate=(0.0 if leg.climb_rate is None
+                            else parse_quantity(leg.climb_rate, "speed", f"{p}.climb_rate")),
+            ))
+        kw["legs"] = tuple(legs)
+        if m.initial_speed is not None:
+            kw["initial_speed"] = _positive(m.initial_speed, "speed", "motion.initial_speed",
+                                            allow_zero=True)
+    else:
+        _unused([leg.model_dump() for leg in m.legs] if m.legs is not None else None,
+                "motion.legs", why + ' (only with "legs")')
+        _unused(m.initial_speed, "motion.initial_speed", why + ' (only with "legs")')
+    return Motion(**kw)
+
+
+def _position_component(value, key: str, index: int, start: StartPoint,
+                        earth: EarthSettings) -> float:
+    x, dim = parse_any(value, key, ("angle", "length"))
+    if dim == "angle":
+        return x
+    ell = earth_model(earth.model, earth.radius)
+    lat, h = start.latitude, start.altitude
+    if index == 0:
+        return x / (float(ell.meridian_radius(lat)) + h)
+    cos_lat = math.cos(lat)
+    if abs(cos_lat) < 1e-12:
+        raise ConfigError(key, value, "an angle (a longitude error given as a length needs a "
+                                      "start point off the pole)", got="a length")
+    return x / ((float(ell.prime_vertical_radius(lat)) + h) * cos_lat)
+
+
+def _build_errors(e, start: StartPoint, earth: EarthSettings) -> ErrorFactors:
+    kw: dict[str, Any] = {}
+    for key, info in FACTORS.items():
+        raw = getattr(e, key)
+        if raw is None:
+            continue
+        dotted = f"errors.{key}"
+        dims = ("angle", "length") if info.dimension == "angle_or_length" else (info.dimension,)
+        noun = " or ".join(expected_text(d).split(" (", 1)[0] for d in dims)
+        if info.size == 1:
+            if isinstance(raw, (list, tuple)):
+                raise ConfigError(dotted, list(raw), f"a single value: {noun}",
+                                  got=f"a list of {len(raw)}")
+            kw[key] = parse_quantity(raw, info.dimension, dotted)
+            continue
+        if not isinstance(raw, (list, tuple)):
+            raise ConfigError(dotted, raw, f"a list of exactly {info.size} values", message=(
+                f"{dotted} = {show_value(raw)}: expected a list of exactly {info.size} values "
+                f"({noun}, one per axis), e.g. [{', '.join([show_value(raw)] * info.size)}]"))
+        if len(raw) != info.size:
+            raise ConfigError(dotted, list(raw),
+                              f"a list of exactly {info.size} values ({noun})",
+                              got=f"{len(raw)} value{'s' if len(raw) != 1 else ''}")
+        vals = []
+        for i, item in enumerate(raw):
+            k = f"{dotted}[{i}]"
+            if info.dimension == "angle_or_length":
+                vals.append(_position_component(item, k, i, start, earth))
+            else:
+                vals.append(parse_quantity(item, info.dimension, k))
+        kw[key] = tuple(vals)
+    return ErrorFactors(**kw)
+
+
+def _build_model(m: _ModelIn) -> ComputerModel:
+    kw: dict[str, Any] = {}
+    earth = _name(m.earth, "model.earth", COMPUTER_EARTHS) if m.earth is not None else "same"
+    kw["earth"] = earth
+    if m.sphere_radius is not None:
+        if earth != "sphere":
+            _unused(m.sphere_radius, "model.sphere_radius",
+                    f'with model.earth = "{earth}" (only with "sphere")')
+        if isinstance(m.sphere_radius, str) and m.sphere_radius.strip().lower() == "mean":
+            kw["sphere_radius"] = None
+        else:
+            try:
+                kw["sphere_radius"] = _positive(m.sphere_radius, "length", "model.sphere_radius")
+            except ConfigError as err:
+                raise ConfigError("model.sphere_radius", m.sphere_radius,
+                                  '"mean" or a positive ' + err.expected.split(" ", 1)[1],
+                                  got=err.got) from None
+    if m.coriolis is not None:
+        kw["coriolis"] = m.coriolis
+    if m.gravity_projection is not None:
+        kw["gravity_projection"] = m.gravity_projection
+    if m.inverse_radii is not None:
+        kw["inverse_radii"] = _name(m.inverse_radii, "model.inverse_radii", INVERSE_RADII)
+    return ComputerModel(**kw)
+
+
+def _build(data) -> Scenario:
+    try:
+        raw = _ScenarioIn.model_validate(data)
+    except ValidationError as exc:
+        raise _translate(exc) from None
+    kind = (_name(raw.motion.kind, "motion.kind", MOTION_KINDS)
+            if raw.motion.kind is not None else "parked")
+    run = _build_run(raw.run, kind)
+    earth = _build_earth(raw.earth)
+    start = _build_start(raw.start)
+    motion = _build_motion(raw.motion, start, earth)
+    errors = _build_errors(raw.errors, start, earth)
+    model = _build_model(raw.model)
+    return Scenario(run=run, earth=earth, start=start, motion=motion, errors=errors,
+                    model=model)
+
+
+def _read_toml(path: Path) -> dict:
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except FileNotFoundError:
+        raise ConfigError(None, str(path), message=f"scenario file not found: {path}") from None
+    except IsADirectoryError:
+        raise ConfigError(None, str(path),
+                          message=f"scenario path is a directory, not a file: {path}") from None
+    except OSError as exc:
+        raise ConfigError(None, str(path), message=(
+            f"cannot read scenario file {path}: {exc.strerror or exc}")) from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(None, str(path),
+                          message=f"scenario file {path} is not UTF-8 text: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(None, str(path), message=f"invalid TOML in {path}: {exc}") from None
+
+
+# --------------------------------------------------------------------------------------------
+# public
+# --------------------------------------------------------------------------------------------
+def load_scenario(source) -> Scenario:
+    """Build a :class:`~inslab.scenario.Scenario` from a TOML file, a dict or a Scenario.
+
+    Parameters
+    ----------
+    source : str, os.PathLike, dict or Scenario
+        A path to a TOML file; a dict with the same structure (sections ``run``, ``earth``,
+        ``start``, ``motion``, ``errors``, ``model``; quantities as strings with units); or a
+        ready :class:`Scenario`, returned as is. Every section and key is optional; missing
+        ones take the defaults of :mod:`inslab.scenario` (``docs/config.md``).
+
+    Returns
+    -------
+    Scenario
+        The scenario in SI units and radians.
+
+    Raises
+    ------
+    ConfigError
+        For any problem: a missing or unreadable file, invalid TOML, an unknown section or key
+        (with the nearest valid name), a value of the wrong type or dimension, a value out of
+        range, an inconsistent combination. The error's ``key`` is the dotted path of the
+        entry (``"errors.accel_bias[1]"``), ``value`` the value as written; errors from a file
+        also carry ``path`` and start with it.
+    TypeError
+        ``source`` is none of the accepted types.
+
+    Examples
+    --------
+    >>> sc = load_scenario({"motion": {"kind": "cruise", "speed": "250 m/s"},
+    ...                     "errors": {"accel_bias": ["100 ug", "0 ug"]}})
+    >>> sc.errors.accel_bias
+    (0.000980665, 0.0)
+    """
+    if isinstance(source, Scenario):
+        return source
+    if isinstance(source, dict):
+        return _build(source)
+    if isinstance(source, (str, os.PathLike)):
+        path = Path(source)
+        data = _read_toml(path)
+        try:
+            return _build(data)
+        except ConfigError as err:
+            raise err.with_path(path) from None
+    raise TypeError(f"load_scenario: expected a path, a dict or a Scenario, got "
+                    f"{type(source).__name__}")
+
+
+def load_default() -> Scenario:
+    """The built-in demo scenario (``inslab/data/default.toml``).
+
+    A platform INS parked in Moscow (55.75 N, 37.62 E, track 45 deg) for 1 h, WGS-84, with
+    typical mid-grade errors: tilt 1 arcmin, azimuth 5 arcmin, gyro drift 0.01/0.01/0.05
+    deg/h, accelerometer bias 100 ug.
+
+    Returns
+    -------
+    Scenario
+    """
+    return load_scenario(DEFAULT_SCENARIO_PATH)

@@ -1,0 +1,33 @@
+"""Writing a run's results: ``timeseries.csv``, ``summary.json`` and ``plots/*.png``."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from inslab import io
+
+
+def summary_document(result) -> dict:
+    """The content of ``summary.json``: final and max |.| of every error column + scenario (SI)."""
+    doc = result.summary()
+    doc["scenario"] = result.scenario.to_dict()
+    doc["units"] = "columns: units in their names; scenario: SI (m, s, rad, m/s, m/s^2, rad/s)"
+    return doc
+
+
+def write_run(result, outdir, plots: bool = True) -> dict[str, Path]:
+    """Write the outputs of a :class:`~inslab.Result` into ``outdir`` (each file atomically).
+
+    Returns the paths written, by name.
+    """
+    outdir = Path(outdir)
+    paths = {
+        "timeseries": io.write_csv(outdir / "timeseries.csv", result.columns),
+        "summary": io.write_json(outdir / "summary.json", summary_document(result)),
+    }
+    if plots:
+        from inslab.plot import plot_errors
+
+        plot_errors(result, outdir / "plots")
+        for name in ("position", "velocity", "angles"):
+            paths[f"plot_{name}"] = outdir / "plots" / f"{name}.png"
+    return paths

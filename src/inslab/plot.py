@@ -1,0 +1,90 @@
+"""Plots of the direct simulation: position, velocity and platform-angle errors against time.
+
+Figures use the Agg backend when no display is available; time is in hours (minutes for
+runs shorter than two hours), every axis has its unit.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def _plt():
+    import matplotlib
+
+    if not matplotlib.get_backend() or "inline" not in matplotlib.get_backend():
+        try:
+            matplotlib.use("Agg", force=False)
+        except Exception:  # pragma: no cover
+            pass
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def time_axis(t_s):
+    """Time values and label in a unit that suits the run length."""
+    t_s = np.asarray(t_s)
+    span = t_s[-1] - t_s[0] if t_s.size else 0.0
+    if span >= 2 * 3600:
+        return t_s / 3600.0, "time [h]"
+    if span >= 120:
+        return t_s / 60.0, "time [min]"
+    return t_s, "time [s]"
+
+
+PANELS = {
+    "position": ("Position errors", [("err_north_m", "north", "C0"), ("err_east_m", "east", "C1")],
+                 "position error [m]"),
+    "velocity": ("Ground-speed errors", [("err_vn_mps", "north", "C0"), ("err_ve_mps", "east", "C1")],
+                 "velocity error [m/s]"),
+    "angles": ("Platform angles and track error",
+               [("alpha_x_arcmin", "alpha x", "C0"), ("alpha_y_arcmin", "alpha y", "C1"),
+                ("alpha_z_arcmin", "alpha z", "C2"), ("err_track_arcmin", "track error", "C3")],
+               "angle [arcmin]"),
+}
+
+
+def plot_errors(result, outdir=None, title: str | None = None):
+    """Figures of the position, velocity and angle errors of a :class:`~inslab.Result`.
+
+    Parameters
+    ----------
+    result : inslab.Result
+    outdir : path, optional
+        When given, each figure is saved as ``outdir/<name>.png`` (atomically).
+    title : str, optional
+        Suptitle prefix (default: the nonzero error factors).
+
+    Returns
+    -------
+    dict of str to matplotlib.figure.Figure
+    """
+    from inslab.io import save_figure
+
+    plt = _plt()
+    t, tlabel = time_axis(result.t_s)
+    if title is None:
+        nz = result.scenario.errors.nonzero()
+        title = "errors from: " + (", ".join(nz) if nz else "no error factor")
+    figs = {}
+    for name, (heading, series, ylabel) in PANELS.items():
+        fig, ax = plt.subplots(figsize=(8, 4.5), layout="constrained")
+        for col, label, color in series:
+            y = np.asarray(result.columns[col])
+            ax.plot(t, y, label=f"{label}  (final {y[-1]:+.4g})", color=color, lw=1.6)
+        ax.axhline(0.0, color="0.6", lw=0.8)
+        ax.set_xlabel(tlabel)
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"{heading} — {title}", fontsize=10)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=9)
+        ax.set_xlim(t[0], t[-1])
+        figs[name] = fig
+        if outdir is not None:
+            save_figure(fig, Path(outdir) / f"{name}.png")
+    if outdir is not None:
+        for fig in figs.values():
+            plt.close(fig)
+    return figs
