@@ -157,6 +157,23 @@ def quantity_kind(q) -> str:
     return f"a quantity of dimension {dim_text}"
 
 
+def _magnitude_in(q, unit: str) -> float:
+    """``q`` in ``unit``, dividing by the exact reciprocal of decimal sub-unit factors.
+
+    pint multiplies by the conversion factor (``100 ppm`` -> ``100 * 1e-6`` =
+    9.999999999999999e-05); for factors such as 1e-6 or 1e-2 dividing by their integer
+    reciprocal gives the correctly rounded result (1e-4).
+    """
+    factor = float(Q_(1.0, q.units).to(unit).magnitude)
+    mag = float(q.magnitude)
+    if 0.0 < abs(factor) < 1.0:
+        inv = 1.0 / factor
+        r = round(inv)
+        if r != 0 and abs(inv - r) <= 1e-9 * abs(inv):
+            return mag / r
+    return mag * factor
+
+
 def _finite(x: float, key: str, text, dimension: str) -> float:
     x = float(x)
     if not math.isfinite(x):
@@ -224,9 +241,9 @@ def parse_quantity(text, dimension: str, key: str) -> float:
         raise ConfigError(key, text, expected_text(dimension),
                           got="a number without units (add the unit)")
     if kind == dimension:
-        return _finite(q.to(DIMENSIONS[dimension].si_unit).magnitude, key, text, dimension)
+        return _finite(_magnitude_in(q, DIMENSIONS[dimension].si_unit), key, text, dimension)
     if kind == "mass" and dimension == "acceleration":
-        return _finite(q.to("gram").magnitude * STANDARD_GRAVITY, key, text, dimension)
+        return _finite(_magnitude_in(q, "gram") * STANDARD_GRAVITY, key, text, dimension)
     raise ConfigError(key, text, expected_text(dimension), got=_kind_noun(kind))
 
 
