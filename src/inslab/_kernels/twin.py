@@ -127,7 +127,7 @@ def truth_rk4_step(u, t, dt, legs, i, E, k1, k2, k3, k4, tmp):
         u[n] += dt / 6.0 * (k1[n] + 2.0 * k2[n] + 2.0 * k3[n] + k4[n])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def truth_signals(u, legs, i, t, E, out):
     """True apparent accelerations a_xi, a_eta, a_zeta, hdot and h at time t into out[0:5].
 
@@ -165,7 +165,7 @@ def truth_signals(u, legs, i, t, E, out):
     out[4] = h
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def computer_rhs(x, with_alpha, sig, E, err, om_ref, dx, om_out):
     """Right-hand side of a computer (ideal: with_alpha False, err zero; real: True).
 
@@ -232,7 +232,8 @@ def _shared_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, truth_u, ileg_
     """Advance truth and the ideal computer over steps k0..k1-1; fill stage_buf and outputs.
 
     ``ta``/``tb`` the tableau, ``tsub`` each stage's index on the substep grid (m_sub substeps
-    per step). ``ileg_arr[0]`` carries the current leg index between chunks.
+    per step). ``ileg_arr[0]`` carries the current leg index between chunks. On a leg where
+    the vehicle is at rest the truth is constant: it is evaluated once, not integrated.
     """
     ns = tb.shape[0]
     k1v = np.empty(6)
@@ -243,38 +244,60 @@ def _shared_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, truth_u, ileg_
     sub = np.empty((m_sub + 1, 5))
     K = np.empty((ns, N_IDEAL))
     xs = np.empty(N_IDEAL)
+    dx = np.empty(N_IDEAL)
     om = np.empty(3)
     zero_err = np.zeros(N_ERR)
     zero_om = np.zeros(3)
     ileg = ileg_arr[0]
     dsub = tau / m_sub
+    rest_leg = -1  # leg whose constant truth signals are in sub
     for k in range(k0, k1):
         t = k * tau
         ileg = leg_index(legs, t + 0.5 * tau, ileg)
-        truth_signals(truth_u, legs, ileg, t, E_true, sub[0])
-        for j in range(1, m_sub + 1):
-            truth_rk4_step(truth_u, (k + (j - 1) / m_sub) * tau, dsub, legs, ileg, E_true,
-                           k1v, k2v, k3v, k4v, tmp)
-            truth_signals(truth_u, legs, ileg, (k + j / m_sub) * tau, E_true, sub[j])
+        if legs[ileg, 1] == 0.0 and legs[ileg, 2] == 0.0 and legs[ileg, 6] == 0.0:
+            if rest_leg != ileg:
+                truth_signals(truth_u, legs, ileg, t, E_true, sub[0])
+                for j in range(1, m_sub + 1):
+                    for n in range(5):
+                        sub[j, n] = sub[0, n]
+                rest_leg = ileg
+        else:
+            rest_leg = -1
+            truth_signals(truth_u, legs, ileg, t, E_true, sub[0])
+            for j in range(1, m_sub + 1):
+                truth_rk4_step(truth_u, (k + (j - 1) / m_sub) * tau, dsub, legs, ileg, E_true,
+                               k1v, k2v, k3v, k4v, tmp)
+                truth_signals(truth_u, legs, ileg, (k + j / m_sub) * tau, E_true, sub[j])
         row = k - k0
-        for i in range(ns):
-            for n in range(N_IDEAL):
-                acc = ideal_x[n]
-                for l in range(i):
-                    acc += tau * ta[i, l] * K[l, n]
-                xs[n] = acc
-            sg = sub[tsub[i]]
-            computer_rhs(xs, False, sg, E_true, zero_err, zero_om, K[i], om)
+        if ns == 1:
+            # the rectangle scheme: x[k+1] = x[k] + tau f(x[k])
+            computer_rhs(ideal_x, False, sub[0], E_true, zero_err, zero_om, dx, om)
             for n in range(5):
-                stage_buf[row, i, n] = sg[n]
-            stage_buf[row, i, 5] = om[0]
-            stage_buf[row, i, 6] = om[1]
-            stage_buf[row, i, 7] = om[2]
-        for n in range(N_IDEAL):
-            acc = 0.0
+                stage_buf[row, 0, n] = sub[0, n]
+            stage_buf[row, 0, 5] = om[0]
+            stage_buf[row, 0, 6] = om[1]
+            stage_buf[row, 0, 7] = om[2]
+            for n in range(N_IDEAL):
+                ideal_x[n] += tau * dx[n]
+        else:
             for i in range(ns):
-                acc += tb[i] * K[i, n]
-            ideal_x[n] += tau * acc
+                for n in range(N_IDEAL):
+                    acc = ideal_x[n]
+                    for l in range(i):
+                        acc += tau * ta[i, l] * K[l, n]
+                    xs[n] = acc
+                sg = sub[tsub[i]]
+                computer_rhs(xs, False, sg, E_true, zero_err, zero_om, K[i], om)
+                for n in range(5):
+                    stage_buf[row, i, n] = sg[n]
+                stage_buf[row, i, 5] = om[0]
+                stage_buf[row, i, 6] = om[1]
+                stage_buf[row, i, 7] = om[2]
+            for n in range(N_IDEAL):
+                acc = 0.0
+                for i in range(ns):
+                    acc += tb[i] * K[i, n]
+                ideal_x[n] += tau * acc
         if (k + 1) % decim == 0:
             r = (k + 1) // decim
             tt = (k + 1) * tau
@@ -309,28 +332,29 @@ def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_mem
         err = errs[mbr]
         K = np.empty((ns, N_REAL))
         xs = np.empty(N_REAL)
+        dx = np.empty(N_REAL)
         om = np.empty(3)
-        sig = np.empty(5)
-        oref = np.empty(3)
         for k in range(k0, k1):
             row = k - k0
-            for i in range(ns):
+            if ns == 1:
+                sg = stage_buf[row, 0]
+                computer_rhs(x, True, sg, E_comp, err, sg[5:8], dx, om)
                 for n in range(N_REAL):
-                    acc = x[n]
-                    for l in range(i):
-                        acc += tau * ta[i, l] * K[l, n]
-                    xs[n] = acc
-                for n in range(5):
-                    sig[n] = stage_buf[row, i, n]
-                oref[0] = stage_buf[row, i, 5]
-                oref[1] = stage_buf[row, i, 6]
-                oref[2] = stage_buf[row, i, 7]
-                computer_rhs(xs, True, sig, E_comp, err, oref, K[i], om)
-            for n in range(N_REAL):
-                acc = 0.0
+                    x[n] += tau * dx[n]
+            else:
                 for i in range(ns):
-                    acc += tb[i] * K[i, n]
-                x[n] += tau * acc
+                    for n in range(N_REAL):
+                        acc = x[n]
+                        for l in range(i):
+                            acc += tau * ta[i, l] * K[l, n]
+                        xs[n] = acc
+                    sg = stage_buf[row, i]
+                    computer_rhs(xs, True, sg, E_comp, err, sg[5:8], K[i], om)
+                for n in range(N_REAL):
+                    acc = 0.0
+                    for i in range(ns):
+                        acc += tb[i] * K[i, n]
+                    x[n] += tau * acc
             if (k + 1) % decim == 0:
                 r = (k + 1) // decim
                 for n in range(N_REAL):
