@@ -66,7 +66,7 @@ def summary_table(result):
     table.add_column("final", justify="right")
     table.add_column("max |.|", justify="right")
     for name in ERROR_COLUMNS + METHOD_COLUMNS:
-        table.add_row(name, f"{s['final'][name]:+.5g}", f"{s['max_abs'][name]:.5g}")
+        table.add_row(name, f"{s['final'][name] + 0.0:+.5g}", f"{s['max_abs'][name]:.5g}")
     return table
 
 
@@ -140,6 +140,138 @@ def compare(config: Path = typer.Argument(..., help="scenario TOML file"),
         table.add_row(name, *(("—" if row.get(m) is None else f"{row[m]:.3g}") for m in ("linear", "closed")))
     _console().print(table)
     _console().print(f"wrote {out}/ (compare.csv, compare.json, plots/)")
+
+
+def _factor_values(scenario, factor: str, values: str):
+    from inslab.batch import parse_factor
+    from inslab.config import parse_factor_value
+
+    try:
+        key, index = parse_factor(factor)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    texts = [v.strip() for v in values.split(",") if v.strip()]
+    if not texts:
+        raise UsageError(f"--values {values!r}: expected a comma-separated list such as "
+                         f'"0 deg/h,0.01 deg/h"')
+    return key, index, texts, [parse_factor_value(v, key, index, scenario) for v in texts]
+
+
+def _write_batch(batch, out: Path, kind: str, title: str):
+    from inslab import io
+    from inslab.plot import plot_batch
+
+    io.write_csv(out / "members.csv", batch.member_table())
+    io.write_csv(out / "stats.csv", batch.stats_columns())
+    plot_batch(batch, out / "plots", kind=kind, title=title)
+
+
+@app.command()
+def sweep(config: Path = typer.Argument(..., help="scenario TOML file"),
+          factor: str = typer.Option(..., "--factor", help="factor to vary, KEY or KEY[INDEX], e.g. gyro_drift[1]"),
+          values: str = typer.Option(..., "--values", help='comma-separated values with units, e.g. "0 deg/h,0.01 deg/h"'),
+          out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder")):
+    """Run one member per value of a factor on the same truth; write members.csv, stats.csv, plots/family.png."""
+    from inslab.batch import sweep as run_sweep
+    from inslab.config import load_scenario
+
+    scenario = load_scenario(config)
+    key, index, texts, vals = _factor_values(scenario, factor, values)
+    bar = LazyProgress(f"sweeping {factor}")
+    try:
+        batch = run_sweep(scenario, key, index, vals, labels=[f"{factor} = {t}" for t in texts], progress=bar)
+    finally:
+        bar.close()
+    _write_batch(batch, out, "family", f"sweep of {factor}")
+    _batch_table(batch, f"sweep of {factor}")
+    _console().print(f"wrote {out}/ (members.csv, stats.csv, plots/family.png)")
+
+
+@app.command()
+def montecarlo(config: Path = typer.Argument(..., help="scenario TOML file"),
+               members: int = typer.Option(1000, "--members", min=1, help="number of members"),
+               sigma_file: Path = typer.Option(..., "--sigma-file", help="TOML with an [errors] table of 1-sigma values"),
+               seed: Optional[int] = typer.Option(None, "--seed", help="seed of the random generator"),
+               out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder")):
+    """Monte Carlo set of random constant errors N(0, sigma^2); writes members.csv, stats.csv, plots/envelope.png."""
+    from inslab.batch import monte_carlo
+    from inslab.config import load_scenario, load_sigmas
+
+    scenario = load_scenario(config)
+    sigmas = load_sigmas(sigma_file)
+    if not sigmas.nonzero():
+        raise UsageError(f"--sigma-file {sigma_file}: every sigma is zero; give at least one 1-sigma value")
+    bar = LazyProgress(f"Monte Carlo, {members} members")
+    try:
+        batch = monte_carlo(scenario, sigmas, members, seed, progress=bar)
+    finally:
+        bar.close()
+    _write_batch(batch, out, "envelope", f"Monte Carlo: {members} members, seed {seed}")
+    _batch_table(batch, f"Monte Carlo, {members} members (2σ at the end and its maximum over time)")
+    _console().print(f"wrote {out}/ (members.csv, stats.csv, plots/envelope.png)")
+
+
+@app.command()
+def study(name: str = typer.Argument(..., help="study name: factors, requirements, sphere, day, coriolis, gravity, i21, refined"),
+          config: Optional[Path] = typer.Argument(None, help="scenario TOML (default: the study's built-in scenario)"),
+          out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder"),
+          quick: bool = typer.Option(False, "--quick", help="reduced form (seconds)")):
+    """Run one laboratory study (SYSTEM.md section 7) and write its figures, tables and conclusions."""
+    from inslab.studies import STUDIES
+
+    if name not in STUDIES:
+        import difflib
+
+        near = difflib.get_close_matches(name, list(STUDIES), n=1)
+        hint = f"; did you mean {near[0]!r}?" if near else ""
+        raise UsageError(f"unknown study {name!r}{hint} (expected one of {', '.join(STUDIES)})")
+    scenario = None
+    if config is not None:
+        from inslab.config import load_scenario
+
+        scenario = load_scenario(config)
+    res = STUDIES[name].run(scenario, out, quick=quick)
+    console = _console()
+    for line in res.conclusions_en:
+        console.print(f"• {line}")
+    console.print(f"wrote {out}/ ({len(res.figures)} figures, {len(res.tables)} tables)")
+
+
+@app.command()
+def report(config: Optional[Path] = typer.Argument(None, help="scenario TOML (default: the studies' built-in scenarios)"),
+           out: Path = typer.Option(Path("report"), "--out", "-o", help="output folder"),
+           lang: str = typer.Option("en", "--lang", help="en or ru"),
+           quick: bool = typer.Option(False, "--quick", help="reduced studies (about a minute)")):
+    """Run all studies and write the laboratory report (report.html and report.pdf)."""
+    if lang not in ("en", "ru"):
+        raise UsageError(f"--lang {lang!r}: expected 'en' or 'ru'")
+    from inslab.report import build_report
+
+    scenario = None
+    if config is not None:
+        from inslab.config import load_scenario
+
+        scenario = load_scenario(config)
+    paths = build_report(scenario, out, lang=lang, quick=quick)
+    _console().print(f"wrote {paths.get('html')} and {paths.get('pdf')}")
+
+
+def _batch_table(batch, title):
+    import numpy as np
+    from rich.table import Table
+
+    from inslab.simulation import ERROR_COLUMNS
+
+    st = batch.stats()
+    table = Table(title=title)
+    table.add_column("quantity")
+    table.add_column("mean (final)", justify="right")
+    table.add_column("2σ (final)", justify="right")
+    table.add_column("max 2σ", justify="right")
+    for name in ERROR_COLUMNS:
+        s = st[name]
+        table.add_row(name, f"{s['mean'][-1] + 0.0:+.5g}", f"{s['two_sigma'][-1]:.5g}", f"{np.max(s['two_sigma']):.5g}")
+    _console().print(table)
 
 
 def main(argv=None):

@@ -622,3 +622,35 @@ def load_default() -> Scenario:
     Scenario
     """
     return load_scenario(DEFAULT_SCENARIO_PATH)
+
+
+def parse_factor_value(text, key: str, index: int | None, scenario: Scenario) -> float:
+    """One component of an error factor, as written in a config (``"0.01 deg/h"``), in SI.
+
+    Position components may be lengths, converted at the scenario's start point on its true
+    Earth exactly as in ``[errors] position``. Raises :class:`ConfigError` naming
+    ``errors.KEY[INDEX]``.
+    """
+    info = FACTORS[key]
+    dotted = f"errors.{key}" if index is None else f"errors.{key}[{index}]"
+    if info.dimension == "angle_or_length":
+        return _position_component(text, dotted, index or 0, scenario.start, scenario.earth)
+    return parse_quantity(text, info.dimension, dotted)
+
+
+def load_sigmas(path) -> ErrorFactors:
+    """The ``[errors]`` table of a sigma file (Monte Carlo 1-sigma values), in SI.
+
+    The file holds an ``[errors]`` table with the config's keys (any subset); each value is
+    a 1-sigma. Other tables are not allowed.
+    """
+    path = Path(path)
+    data = _read_toml(path)
+    extra = [k for k in data if k != "errors"]
+    if extra:
+        raise ConfigError(extra[0], message=f"unknown table {extra[0]!r} in a sigma file: "
+                          "expected only an [errors] table", path=str(path))
+    try:
+        return load_scenario({"errors": data.get("errors", {})}).errors
+    except ConfigError as exc:
+        raise exc.with_path(path) from None

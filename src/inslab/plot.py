@@ -88,3 +88,45 @@ def plot_errors(result, outdir=None, title: str | None = None):
         for fig in figs.values():
             plt.close(fig)
     return figs
+
+
+BATCH_PANELS = (("err_north_m", "north position error [m]"), ("err_east_m", "east position error [m]"),
+                ("err_vn_mps", "north velocity error [m/s]"), ("alpha_z_arcmin", "platform azimuth alpha_z [arcmin]"))
+
+
+def plot_batch(batch, outdir=None, kind: str = "family", title: str = ""):
+    """A 2x2 figure of a batch: ``family`` (one curve per member, labelled) or ``envelope``
+    (mean and the mean -/+ 2 sigma band over members, with a few members in grey).
+
+    Saved as ``outdir/<kind>.png`` when ``outdir`` is given. Returns the figure.
+    """
+    from inslab.io import save_figure
+
+    plt = _plt()
+    t, tlabel = time_axis(batch.t_s)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7), layout="constrained", sharex=True)
+    stats = batch.stats() if kind == "envelope" else None
+    for ax, (col, ylabel) in zip(axes.flat, BATCH_PANELS):
+        y = batch.columns[col]
+        if kind == "family":
+            cmap = plt.get_cmap("viridis")
+            n = y.shape[0]
+            for i in range(n):
+                ax.plot(t, y[i], color=cmap(i / max(n - 1, 1)), lw=1.4, label=batch.labels[i])
+        else:
+            for i in range(min(20, y.shape[0])):
+                ax.plot(t, y[i], color="0.75", lw=0.6)
+            st = stats[col]
+            ax.fill_between(t, st["lo"], st["hi"], color="C0", alpha=0.25, label="mean ± 2σ")
+            ax.plot(t, st["mean"], color="C0", lw=1.6, label="mean")
+            ax.plot(t, st["two_sigma"], color="C3", lw=1.2, ls="--", label="2σ")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+    for ax in axes[1]:
+        ax.set_xlabel(tlabel)
+    axes[0, 0].legend(fontsize=8, ncol=2 if kind == "family" else 1)
+    fig.suptitle(title or (f"{batch.members} members"), fontsize=11)
+    if outdir is not None:
+        save_figure(fig, Path(outdir) / f"{kind}.png")
+        plt.close(fig)
+    return fig

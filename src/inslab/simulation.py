@@ -232,18 +232,20 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
 
 # -- outputs -------------------------------------------------------------------------------
 def navigation_outputs(x, h, E):
-    """phi, lambda, chi [rad] and v_N, v_E [m/s] of a computer state array (n, >= 8).
+    """phi, lambda, chi [rad] and v_N, v_E [m/s] of a computer state array (..., >= 8).
 
     v_N = -omega_E (M + h), v_E = omega_N (N + h) (SYSTEM.md section 3), from the relative
     rates omega' = omega(V) - U u, each computer with its own Earth vector ``E``.
     """
-    c1, c2 = x[:, 0:3], x[:, 3:6]
+    c1, c2 = x[..., 0:3], x[..., 3:6]
     lat, lon, track = frames.angles_from_columns(c1, c2)
     a, e2, eps, U = E[_k.E_A], E[_k.E_E2], E[_k.E_EPS], E[_k.E_U]
-    _, irx, iry, irxy = _g.trihedron_inverse_radii(a, e2, eps, x[:, 0], x[:, 1], x[:, 2], h)
-    wx, wy = _g.relative_rates(irx, iry, irxy, x[:, 6], x[:, 7])
-    wpx = wx - U * x[:, 0]
-    wpy = wy - U * x[:, 1]
+    h = np.broadcast_to(h, x.shape[:-1])
+    u11, u21, u31 = (np.ascontiguousarray(x[..., i]) for i in range(3))
+    _, irx, iry, irxy = _g.trihedron_inverse_radii(a, e2, eps, u11, u21, u31, np.ascontiguousarray(h))
+    wx, wy = _g.relative_rates(irx, iry, irxy, np.ascontiguousarray(x[..., 6]), np.ascontiguousarray(x[..., 7]))
+    wpx = wx - U * u11
+    wpy = wy - U * u21
     ct, stk = np.cos(track), np.sin(track)
     w_n = wpx * ct + wpy * stk
     w_e = wpx * stk - wpy * ct
@@ -253,13 +255,17 @@ def navigation_outputs(x, h, E):
     return lat, lon, track, vn, ve
 
 
-def output_columns(scenario: Scenario, states: DirectStates, member: int = 0) -> dict[str, np.ndarray]:
-    """The CSV columns (:data:`COLUMNS`) of one member, engineering units as named."""
+def output_columns(scenario: Scenario, states: DirectStates, member: int | None = 0) -> dict[str, np.ndarray]:
+    """The CSV columns (:data:`COLUMNS`) of one member, engineering units as named.
+
+    With ``member=None`` the error columns of all members at once, shape (members, n_out);
+    the navigation and method columns (shared by all members) stay (n_out,).
+    """
     E_true, E_comp = earth_vectors(scenario)
     sh = states.shared
     h = sh[:, 7]
     ideal = sh[:, 10:18]
-    real = states.members[member]
+    real = states.members if member is None else states.members[member]
     lat, lon, trk, vn, ve = navigation_outputs(ideal, h, E_true)
     rlat, rlon, rtrk, rvn, rve = navigation_outputs(real, h, E_comp)
     tlat, tlon, ttrk = frames.angles_from_columns(sh[:, 1:4], sh[:, 4:7])
@@ -287,9 +293,9 @@ def output_columns(scenario: Scenario, states: DirectStates, member: int = 0) ->
         "err_track_arcmin": frames.wrap_pi(rtrk - trk) * RAD2ARCMIN,
         "err_vn_mps": rvn - vn,
         "err_ve_mps": rve - ve,
-        "alpha_x_arcmin": real[:, 8] * RAD2ARCMIN,
-        "alpha_y_arcmin": real[:, 9] * RAD2ARCMIN,
-        "alpha_z_arcmin": real[:, 10] * RAD2ARCMIN,
+        "alpha_x_arcmin": real[..., 8] * RAD2ARCMIN,
+        "alpha_y_arcmin": real[..., 9] * RAD2ARCMIN,
+        "alpha_z_arcmin": real[..., 10] * RAD2ARCMIN,
         "method_north_m": (lat - tlat) * m_r,
         "method_east_m": frames.wrap_pi(lon - tlon) * n_r,
         "method_vn_mps": vn - tvn,
