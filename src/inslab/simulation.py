@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
+import numba
 import numpy as np
 
 from inslab import frames
@@ -186,6 +187,7 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
         Called as ``progress(steps_done, steps_total)`` after every chunk.
     parallel : bool, optional
         Run members on all cores (numba ``prange``); default: when there are several.
+        False runs everything on one thread.
 
     Returns
     -------
@@ -217,16 +219,20 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
     ileg = np.zeros(1, dtype=np.int64)
     if parallel is None:
         parallel = errs.shape[0] > 1
-    members_kernel = _k.members_chunk_parallel if parallel else _k.members_chunk
-    k0 = 0
-    while k0 < n_steps:
-        k1 = min(k0 + chunk, n_steps)
-        _k.shared_chunk(k0, k1, tau, ta, tb, tsub, tab.substeps, plan.legs, E_true, truth, ileg,
-                        ideal, stage_buf, shared, decim)
-        members_kernel(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real, members, decim)
-        k0 = k1
-        if progress is not None:
-            progress(k0, n_steps)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(threads if parallel else 1)
+    try:
+        k0 = 0
+        while k0 < n_steps:
+            k1 = min(k0 + chunk, n_steps)
+            _k.shared_chunk(k0, k1, tau, ta, tb, tsub, tab.substeps, plan.legs, E_true, truth, ileg,
+                            ideal, stage_buf, shared, decim)
+            _k.members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real, members, decim)
+            k0 = k1
+            if progress is not None:
+                progress(k0, n_steps)
+    finally:
+        numba.set_num_threads(threads)
     return DirectStates(shared, members, plan)
 
 

@@ -14,6 +14,8 @@ Layout of the packed vectors (all float64, SI):
 The equations are those of ``docs/model.md``; the NumPy twin implements the same page
 independently.
 """
+import types
+
 import numpy as np
 from numba import njit, prange
 
@@ -363,6 +365,19 @@ def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_mem
             real_x[mbr, n] = x[n]
 
 
-shared_chunk = njit(cache=True)(_shared_chunk)
-members_chunk = njit(cache=True)(_members_chunk)
-members_chunk_parallel = njit(cache=True, parallel=True)(_members_chunk)
+def _clone(func, name):
+    """A copy of ``func`` under another name: numba's on-disk cache is keyed by the
+    function's qualified name, so a serial and a parallel compilation of one Python
+    function would otherwise overwrite (or load) each other's machine code."""
+    g = types.FunctionType(func.__code__, func.__globals__, name, func.__defaults__, func.__closure__)
+    g.__qualname__ = name
+    g.__doc__ = func.__doc__
+    return g
+
+
+# Both chunk kernels are compiled with parallel=True: besides running the members' prange
+# on all cores, numba's parallel pipeline makes this serial step loop 2.5-3x faster on one
+# core (measured: shared 64 -> 26 ns/step, member 77 -> 26 ns/step; bench/bench_kernels.py),
+# with bit-identical results (tests/test_kernel_vs_numpy.py, tests/test_batch.py).
+shared_chunk = njit(cache=True, parallel=True)(_clone(_shared_chunk, "shared_chunk"))
+members_chunk = njit(cache=True, parallel=True)(_clone(_members_chunk, "members_chunk"))

@@ -1,0 +1,53 @@
+"""Error equations of the INS: linear model, symbolic derivation, closed forms, comparison.
+
+- :mod:`.linear` — the linear error equations F, B, H along a reference trajectory and
+  :func:`solve_linear`;
+- :mod:`.symbolic` — the same equations derived mechanically with SymPy (:func:`derive`);
+- :mod:`.closed_forms` — analytical solutions for the parked case (:func:`closed_form`);
+- :mod:`.compare` — direct vs linear vs closed form on one scenario (:func:`compare`).
+
+The derivation is written out in ``docs/theory/error-equations.md``.
+"""
+from __future__ import annotations
+
+from inslab.errormodel.linear import (
+    ERROR_COLUMNS,
+    OUTPUTS,
+    STATE,
+    B,
+    F,
+    H,
+    LinearResult,
+    Reference,
+    forcing,
+    initial_matrix,
+    initial_offset,
+    initial_state,
+    output_offset,
+    reference_initial,
+    reference_trajectory,
+    solve_linear,
+)
+
+__all__ = [
+    "ERROR_COLUMNS", "OUTPUTS", "STATE", "B", "F", "H", "LinearResult", "Reference", "forcing",
+    "initial_matrix", "initial_offset", "initial_state", "output_offset", "reference_initial",
+    "reference_trajectory", "solve_linear", "closed_form", "ClosedFormResult", "compare",
+    "Comparison", "derive", "derive_markdown",
+]
+
+
+def __getattr__(name):  # lazy: sympy and matplotlib only when asked for
+    if name in ("closed_form", "ClosedFormResult"):
+        from inslab.errormodel import closed_forms
+
+        return getattr(closed_forms, name)
+    if name in ("compare", "Comparison"):
+        from inslab.errormodel import compare as _c
+
+        return getattr(_c, name)
+    if name in ("derive", "derive_markdown"):
+        from inslab.errormodel import symbolic
+
+        return getattr(symbolic, name)
+    raise AttributeError(f"module 'inslab.errormodel' has no attribute {name!r}")
