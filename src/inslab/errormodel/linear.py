@@ -86,6 +86,9 @@ class Reference:
     E_true, E_comp : numpy.ndarray
         Packed Earth vectors (:mod:`inslab._kernels.twin` layout) of the truth / ideal computer
         and of the real computer (its ``[model]``).
+    a_left, hdot_left : numpy.ndarray or None
+        The left limits of ``a`` and ``hdot`` at the samples (they jump at the start of a turn,
+        an acceleration or a climb); ``a``, ``hdot`` are the right limits. None: continuous.
     """
 
     t: np.ndarray
@@ -96,6 +99,8 @@ class Reference:
     a: np.ndarray
     E_true: np.ndarray = field(repr=False)
     E_comp: np.ndarray = field(repr=False)
+    a_left: np.ndarray | None = field(default=None, repr=False)
+    hdot_left: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def shape(self) -> tuple:
@@ -107,7 +112,15 @@ class Reference:
     def at(self, i) -> "Reference":
         """The reference at sample(s) ``i`` of a trajectory."""
         return replace(self, t=self.t[i], u=self.u[i], V=self.V[i], h=self.h[i],
-                       hdot=self.hdot[i], a=self.a[i])
+                       hdot=self.hdot[i], a=self.a[i],
+                       a_left=None if self.a_left is None else self.a_left[i],
+                       hdot_left=None if self.hdot_left is None else self.hdot_left[i])
+
+    def left(self) -> "Reference":
+        """The reference with the left limits of the accelerations (itself when continuous)."""
+        if self.a_left is None:
+            return self
+        return replace(self, a=self.a_left, hdot=self.hdot_left, a_left=None, hdot_left=None)
 
     @property
     def lat(self) -> np.ndarray:
@@ -488,7 +501,7 @@ def _gravity(E, sin_lat, h):
                                  E[_k.E_M], sin_lat, h)
 
 
-def _reference_from_shared(scenario: Scenario, plan, shared: np.ndarray, side: str = "right") -> Reference:
+def _reference_from_shared(scenario: Scenario, plan, shared: np.ndarray) -> Reference:
     from inslab.simulation import earth_vectors
 
     E_true, E_comp = earth_vectors(scenario)
@@ -496,9 +509,13 @@ def _reference_from_shared(scenario: Scenario, plan, shared: np.ndarray, side: s
     ideal = shared[:, 10:18]
     c1, c2 = ideal[:, 0:3], ideal[:, 3:6]
     u = np.stack([c1, c2, np.cross(c1, c2)], -1)
-    acc, hd = truth_accelerations(shared[:, 1:7], t, np.asarray(plan.legs, dtype=float), E_true, side)
+    legs = np.asarray(plan.legs, dtype=float)
+    acc, hd = truth_accelerations(shared[:, 1:7], t, legs, E_true, "right")
+    acc_l, hd_l = truth_accelerations(shared[:, 1:7], t, legs, E_true, "left")
+    same = np.array_equal(acc, acc_l) and np.array_equal(hd, hd_l)
     return Reference(t=t, u=u, V=ideal[:, 6:8].copy(), h=shared[:, 7].copy(), hdot=hd, a=acc,
-                     E_true=E_true, E_comp=E_comp)
+                     E_true=E_true, E_comp=E_comp, a_left=None if same else acc_l,
+                     hdot_left=None if same else hd_l)
 
 
 def reference_initial(scenario: Scenario) -> Reference:
@@ -508,8 +525,10 @@ def reference_initial(scenario: Scenario) -> Reference:
     plan = plan_motion(scenario)
     E_true, E_comp = earth_vectors(scenario)
     truth, ideal, _ = initial_states(scenario, plan, np.zeros((1, N_ERROR_PARAMS)), E_true, E_comp)
-    row = np.empty((1, _k.N_SHARED_OUT))
-    _k.write_shared_row(row, 0, 0.0, truth, np.ascontiguousarray(plan.legs), 0, ideal)
+    row = np.zeros((1, 18))
+    row[0, 1:7] = truth
+    row[0, 7] = scenario.start.altitude
+    row[0, 10:18] = ideal
     return _reference_from_shared(scenario, plan, row).at(0)
 
 
@@ -622,16 +641,40 @@ def propagate_constant(Fm: np.ndarray, g: np.ndarray, x0: np.ndarray, dt: float,
     return x
 
 
-def propagate_rk4(Fs: np.ndarray, gs: np.ndarray, x0: np.ndarray, dt: float) -> np.ndarray:
+def scheme_propagator(A: np.ndarray, tau: float, tableau) -> np.ndarray:
+    """One step of an explicit Runge-Kutta ``tableau`` on x' = A x (A constant): the matrix
+    R(tau A) = I + sum_j (b^T a^(j-1) 1) (tau A)^j, the scheme's stability polynomial.
+
+    Applied to the augmented matrix [F g; 0 0] it is exactly what the direct simulation's
+    scheme does to the (linearised) error equations at rest."""
+    a = np.asarray(tableau.a, dtype=float)
+    b = np.asarray(tableau.b, dtype=float)
+    n = A.shape[0]
+    R = np.eye(n)
+    Z = np.eye(n)
+    v = np.ones(len(b))
+    for _ in range(len(b)):
+        Z = Z @ (tau * A)
+        R = R + float(b @ v) * Z
+        v = a @ v
+    return R
+
+
+def propagate_rk4(Fs: np.ndarray, gs: np.ndarray, x0: np.ndarray, dt: float,
+                  Fs_left: np.ndarray | None = None, gs_left: np.ndarray | None = None) -> np.ndarray:
     """x at the reference samples of x' = F(t) x + g(t) by the classical RK4 method with the
-    step of the samples; F, g at the half steps are the means of their neighbours."""
+    step of the samples; F, g at the half steps are the means of their neighbours. ``Fs``,
+    ``gs`` are the right limits at the samples, ``Fs_left``, ``gs_left`` the left limits (used
+    at the end of each step, so that a jump on a sample is not smeared over a step)."""
     n = Fs.shape[0]
+    if Fs_left is None:
+        Fs_left, gs_left = Fs, gs
     x = np.empty((n, 8))
     x[0] = x0
     xk = np.array(x0, dtype=float)
     for k in range(n - 1):
-        F0, F1 = Fs[k], Fs[k + 1]
-        g0, g1 = gs[k], gs[k + 1]
+        F0, F1 = Fs[k], Fs_left[k + 1]
+        g0, g1 = gs[k], gs_left[k + 1]
         Fh = 0.5 * (F0 + F1)
         gh = 0.5 * (g0 + g1)
         k1 = F0 @ xk + g0
@@ -653,10 +696,13 @@ def solve_linear(scenario: Scenario, *, reference: Reference | None = None,
     reference : Reference, optional
         A reference trajectory from :func:`reference_trajectory` (to share one between several
         error sets on the same motion); its interval must divide the output interval.
-    method : {"auto", "expm", "rk4"}
+    method : {"auto", "expm", "rk4", "scheme"}
         "expm": the parked case, F constant: exact discretisation on the output interval.
         "rk4": fixed-step RK4 with F, B from the reference trajectory. "auto": expm when
-        parked, rk4 otherwise.
+        parked, rk4 otherwise. "scheme" (parked only): the error equations discretised by the
+        direct run's own scheme and step (``run.integrator``, ``run.step``), which reproduces
+        its method error too (the rectangle scheme's growth of the Schuler oscillation,
+        ~exp(n nu^2 tau^2 / 2)); the continuous solutions ("expm", "rk4") do not have it.
 
     Returns
     -------
@@ -671,15 +717,28 @@ def solve_linear(scenario: Scenario, *, reference: Reference | None = None,
     e = scenario.errors.packed()
     if method == "auto":
         method = "expm" if _is_parked(plan) else "rk4"
-    if method == "expm":
+    if method in ("expm", "scheme"):
         if not _is_parked(plan):
-            raise ValueError("solve_linear: method 'expm' needs a parked scenario (constant F)")
+            raise ValueError(f"solve_linear: method {method!r} needs a parked scenario (constant F)")
         ref0 = reference_initial(scenario)
         x0 = initial_matrix(ref0) @ e + initial_offset(ref0)
         g = B(ref0) @ e + forcing(ref0)
-        dt = scenario.run.output_interval
-        x = propagate_constant(F(ref0), g, x0, dt, len(t_out))
         n = len(t_out)
+        if method == "expm":
+            x = propagate_constant(F(ref0), g, x0, scenario.run.output_interval, n)
+        else:
+            from inslab.mechanization.schemes import get_method
+
+            A = np.zeros((9, 9))
+            A[:8, :8] = F(ref0)
+            A[:8, 8] = g
+            P = np.linalg.matrix_power(scheme_propagator(A, scenario.run.step, get_method(scenario.run.integrator)),
+                                       scenario.run.decimation)
+            x = np.empty((n, 8))
+            xa = np.append(x0, 1.0)
+            for k in range(n):
+                x[k] = xa[:8]
+                xa = P @ xa
         ref_out = Reference(t=t_out, u=np.broadcast_to(ref0.u, (n, 3, 3)).copy(),
                             V=np.broadcast_to(ref0.V, (n, 2)).copy(), h=np.full(n, float(ref0.h)),
                             hdot=np.full(n, float(ref0.hdot)), a=np.broadcast_to(ref0.a, (n, 3)).copy(),
@@ -696,11 +755,15 @@ def solve_linear(scenario: Scenario, *, reference: Reference | None = None,
         ref = ref.at(slice(0, n_need))
         x0 = initial_matrix(ref.at(0)) @ e + initial_offset(ref.at(0))
         gs = B(ref) @ e + forcing(ref)
-        xs = propagate_rk4(F(ref), gs, x0, dt)
+        refl = ref.left()
+        if refl is ref:
+            xs = propagate_rk4(F(ref), gs, x0, dt)
+        else:
+            xs = propagate_rk4(F(ref), gs, x0, dt, F(refl), B(refl) @ e + forcing(refl))
         x = xs[::step]
         ref_out = ref.at(slice(0, n_need, step))
     else:
-        raise ValueError(f"solve_linear: unknown method {method!r}; expected auto, expm or rk4")
+        raise ValueError(f"solve_linear: unknown method {method!r}; expected auto, expm, rk4 or scheme")
     cols = output_columns(ref_out, x)
     cols["t_s"] = t_out
     return LinearResult(scenario, cols, x, ref_out, method)

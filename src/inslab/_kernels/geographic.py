@@ -1,0 +1,223 @@
+"""Numba kernel of the direct simulation of the I-21-type INS (geographic trihedron, ENU).
+
+The truth is the orthodromic one of :mod:`inslab._kernels.twin` (same leg table, same true
+cosines integrated by RK4, same apparent accelerations a_xi, a_eta, a_zeta); the true
+apparent acceleration is rotated into the geographic trihedron by the true track angle chi
+(xi = cos chi N + sin chi E, eta = sin chi N - cos chi E):
+
+    f_E = a_xi sin chi - a_eta cos chi,   f_N = a_xi cos chi + a_eta sin chi,   f_U = a_zeta.
+
+Layout (all float64, SI):
+
+- Earth vectors ``E_true`` / ``E_comp``: the packed layout of :mod:`inslab._kernels.twin`
+  (``eps`` and the gravity-projection flag are not used by the geographic computer).
+- Ideal state (4): phi, lambda, v_E, v_N. Real state (7): the same + alpha_x, alpha_y,
+  alpha_z (platform axes x east, y north, z up).
+- Truth signal rows (7): a_xi, a_eta, a_zeta, hdot, h, cos chi, sin chi.
+- Shared output rows (15): t, truth u (6), h, v'_xi, v'_eta, ideal state (4).
+
+Equations: ``docs/theory/i21.md``; the plain NumPy twin is
+:mod:`inslab.mechanization.geographic_numpy`.
+"""
+import numpy as np
+from numba import njit
+
+from inslab._kernels.twin import (
+    E_A,
+    E_CORIOLIS,
+    E_E2,
+    E_U,
+    ER_BIAS,
+    ER_CORR_GAIN,
+    ER_DRIFT,
+    ER_I1_GAIN,
+    ER_I1_OFF,
+    ER_I2_GAIN,
+    ER_I2_OFF,
+    ER_SCALE,
+    N_ERR,
+    leg_index,
+    profile,
+    truth_rk4_step,
+    truth_signals,
+)
+
+N_GIDEAL = 4
+N_GREAL = 7
+N_GSIG = 7
+N_GSHARED_OUT = 15
+
+
+@njit(cache=True, inline="always")
+def truth_geo_signals(u, legs, i, t, E, out):
+    """Truth signals of the orthodromic truth plus cos chi, sin chi of the true track."""
+    truth_signals(u, legs, i, t, E, out)
+    c = np.sqrt(u[0] * u[0] + u[1] * u[1])
+    out[5] = u[0] / c
+    out[6] = u[1] / c
+
+
+@njit(cache=True, inline="always")
+def geo_rhs(x, with_alpha, sig, E, err, om_ref, dx, om_out):
+    """Right-hand side of a geographic computer (ideal: with_alpha False, err zero).
+
+    Writes dx and the computed absolute rate of the geographic trihedron (E, N, U) into
+    om_out; ``om_ref`` is the ideal absolute rate used by the platform equation.
+    """
+    a = E[E_A]
+    e2 = E[E_E2]
+    U = E[E_U]
+    hd = sig[3]
+    h = sig[4]
+    phi = x[0]
+    vE = x[2]
+    vN = x[3]
+    sp = np.sin(phi)
+    cp = np.cos(phi)
+    w2 = 1.0 - e2 * sp * sp
+    rn = a / np.sqrt(w2) + h
+    rm = a * (1.0 - e2) / (w2 * np.sqrt(w2)) + h
+    tp = sp / cp
+    # transport (relative) rate and absolute rate of the geographic trihedron
+    pE = -vN / rm
+    pN = vE / rn
+    pU = vE * tp / rn
+    oE = pE
+    oN = U * cp + pN
+    oU = U * sp + pU
+    om_out[0] = oE
+    om_out[1] = oN
+    om_out[2] = oU
+    # second integrators: y (north) channel -> phi, x (east) channel -> lambda
+    dx[0] = (1.0 + err[ER_I2_GAIN + 1]) * (vN / rm) + err[ER_I2_OFF + 1]
+    dx[1] = (1.0 + err[ER_I2_GAIN]) * (vE / (rn * cp)) + err[ER_I2_OFF]
+    # true apparent acceleration in the geographic trihedron
+    cc = sig[5]
+    sc = sig[6]
+    fE = sig[0] * sc - sig[1] * cc
+    fN = sig[0] * cc + sig[1] * sc
+    if with_alpha:
+        fU = sig[2]
+        alx = x[4]
+        aly = x[5]
+        alz = x[6]
+        mE = (1.0 + err[ER_SCALE]) * (fE + alz * fN - aly * fU) + err[ER_BIAS]
+        mN = (1.0 + err[ER_SCALE + 1]) * (-alz * fE + fN + alx * fU) + err[ER_BIAS + 1]
+    else:
+        mE = fE
+        mN = fN
+    # Coriolis + transport correction (2 U + rho) x v, v_U = hdot
+    cE = 0.0
+    cN = 0.0
+    if E[E_CORIOLIS] != 0.0:
+        wE = pE
+        wN = 2.0 * U * cp + pN
+        wU = 2.0 * U * sp + pU
+        cE = wN * hd - wU * vN
+        cN = wU * vE - wE * hd
+    dx[2] = (1.0 + err[ER_I1_GAIN]) * (mE - cE + err[ER_I1_OFF])
+    dx[3] = (1.0 + err[ER_I1_GAIN + 1]) * (mN - cN + err[ER_I1_OFF + 1])
+    if with_alpha:
+        rx = om_ref[0]
+        ry = om_ref[1]
+        rz = om_ref[2]
+        dx[4] = (1.0 + err[ER_CORR_GAIN]) * oE - rx + err[ER_DRIFT] - (ry * alz - rz * aly)
+        dx[5] = (1.0 + err[ER_CORR_GAIN + 1]) * oN - ry + err[ER_DRIFT + 1] - (rz * alx - rx * alz)
+        dx[6] = (1.0 + err[ER_CORR_GAIN + 2]) * oU - rz + err[ER_DRIFT + 2] - (rx * aly - ry * alx)
+
+
+@njit(cache=True)
+def write_geo_shared_row(out, r, t, truth_u, legs, ileg, ideal_x):
+    """Write output row r of the shared (truth + ideal) buffer."""
+    vx, vy, _, _, h, _ = profile(legs, ileg, t)
+    out[r, 0] = t
+    for n in range(6):
+        out[r, 1 + n] = truth_u[n]
+    out[r, 7] = h
+    out[r, 8] = vx
+    out[r, 9] = vy
+    for n in range(N_GIDEAL):
+        out[r, 10 + n] = ideal_x[n]
+
+
+@njit(cache=True)
+def geo_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, errs, truth_u, ileg_arr,
+              ideal_x, real_x, out_shared, out_members, decim):
+    """Advance truth, the ideal computer and every member's real computer over steps k0..k1-1.
+
+    ``ta``/``tb`` the Runge-Kutta tableau, ``tsub`` each stage's index on the truth grid of
+    m_sub substeps per step. ``truth_u`` (6), ``ideal_x`` (4), ``real_x`` (members, 7) are
+    updated in place; ``ileg_arr[0]`` carries the leg index between chunks. Every decim-th
+    step is written to ``out_shared`` (n_out, 15) and ``out_members`` (members, n_out, 7).
+    """
+    ns = tb.shape[0]
+    nm = errs.shape[0]
+    k1v = np.empty(6)
+    k2v = np.empty(6)
+    k3v = np.empty(6)
+    k4v = np.empty(6)
+    tmp = np.empty(6)
+    sub = np.empty((m_sub + 1, N_GSIG))
+    Ki = np.empty((ns, N_GIDEAL))
+    Kr = np.empty((nm, ns, N_GREAL))
+    xs = np.empty(N_GIDEAL)
+    xrs = np.empty(N_GREAL)
+    om = np.empty(3)
+    omr = np.empty(3)
+    zero_err = np.zeros(N_ERR)
+    zero_om = np.zeros(3)
+    ileg = ileg_arr[0]
+    dsub = tau / m_sub
+    rest_leg = -1
+    for k in range(k0, k1):
+        t = k * tau
+        ileg = leg_index(legs, t + 0.5 * tau, ileg)
+        if legs[ileg, 1] == 0.0 and legs[ileg, 2] == 0.0 and legs[ileg, 6] == 0.0:
+            # at rest the truth is constant: evaluate it once per rest leg
+            if rest_leg != ileg:
+                truth_geo_signals(truth_u, legs, ileg, t, E_true, sub[0])
+                for j in range(1, m_sub + 1):
+                    for n in range(N_GSIG):
+                        sub[j, n] = sub[0, n]
+                rest_leg = ileg
+        else:
+            rest_leg = -1
+            truth_geo_signals(truth_u, legs, ileg, t, E_true, sub[0])
+            for j in range(1, m_sub + 1):
+                truth_rk4_step(truth_u, (k + (j - 1) / m_sub) * tau, dsub, legs, ileg, E_true,
+                               k1v, k2v, k3v, k4v, tmp)
+                truth_geo_signals(truth_u, legs, ileg, (k + j / m_sub) * tau, E_true, sub[j])
+        for i in range(ns):
+            for n in range(N_GIDEAL):
+                acc = ideal_x[n]
+                for l in range(i):
+                    acc += tau * ta[i, l] * Ki[l, n]
+                xs[n] = acc
+            sg = sub[tsub[i]]
+            geo_rhs(xs, False, sg, E_true, zero_err, zero_om, Ki[i], om)
+            for m in range(nm):
+                for n in range(N_GREAL):
+                    acc = real_x[m, n]
+                    for l in range(i):
+                        acc += tau * ta[i, l] * Kr[m, l, n]
+                    xrs[n] = acc
+                geo_rhs(xrs, True, sg, E_comp, errs[m], om, Kr[m, i], omr)
+        for n in range(N_GIDEAL):
+            acc = 0.0
+            for i in range(ns):
+                acc += tb[i] * Ki[i, n]
+            ideal_x[n] += tau * acc
+        for m in range(nm):
+            for n in range(N_GREAL):
+                acc = 0.0
+                for i in range(ns):
+                    acc += tb[i] * Kr[m, i, n]
+                real_x[m, n] += tau * acc
+        if (k + 1) % decim == 0:
+            r = (k + 1) // decim
+            tt = (k + 1) * tau
+            write_geo_shared_row(out_shared, r, tt, truth_u, legs, leg_index(legs, tt, ileg), ideal_x)
+            for m in range(nm):
+                for n in range(N_GREAL):
+                    out_members[m, r, n] = real_x[m, n]
+    ileg_arr[0] = ileg

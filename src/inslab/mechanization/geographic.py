@@ -1,0 +1,314 @@
+"""Direct modelling of an INS "of the I-21 type": a platform INS with a geographic trihedron.
+
+The platform follows the geographic (north-pointing) trihedron, axes x east, y north, z up
+(ENU), with the full azimuth correction U sin(phi) + V_E tan(phi) / (N + h). The computer
+integrates the ground velocity (v_E, v_N) and the geodetic coordinates
+phi' = v_N / (M + h), lambda' = v_E / ((N + h) cos phi). The truth is the orthodromic
+system's (same scenario, same leg table, same true cosines), its apparent acceleration
+rotated into the geographic trihedron by the true track angle chi. The equations and the
+mapping of the 13 error factors are in ``docs/theory/i21.md``.
+
+Use::
+
+    from inslab.mechanization.geographic import simulate_geographic
+    res = simulate_geographic(scenario)          # an inslab.simulation.Result
+    res["err_north_m"], res["alpha_z_arcmin"]
+
+The :class:`~inslab.simulation.Result` has the orthodromic column names
+(:data:`inslab.simulation.COLUMNS`) so that both systems can be compared side by side, plus
+:data:`EXTRA_COLUMNS`. Where a name means something different here (``track_deg``,
+``err_track_arcmin``), :data:`COLUMN_NOTES` says how.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Callable
+
+import numpy as np
+
+from inslab import frames
+from inslab._kernels import geodesy as _g
+from inslab._kernels import geographic as _kg
+from inslab.errors import N_ERROR_PARAMS, ErrorFactors, flat_index
+from inslab.mechanization.schemes import get_method
+from inslab.motion import MotionPlan, plan_motion
+from inslab.scenario import Scenario
+from inslab.simulation import (
+    CHUNK_STEPS,
+    COLUMNS,
+    RAD2ARCMIN,
+    RAD2DEG,
+    Result,
+    earth_vectors,
+    initial_velocity,
+    true_earth,
+)
+
+__all__ = [
+    "simulate_geographic", "run_geographic", "geographic_output_columns", "GeographicStates",
+    "errors_from_orthodromic", "horizontal_position_error", "EXTRA_COLUMNS", "GEO_COLUMNS",
+    "COLUMN_NOTES",
+]
+
+#: columns only the geographic Result has
+EXTRA_COLUMNS = ("course_deg", "err_course_arcmin", "err_pos_m", "cmd_up_degph")
+#: all columns of the geographic Result
+GEO_COLUMNS = COLUMNS + EXTRA_COLUMNS
+#: below this ideal ground speed the course over ground is undefined (NaN) [m/s]
+COURSE_MIN_SPEED = 0.1
+
+#: what the columns mean for the geographic system where that differs from the orthodromic one
+COLUMN_NOTES = {
+    "track_deg": "true track angle chi of the orthodrome being flown (truth trihedron); equals "
+                 "the course over ground on legs with theta = 0",
+    "err_track_arcmin": "heading error of the platform's azimuth reference = alpha_z (the "
+                        "platform's north axis is alpha_z west of true north); the orthodromic "
+                        "system's heading error is err_track + alpha_z",
+    "vn_mps": "ideal ground velocity north (a state of the computer)",
+    "ve_mps": "ideal ground velocity east (a state of the computer)",
+    "alpha_x_arcmin": "platform angle about east (x)",
+    "alpha_y_arcmin": "platform angle about north (y)",
+    "alpha_z_arcmin": "platform angle about up (z), positive counter-clockwise seen from above",
+    "course_deg": "ideal course over ground atan2(v_E, v_N); NaN below 0.1 m/s",
+    "err_course_arcmin": "error of the course over ground; NaN below 0.1 m/s",
+    "err_pos_m": "horizontal position error: distance between the real and ideal positions "
+                 "(Earth-fixed chord; no singularity at the pole)",
+    "cmd_up_degph": "azimuth platform command of the ideal computer U sin phi + v_E tan phi/(N+h)",
+}
+
+
+@dataclass
+class GeographicStates:
+    """Raw states at the output samples.
+
+    Attributes
+    ----------
+    shared : numpy.ndarray
+        (n_out, 15): t [s], truth u (6), h [m], v'_xi, v'_eta [m/s], ideal state
+        (phi, lambda [rad], v_E, v_N [m/s]).
+    members : numpy.ndarray
+        (members, n_out, 7): real state (phi, lambda [rad], v_E, v_N [m/s], alpha_x,
+        alpha_y, alpha_z [rad]).
+    plan : MotionPlan
+    """
+
+    shared: np.ndarray
+    members: np.ndarray
+    plan: MotionPlan
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.shared[:, 0]
+
+
+def _initial_states(scenario: Scenario, plan: MotionPlan, errs: np.ndarray):
+    """Truth (6), ideal (4) and real (members, 7) states at t = 0 (docs/theory/i21.md)."""
+    st = scenario.start
+    u = frames.mat_tg(st.latitude, st.longitude, plan.track)
+    truth = np.concatenate([u[:, 0], u[:, 1]])
+    vx, vy = initial_velocity(plan)
+    c, s = math.cos(plan.track), math.sin(plan.track)
+    ve = vx * s - vy * c
+    vn = vx * c + vy * s
+    ideal = np.array([st.latitude, st.longitude, ve, vn])
+    ip = flat_index("position", 0)
+    iv = flat_index("velocity", 0)
+    it = flat_index("tilt", 0)
+    ia = flat_index("azimuth", None)
+    real = np.empty((errs.shape[0], _kg.N_GREAL))
+    for m, e in enumerate(errs):
+        # track_input (factor 2, second part) has no meaning here: the computer is given no
+        # track angle (docs/theory/i21.md); it is ignored
+        real[m] = (st.latitude + e[ip], st.longitude + e[ip + 1], ve + e[iv], vn + e[iv + 1],
+                   e[it], e[it + 1], e[ia])
+    return truth, ideal, real
+
+
+def run_geographic(scenario: Scenario, member_errors=None, *,
+                   progress: Callable[[int, int], None] | None = None) -> GeographicStates:
+    """Integrate the truth, the ideal geographic computer and one real computer per member.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        ``run.integrator`` any of :data:`inslab.mechanization.schemes.METHODS`.
+    member_errors : array_like, optional
+        (members, n_err) packed error vectors [SI] (:mod:`inslab.errors` layout, axes x = east,
+        y = north, z = up); default: the scenario's own errors.
+    progress : callable, optional
+        ``progress(steps_done, steps_total)`` after every chunk of steps.
+
+    Returns
+    -------
+    GeographicStates
+    """
+    run = scenario.run
+    tab = get_method(run.integrator)
+    plan = plan_motion(scenario)
+    if member_errors is None:
+        member_errors = scenario.errors.packed()[None, :]
+    errs = np.ascontiguousarray(np.atleast_2d(np.asarray(member_errors, dtype=float)))
+    if errs.shape[1] != N_ERROR_PARAMS:
+        raise ValueError(f"member_errors: expected {N_ERROR_PARAMS} columns, got {errs.shape[1]}")
+    E_true, E_comp = earth_vectors(scenario)
+    truth, ideal, real = _initial_states(scenario, plan, errs)
+    tau = run.step
+    decim = run.decimation
+    if decim < 1:
+        raise ValueError("run.output_interval must be a whole multiple >= 1 of run.step")
+    n_steps = int(round(plan.duration / tau))
+    n_out = n_steps // decim + 1
+    shared = np.empty((n_out, _kg.N_GSHARED_OUT))
+    members = np.empty((errs.shape[0], n_out, _kg.N_GREAL))
+    _kg.write_geo_shared_row(shared, 0, 0.0, truth, plan.legs, 0, ideal)
+    members[:, 0, :] = real
+    ta = np.ascontiguousarray(tab.a)
+    tb = np.ascontiguousarray(tab.b)
+    ileg = np.zeros(1, dtype=np.int64)
+    k0 = 0
+    while k0 < n_steps:
+        k1 = min(k0 + CHUNK_STEPS, n_steps)
+        _kg.geo_chunk(k0, k1, tau, ta, tb, tab.stage_substep, tab.substeps, plan.legs, E_true, E_comp,
+                      errs, truth, ileg, ideal, real, shared, members, decim)
+        k0 = k1
+        if progress is not None:
+            progress(k0, n_steps)
+    return GeographicStates(shared, members, plan)
+
+
+def _ecef(ell, lat, lon, h):
+    n = _g.prime_vertical_radius(ell.a, ell.e2, np.sin(lat))
+    return np.stack([(n + h) * np.cos(lat) * np.cos(lon), (n + h) * np.cos(lat) * np.sin(lon),
+                     (n * (1.0 - ell.e2) + h) * np.sin(lat)], axis=-1)
+
+
+def horizontal_position_error(result: Result) -> np.ndarray:
+    """Distance between the real and the ideal positions [m] of any Result (either system).
+
+    From ``lat_deg``, ``lon_deg`` and ``err_lat_arcmin``, ``err_lon_arcmin``, as the chord
+    between the two points at the ideal altitude on the true Earth: frame independent and
+    regular at the pole, unlike err_north_m / err_east_m.
+    """
+    c = result.columns
+    ell = true_earth(result.scenario)
+    lat = np.radians(c["lat_deg"])
+    lon = np.radians(c["lon_deg"])
+    rlat = lat + c["err_lat_arcmin"] / RAD2ARCMIN
+    rlon = lon + c["err_lon_arcmin"] / RAD2ARCMIN
+    d = _ecef(ell, rlat, rlon, c["alt_m"]) - _ecef(ell, lat, lon, c["alt_m"])
+    return np.sqrt(np.sum(d * d, axis=-1))
+
+
+def geographic_output_columns(scenario: Scenario, states: GeographicStates, member: int = 0) -> dict:
+    """The columns :data:`GEO_COLUMNS` of one member, engineering units as named."""
+    ell = true_earth(scenario)
+    E_true, _ = earth_vectors(scenario)
+    U = E_true[10]
+    sh = states.shared
+    t = sh[:, 0]
+    h = sh[:, 7]
+    lat, lon, ve, vn = (sh[:, 10 + i] for i in range(4))
+    real = states.members[member]
+    rlat, rlon, rve, rvn = (real[:, i] for i in range(4))
+    tlat, tlon, ttrk = frames.angles_from_columns(sh[:, 1:4], sh[:, 4:7])
+    vx, vy = sh[:, 8], sh[:, 9]
+    tvn = vx * np.cos(ttrk) + vy * np.sin(ttrk)
+    tve = vx * np.sin(ttrk) - vy * np.cos(ttrk)
+    sl = np.sin(lat)
+    m_r = _g.meridian_radius(ell.a, ell.e2, sl) + h
+    n_r = _g.prime_vertical_radius(ell.a, ell.e2, sl) + h
+    dlat = rlat - lat
+    dlon = frames.wrap_pi(rlon - lon)
+    speed = np.hypot(ve, vn)
+    moving = speed >= COURSE_MIN_SPEED
+    course = np.where(moving, np.mod(np.degrees(np.arctan2(ve, vn)), 360.0), np.nan)
+    dcourse = np.where(moving, frames.wrap_pi(np.arctan2(rve, rvn) - np.arctan2(ve, vn)) * RAD2ARCMIN, np.nan)
+    cmd_up = U * sl + ve * np.tan(lat) / n_r
+    d = _ecef(ell, rlat, rlon, h) - _ecef(ell, lat, lon, h)
+    return {
+        "t_s": t,
+        "lat_deg": lat * RAD2DEG,
+        "lon_deg": frames.wrap_pi(lon) * RAD2DEG,
+        "track_deg": np.mod(ttrk * RAD2DEG, 360.0),
+        "alt_m": h,
+        "vn_mps": vn,
+        "ve_mps": ve,
+        "err_lat_arcmin": dlat * RAD2ARCMIN,
+        "err_lon_arcmin": dlon * RAD2ARCMIN,
+        "err_north_m": dlat * m_r,
+        "err_east_m": dlon * n_r * np.cos(lat),
+        "err_track_arcmin": real[:, 6] * RAD2ARCMIN,
+        "err_vn_mps": rvn - vn,
+        "err_ve_mps": rve - ve,
+        "alpha_x_arcmin": real[:, 4] * RAD2ARCMIN,
+        "alpha_y_arcmin": real[:, 5] * RAD2ARCMIN,
+        "alpha_z_arcmin": real[:, 6] * RAD2ARCMIN,
+        "method_north_m": (lat - tlat) * m_r,
+        "method_east_m": frames.wrap_pi(lon - tlon) * n_r * np.cos(lat),
+        "method_vn_mps": vn - tvn,
+        "method_ve_mps": ve - tve,
+        "course_deg": course,
+        "err_course_arcmin": dcourse,
+        "err_pos_m": np.sqrt(np.sum(d * d, axis=-1)),
+        "cmd_up_degph": cmd_up * RAD2DEG * 3600.0,
+    }
+
+
+def simulate_geographic(scenario, *, progress: Callable[[int, int], None] | None = None) -> Result:
+    """Direct simulation of the I-21-type (geographic-trihedron) INS on a scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario, dict, str or Path
+        The same scenario the orthodromic :func:`inslab.simulation.simulate` takes. The error
+        factors are read in the geographic platform axes (x east, y north, z up; velocity
+        (dv_E, dv_N); integrator 2 (lambda, phi)); ``errors.track_input``,
+        ``model.gravity_projection`` and ``model.inverse_radii`` have no meaning for this
+        system and are ignored (docs/theory/i21.md). :func:`errors_from_orthodromic` maps
+        the factors of an orthodromic run with chi = 0 to these axes.
+    progress : callable, optional
+
+    Returns
+    -------
+    inslab.simulation.Result
+        Columns :data:`GEO_COLUMNS`; ``states`` is a :class:`GeographicStates`.
+    """
+    if not isinstance(scenario, Scenario):
+        from inslab.config import load_scenario
+
+        scenario = load_scenario(scenario)
+    states = run_geographic(scenario, progress=progress)
+    if scenario.run.duration is None:
+        scenario = scenario.replace(run=replace(scenario.run, duration=states.plan.duration))
+    return Result(scenario, geographic_output_columns(scenario, states), states)
+
+
+def errors_from_orthodromic(errors: ErrorFactors) -> ErrorFactors:
+    """The factors in geographic axes equivalent to orthodromic ones when chi = 0.
+
+    With chi = 0 the orthodromic axes are xi = north, eta = west, zeta = up, the geographic
+    ones x = east = -eta, y = north = xi, z = up = zeta. So every (xi, eta) pair (a, b)
+    becomes (east, north) = (-b, a) for the signed factors (tilt, velocity, horizontal drift,
+    accelerometer bias, integrator-1 offset) and (b, a) for the gains (accelerometer scale,
+    integrator-1 gain, correction gain x, y). Integrator 2: the orthodromic omega'_xi
+    = lambda' cos phi and omega'_eta = phi' map to the (lambda, phi) integrators, offsets as
+    (b2_xi / cos phi, b2_eta) would need the latitude, so they are passed as (b2_xi, b2_eta)
+    unchanged and are only equivalent at the equator. Azimuth, position and the azimuth
+    drift and gain are unchanged; track_input is dropped (it has no geographic meaning).
+    """
+    def signed(p):
+        return (-p[1], p[0])
+
+    def gain(p):
+        return (p[1], p[0])
+
+    return ErrorFactors(
+        tilt=signed(errors.tilt), azimuth=errors.azimuth, track_input=0.0,
+        velocity=signed(errors.velocity), position=errors.position,
+        gyro_drift=signed(errors.gyro_drift[:2]) + (errors.gyro_drift[2],),
+        accel_bias=signed(errors.accel_bias), integrator1_offset=signed(errors.integrator1_offset),
+        integrator2_offset=errors.integrator2_offset, accel_scale=gain(errors.accel_scale),
+        integrator1_gain=gain(errors.integrator1_gain), integrator2_gain=errors.integrator2_gain,
+        correction_gain=gain(errors.correction_gain[:2]) + (errors.correction_gain[2],),
+    )
