@@ -215,7 +215,9 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
     tb = np.ascontiguousarray(tab.b)
     tsub = tab.stage_substep
     chunk = min(CHUNK_STEPS, max(n_steps, 1))
-    stage_buf = np.empty((chunk, tab.stages, _k.N_STAGE))
+    # one member: the fused twin kernel; several: truth and ideal once, members in parallel
+    fused = errs.shape[0] == 1
+    stage_buf = np.empty((0 if fused else chunk, tab.stages, _k.N_STAGE))
     ileg = np.zeros(1, dtype=np.int64)
     if parallel is None:
         parallel = errs.shape[0] > 1
@@ -225,9 +227,16 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
         k0 = 0
         while k0 < n_steps:
             k1 = min(k0 + chunk, n_steps)
-            _k.shared_chunk(k0, k1, tau, ta, tb, tsub, tab.substeps, plan.legs, E_true, truth, ileg,
-                            ideal, stage_buf, shared, decim)
-            _k.members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real, members, decim)
+            if fused:
+                _k.twin_chunk(k0, k1, tau, ta, tb, tsub, tab.substeps, plan.legs, E_true, E_comp, errs[0],
+                              truth, ileg, ideal, real[0], shared, members[0], decim)
+            else:
+                _k.shared_chunk(k0, k1, tau, ta, tb, tsub, tab.substeps, plan.legs, E_true, truth, ileg,
+                                ideal, stage_buf, shared, decim)
+                if tab.stages == 1:
+                    _k.members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real, members, decim)
+                else:
+                    _k.members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real, members, decim)
             k0 = k1
             if progress is not None:
                 progress(k0, n_steps)

@@ -14,7 +14,7 @@ Layout (all float64, SI):
 - Ideal state (4): phi, lambda, v_E, v_N. Real state (7): the same + alpha_x, alpha_y,
   alpha_z (platform axes x east, y north, z up).
 - Truth signal rows (7): a_xi, a_eta, a_zeta, hdot, h, cos chi, sin chi.
-- Shared output rows (15): t, truth u (6), h, v'_xi, v'_eta, ideal state (4).
+- Shared output rows (14): t, truth u (6), h, v'_xi, v'_eta, ideal state (4).
 
 Equations: ``docs/theory/i21.md``; the plain NumPy twin is
 :mod:`inslab.mechanization.geographic_numpy`.
@@ -45,7 +45,7 @@ from inslab._kernels.twin import (
 N_GIDEAL = 4
 N_GREAL = 7
 N_GSIG = 7
-N_GSHARED_OUT = 15
+N_GSHARED_OUT = 14
 
 
 @njit(cache=True, inline="always")
@@ -148,7 +148,7 @@ def geo_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, errs, trut
     ``ta``/``tb`` the Runge-Kutta tableau, ``tsub`` each stage's index on the truth grid of
     m_sub substeps per step. ``truth_u`` (6), ``ideal_x`` (4), ``real_x`` (members, 7) are
     updated in place; ``ileg_arr[0]`` carries the leg index between chunks. Every decim-th
-    step is written to ``out_shared`` (n_out, 15) and ``out_members`` (members, n_out, 7).
+    step is written to ``out_shared`` (n_out, 14) and ``out_members`` (members, n_out, 7).
     """
     ns = tb.shape[0]
     nm = errs.shape[0]

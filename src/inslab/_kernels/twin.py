@@ -168,43 +168,25 @@ def truth_signals(u, legs, i, t, E, out):
 
 
 @njit(cache=True, inline="always")
-def computer_rhs(x, with_alpha, sig, E, err, om_ref, dx, om_out):
-    """Right-hand side of a computer (ideal: with_alpha False, err zero; real: True).
+def rhs_core(u11, u21, u31, u12, u22, u32, Vx, Vy, alx, aly, alz, ax, ay, az, hd, h, E, err, j0, js,
+             ox, oy, oz, with_alpha):
+    """The computers' right-hand side on scalars (docs/model.md, "The computers").
 
-    ``sig`` holds the truth a_xi, a_eta, a_zeta, hdot, h at the stage time; ``om_ref`` the
-    ideal (reference) absolute rate used by the platform equation. Writes dx and the
-    computed absolute rate omega~ into om_out.
+    The factors are read from ``err`` at ``j0 + n * js`` for factor component n (js = 1 for a
+    packed error vector; js = block width for the blocked member layout). Returns the 11
+    derivatives (6 cosines, 2 velocities, 3 platform angles; the angles are zero when
+    ``with_alpha`` is False) and the computed absolute rate omega~ (3).
     """
-    u11 = x[0]
-    u21 = x[1]
-    u31 = x[2]
-    Vx = x[6]
-    Vy = x[7]
     U = E[E_U]
-    hd = sig[3]
-    re, irx, iry, irxy = trihedron_inverse_radii(E[E_A], E[E_E2], E[E_EPS], u11, u21, u31, sig[4])
+    re, irx, iry, irxy = trihedron_inverse_radii(E[E_A], E[E_E2], E[E_EPS], u11, u21, u31, h)
     wx, wy = relative_rates(irx, iry, irxy, Vx, Vy)
     wz = U * u31
-    om_out[0] = wx
-    om_out[1] = wy
-    om_out[2] = wz
-    rx = (1.0 + err[ER_I2_GAIN]) * (wx - U * u11) + err[ER_I2_OFF]
-    ry = (1.0 + err[ER_I2_GAIN + 1]) * (wy - U * u21) + err[ER_I2_OFF + 1]
+    rx = (1.0 + err[j0 + ER_I2_GAIN * js]) * (wx - U * u11) + err[j0 + ER_I2_OFF * js]
+    ry = (1.0 + err[j0 + (ER_I2_GAIN + 1) * js]) * (wy - U * u21) + err[j0 + (ER_I2_OFF + 1) * js]
     rz = wz - U * u31
-    for j in range(2):
-        o = 3 * j
-        dx[o] = rz * x[o + 1] - ry * x[o + 2]
-        dx[o + 1] = rx * x[o + 2] - rz * x[o]
-        dx[o + 2] = ry * x[o] - rx * x[o + 1]
-    ax = sig[0]
-    ay = sig[1]
     if with_alpha:
-        az = sig[2]
-        alx = x[8]
-        aly = x[9]
-        alz = x[10]
-        mx = (1.0 + err[ER_SCALE]) * (ax + alz * ay - aly * az) + err[ER_BIAS]
-        my = (1.0 + err[ER_SCALE + 1]) * (-alz * ax + ay + alx * az) + err[ER_BIAS + 1]
+        mx = (1.0 + err[j0 + ER_SCALE * js]) * (ax + alz * ay - aly * az) + err[j0 + ER_BIAS * js]
+        my = (1.0 + err[j0 + (ER_SCALE + 1) * js]) * (-alz * ax + ay + alx * az) + err[j0 + (ER_BIAS + 1) * js]
     else:
         mx = ax
         my = ay
@@ -218,15 +200,73 @@ def computer_rhs(x, with_alpha, sig, E, err, om_ref, dx, om_out):
     if E[E_GPROJ] != 0.0:
         gx = U * U * re * u11 * u31
         gy = U * U * re * u21 * u31
-    dx[6] = (1.0 + err[ER_I1_GAIN]) * (mx - Wx + gx + err[ER_I1_OFF])
-    dx[7] = (1.0 + err[ER_I1_GAIN + 1]) * (my - Wy + gy + err[ER_I1_OFF + 1])
+    dvx = (1.0 + err[j0 + ER_I1_GAIN * js]) * (mx - Wx + gx + err[j0 + ER_I1_OFF * js])
+    dvy = (1.0 + err[j0 + (ER_I1_GAIN + 1) * js]) * (my - Wy + gy + err[j0 + (ER_I1_OFF + 1) * js])
+    dax = 0.0
+    day = 0.0
+    daz = 0.0
     if with_alpha:
-        ox = om_ref[0]
-        oy = om_ref[1]
-        oz = om_ref[2]
-        dx[8] = (1.0 + err[ER_CORR_GAIN]) * wx - ox + err[ER_DRIFT] - (oy * alz - oz * aly)
-        dx[9] = (1.0 + err[ER_CORR_GAIN + 1]) * wy - oy + err[ER_DRIFT + 1] - (oz * alx - ox * alz)
-        dx[10] = (1.0 + err[ER_CORR_GAIN + 2]) * wz - oz + err[ER_DRIFT + 2] - (ox * aly - oy * alx)
+        dax = (1.0 + err[j0 + ER_CORR_GAIN * js]) * wx - ox + err[j0 + ER_DRIFT * js] - (oy * alz - oz * aly)
+        day = (1.0 + err[j0 + (ER_CORR_GAIN + 1) * js]) * wy - oy + err[j0 + (ER_DRIFT + 1) * js] - (oz * alx - ox * alz)
+        daz = (1.0 + err[j0 + (ER_CORR_GAIN + 2) * js]) * wz - oz + err[j0 + (ER_DRIFT + 2) * js] - (ox * aly - oy * alx)
+    return (rz * u21 - ry * u31, rx * u31 - rz * u11, ry * u11 - rx * u21,
+            rz * u22 - ry * u32, rx * u32 - rz * u12, ry * u12 - rx * u22,
+            dvx, dvy, dax, day, daz, wx, wy, wz)
+
+
+@njit(cache=True, inline="always")
+def computer_rhs(x, with_alpha, sig, E, err, om_ref, dx, om_out):
+    """Right-hand side of a computer on arrays (ideal: with_alpha False, err zero; real: True).
+
+    ``x`` the state (8 or 11), ``sig`` the truth a_xi, a_eta, a_zeta, hdot, h at the stage
+    time, ``err`` the packed error vector, ``om_ref`` the ideal (reference) absolute rate for
+    the platform equation. Writes dx and the computed absolute rate omega~ into om_out.
+    """
+    if with_alpha:
+        alx = x[8]
+        aly = x[9]
+        alz = x[10]
+    else:
+        alx = 0.0
+        aly = 0.0
+        alz = 0.0
+    d = rhs_core(x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], alx, aly, alz,
+                 sig[0], sig[1], sig[2], sig[3], sig[4], E, err, 0, 1,
+                 om_ref[0], om_ref[1], om_ref[2], with_alpha)
+    for n in range(8):
+        dx[n] = d[n]
+    if with_alpha:
+        dx[8] = d[8]
+        dx[9] = d[9]
+        dx[10] = d[10]
+    om_out[0] = d[11]
+    om_out[1] = d[12]
+    om_out[2] = d[13]
+
+
+@njit(cache=True, inline="always")
+def advance_truth(k, tau, m_sub, legs, ileg, rest_leg, E, truth_u, sub, k1v, k2v, k3v, k4v, tmp):
+    """Truth signals at the m_sub + 1 substep times of step k into ``sub``, advancing
+    ``truth_u`` to t_(k+1). On a leg at rest the constant signals are evaluated once
+    (``rest_leg`` remembers for which leg ``sub`` holds them). Returns (ileg, rest_leg)."""
+    t = k * tau
+    ileg = leg_index(legs, t + 0.5 * tau, ileg)
+    if legs[ileg, 1] == 0.0 and legs[ileg, 2] == 0.0 and legs[ileg, 6] == 0.0:
+        if rest_leg != ileg:
+            truth_signals(truth_u, legs, ileg, t, E, sub[0])
+            for j in range(1, m_sub + 1):
+                for n in range(5):
+                    sub[j, n] = sub[0, n]
+            rest_leg = ileg
+    else:
+        rest_leg = -1
+        dsub = tau / m_sub
+        truth_signals(truth_u, legs, ileg, t, E, sub[0])
+        for j in range(1, m_sub + 1):
+            truth_rk4_step(truth_u, (k + (j - 1) / m_sub) * tau, dsub, legs, ileg, E,
+                           k1v, k2v, k3v, k4v, tmp)
+            truth_signals(truth_u, legs, ileg, (k + j / m_sub) * tau, E, sub[j])
+    return ileg, rest_leg
 
 
 def _shared_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, truth_u, ileg_arr, ideal_x,
@@ -251,25 +291,10 @@ def _shared_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, truth_u, ileg_
     zero_err = np.zeros(N_ERR)
     zero_om = np.zeros(3)
     ileg = ileg_arr[0]
-    dsub = tau / m_sub
     rest_leg = -1  # leg whose constant truth signals are in sub
     for k in range(k0, k1):
-        t = k * tau
-        ileg = leg_index(legs, t + 0.5 * tau, ileg)
-        if legs[ileg, 1] == 0.0 and legs[ileg, 2] == 0.0 and legs[ileg, 6] == 0.0:
-            if rest_leg != ileg:
-                truth_signals(truth_u, legs, ileg, t, E_true, sub[0])
-                for j in range(1, m_sub + 1):
-                    for n in range(5):
-                        sub[j, n] = sub[0, n]
-                rest_leg = ileg
-        else:
-            rest_leg = -1
-            truth_signals(truth_u, legs, ileg, t, E_true, sub[0])
-            for j in range(1, m_sub + 1):
-                truth_rk4_step(truth_u, (k + (j - 1) / m_sub) * tau, dsub, legs, ileg, E_true,
-                               k1v, k2v, k3v, k4v, tmp)
-                truth_signals(truth_u, legs, ileg, (k + j / m_sub) * tau, E_true, sub[j])
+        ileg, rest_leg = advance_truth(k, tau, m_sub, legs, ileg, rest_leg, E_true, truth_u, sub,
+                                       k1v, k2v, k3v, k4v, tmp)
         row = k - k0
         if ns == 1:
             # the rectangle scheme: x[k+1] = x[k] + tau f(x[k])
@@ -365,6 +390,120 @@ def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_mem
             real_x[mbr, n] = x[n]
 
 
+#: members per block of the blocked rectangle-scheme kernel
+BLOCK = 8
+
+
+def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_members, decim):
+    """The rectangle scheme for many members, in blocks of :data:`BLOCK` members.
+
+    Same equations and same results (bit for bit) as :func:`_members_chunk` with the
+    one-stage tableau; the states of a block live in one flat structure-of-arrays buffer and
+    the block's members are advanced together, which keeps the core's pipelines full.
+    """
+    nm = errs.shape[0]
+    nb = (nm + BLOCK - 1) // BLOCK
+    for blk in prange(nb):
+        m0 = blk * BLOCK
+        nbm = min(m0 + BLOCK, nm) - m0
+        x = np.zeros(N_REAL * BLOCK)
+        e = np.zeros(N_ERR * BLOCK)
+        for j in range(nbm):
+            for n in range(N_REAL):
+                x[n * BLOCK + j] = real_x[m0 + j, n]
+            for n in range(N_ERR):
+                e[n * BLOCK + j] = errs[m0 + j, n]
+        for k in range(k0, k1):
+            sg = stage_buf[k - k0, 0]
+            for j in range(BLOCK):
+                d = rhs_core(x[j], x[BLOCK + j], x[2 * BLOCK + j], x[3 * BLOCK + j], x[4 * BLOCK + j],
+                             x[5 * BLOCK + j], x[6 * BLOCK + j], x[7 * BLOCK + j], x[8 * BLOCK + j],
+                             x[9 * BLOCK + j], x[10 * BLOCK + j], sg[0], sg[1], sg[2], sg[3], sg[4],
+                             E_comp, e, j, BLOCK, sg[5], sg[6], sg[7], True)
+                for n in range(N_REAL):
+                    x[n * BLOCK + j] += tau * d[n]
+            if (k + 1) % decim == 0:
+                r = (k + 1) // decim
+                for j in range(nbm):
+                    for n in range(N_REAL):
+                        out_members[m0 + j, r, n] = x[n * BLOCK + j]
+        for j in range(nbm):
+            for n in range(N_REAL):
+                real_x[m0 + j, n] = x[n * BLOCK + j]
+
+
+def _twin_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, err, truth_u, ileg_arr,
+                ideal_x, real_x, out_shared, out_real, decim):
+    """One member: truth, ideal computer and real computer + platform in one step loop.
+
+    The same equations as :func:`_shared_chunk` followed by :func:`_members_chunk`, without
+    the stage buffer: the ideal and the real computer advance side by side, so their
+    dependency chains overlap. ``out_real`` (n_out, 11) receives the real state.
+    """
+    ns = tb.shape[0]
+    k1v = np.empty(6)
+    k2v = np.empty(6)
+    k3v = np.empty(6)
+    k4v = np.empty(6)
+    tmp = np.empty(6)
+    sub = np.empty((m_sub + 1, 5))
+    K = np.empty((ns, N_IDEAL))
+    Kr = np.empty((ns, N_REAL))
+    xs = np.empty(N_IDEAL)
+    xrs = np.empty(N_REAL)
+    dx = np.empty(N_IDEAL)
+    dxr = np.empty(N_REAL)
+    om = np.empty(3)
+    omr = np.empty(3)
+    zero_err = np.zeros(N_ERR)
+    zero_om = np.zeros(3)
+    ileg = ileg_arr[0]
+    rest_leg = -1
+    for k in range(k0, k1):
+        ileg, rest_leg = advance_truth(k, tau, m_sub, legs, ileg, rest_leg, E_true, truth_u, sub,
+                                       k1v, k2v, k3v, k4v, tmp)
+        if ns == 1:
+            sg = sub[0]
+            computer_rhs(ideal_x, False, sg, E_true, zero_err, zero_om, dx, om)
+            computer_rhs(real_x, True, sg, E_comp, err, om, dxr, omr)
+            for n in range(N_IDEAL):
+                ideal_x[n] += tau * dx[n]
+            for n in range(N_REAL):
+                real_x[n] += tau * dxr[n]
+        else:
+            for i in range(ns):
+                for n in range(N_IDEAL):
+                    acc = ideal_x[n]
+                    for l in range(i):
+                        acc += tau * ta[i, l] * K[l, n]
+                    xs[n] = acc
+                for n in range(N_REAL):
+                    acc = real_x[n]
+                    for l in range(i):
+                        acc += tau * ta[i, l] * Kr[l, n]
+                    xrs[n] = acc
+                sg = sub[tsub[i]]
+                computer_rhs(xs, False, sg, E_true, zero_err, zero_om, K[i], om)
+                computer_rhs(xrs, True, sg, E_comp, err, om, Kr[i], omr)
+            for n in range(N_IDEAL):
+                acc = 0.0
+                for i in range(ns):
+                    acc += tb[i] * K[i, n]
+                ideal_x[n] += tau * acc
+            for n in range(N_REAL):
+                acc = 0.0
+                for i in range(ns):
+                    acc += tb[i] * Kr[i, n]
+                real_x[n] += tau * acc
+        if (k + 1) % decim == 0:
+            r = (k + 1) // decim
+            tt = (k + 1) * tau
+            write_shared_row(out_shared, r, tt, truth_u, legs, leg_index(legs, tt, ileg), ideal_x)
+            for n in range(N_REAL):
+                out_real[r, n] = real_x[n]
+    ileg_arr[0] = ileg
+
+
 def _clone(func, name):
     """A copy of ``func`` under another name: numba's on-disk cache is keyed by the
     function's qualified name, so a serial and a parallel compilation of one Python
@@ -381,3 +520,5 @@ def _clone(func, name):
 # with bit-identical results (tests/test_kernel_vs_numpy.py, tests/test_batch.py).
 shared_chunk = njit(cache=True, parallel=True)(_clone(_shared_chunk, "shared_chunk"))
 members_chunk = njit(cache=True, parallel=True)(_clone(_members_chunk, "members_chunk"))
+twin_chunk = njit(cache=True, parallel=True)(_clone(_twin_chunk, "twin_chunk"))
+members_chunk_rect = njit(cache=True, parallel=True)(_clone(_members_chunk_rect, "members_chunk_rect"))

@@ -85,7 +85,7 @@ class GeographicStates:
     Attributes
     ----------
     shared : numpy.ndarray
-        (n_out, 15): t [s], truth u (6), h [m], v'_xi, v'_eta [m/s], ideal state
+        (n_out, 14): t [s], truth u (6), h [m], v'_xi, v'_eta [m/s], ideal state
         (phi, lambda [rad], v_E, v_N [m/s]).
     members : numpy.ndarray
         (members, n_out, 7): real state (phi, lambda [rad], v_E, v_N [m/s], alpha_x,

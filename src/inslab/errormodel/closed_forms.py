@@ -1,0 +1,297 @@
+"""Closed-form solutions of the error equations for the parked case.
+
+At rest on a spherical Earth (radius R, apparent vertical acceleration g = a_zeta, Earth rate
+U, latitude phi, s = sin phi, c = (u11, u21, u31) the Earth's axis in the trihedron) the
+linear error equations of :mod:`.linear` split exactly (``docs/theory/error-equations.md``)
+into
+
+- the platform error relative to the computed trihedron, psi = alpha - beta:
+
+      psi' = eps - U c x psi,      eps = drift + kc o (U c) - b2   (effective drift),
+
+  solved by psi(t) = E(t) psi0 + S(t) eps with E(t) = exp(-U t [c x]) (Rodrigues) and
+  S(t) = integral_0^t E;
+- the horizontal position error p = R (beta_eta, -beta_xi), z = p_xi + i p_eta:
+
+      z'' + 2 i U s z' + nu^2 z = f(t),   nu^2 = g / R,
+      f = (da_x + b1_x + U s R b2_xi) + i (da_y + b1_y + U s R b2_eta) + i g (psi_x + i psi_y),
+
+  (the Foucault-coupled Schuler oscillator, free frequencies nu' -+ U s, nu' = sqrt(nu^2 + U^2 s^2));
+- beta_zeta = const, alpha = psi + beta, and the velocity errors
+  dV_xi = p_xi' - U s p_eta - U R u11 beta_zeta - R b2_eta,
+  dV_eta = p_eta' + U s p_xi - U R u21 beta_zeta + R b2_xi.
+
+Kinds (each drops what its name says; the outputs then follow through H of :mod:`.linear`):
+
+``"schuler"``
+    U = 0 in the dynamics: two independent Schuler channels, psi = psi0 + eps t:
+    p = p0 cos nu t + (p0'/nu) sin nu t + (f0/nu^2)(1 - cos nu t) + (f1/nu^2)(t - sin nu t / nu)
+    (accelerometer bias: dV = (da/nu) sin nu t, position (da/nu^2)(1 - cos nu t); horizontal
+    drift: position R eps (t - sin nu t / nu); initial velocity: (dV/nu) sin nu t; tilt:
+    R alpha (1 - cos nu t), signs by axis). Valid for t << 1/(U sin phi) (Foucault rotation
+    U s t of the oscillation neglected) and t << 1/U. Factors: tilt, velocity, horizontal
+    drifts, accelerometer bias, first- and second-integrator offsets, x/y correction gains.
+``"foucault"``
+    The exact solution of the equations above (particular solution for the forcing terms
+    const, t, e^(+-iUt) plus the two free Foucault-Schuler modes): exact for the linear
+    model at rest on a sphere, every factor.
+``"earth_rate"``
+    The 24-hour solution: the free Schuler-Foucault oscillation dropped, z = f(t)/nu^2 (the
+    platform stays level, alpha_x = alpha_y = 0, beta_h = -psi_h), psi exact. Neglects the
+    free oscillation (relative size ~U/nu = 0.06 for drifts and an azimuth error) and O(U^2/nu^2).
+    Factors: gyro drifts, initial azimuth, initial track, initial latitude/longitude errors,
+    second-integrator offsets, correction gains.
+
+On an ellipsoid the same formulas are used with R = R_E (the computer's radius at the start
+point): the flattening terms (relative size e'^2 cos^2 phi ~ 0.2 %) are neglected, which shifts
+the Schuler frequency and so the phase of the oscillation over many periods.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from inslab.errormodel import linear as L
+from inslab.motion import plan_motion
+from inslab.scenario import Scenario
+
+KINDS = ("schuler", "foucault", "earth_rate")
+
+#: factors (and components) each kind has a closed form for
+_NOT_COVERED = {
+    "schuler": {"azimuth": None, "track_input": None, "position": None, "gyro_drift": (2,),
+                "correction_gain": (2,)},
+    "foucault": {},
+    "earth_rate": {"tilt": None, "velocity": None, "accel_bias": None, "integrator1_offset": None},
+}
+
+
+@dataclass
+class ClosedFormResult:
+    """A closed-form solution.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    kind : str
+        "schuler", "foucault" or "earth_rate".
+    columns : dict of str to numpy.ndarray
+        ``t_s`` and the error columns of :data:`inslab.errormodel.linear.ERROR_COLUMNS`.
+    x : numpy.ndarray
+        (n, 8) error state (:data:`inslab.errormodel.linear.STATE`).
+    params : dict
+        R [m], g [m/s^2], nu [rad/s], U [rad/s], latitude [rad].
+    assumptions : str
+    """
+
+    scenario: Scenario
+    kind: str
+    columns: dict
+    x: np.ndarray
+    params: dict
+    assumptions: str
+
+    @property
+    def t_s(self) -> np.ndarray:
+        return self.columns["t_s"]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+
+ASSUMPTIONS = {
+    "schuler": "parked; sphere of radius R_E, g = a_zeta; Earth rate neglected in the error "
+               "dynamics (single-channel Schuler oscillators, psi = psi0 + eps t); valid for "
+               "t << 1/(U sin phi)",
+    "foucault": "parked; sphere of radius R_E, g = a_zeta; exact solution of the linear error "
+                "equations at rest (Foucault-coupled Schuler oscillator forced by the exact psi)",
+    "earth_rate": "parked; sphere of radius R_E, g = a_zeta; free Schuler-Foucault oscillation "
+                  "neglected (z = f/nu^2, platform level), psi exact: the 24-hour solution",
+}
+
+
+def covers(kind: str, errors) -> bool:
+    """Whether ``kind`` has a closed form for every nonzero factor of ``errors``."""
+    excl = _NOT_COVERED[kind]
+    for key in errors.nonzero():
+        if key not in excl:
+            continue
+        comps = excl[key]
+        v = np.atleast_1d(getattr(errors, key))
+        if comps is None or np.any(v[list(comps)] != 0.0):
+            return False
+    return True
+
+
+def psi_solution(t, psi0, eps, c, U):
+    """psi(t) (n, 3) of psi' = eps - U c x psi, psi(0) = psi0 (c a unit vector)."""
+    t = np.asarray(t, dtype=float)[:, None, None]
+    C = L.cross_matrix(np.asarray(c, dtype=float))
+    C2 = C @ C
+    I = np.eye(3)
+    if U == 0.0:
+        return psi0[None, :] + t[:, :, 0] * eps[None, :]
+    ut = U * t
+    E = I - np.sin(ut) * C + (1.0 - np.cos(ut)) * C2
+    Sm = t * I - (1.0 - np.cos(ut)) / U * C + (t - np.sin(ut) / U) * C2
+    return np.einsum("nij,j->ni", E, psi0) + np.einsum("nij,j->ni", Sm, eps)
+
+
+def _psi_terms(psi0, eps, c, U):
+    """psi(t) = K0 + K1 t + Kc cos Ut + Ks sin Ut."""
+    C = L.cross_matrix(np.asarray(c, dtype=float))
+    C2 = C @ C
+    I = np.eye(3)
+    K0 = (I + C2) @ psi0 - C @ eps / U
+    K1 = (I + C2) @ eps
+    Kc = -C2 @ psi0 + C @ eps / U
+    Ks = -C @ psi0 - C2 @ eps / U
+    return K0, K1, Kc, Ks
+
+
+def _w(v):
+    return v[0] + 1j * v[1]
+
+
+class _Parked:
+    """The parked problem in (p, p', psi, beta_zeta) form."""
+
+    def __init__(self, scenario: Scenario):
+        ref0 = L.reference_initial(scenario)
+        e = scenario.errors.packed()
+        self.ref0 = ref0
+        c = L._terms(ref0, ref0.E_comp)
+        self.R = float(c.R)
+        self.g = float(ref0.a[2])
+        self.U = float(ref0.E_true[L._k.E_U])
+        self.c = np.asarray(ref0.u[:, 0], dtype=float)
+        self.s = float(self.c[2])
+        self.nu = math.sqrt(self.g / self.R)
+        b = L.B(ref0) @ e + L.forcing(ref0)
+        x0 = L.initial_matrix(ref0) @ e + L.initial_offset(ref0)
+        self.eps = b[L.IA] - b[L.IB]
+        self.b2 = b[L.IB][:2]
+        self.facc = b[L.IV]
+        self.psi0 = x0[L.IA] - x0[L.IB]
+        self.bz = float(x0[7])
+        R, U, s = self.R, self.U, self.s
+        u11, u21 = self.c[0], self.c[1]
+        p0 = np.array([R * x0[6], -R * x0[5]])
+        pd0 = np.array([x0[0] + U * s * p0[1] + U * R * u11 * self.bz + R * self.b2[1],
+                        x0[1] - U * s * p0[0] + U * R * u21 * self.bz - R * self.b2[0]])
+        self.z0 = p0[0] + 1j * p0[1]
+        self.zd0 = pd0[0] + 1j * pd0[1]
+
+    def state(self, z, zd, psi):
+        """The error state (n, 8) from z, z' (n,) and psi (n, 3)."""
+        R, U, s = self.R, self.U, self.s
+        u11, u21 = self.c[0], self.c[1]
+        n = len(z)
+        x = np.empty((n, 8))
+        px, py = z.real, z.imag
+        x[:, 5] = -py / R
+        x[:, 6] = px / R
+        x[:, 7] = self.bz
+        x[:, 2:5] = psi + x[:, 5:8]
+        x[:, 0] = zd.real - U * s * py - U * R * u11 * self.bz - R * self.b2[1]
+        x[:, 1] = zd.imag + U * s * px - U * R * u21 * self.bz + R * self.b2[0]
+        return x
+
+    def schuler(self, t):
+        nu, g = self.nu, self.g
+        psi = psi_solution(t, self.psi0, self.eps, self.c, 0.0)
+        f0 = self.facc[0] + 1j * self.facc[1] + 1j * g * _w(self.psi0)
+        f1 = 1j * g * _w(self.eps)
+        cs, sn = np.cos(nu * t), np.sin(nu * t)
+        z = (self.z0 * cs + self.zd0 / nu * sn + f0 / nu**2 * (1.0 - cs)
+             + f1 / nu**2 * (t - sn / nu))
+        zd = (-self.z0 * nu * sn + self.zd0 * cs + f0 / nu * sn + f1 / nu**2 * (1.0 - cs))
+        return self.state(z, zd, psi)
+
+    def _forcing_terms(self):
+        U, s, R, g = self.U, self.s, self.R, self.g
+        K0, K1, Kc, Ks = _psi_terms(self.psi0, self.eps, self.c, U)
+        Facc = (self.facc[0] + U * s * R * self.b2[0]) + 1j * (self.facc[1] + U * s * R * self.b2[1])
+        F0 = Facc + 1j * g * _w(K0)
+        F1 = 1j * g * _w(K1)
+        Fc = 1j * g * _w(Kc)
+        Fs = 1j * g * _w(Ks)
+        return F0, F1, 0.5 * (Fc - 1j * Fs), 0.5 * (Fc + 1j * Fs)
+
+    def foucault(self, t):
+        U, s, nu = self.U, self.s, self.nu
+        psi = psi_solution(t, self.psi0, self.eps, self.c, U)
+        F0, F1, Fp, Fm = self._forcing_terms()
+        nu2 = nu * nu
+        P = lambda mu: mu * mu + 2j * U * s * mu + nu2  # noqa: E731
+        A1 = F1 / nu2
+        A0 = (F0 - 2j * U * s * A1) / nu2
+        Ap = Fp / P(1j * U)
+        Am = Fm / P(-1j * U)
+        ep, em = np.exp(1j * U * t), np.exp(-1j * U * t)
+        zp = A0 + A1 * t + Ap * ep + Am * em
+        zpd = A1 + 1j * U * (Ap * ep - Am * em)
+        nup = math.sqrt(nu2 + (U * s) ** 2)
+        m1, m2 = 1j * (-U * s + nup), 1j * (-U * s - nup)
+        d0 = self.z0 - (A0 + Ap + Am)
+        d1 = self.zd0 - (A1 + 1j * U * (Ap - Am))
+        C1 = (d1 - m2 * d0) / (m1 - m2)
+        C2 = d0 - C1
+        e1, e2 = np.exp(m1 * t), np.exp(m2 * t)
+        z = zp + C1 * e1 + C2 * e2
+        zd = zpd + m1 * C1 * e1 + m2 * C2 * e2
+        return self.state(z, zd, psi)
+
+    def earth_rate(self, t):
+        U, nu = self.U, self.nu
+        psi = psi_solution(t, self.psi0, self.eps, self.c, U)
+        F0, F1, Fp, Fm = self._forcing_terms()
+        ep, em = np.exp(1j * U * t), np.exp(-1j * U * t)
+        z = (F0 + F1 * t + Fp * ep + Fm * em) / nu**2
+        zd = (F1 + 1j * U * (Fp * ep - Fm * em)) / nu**2
+        return self.state(z, zd, psi)
+
+
+def closed_form(scenario: Scenario, kind: str = "auto") -> ClosedFormResult | None:
+    """The closed-form error solution of a parked scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    kind : {"auto", "schuler", "foucault", "earth_rate"}
+        "auto" is "foucault" (the complete one; it has a form for every factor at rest).
+
+    Returns
+    -------
+    ClosedFormResult or None
+        None when the vehicle moves, when the computer's equations leave out W or g' (the
+        structure of the equations changes), or when ``kind`` has no closed form for one of
+        the scenario's nonzero factors. Columns at the direct run's output times.
+    """
+    if kind == "auto":
+        kind = "foucault"
+    if kind not in KINDS:
+        raise ValueError(f"closed_form: unknown kind {kind!r}; expected auto or one of {', '.join(KINDS)}")
+    plan = plan_motion(scenario)
+    if not L._is_parked(plan):
+        return None
+    if not (scenario.model.coriolis and scenario.model.gravity_projection):
+        return None
+    if not covers(kind, scenario.errors):
+        return None
+    if scenario.run.duration is None:
+        scenario = scenario.replace(run=replace(scenario.run, duration=plan.duration))
+    t = L._output_grid(scenario, plan)
+    pk = _Parked(scenario)
+    x = getattr(pk, kind)(t)
+    n = len(t)
+    r0 = pk.ref0
+    ref = L.Reference(t=t, u=np.broadcast_to(r0.u, (n, 3, 3)).copy(), V=np.broadcast_to(r0.V, (n, 2)).copy(),
+                      h=np.full(n, float(r0.h)), hdot=np.full(n, float(r0.hdot)),
+                      a=np.broadcast_to(r0.a, (n, 3)).copy(), E_true=r0.E_true, E_comp=r0.E_comp)
+    cols = L.output_columns(ref, x)
+    cols["t_s"] = t
+    params = {"R": pk.R, "g": pk.g, "nu": pk.nu, "U": pk.U, "latitude": math.asin(pk.s)}
+    return ClosedFormResult(scenario, kind, cols, x, params, ASSUMPTIONS[kind])
