@@ -229,7 +229,7 @@ def test_near_pole_azimuth_drift():
     np.testing.assert_allclose(pos_g, horizontal_position_error(g), rtol=1e-9, atol=1e-6)
     assert abs(pos_g.max() / pos_o.max() - 1.0) < 0.01
     # the method error of the manual's rectangle scheme blows up near the pole in the
-    # geographic computer (852 m at tau = 0.1 s; 0.1 m orthodromic), first order in tau
+    # geographic computer (879 m at tau = 0.1 s; 0.33 m orthodromic), first order in tau
     meth_o = np.max(np.hypot(o["method_north_m"], o["method_east_m"]))
     meth_g = np.max(np.hypot(g["method_north_m"], g["method_east_m"]))
     assert meth_o < 1.0 and meth_g > 500.0

@@ -30,7 +30,9 @@ Kinds (each drops what its name says; the outputs then follow through H of :mod:
     drift: position R eps (t - sin nu t / nu); initial velocity: (dV/nu) sin nu t; tilt:
     R alpha (1 - cos nu t), signs by axis). Valid for t << 1/(U sin phi) (Foucault rotation
     U s t of the oscillation neglected) and t << 1/U. Factors: tilt, velocity, horizontal
-    drifts, accelerometer bias, first- and second-integrator offsets, x/y correction gains.
+    drifts, accelerometer bias, first-integrator offsets, x/y correction gains (whose
+    Schuler-only response is not zero; the azimuth and the position/track errors, the
+    azimuth drift and the second-integrator offsets act through the Earth rate only).
 ``"foucault"``
     The exact solution of the equations above (particular solution for the forcing terms
     const, t, e^(+-iUt) plus the two free Foucault-Schuler modes): exact for the linear
@@ -62,7 +64,7 @@ KINDS = ("schuler", "foucault", "earth_rate")
 #: factors (and components) each kind has a closed form for
 _NOT_COVERED = {
     "schuler": {"azimuth": None, "track_input": None, "position": None, "gyro_drift": (2,),
-                "correction_gain": (2,)},
+                "correction_gain": (2,), "integrator2_offset": None},
     "foucault": {},
     "earth_rate": {"tilt": None, "velocity": None, "accel_bias": None, "integrator1_offset": None},
 }

@@ -287,16 +287,17 @@ def simulate_geographic(scenario, *, progress: Callable[[int, int], None] | None
 def errors_from_orthodromic(errors: ErrorFactors) -> ErrorFactors:
     """The factors in geographic axes equivalent to orthodromic ones when chi = 0.
 
-    With chi = 0 the orthodromic axes are xi = north, eta = west, zeta = up, the geographic
-    ones x = east = -eta, y = north = xi, z = up = zeta. So every (xi, eta) pair (a, b)
-    becomes (east, north) = (-b, a) for the signed factors (tilt, velocity, horizontal drift,
-    accelerometer bias, integrator-1 offset) and (b, a) for the gains (accelerometer scale,
-    integrator-1 gain, correction gain x, y). Integrator 2: the orthodromic omega'_xi
-    = lambda' cos phi and omega'_eta = phi' map to the (lambda, phi) integrators, offsets as
-    (b2_xi / cos phi, b2_eta) would need the latitude, so they are passed as (b2_xi, b2_eta)
-    unchanged and are only equivalent at the equator. Azimuth, position and the azimuth
-    drift and gain are unchanged; track_input is dropped (it has no geographic meaning).
+    With chi = 0 the orthodromic axes are xi = north, eta = west, zeta = up, so the
+    geographic x = east = -eta, y = north = xi, z = up = zeta. An (xi, eta) pair (a, b)
+    becomes (east, north) = (-b, a) for the signed factors (tilt, velocity, horizontal
+    drift, accelerometer bias, integrator-1 offset) and (b, a) for the gains (accelerometer
+    scale, integrator-1 gain, correction gain x, y). Integrator 2 is kept as it is: the
+    orthodromic omega'_xi = lambda' cos(phi) and omega'_eta = phi' feed the geographic
+    (lambda, phi) integrators, so the gains are equivalent; the offsets only at the equator
+    (b2_xi would be b2_lambda cos(phi)). Azimuth, position, the azimuth drift and gain are
+    unchanged; track_input is dropped (no geographic meaning).
     """
+
     def signed(p):
         return (-p[1], p[0])
 
