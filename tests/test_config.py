@@ -456,7 +456,7 @@ BAD = [
     ({"model": {"earth": "ellipsoid"}}, "model.earth", ['"ellipsoid"', '"same"', '"sphere"']),
     ({"model": {"inverse_radii": "second_order"}}, "model.inverse_radii",
      ['"second_order"', 'did you mean "first_order"']),
-    ({"model": {"coriolis": "yes"}}, "model.coriolis", ['"yes"', "true or false"]),
+    ({"model": {"coriolis": "yes"}}, "model.coriolis", ['"yes"', 'true, false or "transport_only"']),
     ({"model": {"gravity_projection": 1}}, "model.gravity_projection", ["= 1:", "true or false"]),
     ({"model": {"earth": "sphere", "sphere_radius": "big"}}, "model.sphere_radius",
      ['"big"', '"mean"']),
@@ -531,3 +531,10 @@ def test_file_errors_carry_path(tmp_path):
     err = ei.value
     assert err.path == str(p) and err.key == "errors.accel_bias[1]" and err.value == "5 m"
     assert str(err).startswith(f"{p}: errors.accel_bias[1] = \"5 m\"")
+
+
+def test_coriolis_transport_only():
+    from inslab.config import load_scenario
+
+    assert load_scenario({"model": {"coriolis": "transport_only"}}).model.coriolis == "transport_only"
+    assert load_scenario({"model": {"coriolis": False}}).model.coriolis is False

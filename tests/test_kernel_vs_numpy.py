@@ -66,7 +66,7 @@ def test_kernel_matches_numpy_twin_all_factors_manoeuvre(integrator):
 @pytest.mark.parametrize("model", [
     ComputerModel(earth="sphere"), ComputerModel(coriolis=False),
     ComputerModel(gravity_projection=False), ComputerModel(inverse_radii="first_order"),
-    ComputerModel(earth="sphere", sphere_radius=6378137.0),
+    ComputerModel(earth="sphere", sphere_radius=6378137.0), ComputerModel(coriolis="transport_only"),
 ])
 def test_kernel_matches_numpy_twin_model_switches(model):
     _compare(_scenario("rectangle", model=model))

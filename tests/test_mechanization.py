@@ -96,3 +96,20 @@ def test_output_velocities_match_truth_in_cruise():
     trk = np.radians(r["track_deg"])
     np.testing.assert_allclose(r["vn_mps"], 250.0 * np.cos(trk), atol=1e-6)
     np.testing.assert_allclose(r["ve_mps"], 250.0 * np.sin(trk), atol=1e-6)
+
+
+def test_omitting_the_coriolis_part_at_rest_acts_as_2u_v():
+    """Parked, the computed ground velocity is ~0, so W without 2U x v' equals W to first
+    order: errors only from the tiny v' of the errors themselves (second order)."""
+    from inslab.errors import ErrorFactors
+    from inslab.scenario import ComputerModel
+
+    base = Scenario(run=RunSettings(3600.0, 0.5, 60.0), errors=ErrorFactors(accel_bias=(1e-3, 0.0)))
+    full = simulate(base)
+    part = simulate(base.replace(model=ComputerModel(coriolis="transport_only")))
+    none_ = simulate(base.replace(model=ComputerModel(coriolis=False)))
+    d_part = np.max(np.abs(part["err_north_m"] - full["err_north_m"]))
+    d_none = np.max(np.abs(none_["err_north_m"] - full["err_north_m"]))
+    # omitting all of W at rest removes the Earth-rate centripetal terms (km of error);
+    # omitting 2U x v' only acts through the error velocity (~1 m/s): tens of metres
+    assert d_none > 1e3 > 1e2 > d_part > 0.1

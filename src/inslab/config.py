@@ -147,7 +147,7 @@ _ErrorsIn = create_model(
 class _ModelIn(_Section):
     earth: Optional[StrictStr] = None
     sphere_radius: Any = None
-    coriolis: Optional[StrictBool] = None
+    coriolis: Optional[StrictBool | StrictStr] = None
     gravity_projection: Optional[StrictBool] = None
     inverse_radii: Optional[StrictStr] = None
 
@@ -514,7 +514,13 @@ def _build_model(m: _ModelIn) -> ComputerModel:
                                   '"mean" or a positive ' + err.expected.split(" ", 1)[1],
                                   got=err.got) from None
     if m.coriolis is not None:
-        kw["coriolis"] = m.coriolis
+        if isinstance(m.coriolis, str):
+            if m.coriolis.strip().lower() != "transport_only":
+                raise ConfigError("model.coriolis", m.coriolis,
+                                  'true, false or "transport_only" (omit only the Coriolis part 2U x v)')
+            kw["coriolis"] = "transport_only"
+        else:
+            kw["coriolis"] = m.coriolis
     if m.gravity_projection is not None:
         kw["gravity_projection"] = m.gravity_projection
     if m.inverse_radii is not None:

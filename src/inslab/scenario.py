@@ -82,13 +82,14 @@ class ComputerModel:
     """``[model]``: what the computer's equations of real operation include.
 
     earth: "same" (the true Earth) or "sphere" (radius ``sphere_radius`` [m]; None means the
-    mean radius (2a + b)/3 of the true ellipsoid); coriolis: include W; gravity_projection:
+    mean radius (2a + b)/3 of the true ellipsoid); coriolis: include W (True), omit it (False),
+    or "transport_only": omit only its Coriolis part 2 U x v'; gravity_projection:
     include g'; inverse_radii: "exact" (e'^2) or "first_order" (the manual's e^2 form).
     """
 
     earth: str = "same"
     sphere_radius: float | None = None
-    coriolis: bool = True
+    coriolis: bool | str = True
     gravity_projection: bool = True
     inverse_radii: str = "exact"
 

@@ -44,9 +44,16 @@ CHUNK_STEPS = 16384
 
 
 # -- packing -------------------------------------------------------------------------------
+#: ``[model] coriolis`` values -> kernel code
+CORIOLIS_CODES = {True: _k.CORIOLIS_FULL, False: _k.CORIOLIS_NONE, "transport_only": _k.CORIOLIS_TRANSPORT_ONLY}
+
+
 def pack_earth(ell: Ellipsoid, *, eps: float, gravity: float | None = None,
-               coriolis: bool = True, gravity_projection: bool = True) -> np.ndarray:
-    """The packed Earth vector of the kernels (layout in :mod:`inslab._kernels.twin`)."""
+               coriolis: bool | str = True, gravity_projection: bool = True) -> np.ndarray:
+    """The packed Earth vector of the kernels (layout in :mod:`inslab._kernels.twin`).
+
+    ``coriolis``: True (the full W), False (no W) or "transport_only" (W without 2 U x v').
+    """
     E = np.zeros(_k.E_SIZE)
     E[_k.E_A] = ell.a
     E[_k.E_E2] = ell.e2
@@ -64,7 +71,10 @@ def pack_earth(ell: Ellipsoid, *, eps: float, gravity: float | None = None,
         E[_k.E_GAMMA_E] = ell.gamma_e
         E[_k.E_K] = ell.k_somigliana
         E[_k.E_M] = ell.m
-    E[_k.E_CORIOLIS] = 1.0 if coriolis else 0.0
+    try:
+        E[_k.E_CORIOLIS] = CORIOLIS_CODES[coriolis]
+    except (KeyError, TypeError):
+        raise ValueError(f"model.coriolis: expected true, false or 'transport_only', got {coriolis!r}") from None
     E[_k.E_GPROJ] = 1.0 if gravity_projection else 0.0
     return E
 

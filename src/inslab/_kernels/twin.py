@@ -31,6 +31,8 @@ from inslab._kernels.geodesy import (
 # Earth vector indices
 E_A, E_E2, E_EPS, E_F, E_GKIND, E_GCONST, E_GAMMA_E, E_K, E_M, E_GM, E_U, E_CORIOLIS, E_GPROJ = range(13)
 E_SIZE = 13
+#: values of E[E_CORIOLIS]: 0 no W, 1 the full W, 2 W without its Coriolis part 2 U x v'
+CORIOLIS_NONE, CORIOLIS_FULL, CORIOLIS_TRANSPORT_ONLY = 0.0, 1.0, 2.0
 
 # error vector indices (must match inslab.errors.FACTORS order)
 ER_TILT_X, ER_TILT_Y, ER_AZIMUTH, ER_TRACK, ER_DVX, ER_DVY, ER_DLAT, ER_DLON = range(8)
@@ -195,6 +197,12 @@ def rhs_core(u11, u21, u31, u12, u22, u32, Vx, Vy, alx, aly, alz, ax, ay, az, hd
     if E[E_CORIOLIS] != 0.0:
         Wx = wy * hd - wz * Vy
         Wy = wz * Vx - wx * hd
+        if E[E_CORIOLIS] == CORIOLIS_TRANSPORT_ONLY:
+            # remove the Coriolis part 2 U x v' (v' = V - U R_E (u21, -u11), v'_zeta = hdot)
+            vpx = Vx - U * re * u21
+            vpy = Vy + U * re * u11
+            Wx -= 2.0 * U * (u21 * hd - u31 * vpy)
+            Wy -= 2.0 * U * (u31 * vpx - u11 * hd)
     gx = 0.0
     gy = 0.0
     if E[E_GPROJ] != 0.0:

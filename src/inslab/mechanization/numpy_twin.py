@@ -337,7 +337,7 @@ class _ComputerParams:
     a: float
     e2: float
     eps: float
-    coriolis: bool
+    coriolis: bool | str
     gravity_projection: bool
     ks: tuple = (0.0, 0.0)
     ba: tuple = (0.0, 0.0)
@@ -399,6 +399,12 @@ def _computer_rhs(p: _ComputerParams, u6, V, alpha, acc, h: float, hdot: float):
     if p.coriolis:
         W_xi = w_eta * hdot - w_zeta * V_eta
         W_eta = w_zeta * V_xi - w_xi * hdot
+        if p.coriolis == "transport_only":
+            # W without its Coriolis part 2 U x v', with v' = V - U R_E (u21, -u11), v'_zeta = hdot
+            v_xi = V_xi - U * r_e * u21
+            v_eta = V_eta + U * r_e * u11
+            W_xi = W_xi - 2.0 * U * (u21 * hdot - u31 * v_eta)
+            W_eta = W_eta - 2.0 * U * (u31 * v_xi - u11 * hdot)
     else:
         W_xi = W_eta = 0.0
     if p.gravity_projection:
@@ -519,7 +525,8 @@ def run_twin(scenario, legs: dict, n_steps: int | None = None) -> TwinStates:
     ca, ce2, ceps = _computer_earth(scenario, true_ell)
     real_p = _ComputerParams(
         a=ca, e2=ce2, eps=ceps,
-        coriolis=bool(scenario.model.coriolis),
+        coriolis=(scenario.model.coriolis if scenario.model.coriolis == "transport_only"
+                  else bool(scenario.model.coriolis)),
         gravity_projection=bool(scenario.model.gravity_projection),
         ks=tuple(err.accel_scale), ba=tuple(err.accel_bias),
         k1=tuple(err.integrator1_gain), b1=tuple(err.integrator1_offset),
