@@ -11,7 +11,6 @@ import argparse
 import json
 import os
 import platform
-import resource
 import shutil
 import statistics
 import subprocess
@@ -150,13 +149,15 @@ def bench_cli(repeat):
 
 
 def bench_memory():
-    code = ("from inslab.scenario import Scenario, RunSettings\n"
+    """Peak RSS of a fresh process running the 24 h, 0.01 s run (numba cache warm)."""
+    code = ("import resource\n"
+            "from inslab.scenario import Scenario, RunSettings\n"
             "from inslab.simulation import simulate\n"
-            "simulate(Scenario(run=RunSettings(86400.0, 0.01, 10.0)))\n")
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    subprocess.run([sys.executable, "-c", code], check=True)
-    peak_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    return {"peak_rss_mb": max(peak_kb, before) / 1024.0}
+            "simulate(Scenario(run=RunSettings(86400.0, 0.01, 10.0)))\n"
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n")
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)  # warm the cache
+    p = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    return {"peak_rss_mb": int(p.stdout.strip().splitlines()[-1]) / 1024.0}
 
 
 TARGETS = [
