@@ -7,6 +7,9 @@
 - :mod:`.compare` — direct vs linear vs closed form on one scenario (:func:`compare`).
 
 The derivation is written out in ``docs/theory/error-equations.md``.
+
+``inslab.errormodel.compare`` is the function :func:`compare` (import the module's other
+names with ``from inslab.errormodel.compare import QUANTITIES``).
 """
 from __future__ import annotations
 
@@ -28,6 +31,9 @@ from inslab.errormodel.linear import (
     reference_trajectory,
     solve_linear,
 )
+from inslab.errormodel.closed_forms import ClosedFormResult, closed_form
+# bound after the submodule import, so that ``inslab.errormodel.compare`` is the function
+from inslab.errormodel.compare import Comparison, compare
 
 __all__ = [
     "ERROR_COLUMNS", "OUTPUTS", "STATE", "B", "F", "H", "LinearResult", "Reference", "forcing",
@@ -37,15 +43,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name):  # lazy: sympy and matplotlib only when asked for
-    if name in ("closed_form", "ClosedFormResult"):
-        from inslab.errormodel import closed_forms
-
-        return getattr(closed_forms, name)
-    if name in ("compare", "Comparison"):
-        from inslab.errormodel import compare as _c
-
-        return getattr(_c, name)
+def __getattr__(name):  # lazy: sympy only when asked for
     if name in ("derive", "derive_markdown"):
         from inslab.errormodel import symbolic
 

@@ -200,10 +200,6 @@ def _terms(ref: Reference, E) -> _Terms:
     return _Terms(ref, E)
 
 
-def _eye_like(S, n):
-    return np.broadcast_to(np.eye(n), S + (n, n)).copy()
-
-
 def _matvec(M, v):
     return np.einsum("...ij,...j->...i", M, v)
 
@@ -213,7 +209,11 @@ def F(ref: Reference) -> np.ndarray:
     """The 8x8 dynamics matrix d(d x dot)/d(dx) at the reference, shape S + (8, 8).
 
     Rows/columns in :data:`STATE` order. The computer's model (``ref.E_comp``) gives the
-    Jacobians of the real equations; the platform's own kinematics use the ideal rate.
+    Jacobians of the real equations; the platform's own kinematics use the ideal rate. In
+    beta' = d rho - omega_bar' x beta the relative rate omega_bar' is the mean of the
+    computer's and the ideal one at the reference (what the mechanical variation of the
+    matrix Poisson equations gives, :mod:`.symbolic`); they differ only when a ``[model]``
+    switch is on, and then only by a second-order amount.
     """
     S = ref.shape
     c = _terms(ref, ref.E_comp)

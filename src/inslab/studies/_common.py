@@ -267,6 +267,13 @@ def save(fig, outdir: Path, name: str) -> Path:
     return path
 
 
+def wrap(text: str, width: int = 48) -> str:
+    """Wrap a figure title onto several lines."""
+    import textwrap
+
+    return "\n".join(textwrap.wrap(text, width)) or text
+
+
 def hours_axis(t_s) -> np.ndarray:
     return np.asarray(t_s) / HOUR
 
