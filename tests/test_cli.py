@@ -148,3 +148,43 @@ def test_console_script_demo_runs_in_a_fresh_process(tmp_path):
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "demo" / "timeseries.csv").exists()
     assert "err_north_m" in p.stdout
+
+
+CMP = """
+[run]
+duration = "2 h"
+step = "1 s"
+output_interval = "60 s"
+integrator = "rk4"
+[earth]
+model = "sphere"
+gravity = "9.80665 m/s^2"
+[start]
+latitude = "45 deg"
+track = "0 deg"
+[errors]
+gyro_drift = ["0 deg/h", "0.01 deg/h", "0 deg/h"]
+"""
+
+
+def test_compare_writes_csv_json_plots(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    code, stdout, _ = _cli(["compare", str(_write(tmp_path, CMP)), "--out", str(out)], capsys)
+    assert code == 0
+    header = (out / "compare.csv").read_text().splitlines()[0].split(",")
+    for name in ("err_north_m", "err_east_m", "err_vn_mps", "err_ve_mps", "err_track_arcmin",
+                 "alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin"):
+        assert [f"{name}.direct", f"{name}.linear", f"{name}.closed"] == header[header.index(f"{name}.direct"):][:3]
+        assert (out / "plots" / f"compare_{name}.png").exists()
+    metrics = json.loads((out / "compare.json").read_text())
+    # a 0.01 deg/h drift over 2 h: the linear model within 0.1 % of the 2.6 km peak
+    assert metrics["metrics"]["err_north_m"]["linear"] < 1e-3
+    assert metrics["closed_kind"] == "foucault"
+
+
+def test_derive_prints_and_writes_the_jacobians(tmp_path, capsys):
+    out = tmp_path / "eq.md"
+    code, stdout, _ = _cli(["derive", "--out", str(out)], capsys)
+    assert code == 0
+    text = out.read_text()
+    assert "$$" in text and "F" in stdout
