@@ -253,6 +253,26 @@ def computer_rhs(x, with_alpha, sig, E, err, om_ref, dx, om_out):
 
 
 @njit(cache=True, inline="always")
+def stage_state(x, K, ta, i, tau, xs):
+    """xs = x + tau sum_l a[i, l] K[l] (the state at stage i of an explicit RK step)."""
+    for n in range(x.shape[0]):
+        acc = x[n]
+        for l in range(i):
+            acc += tau * ta[i, l] * K[l, n]
+        xs[n] = acc
+
+
+@njit(cache=True, inline="always")
+def rk_combine(x, K, tb, tau):
+    """x += tau sum_i b[i] K[i] (the end of an explicit RK step), in place."""
+    for n in range(x.shape[0]):
+        acc = 0.0
+        for i in range(tb.shape[0]):
+            acc += tb[i] * K[i, n]
+        x[n] += tau * acc
+
+
+@njit(cache=True, inline="always")
 def advance_truth(k, tau, m_sub, legs, ileg, rest_leg, E, truth_u, sub, k1v, k2v, k3v, k4v, tmp):
     """Truth signals at the m_sub + 1 substep times of step k into ``sub``, advancing
     ``truth_u`` to t_(k+1). On a leg at rest the constant signals are evaluated once
@@ -316,11 +336,7 @@ def _shared_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, truth_u, ileg_
                 ideal_x[n] += tau * dx[n]
         else:
             for i in range(ns):
-                for n in range(N_IDEAL):
-                    acc = ideal_x[n]
-                    for l in range(i):
-                        acc += tau * ta[i, l] * K[l, n]
-                    xs[n] = acc
+                stage_state(ideal_x, K, ta, i, tau, xs)
                 sg = sub[tsub[i]]
                 computer_rhs(xs, False, sg, E_true, zero_err, zero_om, K[i], om)
                 for n in range(5):
@@ -328,11 +344,7 @@ def _shared_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, truth_u, ileg_
                 stage_buf[row, i, 5] = om[0]
                 stage_buf[row, i, 6] = om[1]
                 stage_buf[row, i, 7] = om[2]
-            for n in range(N_IDEAL):
-                acc = 0.0
-                for i in range(ns):
-                    acc += tb[i] * K[i, n]
-                ideal_x[n] += tau * acc
+            rk_combine(ideal_x, K, tb, tau)
         if (k + 1) % decim == 0:
             r = (k + 1) // decim
             tt = (k + 1) * tau
@@ -378,18 +390,10 @@ def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_mem
                     x[n] += tau * dx[n]
             else:
                 for i in range(ns):
-                    for n in range(N_REAL):
-                        acc = x[n]
-                        for l in range(i):
-                            acc += tau * ta[i, l] * K[l, n]
-                        xs[n] = acc
+                    stage_state(x, K, ta, i, tau, xs)
                     sg = stage_buf[row, i]
                     computer_rhs(xs, True, sg, E_comp, err, sg[5:8], K[i], om)
-                for n in range(N_REAL):
-                    acc = 0.0
-                    for i in range(ns):
-                        acc += tb[i] * K[i, n]
-                    x[n] += tau * acc
+                rk_combine(x, K, tb, tau)
             if (k + 1) % decim == 0:
                 r = (k + 1) // decim
                 for n in range(N_REAL):
@@ -480,29 +484,13 @@ def _twin_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, err, tru
                 real_x[n] += tau * dxr[n]
         else:
             for i in range(ns):
-                for n in range(N_IDEAL):
-                    acc = ideal_x[n]
-                    for l in range(i):
-                        acc += tau * ta[i, l] * K[l, n]
-                    xs[n] = acc
-                for n in range(N_REAL):
-                    acc = real_x[n]
-                    for l in range(i):
-                        acc += tau * ta[i, l] * Kr[l, n]
-                    xrs[n] = acc
+                stage_state(ideal_x, K, ta, i, tau, xs)
+                stage_state(real_x, Kr, ta, i, tau, xrs)
                 sg = sub[tsub[i]]
                 computer_rhs(xs, False, sg, E_true, zero_err, zero_om, K[i], om)
                 computer_rhs(xrs, True, sg, E_comp, err, om, Kr[i], omr)
-            for n in range(N_IDEAL):
-                acc = 0.0
-                for i in range(ns):
-                    acc += tb[i] * K[i, n]
-                ideal_x[n] += tau * acc
-            for n in range(N_REAL):
-                acc = 0.0
-                for i in range(ns):
-                    acc += tb[i] * Kr[i, n]
-                real_x[n] += tau * acc
+            rk_combine(ideal_x, K, tb, tau)
+            rk_combine(real_x, Kr, tb, tau)
         if (k + 1) % decim == 0:
             r = (k + 1) // decim
             tt = (k + 1) * tau

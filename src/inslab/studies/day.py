@@ -8,7 +8,8 @@ free Schuler oscillation), when that module is present.
 
 The periods are measured from the data, not assumed: an initial velocity error (0.1 m/s
 north) excites the free oscillation alone, z = dN + i dE = A e^{i w1 t} + B e^{i w2 t} with
-w1,2 = -U sin(phi) +- nu' (the Schuler oscillation whose plane turns at the Foucault rate);
+w1,2 = U sin(phi) +- nu' (the Schuler oscillation whose plane turns clockwise, seen from above in
+the northern hemisphere, at the Foucault rate);
 a least-squares fit of complex exponentials (started from the FFT peaks) gives nu' = (w1 - w2)/2
 and U sin(phi) = |w1 + w2|/2, so the Schuler period 2 pi/nu' and the Foucault period
 2 pi/(U sin phi). A drift of the y gyro (perpendicular to the Earth's axis) makes psi turn with
@@ -145,7 +146,7 @@ def run(base, ctx: Context) -> StudyResult:
     r_mean = math.sqrt(m_r * n_r)
     theory = {"schuler_s": 2 * math.pi * math.sqrt(r_mean / g),
               "foucault_s": 2 * math.pi / (C.U * abs(math.sin(lat))) if math.sin(lat) != 0 else float("inf"),
-              "earth_s": SIDEREAL_DAY}
+              "earth_s": SIDEREAL_DAY, "sin_lat": math.sin(lat)}
     results = {}
     rows = {k: [] for k in ("run", "peak_north_km", "peak_east_km", "north_24h_km", "east_24h_km",
                             "foucault_rel_diff", "earth_rate_rel_diff")}
@@ -275,9 +276,10 @@ def _figures(res, ctx, results, theory, meas, t, zv):
     ax.set_xlim(0, th[-1])
     ax.set_ylabel(ctx.t("position error [m]", "ошибка [м]"))
     ax.set_xlabel(ctx.t("time [h]", "время [ч]"))
-    ax.set_title(ctx.t("Free oscillation after an initial velocity error of 0.1 m/s north: Schuler oscillation whose "
-                       "plane turns at U sin φ", "Свободные колебания после начальной ошибки скорости 0,1 м/с на север: "
-                       "колебания Шулера с поворотом плоскости со скоростью U sin φ"), fontsize=9)
+    ax.set_title(C.wrap(ctx.t("Free oscillation after an initial velocity error of 0.1 m/s north: Schuler oscillation "
+                              "whose plane turns at U sin φ", "Свободные колебания после начальной ошибки скорости "
+                              "0,1 м/с на север: колебания Шулера с поворотом плоскости со скоростью U sin φ"), 100),
+                 fontsize=9)
     ax.grid(True, alpha=0.3)
     _mark_periods(ax, theory, th[-1], ctx)
     ax.legend(fontsize=7, ncol=3, loc="upper right")
@@ -288,27 +290,36 @@ def _figures(res, ctx, results, theory, meas, t, zv):
     ax.plot(cph[order], mag[order] / mag.max(), color="C0", lw=1.2)
     nu_p = 2 * math.pi / theory["schuler_s"]
     us = 2 * math.pi / theory["foucault_s"]
-    for w, lab in ((nu_p - us, "ν − U sin φ"), (-nu_p - us, "−ν − U sin φ")):
+    us = math.copysign(us, theory["sin_lat"])
+    for w, lab in ((us + nu_p, "U sin φ + ν"), (us - nu_p, "U sin φ − ν")):
         ax.axvline(w / (2 * np.pi) * C.HOUR, color="C3", ls="--", lw=1.0)
         ax.text(w / (2 * np.pi) * C.HOUR, 1.02, lab, color="C3", fontsize=7, ha="center")
     for w in (meas["w1"], meas["w2"]):
         ax.axvline(w / (2 * np.pi) * C.HOUR, color="k", ls=":", lw=1.0)
-    ax.set_xlim(-1.5, 1.5)
+    ax.set_xlim(-1.2, 1.2)
     ax.set_ylim(0, 1.12)
     ax.set_xlabel(ctx.t("frequency [cycles/h] (sign: sense of rotation of δN + iδE)",
                         "частота [циклов/ч] (знак — направление вращения δN + iδE)"))
     ax.set_ylabel(ctx.t("|FFT| (normalised)", "|БПФ| (норм.)"))
-    ax.set_title(ctx.t(f"Spectrum of δN + iδE: theory (red dashed), fitted (black dotted); measured Schuler period "
-                       f"{meas['schuler_s'] / 60:.2f} min, Foucault period {meas['foucault_s'] / C.HOUR:.2f} h",
-                       f"Спектр δN + iδE: теория (красный штрих), подбор (чёрный пунктир); измеренный период Шулера "
-                       f"{C.ru(meas['schuler_s'] / 60, 4)} мин, период Фуко {C.ru(meas['foucault_s'] / C.HOUR, 4)} ч"),
-                 fontsize=9)
+    ax.set_title(C.wrap(ctx.t(f"Spectrum of δN + iδE: theory (red dashed), fitted (black dotted); measured Schuler "
+                              f"period {meas['schuler_s'] / 60:.2f} min, Foucault period "
+                              f"{meas['foucault_s'] / C.HOUR:.2f} h",
+                              f"Спектр δN + iδE: теория (красный штрих), подбор (чёрный пунктир); измеренный период "
+                              f"Шулера {C.ru(meas['schuler_s'] / 60, 4)} мин, период Фуко "
+                              f"{C.ru(meas['foucault_s'] / C.HOUR, 4)} ч"), 100), fontsize=9)
     ax.grid(True, alpha=0.3)
     p = C.save(fig, ctx.outdir, "day_periods.png")
     res.add_figure(p, "The free Schuler oscillation excited by an initial velocity error, with the Foucault rotation of "
-                      "its plane, and its spectrum; the two peaks at −U sin φ ± ν give the Schuler and Foucault periods.",
+                      "its plane, and its spectrum; the two peaks at U sin φ ± ν give the Schuler and Foucault periods.",
                    "Свободные колебания Шулера, возбуждённые начальной ошибкой скорости, с поворотом Фуко их плоскости, "
-                   "и их спектр; два пика на частотах −U sin φ ± ν дают периоды Шулера и Фуко.")
+                   "и их спектр; два пика на частотах U sin φ ± ν дают периоды Шулера и Фуко.")
+
+
+def _coupled(theory) -> float:
+    """Relative change of the Schuler period by the Foucault coupling, 1/sqrt(1 + (U s/nu)^2) - 1."""
+    nu = 2 * math.pi / theory["schuler_s"]
+    us = 2 * math.pi / theory["foucault_s"]
+    return 1.0 / math.sqrt(1.0 + (us / nu) ** 2) - 1.0
 
 
 def _conclude(res, rows, prow, theory, meas, have_cf, lat, r_mean, g):
@@ -316,16 +327,18 @@ def _conclude(res, rows, prow, theory, meas, have_cf, lat, r_mean, g):
     res.conclude(
         f"Measured Schuler period {C.en(s * 60, 4)} min against 2π√(R/g) = {C.en(prow['theory_min'][0], 4)} min "
         f"(R = √(MN) = {C.en(r_mean / 1e3, 6)} km, g = {C.en(g, 6)} m/s²), a difference of "
-        f"{C.en(100 * prow['rel_diff'][0], 2)}%.",
+        f"{C.en(100 * prow['rel_diff'][0], 2)}%; the Foucault coupling raises the free frequency to "
+        f"√(ν² + U² sin² φ), which predicts {C.en(100 * _coupled(theory), 2)}%.",
         f"Измеренный период Шулера {C.ru(s * 60, 4)} мин, теоретический 2π√(R/g) = {C.ru(prow['theory_min'][0], 4)} "
         f"мин (R = √(MN) = {C.ru(r_mean / 1e3, 6)} км, g = {C.ru(g, 6)} м/с²), отличие "
-        f"{C.ru(100 * prow['rel_diff'][0], 2)} %.")
+        f"{C.ru(100 * prow['rel_diff'][0], 2)} %; связь через вращение Фуко повышает частоту свободных колебаний до "
+        f"√(ν² + U² sin² φ), что даёт {C.ru(100 * _coupled(theory), 2)} %.")
     res.conclude(
         f"Measured Foucault period {C.en(f, 4)} h against 2π/(U sin φ) = {C.en(prow['theory_h'][1], 4)} h at "
         f"φ = {math.degrees(lat):.2f}° ({C.en(100 * prow['rel_diff'][1], 2)}%): the plane of the Schuler oscillation "
         f"turns by 360° in that time, so within one day it turns by {C.en(360 * 24 / f, 3)}°.",
         f"Измеренный период Фуко {C.ru(f, 4)} ч, теоретический 2π/(U sin φ) = {C.ru(prow['theory_h'][1], 4)} ч на "
-        f"широте {math.degrees(lat):.2f}° ({C.ru(100 * prow['rel_diff'][1], 2)} %): плоскость колебаний Шулера "
+        f"широте {C.ru(math.degrees(lat), 4)}° ({C.ru(100 * prow['rel_diff'][1], 2)} %): плоскость колебаний Шулера "
         f"поворачивается на 360° за это время, за сутки — на {C.ru(360 * 24 / f, 3)}°.")
     res.conclude(
         f"Measured Earth period {C.en(e, 4)} h against the sidereal day 2π/U = {C.en(prow['theory_h'][2], 4)} h "
