@@ -216,12 +216,19 @@ NOTES = """\
 - The single-member step loop advances the truth (skipped at rest), the ideal computer and
   the real computer with its platform in one loop (`twin_chunk`); the two computers'
   dependency chains overlap. Each right-hand side costs one square root and one division
-  (R_E), which with the rest of the chain set the ~30 ns per step.
+  (R_E), which with the rest of the chain set the ~30 ns per step; it is latency-bound (one
+  member cannot be vectorised, each step needs the previous one).
 - Batches compute the truth and the ideal solution once per step and then advance the
-  members (`members_chunk_rect`) in blocks of 8 in a structure-of-arrays buffer over both
-  cores. LLVM does not vectorise the block loop (it cannot prove the buffers do not alias);
-  explicit SIMD across members (4 doubles per AVX2 register) is what would take the batch
-  figure past 150 M member-steps/s.
+  members (`members_chunk_rect`) in blocks of 8, each block's states and factors in one flat
+  structure-of-arrays buffer: with a single base pointer LLVM proves the accesses
+  independent and vectorises the loop over the block's members (AVX2 `vsqrtpd`, 4 members
+  per instruction). Before that change (separate state and factor buffers) the same kernel
+  ran at ~100 M member-steps/s on 2 cores; the right-hand side is branch-free (the model
+  switches multiply their terms) for the same reason.
+- Schemes other than the rectangle use the generic per-member kernel (`members_chunk`,
+  ~40 M member-steps/s per core per stage).
+- When the vehicle moves, the truth's RK4 (four Poisson evaluations with a square root each,
+  plus the apparent accelerations) dominates the single run: ~4 M steps/s.
 - Both chunk kernels are compiled with `parallel=True`: numba's parallel pipeline made the
   serial step loop 2.5-3x faster on one core, with bit-identical results."""
 

@@ -45,7 +45,7 @@ def sphere_gravity(gm, radius, omega, cos_lat, h):
     return gm / (r * r) - omega * omega * r * cos_lat * cos_lat
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def trihedron_inverse_radii(a, e2, eps, u11, u21, u31, h):
     """R_E and the inverse radii 1/R_xi, 1/R_eta, 1/R_xieta of the trihedron planes [m, 1/m].
 
@@ -58,7 +58,7 @@ def trihedron_inverse_radii(a, e2, eps, u11, u21, u31, h):
     return re, (1.0 + eps * u11 * u11) * inv, (1.0 + eps * u21 * u21) * inv, eps * u11 * u21 * inv
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def relative_rates(inv_rx, inv_ry, inv_rxy, vx, vy):
     """Rates of the orthodromic trihedron from horizontal velocity components [rad/s].
 

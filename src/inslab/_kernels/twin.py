@@ -170,17 +170,27 @@ def truth_signals(u, legs, i, t, E, out):
 
 
 @njit(cache=True, inline="always")
-def rhs_core(u11, u21, u31, u12, u22, u32, Vx, Vy, alx, aly, alz, ax, ay, az, hd, h, E, err, j0, js,
-             ox, oy, oz, with_alpha):
+def earth_scalars(E):
+    """The packed Earth vector as the scalars :func:`rhs_core` takes: a, e2, eps, U and the
+    switches cw (W on), ct (W without its Coriolis part), cg (g' on) as 1.0 / 0.0."""
+    cor = E[E_CORIOLIS]
+    return (E[E_A], E[E_E2], E[E_EPS], E[E_U], 1.0 if cor != CORIOLIS_NONE else 0.0,
+            1.0 if cor == CORIOLIS_TRANSPORT_ONLY else 0.0, 1.0 if E[E_GPROJ] != 0.0 else 0.0)
+
+
+@njit(cache=True, inline="always")
+def rhs_core(u11, u21, u31, u12, u22, u32, Vx, Vy, alx, aly, alz, ax, ay, az, hd, h,
+             a, e2, eps, U, cw, ct, cg, err, j0, js, ox, oy, oz, with_alpha):
     """The computers' right-hand side on scalars (docs/model.md, "The computers").
 
-    The factors are read from ``err`` at ``j0 + n * js`` for factor component n (js = 1 for a
-    packed error vector; js = block width for the blocked member layout). Returns the 11
-    derivatives (6 cosines, 2 velocities, 3 platform angles; the angles are zero when
-    ``with_alpha`` is False) and the computed absolute rate omega~ (3).
+    Earth and model switches as from :func:`earth_scalars`; the switches multiply their terms
+    (1.0 or 0.0), so the code has no branches and vectorises across members. The factors are
+    read from ``err`` at ``j0 + n * js`` for factor component n (js = 1 for a packed error
+    vector; js = block width for the blocked member layout). Returns the 11 derivatives
+    (6 cosines, 2 velocities, 3 platform angles; the angles are zero when ``with_alpha`` is
+    False) and the computed absolute rate omega~ (3).
     """
-    U = E[E_U]
-    re, irx, iry, irxy = trihedron_inverse_radii(E[E_A], E[E_E2], E[E_EPS], u11, u21, u31, h)
+    re, irx, iry, irxy = trihedron_inverse_radii(a, e2, eps, u11, u21, u31, h)
     wx, wy = relative_rates(irx, iry, irxy, Vx, Vy)
     wz = U * u31
     rx = (1.0 + err[j0 + ER_I2_GAIN * js]) * (wx - U * u11) + err[j0 + ER_I2_OFF * js]
@@ -192,22 +202,13 @@ def rhs_core(u11, u21, u31, u12, u22, u32, Vx, Vy, alx, aly, alz, ax, ay, az, hd
     else:
         mx = ax
         my = ay
-    Wx = 0.0
-    Wy = 0.0
-    if E[E_CORIOLIS] != 0.0:
-        Wx = wy * hd - wz * Vy
-        Wy = wz * Vx - wx * hd
-        if E[E_CORIOLIS] == CORIOLIS_TRANSPORT_ONLY:
-            # remove the Coriolis part 2 U x v' (v' = V - U R_E (u21, -u11), v'_zeta = hdot)
-            vpx = Vx - U * re * u21
-            vpy = Vy + U * re * u11
-            Wx -= 2.0 * U * (u21 * hd - u31 * vpy)
-            Wy -= 2.0 * U * (u31 * vpx - u11 * hd)
-    gx = 0.0
-    gy = 0.0
-    if E[E_GPROJ] != 0.0:
-        gx = U * U * re * u11 * u31
-        gy = U * U * re * u21 * u31
+    # W; with ct = 1 without its Coriolis part 2 U x v' (v' = V - U R_E (u21, -u11), v'_zeta = hdot)
+    vpx = Vx - U * re * u21
+    vpy = Vy + U * re * u11
+    Wx = cw * (wy * hd - wz * Vy) - ct * (2.0 * U * (u21 * hd - u31 * vpy))
+    Wy = cw * (wz * Vx - wx * hd) - ct * (2.0 * U * (u31 * vpx - u11 * hd))
+    gx = cg * (U * U * re * u11 * u31)
+    gy = cg * (U * U * re * u21 * u31)
     dvx = (1.0 + err[j0 + ER_I1_GAIN * js]) * (mx - Wx + gx + err[j0 + ER_I1_OFF * js])
     dvy = (1.0 + err[j0 + (ER_I1_GAIN + 1) * js]) * (my - Wy + gy + err[j0 + (ER_I1_OFF + 1) * js])
     dax = 0.0
@@ -238,8 +239,9 @@ def computer_rhs(x, with_alpha, sig, E, err, om_ref, dx, om_out):
         alx = 0.0
         aly = 0.0
         alz = 0.0
+    a, e2, eps, U, cw, ct, cg = earth_scalars(E)
     d = rhs_core(x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], alx, aly, alz,
-                 sig[0], sig[1], sig[2], sig[3], sig[4], E, err, 0, 1,
+                 sig[0], sig[1], sig[2], sig[3], sig[4], a, e2, eps, U, cw, ct, cg, err, 0, 1,
                  om_ref[0], om_ref[1], om_ref[2], with_alpha)
     for n in range(8):
         dx[n] = d[n]
@@ -410,30 +412,50 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
     """The rectangle scheme for many members, in blocks of :data:`BLOCK` members.
 
     Same equations and same results (bit for bit) as :func:`_members_chunk` with the
-    one-stage tableau; the states of a block live in one flat structure-of-arrays buffer and
-    the block's members are advanced together, which keeps the core's pipelines full.
+    one-stage tableau. A block's states and factors live in one flat structure-of-arrays
+    buffer (component n of member j at n * BLOCK + j): with a single base pointer and
+    constant offsets LLVM can prove the accesses independent and vectorises the loop over
+    the block's members (AVX2: 4 members per instruction).
     """
     nm = errs.shape[0]
     nb = (nm + BLOCK - 1) // BLOCK
+    a, e2, eps, U, cw, ct, cg = earth_scalars(E_comp)
     for blk in prange(nb):
         m0 = blk * BLOCK
         nbm = min(m0 + BLOCK, nm) - m0
-        x = np.zeros(N_REAL * BLOCK)
-        e = np.zeros(N_ERR * BLOCK)
+        x = np.zeros((N_REAL + N_ERR) * BLOCK)  # states, then factors
         for j in range(nbm):
             for n in range(N_REAL):
                 x[n * BLOCK + j] = real_x[m0 + j, n]
             for n in range(N_ERR):
-                e[n * BLOCK + j] = errs[m0 + j, n]
+                x[(N_REAL + n) * BLOCK + j] = errs[m0 + j, n]
         for k in range(k0, k1):
-            sg = stage_buf[k - k0, 0]
+            row = k - k0
+            ax = stage_buf[row, 0, 0]
+            ay = stage_buf[row, 0, 1]
+            az = stage_buf[row, 0, 2]
+            hd = stage_buf[row, 0, 3]
+            h = stage_buf[row, 0, 4]
+            ox = stage_buf[row, 0, 5]
+            oy = stage_buf[row, 0, 6]
+            oz = stage_buf[row, 0, 7]
             for j in range(BLOCK):
                 d = rhs_core(x[j], x[BLOCK + j], x[2 * BLOCK + j], x[3 * BLOCK + j], x[4 * BLOCK + j],
                              x[5 * BLOCK + j], x[6 * BLOCK + j], x[7 * BLOCK + j], x[8 * BLOCK + j],
-                             x[9 * BLOCK + j], x[10 * BLOCK + j], sg[0], sg[1], sg[2], sg[3], sg[4],
-                             E_comp, e, j, BLOCK, sg[5], sg[6], sg[7], True)
-                for n in range(N_REAL):
-                    x[n * BLOCK + j] += tau * d[n]
+                             x[9 * BLOCK + j], x[10 * BLOCK + j], ax, ay, az, hd, h,
+                             a, e2, eps, U, cw, ct, cg, x, N_REAL * BLOCK + j, BLOCK, ox, oy, oz, True)
+                # written out (not a loop over the tuple) so that the loop over j vectorises
+                x[j] += tau * d[0]
+                x[BLOCK + j] += tau * d[1]
+                x[2 * BLOCK + j] += tau * d[2]
+                x[3 * BLOCK + j] += tau * d[3]
+                x[4 * BLOCK + j] += tau * d[4]
+                x[5 * BLOCK + j] += tau * d[5]
+                x[6 * BLOCK + j] += tau * d[6]
+                x[7 * BLOCK + j] += tau * d[7]
+                x[8 * BLOCK + j] += tau * d[8]
+                x[9 * BLOCK + j] += tau * d[9]
+                x[10 * BLOCK + j] += tau * d[10]
             if (k + 1) % decim == 0:
                 r = (k + 1) // decim
                 for j in range(nbm):

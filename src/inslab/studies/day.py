@@ -216,14 +216,17 @@ def _mark_periods(ax, theory, tmax_h, ctx, schuler_ticks=True):
     te = theory["earth_s"] / C.HOUR
     if te <= tmax_h * 1.001:
         ax.axvline(te, color="C2", lw=1.2, ls="--")
-        ax.text(te, ax.get_ylim()[1], ctx.t(" T_E", " T_З"), color="C2", fontsize=7, va="top", ha="right")
+        ax.text(te, ax.get_ylim()[1], ctx.t("sidereal day ", "звёздные сутки "), color="C2", fontsize=7, va="top",
+                ha="right")
     tf = theory["foucault_s"] / C.HOUR
-    for mult, lab in ((1.0, "T_F"), (0.5, "T_F/2")):
+    for mult, en, ru in ((1.0, "Foucault period", "период Фуко"), (0.5, "½ Foucault period", "½ периода Фуко")):
         if tf * mult <= tmax_h:
             ax.axvline(tf * mult, color="C4", lw=1.2, ls="-.")
-            ax.text(tf * mult, ax.get_ylim()[0], " " + ctx.t(lab, lab.replace("F", "Ф")), color="C4", fontsize=7,
-                    va="bottom")
+            ax.text(tf * mult, ax.get_ylim()[0], " " + ctx.t(en, ru), color="C4", fontsize=7, va="bottom")
             break
+    if schuler_ticks:
+        ax.text(ts, ax.get_ylim()[1], ctx.t(" Schuler periods", " периоды Шулера"), color="0.45", fontsize=7,
+                va="top")
 
 
 def _figures(res, ctx, results, theory, meas, t, zv):
@@ -231,11 +234,11 @@ def _figures(res, ctx, results, theory, meas, t, zv):
     groups = (("day_drifts.png", ("drift_x", "drift_y", "drift_z"),
                ctx.t("Gyro drifts over 24 h", "Дрейфы гироскопов за 24 ч"),
                "Position errors over 24 h from the gyro drifts: direct (solid), closed form 'foucault' (dashed), "
-               "'earth_rate' 24-hour solution (dotted); grey lines every Schuler period, T_E the sidereal day, T_F the "
-               "Foucault period (or its half).",
+               "'earth_rate' 24-hour solution (dotted); grey lines every Schuler period (84.4 min), green the sidereal "
+               "day, violet the Foucault period (or its half).",
                "Ошибки положения за 24 ч от дрейфов гироскопов: прямое моделирование (сплошные), аналитическое "
                "решение 'foucault' (штрих), суточное решение 'earth_rate' (пунктир); серые линии — через период "
-               "Шулера, T_З — звёздные сутки, T_Ф — период Фуко (или его половина)."),
+               "Шулера (84,4 мин), зелёная — звёздные сутки, фиолетовая — период Фуко (или его половина)."),
               ("day_alignment.png", ("tilt_x", "tilt_y", "azimuth"),
                ctx.t("Alignment errors over 24 h", "Ошибки начальной выставки за 24 ч"),
                "Position errors over 24 h from the initial tilts and azimuth error: direct (solid), 'foucault' "
