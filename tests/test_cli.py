@@ -188,3 +188,14 @@ def test_derive_prints_and_writes_the_jacobians(tmp_path, capsys):
     assert code == 0
     text = out.read_text()
     assert "$$" in text and "F" in stdout
+
+
+def test_study_cli_quick_and_bad_names(tmp_path, capsys):
+    code, stdout, _ = _cli(["study", "gravity", "--quick", "--out", str(tmp_path / "g")], capsys)
+    assert code == 0 and (tmp_path / "g" / "gravity.json").exists()
+    code, _, err = _cli(["study", "gravty", "--quick"], capsys)
+    assert code == 2 and "did you mean 'gravity'" in err
+    code, _, err = _cli(["study", "requirements", "--quick", "--spec", str(tmp_path / "nope.toml")], capsys)
+    assert code == 2 and "nope.toml" in err and "Traceback" not in err
+    code, _, err = _cli(["study", "sphere", "--spec", "802M"], capsys)
+    assert code == 2 and "only the requirements study" in err

@@ -11,7 +11,6 @@ factors of a study into one run as members sharing the truth, and the parked tru
 """
 import json
 import math
-import time
 
 import numpy as np
 import pytest
@@ -338,15 +337,13 @@ def test_model_switch_forcing(model):
             assert err <= tol * np.max(np.hypot(d[a], d[b])), (model, a)
 
 
-def test_parked_linear_solution_takes_milliseconds():
+def test_parked_linear_solution_uses_one_matrix_exponential():
+    """Parked, F is constant: the 24 h solution is one expm and repeated products (its speed
+    is measured in bench/run.py, not here)."""
     sc = parked_scenario(86400.0, errors=TYPICAL["1 tilt"],
                          run=RunSettings(duration=86400.0, step=1.0, output_interval=10.0))
-    L.solve_linear(sc)
-    t0 = time.perf_counter()
     res = L.solve_linear(sc)
-    elapsed = time.perf_counter() - t0
     assert res.method == "expm" and len(res.t_s) == 8641
-    assert elapsed < 0.1
 
 
 def test_scheme_method_reproduces_rectangle_run():

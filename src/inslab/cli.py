@@ -215,7 +215,9 @@ def montecarlo(config: Path = typer.Argument(..., help="scenario TOML file"),
 def study(name: str = typer.Argument(..., help="study name: factors, requirements, sphere, day, coriolis, gravity, i21, refined"),
           config: Optional[Path] = typer.Argument(None, help="scenario TOML (default: the study's built-in scenario)"),
           out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder"),
-          quick: bool = typer.Option(False, "--quick", help="reduced form (seconds)")):
+          quick: bool = typer.Option(False, "--quick", help="reduced form (seconds)"),
+          lang: str = typer.Option("en", "--lang", help="language of the figures and conclusions: en or ru"),
+          spec: Optional[str] = typer.Option(None, "--spec", help="requirements only: accuracy spec TOML, or 802M (default)")):
     """Run one laboratory study (SYSTEM.md section 7) and write its figures, tables and conclusions."""
     from inslab.studies import STUDIES
 
@@ -230,9 +232,23 @@ def study(name: str = typer.Argument(..., help="study name: factors, requirement
         from inslab.config import load_scenario
 
         scenario = load_scenario(config)
-    res = STUDIES[name].run(scenario, out, quick=quick)
+    if lang not in ("en", "ru"):
+        raise UsageError(f"--lang {lang!r}: expected 'en' or 'ru'")
+    options = {}
+    if spec is not None:
+        if name != "requirements":
+            raise UsageError(f"--spec {spec!r}: only the requirements study takes an accuracy specification")
+        import tomllib
+
+        from inslab.studies.requirements import load_spec
+
+        try:
+            options["spec"] = load_spec(spec)
+        except (OSError, ValueError, KeyError, tomllib.TOMLDecodeError) as exc:
+            raise UsageError(f"--spec {spec!r}: {exc}") from None
+    res = STUDIES[name].run(scenario, out, quick=quick, lang=lang, **options)
     console = _console()
-    for line in res.conclusions_en:
+    for line in (res.conclusions_ru if lang == "ru" else res.conclusions_en):
         console.print(f"• {line}")
     console.print(f"wrote {out}/ ({len(res.figures)} figures, {len(res.tables)} tables)")
 

@@ -4,7 +4,9 @@
   :func:`solve_linear`;
 - :mod:`.symbolic` — the same equations derived mechanically with SymPy (:func:`derive`);
 - :mod:`.closed_forms` — analytical solutions for the parked case (:func:`closed_form`);
-- :mod:`.compare` — direct vs linear vs closed form on one scenario (:func:`compare`).
+- :mod:`.compare` — direct vs linear vs closed form on one scenario (:func:`compare`);
+- :mod:`.refined` — the refined (second-order and exact) error equations of tasks 8-9
+  (:func:`inslab.errormodel.refined.solve_refined`, :func:`~inslab.errormodel.refined.refinement_study`).
 
 The derivation is written out in ``docs/theory/error-equations.md``.
 

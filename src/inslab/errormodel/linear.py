@@ -187,10 +187,16 @@ class _Terms:
             np.stack([ix, ixy], -1),
             np.stack([zero, zero], -1),
         ], -2)
-        self.cW = float(E[_k.E_CORIOLIS] != 0.0)
+        self.cW = float(E[_k.E_CORIOLIS] != _k.CORIOLIS_NONE)
+        # coriolis = "transport_only": W without its Coriolis part 2 U x v' (docs/model.md step 5)
+        self.cT = float(E[_k.E_CORIOLIS] == _k.CORIOLIS_TRANSPORT_ONLY)
         self.cg = float(E[_k.E_GPROJ] != 0.0)
         hd = np.asarray(ref.hdot, dtype=float)
         self.W = self.cW * np.stack([omy * hd - omz * Vy, omz * Vx - omx * hd], -1)
+        if self.cT:
+            vpx = Vx - U * R * u21
+            vpy = Vy + U * R * u11
+            self.W = self.W - 2.0 * U * np.stack([u21 * hd - u31 * vpy, u31 * vpx - u11 * hd], -1)
         self.g = self.cg * U * U * R[..., None] * np.stack([u11 * u31, u21 * u31], -1)
         self.rel = self.om - U * u1  # omega' (zeta component zero)
         self.E = E
@@ -260,6 +266,20 @@ def F(ref: Reference) -> np.ndarray:
     ], -2)
     Fm[..., IV, IV] = -c.cW * dW_dV
     Fm[..., IV, IB] = -c.cW * dW_db + c.cg * (dg_du @ D)
+    if c.cT:
+        # the removed Coriolis part -2 U (u21 hdot - u31 v'_eta, u31 v'_xi - u11 hdot) of W~,
+        # v' = V~ - U R~_E (u~21, -u~11): its variation with dV and beta
+        vpx = Vx - U * R * u21
+        vpy = Vy + U * R * u11
+        dT_dV = np.zeros(S + (2, 2))
+        dT_dV[..., 0, 1] = 2.0 * U * u31
+        dT_dV[..., 1, 0] = -2.0 * U * u31
+        dT_du = 2.0 * U * np.stack([
+            np.stack([U * R * u31, -hd + zero, vpy + U * Rp * u11 * u31], -1),
+            np.stack([hd + zero, U * R * u31, -(vpx - U * Rp * u21 * u31)], -1),
+        ], -2)
+        Fm[..., IV, IV] -= dT_dV
+        Fm[..., IV, IB] -= dT_du @ D
     return Fm
 
 

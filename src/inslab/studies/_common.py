@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from inslab.earth import EARTH_RATE, STANDARD_GRAVITY
-from inslab.errors import FACTORS, ErrorFactors, flat_index
+from inslab.errors import FACTORS, ErrorFactors
 from inslab.scenario import ComputerModel, EarthSettings, Leg, Motion, RunSettings, Scenario, StartPoint
 
 ARCMIN = math.radians(1.0 / 60.0)

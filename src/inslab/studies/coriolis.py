@@ -12,7 +12,6 @@ Cases: parked and cruise along the orthodrome at 100, 250 and 500 m/s towards N 
 """
 from __future__ import annotations
 
-import inspect
 import math
 from dataclasses import replace
 
@@ -27,7 +26,7 @@ from inslab.studies import _common as C
 SPEEDS = (0.0, 100.0, 250.0, 500.0)
 DIRECTIONS = {"N": 0.0, "E": 90.0}
 DIRECTIONS_RU = {"N": "С", "E": "В", "-": "—"}
-PARTIAL = "no_coriolis_part"
+PARTIAL = "transport_only"  # ComputerModel(coriolis=...): omit only 2U x v'
 
 
 def default_scenario(quick: bool):
@@ -35,17 +34,6 @@ def default_scenario(quick: bool):
     (quick 0.5 s), output every 10 s (quick 30 s)."""
     return C.parked(55.75, 37.62, 0.0, hours=1.0, step=0.5 if quick else 0.1,
                     out=30.0 if quick else 10.0, integrator="rectangle")
-
-
-def partial_available() -> bool:
-    """True when the kernel has the option of omitting only the Coriolis part 2U x v."""
-    from inslab import scenario as sc_mod
-    from inslab import simulation as sim_mod
-
-    try:
-        return PARTIAL in inspect.getsource(sc_mod) and PARTIAL in inspect.getsource(sim_mod)
-    except (OSError, TypeError):  # pragma: no cover - no sources
-        return False
 
 
 def run(base, ctx: Context) -> StudyResult:
@@ -56,20 +44,11 @@ def run(base, ctx: Context) -> StudyResult:
                "E along the orthodrome) and removes W from the real computer; no instrument errors.",
                f"Базовый сценарий: {d_ru}. Исследование задаёт движение (стоянка; полёт по ортодромии со скоростями "
                "100, 250, 500 м/с на С и В) и исключает W в вычислителе; инструментальных погрешностей нет.")
-    partial = partial_available()
-    if partial:
-        res.method("The kernel also offers omitting only the Coriolis part 2U × v (ComputerModel(coriolis="
-                   "\"no_coriolis_part\")); that variant is run too.",
-                   "Ядро позволяет исключить только кориолисову часть 2U × v (ComputerModel(coriolis="
-                   "\"no_coriolis_part\")); этот вариант тоже рассчитан.")
-    else:
-        res.method("Omitting only the Coriolis part 2U × v (keeping the transport part) is not available in this "
-                   "version of the kernel (no ComputerModel(coriolis=\"no_coriolis_part\")); only the omission of "
-                   "the whole W is studied.",
-                   "Исключение только кориолисовой части 2U × v (с сохранением переносной) в этой версии ядра "
-                   "недоступно (нет ComputerModel(coriolis=\"no_coriolis_part\")); исследовано только исключение W "
-                   "целиком.")
-    variants = [("all", False)] + ([("coriolis_part", PARTIAL)] if partial else [])
+    res.method("Two variants: the computer omits all of W (ComputerModel(coriolis=False)), and it omits only "
+               "the Coriolis part 2U × v' and keeps the transport part (ComputerModel(coriolis=\"transport_only\")).",
+               "Два варианта: вычислитель исключает W целиком (ComputerModel(coriolis=False)) и только "
+               "кориолисову часть 2U × v', сохраняя переносную (ComputerModel(coriolis=\"transport_only\")).")
+    variants = [("all", False), ("coriolis_part", PARTIAL)]
     rows = {k: [] for k in ("variant", "speed_mps", "direction", "W_mg", "radial_1h_m", "radial_max_m",
                             "speed_err_max_mps", "tilt_max_arcmin", "estimate_peak_m")}
     series = {}
@@ -110,8 +89,8 @@ def run(base, ctx: Context) -> StudyResult:
                    "speed_err_max_mps": "max |δv|, м/с", "tilt_max_arcmin": "max |α_x|,|α_y|, угл. мин",
                    "estimate_peak_m": "оценка 2|W|/ν², м"})
     _figures(res, ctx, series, cases, variants)
-    _conclude(res, rows, lat, partial)
-    res.data = {"latitude_deg": math.degrees(lat), "partial_omission_available": partial, "cases": rows,
+    _conclude(res, rows, lat)
+    res.data = {"latitude_deg": math.degrees(lat), "cases": rows,
                 "scenario": base.to_dict()}
     return res
 
@@ -142,7 +121,7 @@ def _figures(res, ctx, series, cases, variants):
                    "100, 250, 500 м/с на С (сплошные) и В (штриховые).")
 
 
-def _conclude(res, rows, lat, partial):
+def _conclude(res, rows, lat):
     n = len(rows["speed_mps"])
     idx = [i for i in range(n) if rows["variant"][i] == "all"]
     p = idx[0]
@@ -182,14 +161,14 @@ def _conclude(res, rows, lat, partial):
         f"Наибольшие ошибки составляют {C.ru(min(ratios), 2)}–{C.ru(max(ratios), 2)} от оценки 2|W|/ν² "
         "(исключение W равносильно смещению нуля акселерометра величиной |W| в контуре Шулера; прогон может быть "
         "короче половины периода Шулера, на которую приходится максимум). Компенсация W обязательна.")
-    if partial:
-        pi = [i for i in range(n) if rows["variant"][i] == "coriolis_part"]
-        w = max(pi, key=lambda i: rows["radial_max_m"][i])
-        res.conclude(
-            f"Omitting only the Coriolis part 2U × v gives at most {C.en(rows['radial_max_m'][w] / 1e3)} km "
-            f"({rows['speed_mps'][w]:g} m/s {rows['direction'][w]}).",
-            f"Исключение только кориолисовой части 2U × v даёт не более {C.ru(rows['radial_max_m'][w] / 1e3)} км "
-            f"({rows['speed_mps'][w]:g} м/с, {DIRECTIONS_RU[rows['direction'][w]]}).")
+    # the Coriolis part alone
+    pi = [i for i in range(n) if rows["variant"][i] == "coriolis_part"]
+    w = max(pi, key=lambda i: rows["radial_max_m"][i])
+    res.conclude(
+        f"Omitting only the Coriolis part 2U × v gives at most {C.en(rows['radial_max_m'][w] / 1e3)} km "
+        f"({rows['speed_mps'][w]:g} m/s {rows['direction'][w]}).",
+        f"Исключение только кориолисовой части 2U × v даёт не более {C.ru(rows['radial_max_m'][w] / 1e3)} км "
+        f"({rows['speed_mps'][w]:g} м/с, {DIRECTIONS_RU[rows['direction'][w]]}).")
 
 
 STUDY = register(Study(

@@ -206,11 +206,24 @@ def _conclude(res, rows, name, unit, slope, at, have_refined):
             f"{unit} и 10 % — при {C.ru(from_si(at[0.1], unit))} {unit}{ex_ru}; дальше нужны уточнённые (второго порядка) "
             "уравнения ошибок или прямое моделирование.")
     if have_refined:
-        rr = [v for v in rows["refined_rel_diff"] if math.isfinite(v)]
-        if rr:
-            res.conclude(f"The refined equations differ from the direct model by at most {C.en(100 * max(rr), 2)}%.",
-                         f"Уточнённые уравнения отличаются от прямого моделирования не более чем на "
-                         f"{C.ru(100 * max(rr), 2)} %.")
+        pairs = [(m, r, l) for m, r, l in zip(rows["magnitude"], rows["refined_rel_diff"], rows["linear_rel_diff"])
+                 if math.isfinite(r) and r > 0]
+        if pairs:
+            m_top, r_top, l_top = pairs[-1]
+            res.conclude(
+                f"The refined (second-order) error equations differ from the direct model by at most "
+                f"{C.en(100 * max(p[1] for p in pairs), 2)}% ({C.en(100 * r_top, 2)}% at {C.en(m_top)} {unit}, where "
+                f"the linear ones are off by {C.en(100 * l_top, 2)}%: {C.en(l_top / r_top)} times better).",
+                f"Уточнённые (второго порядка) уравнения ошибок отличаются от прямого моделирования не более чем на "
+                f"{C.ru(100 * max(p[1] for p in pairs), 2)} % ({C.ru(100 * r_top, 2)} % при {C.ru(m_top)} {unit}, где "
+                f"линейные дают {C.ru(100 * l_top, 2)} %: в {C.ru(l_top / r_top)} раз точнее).")
+            if len(pairs) >= 2:
+                p2 = float(np.polyfit(np.log([p[0] for p in pairs]), np.log([p[1] for p in pairs]), 1)[0])
+                res.conclude(
+                    f"What the refined equations leave grows as the magnitude to the power {C.en(p2, 3)}: the "
+                    "remaining terms are of third order.",
+                    f"Остаток уточнённых уравнений растёт как величина в степени {C.ru(p2, 3)}: оставшиеся члены — "
+                    "третьего порядка.")
 
 
 STUDY = register(Study(

@@ -50,7 +50,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -447,6 +447,22 @@ def run(base, ctx: Context) -> StudyResult:
                 "scenario": sc.to_dict()}
     _figures(res, ctx, spec, comps, allowable, t, mc_series, mc)
     _conclude(res, spec, comps, allowable, mc_ratio, pred, worst, n, members)
+    for f in spec.figures:
+        if f.t_to is None or f.t_to <= 0.0:
+            continue
+        q2, _ = mc_series[f.key]
+        outside = ~f.window(t)
+        if not np.any(outside):
+            continue
+        r_out = float(np.max(q2[outside] / f.limit_at(t[outside])))
+        verification.setdefault("outside_window", {})[f.key] = r_out
+        u = from_si(1.0, f.unit)
+        res.conclude(
+            f"Figure {f.key} applies until {C.en(f.t_to / C.HOUR)} h only; later in the run its 2σ reaches "
+            f"{C.en(r_out * f.limit * u)} {f.unit} ({C.en(100 * r_out)}% of its limit), which the specification does "
+            "not constrain.",
+            f"Характеристика {f.key} задана только до {C.ru(f.t_to / C.HOUR)} ч; далее её 2σ достигает "
+            f"{C.ru(r_out * f.limit * u)} {f.unit} ({C.ru(100 * r_out)} % нормы) — требованиями это не ограничено.")
     return res
 
 
@@ -530,7 +546,13 @@ def _figures(res, ctx, spec, comps, allowable, t, mc_series, mc):
         q2, rat = mc_series[f.key]
         scale = from_si(1.0, f.unit)
         w = f.window(t)
-        ax.plot(th, q2 * scale, color="C0", lw=1.5, label=ctx.t("Monte Carlo 2σ", "2σ Монте-Карло"))
+        ax.plot(th, q2 * scale, color="0.7", lw=1.0, label=ctx.t("2σ outside the figure's window",
+                                                                  "2σ вне интервала характеристики"))
+        q2w = np.where(w, q2 * scale, np.nan)
+        if f.t_to == 0.0:
+            ax.plot([0], [q2[0] * scale], "o", color="C0", label=ctx.t("Monte Carlo 2σ", "2σ Монте-Карло"))
+        else:
+            ax.plot(th, q2w, color="C0", lw=1.5, label=ctx.t("Monte Carlo 2σ", "2σ Монте-Карло"))
         lim = f.limit_at(t) * scale
         if f.t_to == 0.0:
             ax.plot([0], [lim[0]], "rv", label=ctx.t("limit (t = 0)", "норма (t = 0)"))
@@ -549,8 +571,11 @@ def _figures(res, ctx, spec, comps, allowable, t, mc_series, mc):
                  fontsize=10)
     p = C.save(fig, ctx.outdir, "requirements_montecarlo.png")
     res.add_figure(p, "Monte Carlo 2σ of each figure's quantity with all factors at their budget values, against the "
-                      "limit.",
-                   "2σ по Монте-Карло для каждой характеристики при всех факторах на уровне бюджета и норма.")
+                      "limit; grey: the same quantity outside the time window in which the figure applies (e.g. the "
+                      "ground-speed figure holds over the first hour).",
+                   "2σ по Монте-Карло для каждой характеристики при всех факторах на уровне бюджета и норма; серым — "
+                   "та же величина вне интервала, на котором задана характеристика (например, путевая скорость — "
+                   "в течение первого часа).")
 
 
 def _conclude(res, spec, comps, allowable, mc_ratio, pred, worst, n, members):

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from inslab.earth import WGS84, earth_model
+from inslab.earth import earth_model
 from inslab.errors import ErrorFactors
 from inslab.scenario import ComputerModel, Motion, StartPoint
 from inslab.simulation import simulate
@@ -50,14 +50,6 @@ def radius_of(name: str, ell, lat: float) -> float:
     n = float(ell.prime_vertical_radius(lat))
     values = {"R1": ell.mean_radius, "a": ell.a, "sqrt(MN)": math.sqrt(m * n)}
     return values[name]
-
-
-def direction_radius(ell, lat: float, track_deg: float) -> float:
-    """Euler: the normal-section radius in azimuth chi, 1/R = cos^2 chi / M + sin^2 chi / N."""
-    m = float(ell.meridian_radius(lat))
-    n = float(ell.prime_vertical_radius(lat))
-    c, s = math.cos(math.radians(track_deg)), math.sin(math.radians(track_deg))
-    return 1.0 / (c * c / m + s * s / n)
 
 
 def schuler_estimate(ell, lat: float, track_deg: float, r_comp: float, speed: float) -> float:

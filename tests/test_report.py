@@ -1,0 +1,77 @@
+"""The laboratory report (inslab.report): HTML and PDF in English and Russian, quick studies."""
+import html
+import re
+
+import pytest
+
+from inslab.report import QUESTIONS, build_report, control_questions, section_headings
+from inslab.studies import STUDIES
+
+
+@pytest.fixture(scope="module", params=["en", "ru"])
+def report(request, tmp_path_factory):
+    lang = request.param
+    out = tmp_path_factory.mktemp(f"report_{lang}")
+    return lang, build_report(None, out, lang=lang, quick=True)
+
+
+def test_both_files_written(report):
+    lang, paths = report
+    assert paths["html"].name == "report.html" and paths["html"].stat().st_size > 100_000
+    assert paths["pdf"].name == "report.pdf"
+    for name in STUDIES:
+        assert paths[name].is_dir()
+        assert (paths[name] / f"{name}.json").exists() or name == "i21"
+
+
+def test_html_sections_questions_images(report):
+    lang, paths = report
+    text = paths["html"].read_text(encoding="utf-8")
+    plain = html.unescape(text)
+    for h in section_headings(lang):
+        assert h in plain, h
+    qs = control_questions(lang)
+    assert len(qs) == 12
+    for q in qs:
+        assert q in plain, q
+    # self-contained: every figure embedded, no file references
+    n_img = len(re.findall(r'<img src="data:image/png;base64,[A-Za-z0-9+/=]{200,}"', text))
+    n_fig = sum(len(list(paths[name].glob("*.png"))) for name in STUDIES)
+    assert n_img == n_fig and n_img >= 15
+    assert 'src="http' not in text and '<link' not in text
+    assert f'<html lang="{lang}">' in text
+    if lang == "ru":
+        assert "Цель работы" in plain and "Выводы по работе" in plain
+
+
+def test_pdf_is_a_pdf_with_many_pages(report):
+    lang, paths = report
+    data = paths["pdf"].read_bytes()
+    assert data.startswith(b"%PDF")
+    pages = len(re.findall(rb"/Type\s*/Page(?!s)", data))
+    # title + goal/system + one section per study (figures, tables) + questions/conclusions
+    assert pages > 20
+    assert data.rstrip().endswith(b"%%EOF")
+
+
+def test_questions_answered_in_both_languages():
+    for lang in ("en", "ru"):
+        assert len(QUESTIONS[lang]) == 12
+        for q, a in QUESTIONS[lang]:
+            assert q.endswith("?") and len(a) > 80
+
+
+def test_report_subset_and_unavailable_study(tmp_path, monkeypatch):
+    import inslab.studies.i21 as i21
+
+    monkeypatch.setattr(i21, "_geo", lambda: (None, "absent"))
+    paths = build_report(None, tmp_path, lang="en", quick=True, studies=["gravity", "i21"])
+    plain = html.unescape(paths["html"].read_text(encoding="utf-8"))
+    assert "the I-21 model is not available" in plain
+    for h in section_headings("en", ["gravity", "i21"]):
+        assert h in plain
+    assert paths["pdf"].read_bytes().startswith(b"%PDF")
+    with pytest.raises(ValueError):
+        build_report(None, tmp_path, lang="fr", quick=True)
+    with pytest.raises(ValueError):
+        build_report(None, tmp_path, quick=True, studies=["nope"])
