@@ -14,7 +14,6 @@ from conftest import DEG_H, UG, cruise_with_turns, sphere_parked
 def test_members_equal_single_runs_in_parallel():
     """The parallel batch kernel gives each member exactly its own single run."""
     base = cruise_with_turns(duration=1200.0, step=0.2, out=60.0)
-    rng = np.random.default_rng(0)
     sig = ErrorFactors(gyro_drift=(0.01 * DEG_H,) * 3, accel_bias=(100 * UG,) * 2, tilt=(1e-4, 1e-4),
                        accel_scale=(1e-4, 1e-4), correction_gain=(1e-4,) * 3)
     errs = monte_carlo_errors(sig, 5, seed=3)

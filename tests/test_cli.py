@@ -1,10 +1,8 @@
 """The command line: outputs, the config contract's bad-input cases, exit codes."""
 import json
-import math
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest

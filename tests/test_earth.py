@@ -1,7 +1,6 @@
 """Earth models against published values and GeographicLib."""
 import math
 
-import numpy as np
 import pytest
 from geographiclib.geodesic import Geodesic
 

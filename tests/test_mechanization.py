@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from inslab.mechanization.schemes import METHODS, get_method
-from inslab.scenario import EarthSettings, Leg, Motion, RunSettings, Scenario, StartPoint
+from inslab.scenario import Leg, Motion, RunSettings, Scenario, StartPoint
 from inslab.simulation import COLUMNS, ERROR_COLUMNS, run_direct, simulate
 
 from conftest import cruise_with_turns

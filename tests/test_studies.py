@@ -236,7 +236,7 @@ def test_day_frequency_fit_recovers_known_tones():
 # -- task 5 ------------------------------------------------------------------------------------
 def test_coriolis(runs):
     res, out = runs("coriolis")
-    doc = _check_outputs(res, out, "coriolis")
+    _check_outputs(res, out, "coriolis")
     t = res.tables["coriolis_cases"]
     i0 = t["speed_mps"].index(0.0)
     lat = math.radians(55.75)

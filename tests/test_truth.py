@@ -10,7 +10,7 @@ from inslab import frames
 from inslab._kernels import twin as _k
 from inslab.earth import WGS84
 from inslab.motion import plan_motion
-from inslab.scenario import EarthSettings, Leg, Motion, RunSettings, Scenario, StartPoint
+from inslab.scenario import Leg, Motion, RunSettings, Scenario, StartPoint
 from inslab.simulation import earth_vectors, run_direct
 
 

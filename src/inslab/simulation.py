@@ -16,8 +16,8 @@ import numpy as np
 from inslab import frames
 from inslab._kernels import geodesy as _g
 from inslab._kernels import twin as _k
-from inslab.earth import EARTH_RATE, Ellipsoid, earth_model, sphere
-from inslab.errors import N_ERROR_PARAMS, ErrorFactors, flat_index
+from inslab.earth import Ellipsoid, earth_model, sphere
+from inslab.errors import N_ERROR_PARAMS, flat_index
 from inslab.mechanization.schemes import get_method
 from inslab.motion import MotionPlan, plan_motion
 from inslab.scenario import Scenario
@@ -162,6 +162,41 @@ def initial_states(scenario: Scenario, plan: MotionPlan, errors: np.ndarray, E_t
 
 
 # -- the run -------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RunGrid:
+    """What every direct run needs before its kernels: the scheme, the motion, the members'
+    error vectors, the packed Earths and the step grid (tau [s], decimation, step and output
+    counts)."""
+
+    tab: object
+    plan: MotionPlan
+    errs: np.ndarray
+    E_true: np.ndarray
+    E_comp: np.ndarray
+    tau: float
+    decim: int
+    n_steps: int
+    n_out: int
+
+
+def prepare_run(scenario: Scenario, member_errors=None) -> RunGrid:
+    """Validate the members' error vectors (default: the scenario's own) and lay the grid."""
+    run = scenario.run
+    tab = get_method(run.integrator)
+    plan = plan_motion(scenario)
+    if member_errors is None:
+        member_errors = scenario.errors.packed()[None, :]
+    errs = np.ascontiguousarray(np.atleast_2d(np.asarray(member_errors, dtype=float)))
+    if errs.shape[1] != N_ERROR_PARAMS:
+        raise ValueError(f"member_errors: expected {N_ERROR_PARAMS} columns, got {errs.shape[1]}")
+    decim = run.decimation
+    if decim < 1:
+        raise ValueError("run.output_interval must be a whole multiple >= 1 of run.step")
+    E_true, E_comp = earth_vectors(scenario)
+    n_steps = int(round(plan.duration / run.step))
+    return RunGrid(tab, plan, errs, E_true, E_comp, run.step, decim, n_steps, n_steps // decim + 1)
+
+
 @dataclass
 class DirectStates:
     """Raw states at the output samples.
@@ -203,20 +238,10 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
     -------
     DirectStates
     """
-    run = scenario.run
-    tab = get_method(run.integrator)
-    plan = plan_motion(scenario)
-    if member_errors is None:
-        member_errors = scenario.errors.packed()[None, :]
-    errs = np.ascontiguousarray(np.atleast_2d(np.asarray(member_errors, dtype=float)))
-    if errs.shape[1] != N_ERROR_PARAMS:
-        raise ValueError(f"member_errors: expected {N_ERROR_PARAMS} columns, got {errs.shape[1]}")
-    E_true, E_comp = earth_vectors(scenario)
+    g = prepare_run(scenario, member_errors)
+    tab, plan, errs, E_true, E_comp = g.tab, g.plan, g.errs, g.E_true, g.E_comp
     truth, ideal, real = initial_states(scenario, plan, errs, E_true, E_comp)
-    tau = run.step
-    decim = run.decimation
-    n_steps = int(round(plan.duration / tau))
-    n_out = n_steps // decim + 1
+    tau, decim, n_steps, n_out = g.tau, g.decim, g.n_steps, g.n_out
     shared = np.empty((n_out, _k.N_SHARED_OUT))
     members = np.empty((errs.shape[0], n_out, _k.N_REAL))
     _k.write_shared_row(shared, 0, 0.0, truth, plan.legs, 0, ideal)
@@ -410,8 +435,3 @@ def _with_duration(scenario, duration):
     from dataclasses import replace
 
     return replace(scenario.run, duration=duration)
-
-
-def error_vector(errors: ErrorFactors) -> np.ndarray:
-    """Packed error vector of an :class:`ErrorFactors` [SI]."""
-    return errors.packed()

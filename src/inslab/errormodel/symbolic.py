@@ -309,7 +309,6 @@ def derive_markdown() -> str:
     for j, sym in enumerate(S.e):
         ent = [(i, sp.simplify(Bd[i, j])) for i in range(8)]
         ent = [(i, e) for i, e in ent if e != 0]
-        name = str(sym).replace("_", r"\_")
         if not ent:
             lines += [f"- `{sym}`: no rate term (an initial condition, see G)"]
             continue

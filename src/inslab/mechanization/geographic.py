@@ -30,9 +30,8 @@ import numpy as np
 from inslab import frames
 from inslab._kernels import geodesy as _g
 from inslab._kernels import geographic as _kg
-from inslab.errors import N_ERROR_PARAMS, ErrorFactors, flat_index
-from inslab.mechanization.schemes import get_method
-from inslab.motion import MotionPlan, plan_motion
+from inslab.errors import ErrorFactors, flat_index
+from inslab.motion import MotionPlan
 from inslab.scenario import Scenario
 from inslab.simulation import (
     CHUNK_STEPS,
@@ -42,6 +41,7 @@ from inslab.simulation import (
     Result,
     earth_vectors,
     initial_velocity,
+    prepare_run,
     true_earth,
 )
 
@@ -143,22 +143,10 @@ def run_geographic(scenario: Scenario, member_errors=None, *,
     -------
     GeographicStates
     """
-    run = scenario.run
-    tab = get_method(run.integrator)
-    plan = plan_motion(scenario)
-    if member_errors is None:
-        member_errors = scenario.errors.packed()[None, :]
-    errs = np.ascontiguousarray(np.atleast_2d(np.asarray(member_errors, dtype=float)))
-    if errs.shape[1] != N_ERROR_PARAMS:
-        raise ValueError(f"member_errors: expected {N_ERROR_PARAMS} columns, got {errs.shape[1]}")
-    E_true, E_comp = earth_vectors(scenario)
+    g = prepare_run(scenario, member_errors)
+    tab, plan, errs, E_true, E_comp = g.tab, g.plan, g.errs, g.E_true, g.E_comp
     truth, ideal, real = _initial_states(scenario, plan, errs)
-    tau = run.step
-    decim = run.decimation
-    if decim < 1:
-        raise ValueError("run.output_interval must be a whole multiple >= 1 of run.step")
-    n_steps = int(round(plan.duration / tau))
-    n_out = n_steps // decim + 1
+    tau, decim, n_steps, n_out = g.tau, g.decim, g.n_steps, g.n_out
     shared = np.empty((n_out, _kg.N_GSHARED_OUT))
     members = np.empty((errs.shape[0], n_out, _kg.N_GREAL))
     _kg.write_geo_shared_row(shared, 0, 0.0, truth, plan.legs, 0, ideal)

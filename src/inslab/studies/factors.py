@@ -260,7 +260,7 @@ def _conclude(res, rows, parked_motion, equiv, have_model, base=None, cmp_fn=Non
         "Ошибки, продолжающие расти в течение суток (наибольшая более чем в 3 раза больше ошибки через 1 ч): "
         "факторы " + ", ".join(rows["number"][i] for i in grow) + "; ограниченные (колебания Шулера и суточные "
         "около постоянного значения): " + ", ".join(rows["number"][i] for i in bounded) + ".")
-    i7, i8 = rows["number"].index("7"), rows["number"].index("8")
+    i7 = rows["number"].index("7")
     res.conclude(
         f"Accelerometer bias (7) and first-integrator offset (8) of the same size are equivalent: their position errors "
         f"differ by at most {C.en(equiv, 2)} m over 24 h (largest error {C.en(rows['radial_max_km'][i7])} km). Both "

@@ -608,7 +608,7 @@ def _conclude(res, spec, comps, allowable, mc_ratio, pred, worst, n, members):
     res.conclude(
         f"Budget with an equal share of variance (2σ_i = A_i/√{n}): the Monte Carlo run of the nonlinear model "
         f"({members} members) gives 2σ of " + ", ".join(f"{k} {C.en(100 * v)}%" for k, v in mc_ratio.items()) +
-        f" of the limits (linear RSS prediction: " + ", ".join(f"{C.en(100 * pred[k])}%" for k in mc_ratio) + "); "
+        " of the limits (linear RSS prediction: " + ", ".join(f"{C.en(100 * pred[k])}%" for k in mc_ratio) + "); "
         + (f"the whole specification is met, the closest figure being {worst_mc}." if ok else
            f"figure {worst_mc} is exceeded ({C.en(100 * mc_ratio[worst_mc])}%)."),
         f"Бюджет с равными долями дисперсии (2σ_i = A_i/√{n}): расчёт методом Монте-Карло по нелинейной модели "
