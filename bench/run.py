@@ -155,7 +155,8 @@ def bench_memory():
             "from inslab.simulation import simulate\n"
             "simulate(Scenario(run=RunSettings(86400.0, 0.01, 10.0)))\n"
             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n")
-    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)  # warm the cache
+    for _ in range(2):  # warm the numba cache (a first run after a code change compiles)
+        subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
     p = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
     return {"peak_rss_mb": int(p.stdout.strip().splitlines()[-1]) / 1024.0}
 
@@ -173,7 +174,7 @@ TARGETS = [
 
 def fmt(v, unit):
     if unit in ("steps/s", "member-steps/s"):
-        return f"{v / 1e6:.1f} M {unit}"
+        return f"{v / 1e6:.1f} M {unit}" if v >= 1e6 else f"{v / 1e3:.1f} k {unit}"
     if unit == "s":
         return f"{v * 1e3:.1f} ms" if v < 1 else f"{v:.2f} s"
     if unit == "x":
