@@ -56,7 +56,7 @@ def _truth_rhs_numpy(legs, E):
 
     def rhs(t, u):
         i = max(int(np.searchsorted(legs[:, 0], t, side="right")) - 1, 0)
-        t0, s0, sd, th0, thd, h0, hd = legs[i]
+        t0, s0, sd, th0, thd, h0, hd = legs[i, :7]
         s, th, h = s0 + sd * (t - t0), th0 + thd * (t - t0), h0 + hd * (t - t0)
         vx, vy = s * math.cos(th), -s * math.sin(th)
         re = a / math.sqrt(1 - e2 * u[2] ** 2) + h

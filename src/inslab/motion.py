@@ -30,8 +30,8 @@ class MotionPlan:
     Attributes
     ----------
     legs : numpy.ndarray
-        (n_legs, 7) table: t0 [s], s0 [m/s], sdot [m/s^2], th0 [rad], thdot [rad/s], h0 [m],
-        hdot [m/s]. The last leg extends past the end of the run.
+        (n_legs, 9) table: t0 [s], s0 [m/s], sdot [m/s^2], th0 [rad], thdot [rad/s], h0 [m],
+        hdot [m/s], cos th0, sin th0. The last leg extends past the end of the run.
     track : float
         Initial track angle chi(0) of the trihedron [rad] (the route's geodesic azimuth).
     duration : float
@@ -108,4 +108,7 @@ def plan_motion(scenario: Scenario) -> MotionPlan:
     if np.isfinite(legs[-1].duration):
         # after the last leg: hold speed, heading and altitude
         rows.append((t, s, 0.0, th, 0.0, h, 0.0))
-    return MotionPlan(np.array(rows, dtype=float), float(track), float(duration), distance)
+    table = np.array(rows, dtype=float)
+    # cos and sin of each leg's initial heading: the kernels use them on straight legs
+    table = np.column_stack([table, np.cos(table[:, 3]), np.sin(table[:, 3])])
+    return MotionPlan(table, float(track), float(duration), distance)

@@ -4,7 +4,8 @@ Layout of the packed vectors (all float64, SI):
 
 - Earth vector ``E`` (see :data:`E_SIZE`): a, e2, eps (inverse-radii form), f, gravity code,
   constant gravity, gamma_e, k, m, GM, U, coriolis flag, gravity-projection flag.
-- Leg table ``legs`` (n_legs, 7): t0, s0, sdot, th0, thdot, h0, hdot (inslab.motion).
+- Leg table ``legs`` (n_legs, 9): t0, s0, sdot, th0, thdot, h0, hdot, cos th0, sin th0
+  (inslab.motion).
 - Error vector ``err`` (inslab.errors layout, :data:`inslab.errors.N_ERROR_PARAMS`).
 - Ideal state (8): u11 u21 u31 u12 u22 u32 V_xi V_eta. Real state (11): the same + alpha x y z.
 - Stage buffer ``stage_buf`` (chunk, stages, 8): a_xi, a_eta, a_zeta, hdot, h (truth at the
@@ -70,10 +71,14 @@ def profile(legs, i, t):
     dt = t - legs[i, 0]
     s = legs[i, 1] + legs[i, 2] * dt
     sd = legs[i, 2]
-    th = legs[i, 3] + legs[i, 4] * dt
     thd = legs[i, 4]
-    c = np.cos(th)
-    sn = np.sin(th)
+    if thd == 0.0:  # a straight leg: cos and sin of the heading are in the table
+        c = legs[i, 7]
+        sn = legs[i, 8]
+    else:
+        th = legs[i, 3] + thd * dt
+        c = np.cos(th)
+        sn = np.sin(th)
     vx = s * c
     vy = -s * sn
     vdx = sd * c - s * sn * thd
@@ -187,19 +192,22 @@ def rhs_core(u11, u21, u31, u12, u22, u32, Vx, Vy, alx, aly, alz, ax, ay, az, hd
     (1.0 or 0.0), so the code has no branches and vectorises across members. The factors are
     read from ``err`` at ``j0 + n * js`` for factor component n (js = 1 for a packed error
     vector; js = block width for the blocked member layout). Returns the 11 derivatives
-    (6 cosines, 2 velocities, 3 platform angles; the angles are zero when ``with_alpha`` is
-    False) and the computed absolute rate omega~ (3).
+    (6 cosines, 2 velocities, 3 platform angles) and the computed absolute rate omega~ (3).
+    ``with_alpha`` False is the ideal computer: no platform angles and no factors (``err`` is
+    not read).
     """
     re, irx, iry, irxy = trihedron_inverse_radii(a, e2, eps, u11, u21, u31, h)
     wx, wy = relative_rates(irx, iry, irxy, Vx, Vy)
     wz = U * u31
-    rx = (1.0 + err[j0 + ER_I2_GAIN * js]) * (wx - U * u11) + err[j0 + ER_I2_OFF * js]
-    ry = (1.0 + err[j0 + (ER_I2_GAIN + 1) * js]) * (wy - U * u21) + err[j0 + (ER_I2_OFF + 1) * js]
     rz = wz - U * u31
     if with_alpha:
+        rx = (1.0 + err[j0 + ER_I2_GAIN * js]) * (wx - U * u11) + err[j0 + ER_I2_OFF * js]
+        ry = (1.0 + err[j0 + (ER_I2_GAIN + 1) * js]) * (wy - U * u21) + err[j0 + (ER_I2_OFF + 1) * js]
         mx = (1.0 + err[j0 + ER_SCALE * js]) * (ax + alz * ay - aly * az) + err[j0 + ER_BIAS * js]
         my = (1.0 + err[j0 + (ER_SCALE + 1) * js]) * (-alz * ax + ay + alx * az) + err[j0 + (ER_BIAS + 1) * js]
-    else:
+    else:  # the ideal computer: no factors
+        rx = wx - U * u11
+        ry = wy - U * u21
         mx = ax
         my = ay
     # W; with ct = 1 without its Coriolis part 2 U x v' (v' = V - U R_E (u21, -u11), v'_zeta = hdot)
@@ -209,12 +217,15 @@ def rhs_core(u11, u21, u31, u12, u22, u32, Vx, Vy, alx, aly, alz, ax, ay, az, hd
     Wy = cw * (wz * Vx - wx * hd) - ct * (2.0 * U * (u31 * vpx - u11 * hd))
     gx = cg * (U * U * re * u11 * u31)
     gy = cg * (U * U * re * u21 * u31)
-    dvx = (1.0 + err[j0 + ER_I1_GAIN * js]) * (mx - Wx + gx + err[j0 + ER_I1_OFF * js])
-    dvy = (1.0 + err[j0 + (ER_I1_GAIN + 1) * js]) * (my - Wy + gy + err[j0 + (ER_I1_OFF + 1) * js])
     dax = 0.0
     day = 0.0
     daz = 0.0
-    if with_alpha:
+    if not with_alpha:
+        dvx = mx - Wx + gx
+        dvy = my - Wy + gy
+    else:
+        dvx = (1.0 + err[j0 + ER_I1_GAIN * js]) * (mx - Wx + gx + err[j0 + ER_I1_OFF * js])
+        dvy = (1.0 + err[j0 + (ER_I1_GAIN + 1) * js]) * (my - Wy + gy + err[j0 + (ER_I1_OFF + 1) * js])
         dax = (1.0 + err[j0 + ER_CORR_GAIN * js]) * wx - ox + err[j0 + ER_DRIFT * js] - (oy * alz - oz * aly)
         day = (1.0 + err[j0 + (ER_CORR_GAIN + 1) * js]) * wy - oy + err[j0 + (ER_DRIFT + 1) * js] - (oz * alx - ox * alz)
         daz = (1.0 + err[j0 + (ER_CORR_GAIN + 2) * js]) * wz - oz + err[j0 + (ER_DRIFT + 2) * js] - (ox * aly - oy * alx)
@@ -322,6 +333,7 @@ def _shared_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, truth_u, ileg_
     zero_om = np.zeros(3)
     ileg = ileg_arr[0]
     rest_leg = -1  # leg whose constant truth signals are in sub
+    left = decim - k0 % decim  # steps to the next output row (no integer division per step)
     for k in range(k0, k1):
         ileg, rest_leg = advance_truth(k, tau, m_sub, legs, ileg, rest_leg, E_true, truth_u, sub,
                                        k1v, k2v, k3v, k4v, tmp)
@@ -347,7 +359,9 @@ def _shared_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, truth_u, ileg_
                 stage_buf[row, i, 6] = om[1]
                 stage_buf[row, i, 7] = om[2]
             rk_combine(ideal_x, K, tb, tau)
-        if (k + 1) % decim == 0:
+        left -= 1
+        if left == 0:
+            left = decim
             r = (k + 1) // decim
             tt = (k + 1) * tau
             write_shared_row(out_shared, r, tt, truth_u, legs, leg_index(legs, tt, ileg), ideal_x)
@@ -493,6 +507,7 @@ def _twin_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, err, tru
     zero_om = np.zeros(3)
     ileg = ileg_arr[0]
     rest_leg = -1
+    left = decim - k0 % decim  # steps to the next output row (no integer division per step)
     for k in range(k0, k1):
         ileg, rest_leg = advance_truth(k, tau, m_sub, legs, ileg, rest_leg, E_true, truth_u, sub,
                                        k1v, k2v, k3v, k4v, tmp)
@@ -513,7 +528,9 @@ def _twin_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, err, tru
                 computer_rhs(xrs, True, sg, E_comp, err, om, Kr[i], omr)
             rk_combine(ideal_x, K, tb, tau)
             rk_combine(real_x, Kr, tb, tau)
-        if (k + 1) % decim == 0:
+        left -= 1
+        if left == 0:
+            left = decim
             r = (k + 1) // decim
             tt = (k + 1) * tau
             write_shared_row(out_shared, r, tt, truth_u, legs, leg_index(legs, tt, ileg), ideal_x)
