@@ -197,3 +197,33 @@ def test_study_cli_quick_and_bad_names(tmp_path, capsys):
     assert code == 2 and "nope.toml" in err and "Traceback" not in err
     code, _, err = _cli(["study", "sphere", "--spec", "802M"], capsys)
     assert code == 2 and "only the requirements study" in err
+
+
+def test_progress_bar_appears_only_for_long_work(capsys):
+    bar = cli.LazyProgress("work", delay=3600.0)
+    bar(1, 10)
+    assert bar._progress is None  # a quick job shows no bar
+    bar = cli.LazyProgress("work", delay=0.0)
+    bar(1, 10)
+    assert bar._progress is not None
+    bar(10, 10)
+    bar.close()
+
+
+def test_result_plot_api(tmp_path):
+    r = simulate(load_scenario({"run": {"duration": "10 min", "step": "1 s", "output_interval": "60 s"},
+                                "errors": {"accel_bias": ["100 ug", "0 ug"]}}))
+    figs = r.plot()
+    assert set(figs) == {"position", "velocity", "angles"}
+    ax = figs["position"].axes[0]
+    assert ax.get_ylabel() == "position error [m]" and ax.get_xlabel() == "time [min]"
+    r.plot(tmp_path)
+    assert (tmp_path / "position.png").exists()
+    try:
+        import pandas  # noqa: F401
+    except ImportError:
+        with pytest.raises(ImportError, match="pip install pandas"):
+            r.to_pandas()
+    else:
+        df = r.to_pandas()
+        assert list(df.columns) == list(COLUMNS)
