@@ -183,6 +183,14 @@ def earth_scalars(E):
             1.0 if cor == CORIOLIS_TRANSPORT_ONLY else 0.0, 1.0 if E[E_GPROJ] != 0.0 else 0.0)
 
 
+@njit(cache=True)
+def truth_signals_at(u6s, t, legs, leg_idx, E, out):
+    """:func:`truth_signals` at many times: row n of ``out`` (n, 5) from the true cosines
+    ``u6s[n]`` at ``t[n]`` on leg ``leg_idx[n]`` (for the error model's reference)."""
+    for n in range(t.shape[0]):
+        truth_signals(u6s[n], legs, leg_idx[n], t[n], E, out[n])
+
+
 @njit(cache=True, inline="always")
 def rhs_core(u11, u21, u31, u12, u22, u32, Vx, Vy, alx, aly, alz, ax, ay, az, hd, h,
              a, e2, eps, U, cw, ct, cg, err, j0, js, ox, oy, oz, with_alpha):

@@ -39,7 +39,6 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.linalg import expm
 
-from inslab._kernels import geodesy as _g
 from inslab._kernels import twin as _k
 from inslab.errors import FACTOR_OFFSET, N_ERROR_PARAMS
 from inslab.motion import plan_motion
@@ -472,53 +471,17 @@ def truth_accelerations(u6: np.ndarray, t: np.ndarray, legs: np.ndarray, E: np.n
                         side: str = "right") -> tuple[np.ndarray, np.ndarray]:
     """True apparent accelerations a_xi, a_eta, a_zeta (n, 3) [m/s^2] and hdot (n,) [m/s].
 
-    NumPy form of docs/model.md "The truth" (the kernel's ``truth_signals``), from the true
-    cosines ``u6`` (n, 6: columns 1, 2) at times ``t`` on the leg table ``legs``; ``side``
-    picks the limit at a leg boundary (see :func:`_leg_index`).
+    docs/model.md "The truth", evaluated by the kernel's own ``truth_signals`` (one formula
+    for the direct run and the error model) from the true cosines ``u6`` (n, 6: columns 1, 2)
+    at times ``t`` on the leg table ``legs``; ``side`` picks the limit at a leg boundary
+    (see :func:`_leg_index`).
     """
-    t = np.asarray(t, dtype=float)
-    i = _leg_index(legs, t, side)
-    L = legs[i]
-    dt = t - L[:, 0]
-    s = L[:, 1] + L[:, 2] * dt
-    sd, thd = L[:, 2], L[:, 4]
-    th = L[:, 3] + thd * dt
-    c, sn = np.cos(th), np.sin(th)
-    vx, vy = s * c, -s * sn
-    vdx = sd * c - s * sn * thd
-    vdy = -sd * sn - s * c * thd
-    h = L[:, 5] + L[:, 6] * dt
-    hd = L[:, 6]
-    u11, u21, u31 = u6[:, 0], u6[:, 1], u6[:, 2]
-    a, e2, eps, U = E[_k.E_A], E[_k.E_E2], E[_k.E_EPS], E[_k.E_U]
-    re, irx, iry, irxy = _g.trihedron_inverse_radii(a, e2, eps, u11, u21, u31, h)
-    wpx, wpy = _g.relative_rates(irx, iry, irxy, vx, vy)
-    du11 = -wpy * u31
-    du21 = wpx * u31
-    du31 = wpy * u11 - wpx * u21
-    w2 = 1.0 - e2 * u31 * u31
-    red = a * e2 * u31 * du31 / (w2 * np.sqrt(w2)) + hd
-    Vx = vx + U * re * u21
-    Vy = vy - U * re * u11
-    Vdx = vdx + U * (red * u21 + re * du21)
-    Vdy = vdy - U * (red * u11 + re * du11)
-    wx, wy, wz = wpx + U * u11, wpy + U * u21, U * u31
-    acc = np.empty((t.size, 3))
-    acc[:, 0] = Vdx + (wy * hd - wz * Vy) - U * U * re * u11 * u31
-    acc[:, 1] = Vdy + (wz * Vx - wx * hd) - U * U * re * u21 * u31
-    acc[:, 2] = _gravity(E, u31, h) + U * U * re * (1.0 - u31 * u31) + wx * Vy - wy * Vx
-    return acc, hd
-
-
-def _gravity(E, sin_lat, h):
-    kind = E[_k.E_GKIND]
-    if kind == _g.GRAVITY_CONSTANT:
-        return np.full(np.shape(sin_lat), E[_k.E_GCONST])
-    if kind == _g.GRAVITY_SPHERE:
-        return _g.sphere_gravity(E[_k.E_GM], E[_k.E_A], E[_k.E_U],
-                                 np.sqrt(np.maximum(0.0, 1.0 - sin_lat * sin_lat)), h)
-    return _g.somigliana_gravity(E[_k.E_A], E[_k.E_F], E[_k.E_E2], E[_k.E_GAMMA_E], E[_k.E_K],
-                                 E[_k.E_M], sin_lat, h)
+    t = np.ascontiguousarray(np.asarray(t, dtype=float))
+    i = _leg_index(legs, t, side).astype(np.int64)
+    out = np.empty((t.size, 5))
+    _k.truth_signals_at(np.ascontiguousarray(u6, dtype=float), t, np.ascontiguousarray(legs, dtype=float),
+                        i, E, out)
+    return out[:, :3].copy(), out[:, 3].copy()
 
 
 def _reference_from_shared(scenario: Scenario, plan, shared: np.ndarray) -> Reference:
