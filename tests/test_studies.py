@@ -1,4 +1,5 @@
-"""The laboratory studies (inslab.studies), each in its quick form.
+"""The laboratory studies (inslab.studies): the quick form by default (CI), the full form with
+INSLAB_FULL=1 (``INSLAB_FULL=1 python3 -m pytest -m slow``).
 
 Every study is run once per test session (module fixture) into a temporary folder; the tests
 check the structure of what it wrote and at least one number against something computed
@@ -18,6 +19,10 @@ from inslab.scenario import Scenario
 from inslab.simulation import simulate
 from inslab.studies import STUDIES, Study, StudyResult
 from inslab.units import parse_quantity
+
+from conftest import FULL
+
+pytestmark = pytest.mark.slow
 
 U = EARTH_RATE
 NAMES = ("factors", "requirements", "sphere", "day", "coriolis", "gravity", "i21", "refined")
@@ -39,7 +44,7 @@ def runs(tmp_path_factory):
     def get(name):
         if name not in cache:
             out = tmp_path_factory.mktemp(name)
-            cache[name] = (STUDIES[name].run(None, out, quick=True), out)
+            cache[name] = (STUDIES[name].run(None, out, quick=not FULL), out)
         return cache[name]
 
     return get
@@ -71,7 +76,7 @@ def _check_outputs(res: StudyResult, out, name):
         assert rows[0] == list(cols)
         assert len(rows) - 1 == len(next(iter(cols.values())))
     doc = json.loads((out / f"{name}.json").read_text(encoding="utf-8"))
-    assert doc["study"] == name and doc["quick"] is True
+    assert doc["study"] == name and doc["quick"] is (not FULL)
     assert doc["conclusions_en"] == res.conclusions_en
     assert res.conclusions_en and len(res.conclusions_en) == len(res.conclusions_ru)
     # the conclusions carry numbers from the run
@@ -140,7 +145,7 @@ def test_requirements_structure_and_budget(runs):
         if a["limited_by"] is not None:
             assert 0.95 <= a["verified_ratio"] <= 1.0
     mc = doc["verification"]["monte_carlo"]
-    assert mc["members"] == 200 and mc["within_spec"] is True
+    assert mc["members"] == (2000 if FULL else 200) and mc["within_spec"] is True
     assert all(v <= 1.0 for v in mc["ratio_to_limit"].values())
     # equal share of variance: 2 sigma = A / sqrt(N)
     n = len(expected)
