@@ -150,11 +150,18 @@ def bench_cli(repeat):
 
 def bench_memory():
     """Peak RSS of a fresh process running the 24 h, 0.01 s run (numba cache warm)."""
+    # VmHWM (Linux) is the peak RSS of this program's own address space; ru_maxrss would also
+    # count the pages of the benchmark process that the child shares between fork and exec
     code = ("import resource\n"
             "from inslab.scenario import Scenario, RunSettings\n"
             "from inslab.simulation import simulate\n"
             "simulate(Scenario(run=RunSettings(86400.0, 0.01, 10.0)))\n"
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n")
+            "kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+            "try:\n"
+            "    kb = int([l for l in open('/proc/self/status') if l.startswith('VmHWM')][0].split()[1])\n"
+            "except (OSError, IndexError):\n"
+            "    pass\n"
+            "print(kb)\n")
     for _ in range(2):  # warm the numba cache (a first run after a code change compiles)
         subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
     p = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)

@@ -1,7 +1,8 @@
 """Plots of the direct simulation: position, velocity and platform-angle errors against time.
 
-Figures use the Agg backend when no display is available; time is in hours (minutes for
-runs shorter than two hours), every axis has its unit.
+Figures written to files are bare :class:`matplotlib.figure.Figure` objects (rendered by Agg,
+no pyplot); without an output folder they are pyplot figures that can be shown. Time is in
+hours (minutes for runs shorter than two hours), every axis has its unit.
 """
 from __future__ import annotations
 
@@ -11,16 +12,20 @@ import numpy as np
 
 
 def _plt():
-    import matplotlib
-
-    if not matplotlib.get_backend() or "inline" not in matplotlib.get_backend():
-        try:
-            matplotlib.use("Agg", force=False)
-        except Exception:  # pragma: no cover
-            pass
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def _subplots(to_file: bool, *args, **kw):
+    """A figure and its axes. For files only, a bare :class:`matplotlib.figure.Figure`
+    (no pyplot, no GUI backend, faster start); otherwise pyplot's, so that it can be shown."""
+    if to_file:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=kw.pop("figsize", None), layout=kw.pop("layout", None))
+        return fig, fig.subplots(*args, **kw)
+    return _plt().subplots(*args, **kw)
 
 
 def time_axis(t_s):
@@ -63,14 +68,14 @@ def plot_errors(result, outdir=None, title: str | None = None):
     """
     from inslab.io import save_figure
 
-    plt = _plt()
+    to_file = outdir is not None
     t, tlabel = time_axis(result.t_s)
     if title is None:
         nz = result.scenario.errors.nonzero()
         title = "errors from: " + (", ".join(nz) if nz else "no error factor")
     figs = {}
     for name, (heading, series, ylabel) in PANELS.items():
-        fig, ax = plt.subplots(figsize=(8, 4.5), layout="constrained")
+        fig, ax = _subplots(to_file, figsize=(8, 4.5), layout="constrained")
         for col, label, color in series:
             y = np.asarray(result.columns[col])
             ax.plot(t, y, label=f"{label}  (final {y[-1]:+.4g})", color=color, lw=1.6)
@@ -84,9 +89,6 @@ def plot_errors(result, outdir=None, title: str | None = None):
         figs[name] = fig
         if outdir is not None:
             save_figure(fig, Path(outdir) / f"{name}.png")
-    if outdir is not None:
-        for fig in figs.values():
-            plt.close(fig)
     return figs
 
 
@@ -102,14 +104,16 @@ def plot_batch(batch, outdir=None, kind: str = "family", title: str = ""):
     """
     from inslab.io import save_figure
 
-    plt = _plt()
+    to_file = outdir is not None
     t, tlabel = time_axis(batch.t_s)
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7), layout="constrained", sharex=True)
+    fig, axes = _subplots(to_file, 2, 2, figsize=(11, 7), layout="constrained", sharex=True)
     stats = batch.stats() if kind == "envelope" else None
     for ax, (col, ylabel) in zip(axes.flat, BATCH_PANELS):
         y = batch.columns[col]
         if kind == "family":
-            cmap = plt.get_cmap("viridis")
+            import matplotlib
+
+            cmap = matplotlib.colormaps["viridis"]
             n = y.shape[0]
             for i in range(n):
                 ax.plot(t, y[i], color=cmap(i / max(n - 1, 1)), lw=1.4, label=batch.labels[i])
@@ -126,7 +130,6 @@ def plot_batch(batch, outdir=None, kind: str = "family", title: str = ""):
         ax.set_xlabel(tlabel)
     axes[0, 0].legend(fontsize=8, ncol=2 if kind == "family" else 1)
     fig.suptitle(title or (f"{batch.members} members"), fontsize=11)
-    if outdir is not None:
+    if to_file:
         save_figure(fig, Path(outdir) / f"{kind}.png")
-        plt.close(fig)
     return fig
