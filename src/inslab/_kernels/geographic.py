@@ -37,9 +37,9 @@ from inslab._kernels.twin import (
     ER_SCALE,
     N_ERR,
     leg_index,
-    profile,
     truth_rk4_step,
     truth_signals,
+    write_shared_row,
 )
 
 N_GIDEAL = 4
@@ -127,20 +127,6 @@ def geo_rhs(x, with_alpha, sig, E, err, om_ref, dx, om_out):
 
 
 @njit(cache=True)
-def write_geo_shared_row(out, r, t, truth_u, legs, ileg, ideal_x):
-    """Write output row r of the shared (truth + ideal) buffer."""
-    vx, vy, _, _, h, _ = profile(legs, ileg, t)
-    out[r, 0] = t
-    for n in range(6):
-        out[r, 1 + n] = truth_u[n]
-    out[r, 7] = h
-    out[r, 8] = vx
-    out[r, 9] = vy
-    for n in range(N_GIDEAL):
-        out[r, 10 + n] = ideal_x[n]
-
-
-@njit(cache=True)
 def geo_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, errs, truth_u, ileg_arr,
               ideal_x, real_x, out_shared, out_members, decim):
     """Advance truth, the ideal computer and every member's real computer over steps k0..k1-1.
@@ -216,7 +202,7 @@ def geo_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, errs, trut
         if (k + 1) % decim == 0:
             r = (k + 1) // decim
             tt = (k + 1) * tau
-            write_geo_shared_row(out_shared, r, tt, truth_u, legs, leg_index(legs, tt, ileg), ideal_x)
+            write_shared_row(out_shared, r, tt, truth_u, legs, leg_index(legs, tt, ileg), ideal_x)
             for m in range(nm):
                 for n in range(N_GREAL):
                     out_members[m, r, n] = real_x[m, n]

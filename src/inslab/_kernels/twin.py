@@ -378,7 +378,8 @@ def _shared_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, truth_u, ileg_
 
 @njit(cache=True)
 def write_shared_row(out, r, t, truth_u, legs, ileg, ideal_x):
-    """Write output row r of the shared (truth + ideal) buffer."""
+    """Write output row r of the shared buffer: t, truth u (6), h, v'_xi, v'_eta, then the
+    ideal computer's state (any length: the geographic system's is shorter)."""
     vx, vy, _, _, h, _ = profile(legs, ileg, t)
     out[r, 0] = t
     for n in range(6):
@@ -386,7 +387,7 @@ def write_shared_row(out, r, t, truth_u, legs, ileg, ideal_x):
     out[r, 7] = h
     out[r, 8] = vx
     out[r, 9] = vy
-    for n in range(N_IDEAL):
+    for n in range(ideal_x.shape[0]):
         out[r, 10 + n] = ideal_x[n]
 
 

@@ -30,6 +30,7 @@ import numpy as np
 from inslab import frames
 from inslab._kernels import geodesy as _g
 from inslab._kernels import geographic as _kg
+from inslab._kernels import twin as _k
 from inslab.errors import ErrorFactors, flat_index
 from inslab.motion import MotionPlan
 from inslab.scenario import Scenario
@@ -149,7 +150,7 @@ def run_geographic(scenario: Scenario, member_errors=None, *,
     tau, decim, n_steps, n_out = g.tau, g.decim, g.n_steps, g.n_out
     shared = np.empty((n_out, _kg.N_GSHARED_OUT))
     members = np.empty((errs.shape[0], n_out, _kg.N_GREAL))
-    _kg.write_geo_shared_row(shared, 0, 0.0, truth, plan.legs, 0, ideal)
+    _k.write_shared_row(shared, 0, 0.0, truth, plan.legs, 0, ideal)
     members[:, 0, :] = real
     ta = np.ascontiguousarray(tab.a)
     tb = np.ascontiguousarray(tab.b)
