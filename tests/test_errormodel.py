@@ -20,7 +20,7 @@ from inslab._kernels import geodesy as _g
 from inslab.earth import EARTH_RATE, WGS84, sphere
 from inslab.errormodel import linear as L
 from inslab.errormodel.closed_forms import closed_form, psi_solution
-from inslab.errormodel.compare import QUANTITIES, compare
+from inslab.errormodel.comparison import QUANTITIES, compare
 from inslab.errors import FACTOR_OFFSET, N_ERROR_PARAMS, ErrorFactors
 from inslab.scenario import ComputerModel, EarthSettings, Leg, Motion, RunSettings, Scenario, StartPoint
 from inslab.simulation import output_columns, pack_earth, run_direct

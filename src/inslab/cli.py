@@ -125,7 +125,7 @@ def compare(config: Path = typer.Argument(..., help="scenario TOML file"),
             out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder")):
     """Direct simulation, linear error equations and closed form on the same scenario."""
     from inslab.config import load_scenario
-    from inslab.errormodel.compare import compare as run_compare
+    from inslab.errormodel.comparison import compare as run_compare
 
     scenario = load_scenario(config)
     cmp = run_compare(scenario)

@@ -4,14 +4,12 @@
   :func:`solve_linear`;
 - :mod:`.symbolic` — the same equations derived mechanically with SymPy (:func:`derive`);
 - :mod:`.closed_forms` — analytical solutions for the parked case (:func:`closed_form`);
-- :mod:`.compare` — direct vs linear vs closed form on one scenario (:func:`compare`);
+- :mod:`.comparison` — direct vs linear vs closed form on one scenario (:func:`compare`);
 - :mod:`.refined` — the refined (second-order and exact) error equations of tasks 8-9
   (:func:`inslab.errormodel.refined.solve_refined`, :func:`~inslab.errormodel.refined.refinement_study`).
 
 The derivation is written out in ``docs/theory/error-equations.md``.
 
-``inslab.errormodel.compare`` is the function :func:`compare` (import the module's other
-names with ``from inslab.errormodel.compare import QUANTITIES``).
 """
 from __future__ import annotations
 
@@ -34,8 +32,7 @@ from inslab.errormodel.linear import (
     solve_linear,
 )
 from inslab.errormodel.closed_forms import ClosedFormResult, closed_form
-# bound after the submodule import, so that ``inslab.errormodel.compare`` is the function
-from inslab.errormodel.compare import Comparison, compare
+from inslab.errormodel.comparison import Comparison, compare
 
 __all__ = [
     "ERROR_COLUMNS", "OUTPUTS", "STATE", "B", "F", "H", "LinearResult", "Reference", "forcing",

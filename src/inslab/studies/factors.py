@@ -9,7 +9,7 @@ position 1', horizontal drift 0.01 deg/h, azimuth drift 0.05 deg/h, acceleromete
 gain errors (10-13) need accelerations and rates, so they are run on a cruise with turns
 (and, to show it, parked as well). Where :mod:`inslab.errormodel` is present each run is also
 solved with the linear error equations and, parked, with the closed form
-(:func:`inslab.errormodel.compare.compare`); otherwise only the direct model is run and the
+(:func:`inslab.errormodel.comparison.compare`); otherwise only the direct model is run and the
 study says so.
 """
 from __future__ import annotations
@@ -74,7 +74,7 @@ def run(base, ctx: Context) -> StudyResult:
     res = StudyResult("factors")
     base = C.with_duration(base.replace(errors=ErrorFactors()), HORIZON_H * C.HOUR)
     cruise = C.with_duration(_cruise_for(base).replace(errors=ErrorFactors()), HORIZON_H * C.HOUR)
-    cmp_fn, why = C.optional("inslab.errormodel.compare", "compare")
+    cmp_fn, why = C.optional("inslab.errormodel.comparison", "compare")
     d_en, d_ru = C.describe(base)
     c_en, c_ru = C.describe(cruise)
     res.method(f"Factors 1–9 (and 2b): {d_en}. Factors 10–13 (scale factors and gains, which need accelerations and "
