@@ -122,12 +122,14 @@ def test_symbolic_equals_hand_written():
         pack_earth(WGS84, eps=WGS84.ep2, coriolis=False),
         pack_earth(WGS84, eps=WGS84.ep2, gravity_projection=False),
         pack_earth(sphere(6371e3), eps=0.0, coriolis=False, gravity_projection=False),
+        pack_earth(WGS84, eps=WGS84.ep2, coriolis="transport_only"),
     ]
-    for trial in range(12):
+    for trial in range(14):
         E_c = models[trial % len(models)]
         ref = random_reference(rng, E_t, E_c)
         args = (list(ref.u.ravel()) + [ref.V[0], ref.V[1], float(ref.h), float(ref.hdot), *ref.a,
-                                       E_t[10], E_t[0], E_t[1], E_t[2], E_c[0], E_c[1], E_c[2], E_c[11], E_c[12]])
+                                       E_t[10], E_t[0], E_t[1], E_t[2], E_c[0], E_c[1], E_c[2],
+                                       float(E_c[11] != 0.0), float(E_c[11] == 2.0), E_c[12]])
         lat, lon, chi = frames.angles_from_mat(ref.u)
         gargs = [lat, lon, chi, float(ref.h), E_t[10], E_t[0], E_t[1], E_c[0], E_c[1]]
         pairs = {

@@ -61,7 +61,7 @@ class _Sym:
         self.U = sp.Symbol("U", positive=True)
         self.a_t, self.e2_t, self.eps_t = sp.symbols("a_t e2_t eps_t", **r)
         self.a_c, self.e2_c, self.eps_c = sp.symbols("a_c e2_c eps_c", **r)
-        self.cW, self.cg = sp.symbols("c_W c_g", **r)
+        self.cW, self.cT, self.cg = sp.symbols("c_W c_T c_g", **r)
         self.R_t = sp.Function("R_t")
         self.R_c = sp.Function("R_c")
         self.M_t, self.N_t = sp.Function("M_t"), sp.Function("N_t")
@@ -85,7 +85,7 @@ class _Sym:
     def ref_args(self):
         return (list(self.u) + [self.Vx, self.Vy, self.h, self.hd, self.ax, self.ay, self.az, self.U,
                                 self.a_t, self.e2_t, self.eps_t, self.a_c, self.e2_c, self.eps_c,
-                                self.cW, self.cg])
+                                self.cW, self.cT, self.cg])
 
 
 def _rates(S, u1, V, R, eps):
@@ -131,7 +131,11 @@ def _derivation():
     Omega = sp.Matrix([(1 + f("correction_gain", i)) * omc[i] for i in range(3)])
     amx = (1 + f("accel_scale", 0)) * (S.ax + alpha[2] * S.ay - alpha[1] * S.az) + f("accel_bias", 0)
     amy = (1 + f("accel_scale", 1)) * (-alpha[2] * S.ax + S.ay + alpha[0] * S.az) + f("accel_bias", 1)
-    Wc = S.cW * sp.Matrix([omc[1] * S.hd - omc[2] * Vt[1], omc[2] * Vt[0] - omc[0] * S.hd])
+    # W of the computer; c_T = 1 removes its Coriolis part 2U x v' (coriolis = "transport_only"),
+    # v' = V~ - U R~_E (u~21, -u~11), v'_zeta = hdot
+    vp = Vt - U * Rec * sp.Matrix([ut1[1], -ut1[0]])
+    Wc = (S.cW * sp.Matrix([omc[1] * S.hd - omc[2] * Vt[1], omc[2] * Vt[0] - omc[0] * S.hd])
+          - S.cT * 2 * U * sp.Matrix([ut1[1] * S.hd - ut1[2] * vp[1], ut1[2] * vp[0] - ut1[0] * S.hd]))
     gc = S.cg * U ** 2 * Rec * sp.Matrix([ut1[0] * ut1[2], ut1[1] * ut1[2]])
     Vdot_r = sp.Matrix([
         (1 + f("integrator1_gain", 0)) * (amx - Wc[0] + gc[0] + f("integrator1_offset", 0)),
@@ -231,7 +235,7 @@ def _concrete(expr, S):
 def lambdified(name: str):
     """A NumPy function of the matrix ``name`` ("F", "B", "f", "H", "y0"): called as
     ``fn(*ref_args)`` with the 9 cosines u11..u33 (row-major), V_xi, V_eta, h, hdot, a_xi, a_eta,
-    a_zeta, U, a_t, e2_t, eps_t, a_c, e2_c, eps_c, c_W, c_g; ``"G"``, ``"d0"`` take phi,
+    a_zeta, U, a_t, e2_t, eps_t, a_c, e2_c, eps_c, c_W, c_T, c_g; ``"G"``, ``"d0"`` take phi,
     lambda, chi, h, U, a_t, e2_t, a_c, e2_c."""
     S, d = _derivation()
     expr = _concrete(d[name], S)
@@ -245,7 +249,7 @@ def lambdified(name: str):
 # -- display --------------------------------------------------------------------------------
 _LATEX_NAMES = {
     "V_xi": r"V_\xi", "V_eta": r"V_\eta", "hdot": r"\dot h", "a_xi": r"a_\xi", "a_eta": r"a_\eta",
-    "a_zeta": r"a_\zeta", "eps_c": r"\varepsilon", "eps_t": r"\varepsilon", "c_W": "c_W",
+    "a_zeta": r"a_\zeta", "eps_c": r"\varepsilon", "eps_t": r"\varepsilon", "c_W": "c_W", "c_T": "c_T",
     "c_g": "c_g", "dV_xi": r"\delta V_\xi", "dV_eta": r"\delta V_\eta", "alpha_x": r"\alpha_x",
     "alpha_y": r"\alpha_y", "alpha_z": r"\alpha_z", "beta_x": r"\beta_x", "beta_y": r"\beta_y",
     "beta_z": r"\beta_z", "phi": r"\varphi", "lambda": r"\lambda", "chi": r"\chi",
@@ -289,7 +293,8 @@ def derive_markdown() -> str:
         r"$\alpha$; Jacobians at zero error. "
         r"$R_E$ is the radius $a/\sqrt{1-e^2u_{31}^2}+h$ at the reference, "
         r"$R_E' = dR_E/du_{31}$, $\varepsilon = e'^2$ (or $e^2$, first-order form), "
-        r"$c_W$, $c_g$ the Coriolis and $g'$ switches (1 = included). "
+        r"$c_W$, $c_g$ the Coriolis and $g'$ switches (1 = included), $c_T$ = 1 when only the "
+        r"Coriolis part $2U\times v'$ of $W$ is omitted. "
         r"$u_{ij}$, $V$, $a$, $h$, $\dot h$ are the reference (ideal) values.",
         "",
         r"$$\dot{\delta x} = F\,\delta x + B\,e + f,\qquad \delta x = (\delta V_\xi, \delta V_\eta, "
