@@ -36,25 +36,17 @@ from inslab._kernels.twin import (
     ER_I2_OFF,
     ER_SCALE,
     N_ERR,
+    advance_truth,
     leg_index,
-    truth_rk4_step,
-    truth_signals,
+    rk_combine,
+    stage_state,
     write_shared_row,
 )
 
 N_GIDEAL = 4
 N_GREAL = 7
-N_GSIG = 7
+N_GSIG = 7  # truth signals of advance_truth: a (3), hdot, h, cos chi, sin chi
 N_GSHARED_OUT = 14
-
-
-@njit(cache=True, inline="always")
-def truth_geo_signals(u, legs, i, t, E, out):
-    """Truth signals of the orthodromic truth plus cos chi, sin chi of the true track."""
-    truth_signals(u, legs, i, t, E, out)
-    c = np.sqrt(u[0] * u[0] + u[1] * u[1])
-    out[5] = u[0] / c
-    out[6] = u[1] / c
 
 
 @njit(cache=True, inline="always")
@@ -153,52 +145,21 @@ def geo_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, errs, trut
     zero_err = np.zeros(N_ERR)
     zero_om = np.zeros(3)
     ileg = ileg_arr[0]
-    dsub = tau / m_sub
     rest_leg = -1
     for k in range(k0, k1):
-        t = k * tau
-        ileg = leg_index(legs, t + 0.5 * tau, ileg)
-        if legs[ileg, 1] == 0.0 and legs[ileg, 2] == 0.0 and legs[ileg, 6] == 0.0:
-            # at rest the truth is constant: evaluate it once per rest leg
-            if rest_leg != ileg:
-                truth_geo_signals(truth_u, legs, ileg, t, E_true, sub[0])
-                for j in range(1, m_sub + 1):
-                    for n in range(N_GSIG):
-                        sub[j, n] = sub[0, n]
-                rest_leg = ileg
-        else:
-            rest_leg = -1
-            truth_geo_signals(truth_u, legs, ileg, t, E_true, sub[0])
-            for j in range(1, m_sub + 1):
-                truth_rk4_step(truth_u, (k + (j - 1) / m_sub) * tau, dsub, legs, ileg, E_true,
-                               k1v, k2v, k3v, k4v, tmp)
-                truth_geo_signals(truth_u, legs, ileg, (k + j / m_sub) * tau, E_true, sub[j])
+        # the orthodromic truth, with the true track's cos and sin in sub[:, 5:7]
+        ileg, rest_leg = advance_truth(k, tau, m_sub, legs, ileg, rest_leg, E_true, truth_u, sub,
+                                       k1v, k2v, k3v, k4v, tmp)
         for i in range(ns):
-            for n in range(N_GIDEAL):
-                acc = ideal_x[n]
-                for l in range(i):
-                    acc += tau * ta[i, l] * Ki[l, n]
-                xs[n] = acc
+            stage_state(ideal_x, Ki, ta, i, tau, xs)
             sg = sub[tsub[i]]
             geo_rhs(xs, False, sg, E_true, zero_err, zero_om, Ki[i], om)
             for m in range(nm):
-                for n in range(N_GREAL):
-                    acc = real_x[m, n]
-                    for l in range(i):
-                        acc += tau * ta[i, l] * Kr[m, l, n]
-                    xrs[n] = acc
+                stage_state(real_x[m], Kr[m], ta, i, tau, xrs)
                 geo_rhs(xrs, True, sg, E_comp, errs[m], om, Kr[m, i], omr)
-        for n in range(N_GIDEAL):
-            acc = 0.0
-            for i in range(ns):
-                acc += tb[i] * Ki[i, n]
-            ideal_x[n] += tau * acc
+        rk_combine(ideal_x, Ki, tb, tau)
         for m in range(nm):
-            for n in range(N_GREAL):
-                acc = 0.0
-                for i in range(ns):
-                    acc += tb[i] * Kr[m, i, n]
-                real_x[m, n] += tau * acc
+            rk_combine(real_x[m], Kr[m], tb, tau)
         if (k + 1) % decim == 0:
             r = (k + 1) // decim
             tt = (k + 1) * tau

@@ -138,7 +138,8 @@ def truth_rk4_step(u, t, dt, legs, i, E, k1, k2, k3, k4, tmp):
 
 @njit(cache=True, inline="always")
 def truth_signals(u, legs, i, t, E, out):
-    """True apparent accelerations a_xi, a_eta, a_zeta, hdot and h at time t into out[0:5].
+    """True apparent accelerations a_xi, a_eta, a_zeta, hdot and h at time t into out[0:5]
+    (and cos chi, sin chi of the true track into out[5:7] when ``out`` has room).
 
     Uses the profile of leg ``i`` (the current step's leg: at a leg boundary the left limit).
     """
@@ -172,6 +173,10 @@ def truth_signals(u, legs, i, t, E, out):
     out[2] = gravity(E, u31, h) + U * U * re * (1.0 - u31 * u31) + wx * Vy - wy * Vx
     out[3] = hd
     out[4] = h
+    if out.shape[0] >= 7:  # the true track chi (for a geographic computer): cos, sin
+        c = np.sqrt(u11 * u11 + u21 * u21)
+        out[5] = u11 / c
+        out[6] = u21 / c
 
 
 @njit(cache=True, inline="always")
@@ -304,7 +309,7 @@ def advance_truth(k, tau, m_sub, legs, ileg, rest_leg, E, truth_u, sub, k1v, k2v
         if rest_leg != ileg:
             truth_signals(truth_u, legs, ileg, t, E, sub[0])
             for j in range(1, m_sub + 1):
-                for n in range(5):
+                for n in range(sub.shape[1]):
                     sub[j, n] = sub[0, n]
             rest_leg = ileg
     else:

@@ -22,7 +22,7 @@ The :class:`~inslab.simulation.Result` has the orthodromic column names
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Callable
 
 import numpy as np
@@ -39,6 +39,7 @@ from inslab.simulation import (
     COLUMNS,
     RAD2ARCMIN,
     RAD2DEG,
+    DirectStates,
     Result,
     earth_vectors,
     initial_velocity,
@@ -79,28 +80,11 @@ COLUMN_NOTES = {
 }
 
 
-@dataclass
-class GeographicStates:
-    """Raw states at the output samples.
-
-    Attributes
-    ----------
-    shared : numpy.ndarray
-        (n_out, 14): t [s], truth u (6), h [m], v'_xi, v'_eta [m/s], ideal state
-        (phi, lambda [rad], v_E, v_N [m/s]).
-    members : numpy.ndarray
-        (members, n_out, 7): real state (phi, lambda [rad], v_E, v_N [m/s], alpha_x,
-        alpha_y, alpha_z [rad]).
-    plan : MotionPlan
-    """
-
-    shared: np.ndarray
-    members: np.ndarray
-    plan: MotionPlan
-
-    @property
-    def t(self) -> np.ndarray:
-        return self.shared[:, 0]
+#: raw states of a geographic run: the orthodromic container with other column meanings —
+#: ``shared`` (n_out, 14): t [s], truth u (6), h [m], v'_xi, v'_eta [m/s], ideal state
+#: (phi, lambda [rad], v_E, v_N [m/s]); ``members`` (members, n_out, 7): real state (phi,
+#: lambda [rad], v_E, v_N [m/s], alpha_x, alpha_y, alpha_z [rad]).
+GeographicStates = DirectStates
 
 
 def _initial_states(scenario: Scenario, plan: MotionPlan, errs: np.ndarray):

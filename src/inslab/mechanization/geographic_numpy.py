@@ -19,22 +19,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from inslab.earth import EARTH_RATE, earth_model
-from inslab.mechanization.numpy_twin import TABLEAUX, _Gravity, _Legs, _Truth, cosines_from_angles
+from inslab.mechanization.numpy_twin import TABLEAUX, TwinStates, _Gravity, _Legs, _Truth, cosines_from_angles
 
 __all__ = ["GeoTwinStates", "run_geographic_twin"]
 
 
-@dataclass
-class GeoTwinStates:
-    """States at the output samples: t (n,), truth_u (n, 6), truth_h (n,), truth_v (n, 2),
-    ideal (n, 4), real (n, 7)."""
-
-    t: np.ndarray
-    truth_u: np.ndarray
-    truth_h: np.ndarray
-    truth_v: np.ndarray
-    ideal: np.ndarray
-    real: np.ndarray
+#: states at the output samples (the orthodromic twin's container): t (n,), truth_u (n, 6),
+#: truth_h (n,), truth_v (n, 2), ideal (n, 4: phi, lambda, v_E, v_N), real (n, 7: + alpha)
+GeoTwinStates = TwinStates
 
 
 @dataclass(frozen=True)
