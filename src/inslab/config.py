@@ -30,6 +30,7 @@ from inslab.scenario import (
     EarthSettings,
     Leg,
     Motion,
+    NoiseSettings,
     RunSettings,
     Scenario,
     StartPoint,
@@ -152,6 +153,17 @@ class _ModelIn(_Section):
     inverse_radii: Optional[StrictStr] = None
 
 
+class _NoiseIn(_Section):
+    gyro_arw: Any = None
+    gyro_bias_instability: Any = None
+    gyro_correlation_time: Any = None
+    gyro_rrw: Any = None
+    accel_vrw: Any = None
+    accel_bias_instability: Any = None
+    accel_correlation_time: Any = None
+    seed: Optional[int] = None
+
+
 class _ScenarioIn(_Section):
     run: _RunIn = _RunIn()
     earth: _EarthIn = _EarthIn()
@@ -159,6 +171,7 @@ class _ScenarioIn(_Section):
     motion: _MotionIn = _MotionIn()
     errors: _ErrorsIn = _ErrorsIn()
     model: _ModelIn = _ModelIn()
+    noise: _NoiseIn = _NoiseIn()
 
 
 # --------------------------------------------------------------------------------------------
@@ -528,6 +541,79 @@ def _build_model(m: _ModelIn) -> ComputerModel:
     return ComputerModel(**kw)
 
 
+#: the ``[noise]`` keys: (per-axis count, kind, SI unit, examples); kinds other than the
+#: random-walk densities are :data:`inslab.units.DIMENSIONS` names
+NOISE_KEYS = {
+    "gyro_arw": (3, "angle_random_walk", "radian / second ** 0.5", '"0.002 deg/h**0.5", "0.1 deg/h/Hz**0.5"'),
+    "gyro_bias_instability": (3, "angular_rate", None, None),
+    "gyro_correlation_time": (3, "time", None, None),
+    "gyro_rrw": (3, "rate_random_walk", "radian / second ** 1.5", '"0.001 deg/h**1.5", "0.01 deg/h/h**0.5"'),
+    "accel_vrw": (2, "velocity_random_walk", "meter / second ** 1.5", '"20 ug/Hz**0.5", "0.01 m/s/h**0.5"'),
+    "accel_bias_instability": (2, "acceleration", None, None),
+    "accel_correlation_time": (2, "time", None, None),
+}
+_NOISE_NOUNS = {"angle_random_walk": "an angle random walk", "rate_random_walk": "a rate random walk",
+                "velocity_random_walk": "a velocity random walk"}
+
+
+def _density(value, kind: str, si_unit: str, examples: str, key: str) -> float:
+    """A random-walk density (``"0.002 deg/h**0.5"``, ``"20 ug/Hz**0.5"``) in SI; gyro
+    densities must carry an angle unit, and a mass in an accelerometer density means g_n."""
+    import pint
+
+    from inslab.earth import STANDARD_GRAVITY
+    from inslab.units import _parse_text, ureg
+
+    expected = f"a non-negative {_NOISE_NOUNS[kind].split(' ', 1)[1]} (e.g. {examples})"
+    if isinstance(value, bool) or not isinstance(value, str):
+        raise ConfigError(key, value, expected + " written as a string", got=_type_noun(value))
+    q = _parse_text(value, key, "ratio")
+    if not isinstance(q, ureg.Quantity):
+        raise ConfigError(key, value, expected, got="a number without units (add the unit)")
+    base = q.to_base_units()
+    angle = dict(base.unit_items()).get("radian", 0)
+    if kind != "velocity_random_walk" and angle != 1:
+        raise ConfigError(key, value, expected, got="a value without an angle unit (write e.g. deg/h**0.5)")
+    if kind == "velocity_random_walk" and base.dimensionality.get("[mass]", 0) == 1:
+        q = q / ureg.gram * (STANDARD_GRAVITY * ureg.meter / ureg.second ** 2)
+    try:
+        x = float(q.to(si_unit).magnitude)
+    except pint.DimensionalityError:
+        raise ConfigError(key, value, expected, got=f"a quantity of dimension {base.dimensionality}") from None
+    if not math.isfinite(x) or x < 0:
+        raise ConfigError(key, value, expected, got="a negative value" if x < 0 else f"{x}")
+    return x
+
+
+def _build_noise(n: _NoiseIn) -> NoiseSettings:
+    """``[noise]``: each key a single value (every axis) or a list of one value per axis."""
+    kw: dict[str, Any] = {}
+    for key, (size, kind, si_unit, examples) in NOISE_KEYS.items():
+        raw = getattr(n, key)
+        if raw is None:
+            continue
+        dotted = f"noise.{key}"
+        if isinstance(raw, (list, tuple)):
+            if len(raw) != size:
+                raise ConfigError(dotted, list(raw), f"one value for every axis or a list of exactly {size}",
+                                  got=f"{len(raw)} value{'s' if len(raw) != 1 else ''}")
+            items = [(f"{dotted}[{i}]", v) for i, v in enumerate(raw)]
+        else:
+            items = [(dotted, raw)] * size
+        vals = []
+        for k, v in items:
+            if si_unit is not None:
+                vals.append(_density(v, kind, si_unit, examples, k))
+            else:
+                vals.append(_positive(v, kind, k, allow_zero=kind != "time"))
+        kw[key] = tuple(vals)
+    if n.seed is not None:
+        if n.seed < 0:
+            raise ConfigError("noise.seed", n.seed, "a non-negative integer", got="a negative integer")
+        kw["seed"] = n.seed
+    return NoiseSettings(**kw)
+
+
 def _build(data) -> Scenario:
     try:
         raw = _ScenarioIn.model_validate(data)
@@ -541,8 +627,9 @@ def _build(data) -> Scenario:
     motion = _build_motion(raw.motion, start, earth)
     errors = _build_errors(raw.errors, start, earth)
     model = _build_model(raw.model)
+    noise = _build_noise(raw.noise)
     return Scenario(run=run, earth=earth, start=start, motion=motion, errors=errors,
-                    model=model)
+                    model=model, noise=noise)
 
 
 def _read_toml(path: Path) -> dict:

@@ -95,6 +95,47 @@ class ComputerModel:
 
 
 @dataclass(frozen=True)
+class NoiseSettings:
+    """``[noise]``: random sensor errors per axis (SI); all zero (no noise) by default.
+
+    gyro_arw: angle random walk N of the x, y, z gyros [rad/s^0.5] (white rate noise of
+    two-sided PSD N^2); gyro_bias_instability: 1-sigma of a first-order Gauss-Markov drift
+    [rad/s] with correlation time gyro_correlation_time [s]; gyro_rrw: rate random walk K
+    [rad/s^1.5]; accel_vrw: velocity random walk of the x, y accelerometers [m/s^1.5];
+    accel_bias_instability [m/s^2] with accel_correlation_time [s]; seed: the seed of one
+    realisation (``inslab run``; Monte Carlo uses ``--seed``). Models and discretisation:
+    ``docs/stochastic.md`` and :mod:`inslab.noise`.
+    """
+
+    gyro_arw: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    gyro_bias_instability: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    gyro_correlation_time: tuple[float, float, float] = (3600.0, 3600.0, 3600.0)
+    gyro_rrw: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    accel_vrw: tuple[float, float] = (0.0, 0.0)
+    accel_bias_instability: tuple[float, float] = (0.0, 0.0)
+    accel_correlation_time: tuple[float, float] = (3600.0, 3600.0)
+    seed: int = 0
+
+    def __post_init__(self):
+        sizes = {"gyro_arw": 3, "gyro_bias_instability": 3, "gyro_correlation_time": 3, "gyro_rrw": 3,
+                 "accel_vrw": 2, "accel_bias_instability": 2, "accel_correlation_time": 2}
+        for name, n in sizes.items():
+            v = getattr(self, name)
+            vals = tuple(float(x) for x in (v if isinstance(v, (tuple, list)) else (v,) * n))
+            if len(vals) != n or not all(math.isfinite(x) and x >= 0.0 for x in vals):
+                raise ValueError(f"noise.{name}: expected {n} finite non-negative values, got {v!r}")
+            if name.endswith("correlation_time") and not all(x > 0.0 for x in vals):
+                raise ValueError(f"noise.{name}: expected positive times, got {v!r}")
+            object.__setattr__(self, name, vals)
+
+    @property
+    def enabled(self) -> bool:
+        """True when any noise intensity is not zero."""
+        return any(any(getattr(self, k)) for k in ("gyro_arw", "gyro_bias_instability", "gyro_rrw",
+                                                   "accel_vrw", "accel_bias_instability"))
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A complete run description (SI)."""
 
@@ -104,6 +145,7 @@ class Scenario:
     motion: Motion = field(default_factory=Motion)
     errors: ErrorFactors = field(default_factory=ErrorFactors)
     model: ComputerModel = field(default_factory=ComputerModel)
+    noise: NoiseSettings = field(default_factory=NoiseSettings)
 
     def to_dict(self) -> dict:
         """The scenario as plain data (SI units, radians), for ``summary.json``."""

@@ -220,7 +220,7 @@ class DirectStates:
 
 
 def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[int, int], None] | None = None,
-               parallel: bool | None = None) -> DirectStates:
+               parallel: bool | None = None, noise_keys=None) -> DirectStates:
     """Integrate truth, the ideal computer and one real computer per member.
 
     Parameters
@@ -233,6 +233,9 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
     parallel : bool, optional
         Run members on all cores (numba ``prange``); default: when there are several.
         False runs everything on one thread.
+    noise_keys : array_like, optional
+        (members, 2) uint64 keys of the members' noise streams when ``scenario.noise`` is on
+        (:func:`inslab.noise.member_keys`); default: members 0.. of ``scenario.noise.seed``.
 
     Returns
     -------
@@ -250,8 +253,23 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
     tb = np.ascontiguousarray(tab.b)
     tsub = tab.stage_substep
     chunk = min(CHUNK_STEPS, max(n_steps, 1))
-    # one member: the fused twin kernel; several: truth and ideal once, members in parallel
-    fused = errs.shape[0] == 1
+    from inslab import noise as _noise
+
+    noise_p = _noise.pack(scenario.noise, tau)
+    if noise_p.size:
+        if noise_keys is None:
+            noise_keys = _noise.member_keys(scenario.noise.seed, errs.shape[0])
+        noise_keys = np.ascontiguousarray(noise_keys, dtype=np.uint64)
+        if noise_keys.shape != (errs.shape[0], 2):
+            raise ValueError(f"noise_keys: expected shape ({errs.shape[0]}, 2), got {noise_keys.shape}")
+        noise_state = np.empty((errs.shape[0], _noise.N_STATE))
+        _noise.init_states(noise_p, noise_keys, noise_state)
+    else:
+        noise_keys = np.zeros((0, 2), dtype=np.uint64)
+        noise_state = np.zeros((0, _noise.N_STATE))
+    # one member: the fused twin kernel; several (or noise on): truth and ideal once, members
+    # in parallel
+    fused = errs.shape[0] == 1 and not noise_p.size
     stage_buf = np.empty((0 if fused else chunk, tab.stages, _k.N_STAGE))
     ileg = np.zeros(1, dtype=np.int64)
     if parallel is None:
@@ -269,9 +287,11 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
                 _k.shared_chunk(k0, k1, tau, ta, tb, tsub, tab.substeps, plan.legs, E_true, truth, ileg,
                                 ideal, stage_buf, shared, decim)
                 if tab.stages == 1:
-                    _k.members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real, members, decim)
+                    _k.members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real, members, decim,
+                                          noise_p, noise_keys, noise_state)
                 else:
-                    _k.members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real, members, decim)
+                    _k.members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real, members, decim,
+                                     noise_p, noise_keys, noise_state)
             k0 = k1
             if progress is not None:
                 progress(k0, n_steps)

@@ -28,6 +28,8 @@ from inslab._kernels.geodesy import (
     sphere_gravity,
     trihedron_inverse_radii,
 )
+from inslab.noise import N_STATE as N_NOISE_STATE
+from inslab.noise import step_terms as noise_step_terms
 
 # Earth vector indices
 E_A, E_E2, E_EPS, E_F, E_GKIND, E_GCONST, E_GAMMA_E, E_K, E_M, E_GM, E_U, E_CORIOLIS, E_GPROJ = range(13)
@@ -396,23 +398,36 @@ def write_shared_row(out, r, t, truth_u, legs, ileg, ideal_x):
         out[r, 10 + n] = ideal_x[n]
 
 
-def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_members, decim):
+def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_members, decim,
+                   noise_p, noise_keys, noise_state):
     """Advance every member's real computer and platform over steps k0..k1-1.
 
     ``errs`` (members, n_err), ``real_x`` (members, 11) updated in place, ``out_members``
-    (members, n_out, 11) receives the state at every decim-th step.
+    (members, n_out, 11) receives the state at every decim-th step. Random sensor errors
+    (:mod:`inslab.noise`): ``noise_p`` the packed coefficients (empty: no noise, the
+    noise-free path), ``noise_keys`` (members, 2) uint64, ``noise_state`` (members, 8)
+    updated in place; the step's noise terms add to the gyro drift and accelerometer bias.
     """
     nm = errs.shape[0]
     ns = tb.shape[0]
+    noisy = noise_p.shape[0] > 0
     for mbr in prange(nm):
         x = real_x[mbr].copy()
-        err = errs[mbr]
+        err = errs[mbr].copy()
+        nst = noise_state[mbr].copy() if noisy else np.empty(0)
+        nbuf = np.empty(5)
         K = np.empty((ns, N_REAL))
         xs = np.empty(N_REAL)
         dx = np.empty(N_REAL)
         om = np.empty(3)
         for k in range(k0, k1):
             row = k - k0
+            if noisy:
+                noise_step_terms(noise_p, noise_keys[mbr, 0], noise_keys[mbr, 1], k, nst, nbuf)
+                for n in range(3):
+                    err[ER_DRIFT + n] = errs[mbr, ER_DRIFT + n] + nbuf[n]
+                err[ER_BIAS] = errs[mbr, ER_BIAS] + nbuf[3]
+                err[ER_BIAS + 1] = errs[mbr, ER_BIAS + 1] + nbuf[4]
             if ns == 1:
                 sg = stage_buf[row, 0]
                 computer_rhs(x, True, sg, E_comp, err, sg[5:8], dx, om)
@@ -430,35 +445,54 @@ def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_mem
                     out_members[mbr, r, n] = x[n]
         for n in range(N_REAL):
             real_x[mbr, n] = x[n]
+        if noisy:
+            for n in range(N_NOISE_STATE):
+                noise_state[mbr, n] = nst[n]
 
 
 #: members per block of the blocked rectangle-scheme kernel
 BLOCK = 8
 
 
-def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_members, decim):
+def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_members, decim,
+                        noise_p, noise_keys, noise_state):
     """The rectangle scheme for many members, in blocks of :data:`BLOCK` members.
 
     Same equations and same results (bit for bit) as :func:`_members_chunk` with the
     one-stage tableau. A block's states and factors live in one flat structure-of-arrays
     buffer (component n of member j at n * BLOCK + j): with a single base pointer and
     constant offsets LLVM can prove the accesses independent and vectorises the loop over
-    the block's members (AVX2: 4 members per instruction).
+    the block's members (AVX2: 4 members per instruction). Noise arguments as in
+    :func:`_members_chunk`: the step's noise terms are written over the block's drift and
+    bias slots (constant + noise) before the right-hand side.
     """
     nm = errs.shape[0]
     nb = (nm + BLOCK - 1) // BLOCK
     a, e2, eps, U, cw, ct, cg = earth_scalars(E_comp)
+    noisy = noise_p.shape[0] > 0
     for blk in prange(nb):
         m0 = blk * BLOCK
         nbm = min(m0 + BLOCK, nm) - m0
         x = np.zeros((N_REAL + N_ERR) * BLOCK)  # states, then factors
+        nst = np.zeros((BLOCK, N_NOISE_STATE))
+        nbuf = np.empty(5)
         for j in range(nbm):
             for n in range(N_REAL):
                 x[n * BLOCK + j] = real_x[m0 + j, n]
             for n in range(N_ERR):
                 x[(N_REAL + n) * BLOCK + j] = errs[m0 + j, n]
+            if noisy:
+                for n in range(N_NOISE_STATE):
+                    nst[j, n] = noise_state[m0 + j, n]
         for k in range(k0, k1):
             row = k - k0
+            if noisy:
+                for j in range(nbm):
+                    noise_step_terms(noise_p, noise_keys[m0 + j, 0], noise_keys[m0 + j, 1], k, nst[j], nbuf)
+                    for n in range(3):
+                        x[(N_REAL + ER_DRIFT + n) * BLOCK + j] = errs[m0 + j, ER_DRIFT + n] + nbuf[n]
+                    x[(N_REAL + ER_BIAS) * BLOCK + j] = errs[m0 + j, ER_BIAS] + nbuf[3]
+                    x[(N_REAL + ER_BIAS + 1) * BLOCK + j] = errs[m0 + j, ER_BIAS + 1] + nbuf[4]
             ax = stage_buf[row, 0, 0]
             ay = stage_buf[row, 0, 1]
             az = stage_buf[row, 0, 2]
@@ -492,6 +526,9 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
         for j in range(nbm):
             for n in range(N_REAL):
                 real_x[m0 + j, n] = x[n * BLOCK + j]
+            if noisy:
+                for n in range(N_NOISE_STATE):
+                    noise_state[m0 + j, n] = nst[j, n]
 
 
 def _twin_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, err, truth_u, ileg_arr,

@@ -21,7 +21,7 @@ real ``x~``: (u~11, u~21, u~31, u~12, u~22, u~32, V~_xi, V~_eta, alpha_x, alpha_
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from fractions import Fraction
 
 import numpy as np
@@ -473,7 +473,7 @@ def _computer_earth(scenario, true_ell: Ellipsoid) -> tuple[float, float, float]
 # ----------------------------------------------------------------------------------------
 # The run
 # ----------------------------------------------------------------------------------------
-def run_twin(scenario, legs: dict, n_steps: int | None = None) -> TwinStates:
+def run_twin(scenario, legs: dict, n_steps: int | None = None, noise_terms=None) -> TwinStates:
     """Direct modelling of the ideal and the real computer on one prescribed motion.
 
     Parameters
@@ -489,6 +489,10 @@ def run_twin(scenario, legs: dict, n_steps: int | None = None) -> TwinStates:
         for t0[i] <= t < t0[i+1]; the last leg never ends.
     n_steps : int, optional
         Number of steps; default round(duration / tau) (duration None: 3600 s).
+    noise_terms : numpy.ndarray, optional
+        (n_steps, 5) random sensor errors held during each step (``docs/stochastic.md``):
+        added to the gyro drift x, y, z [rad/s] and the accelerometer bias x, y [m/s^2] of the
+        real computer (e.g. :func:`inslab.noise.sequence`).
 
     Returns
     -------
@@ -575,6 +579,9 @@ def run_twin(scenario, legs: dict, n_steps: int | None = None) -> TwinStates:
     dt_truth = tau / n_sub
     for k in range(n_steps):
         motion.pinned = motion.index((k + 0.5) * tau)
+        if noise_terms is not None:  # this step's random drift and bias on top of the constants
+            noisy_p = replace(real_p, drift=tuple(np.add(err.gyro_drift, noise_terms[k, 0:3])),
+                              ba=tuple(np.add(err.accel_bias, noise_terms[k, 3:5])))
         # truth on its grid t_k + j tau / n_sub, j = 0..n_sub
         u_grid = [u_true]
         for j in range(n_sub):
@@ -593,7 +600,7 @@ def run_twin(scenario, legs: dict, n_steps: int | None = None) -> TwinStates:
             mi = motion(ti)
             acc = truth.accelerations(u_grid[sub_index[i]], ti)
             kx, omega = _ideal_rhs(ideal_p, xs, acc, mi.h, mi.hdot)
-            kxr = _real_rhs(real_p, xrs, acc, mi.h, mi.hdot, omega)
+            kxr = _real_rhs(real_p if noise_terms is None else noisy_p, xrs, acc, mi.h, mi.hdot, omega)
             K_ideal.append(kx)
             K_real.append(kxr)
         x = x + tau * sum(bi * Ki for bi, Ki in zip(tab.b, K_ideal))

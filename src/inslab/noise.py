@@ -1,0 +1,396 @@
+"""Random sensor errors: models, their exact discretisation, a counter-based generator, Allan
+deviation.
+
+The ``[noise]`` table (:class:`inslab.scenario.NoiseSettings`, SI) describes per sensor axis:
+
+=========================  ===========  =========================================================
+process                    parameter    continuous model
+=========================  ===========  =========================================================
+gyro angle random walk     N [rad/s^.5] white rate noise n(t), E n(t) n(s) = N^2 delta(t - s)
+gyro bias instability      sigma, T     first-order Gauss-Markov b' = -b/T + sqrt(2 sigma^2/T) w
+gyro rate random walk      K [rad/s^1.5] r' = K w (w unit white noise)
+accel velocity random walk N_v [m/s^1.5] white acceleration noise of PSD N_v^2
+accel bias instability     sigma, T     Gauss-Markov, as for the gyros [m/s^2]
+=========================  ===========  =========================================================
+
+The gyro processes add to the constant drift omega_dr of the platform equation, the
+accelerometer processes to the accelerometer zero offset (``docs/model.md`` steps 4 and 7).
+
+Exact discretisation at the step tau (``docs/stochastic.md``): within step k the term is held
+constant at
+
+    d_k = N / sqrt(tau) w_k^ARW + b_k + r_k,
+
+(the white part has the variance N^2 / tau, so its integral over the step has exactly the
+variance N^2 tau of the continuous angle random walk), with
+
+    b_(k+1) = exp(-tau/T) b_k + sigma sqrt(1 - exp(-2 tau/T)) w_k^GM,   b_0 = sigma w^0,
+    r_(k+1) = r_k + K sqrt(tau) w_k^RRW,                                r_0 = 0,
+
+the exact transition of the Gauss-Markov and the random-walk states over tau (the Gauss-Markov
+state starts in its stationary distribution).
+
+The unit normals w come from a counter-based generator: :func:`normal_pair` hashes (member
+key, step, channel pair) with two rounds of the splitmix64 finaliser and turns the 64 bits
+into two normals by Box-Muller. A member's sequence is a pure function of its key, so it is
+the same whatever the chunking, the number of threads or the order of the members. Member
+keys come from :class:`numpy.random.SeedSequence`: :func:`member_keys`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from inslab.scenario import NoiseSettings
+
+# -- channels of the generator ----------------------------------------------------------------
+#: channel numbers: a normal is (key, step, channel); channels 2p and 2p+1 share one hash
+CH_ARW = 0          # 3: gyro ARW x, y, z
+CH_GGM = 3          # 3: gyro Gauss-Markov drive
+CH_RRW = 6          # 3: gyro rate random walk drive
+CH_VRW = 9          # 2: accel VRW x, y
+CH_AGM = 11         # 2: accel Gauss-Markov drive
+CH_GGM0 = 13        # 3: gyro Gauss-Markov initial state (step 0)
+CH_AGM0 = 16        # 2: accel Gauss-Markov initial state (step 0)
+N_CHANNELS = 18
+#: channel pairs per step (the counter is step * PAIRS_PER_STEP + pair)
+PAIRS_PER_STEP = 16
+
+# -- packed coefficients (kernel layout) ------------------------------------------------------
+P_ARW = 0       # 3: N / sqrt(tau)
+P_GPHI = 3      # 3: exp(-tau / T)
+P_GQ = 6        # 3: sigma sqrt(1 - exp(-2 tau / T))
+P_GSIG = 9      # 3: sigma (stationary, initial state)
+P_RRW = 12      # 3: K sqrt(tau)
+P_VRW = 15      # 2: N_v / sqrt(tau)
+P_APHI = 17     # 2
+P_AQ = 19       # 2
+P_ASIG = 21     # 2
+N_PACKED = 23
+
+# -- per-member noise state -------------------------------------------------------------------
+S_GGM = 0       # 3: gyro Gauss-Markov state [rad/s]
+S_RRW = 3       # 3: gyro rate random walk state [rad/s]
+S_AGM = 6       # 2: accel Gauss-Markov state [m/s^2]
+N_STATE = 8
+
+#: the noise kinds (sources of the error budget): name -> (settings key, axes)
+KINDS = {
+    "gyro_arw": ("gyro_arw", 3),
+    "gyro_bias_instability": ("gyro_bias_instability", 3),
+    "gyro_rrw": ("gyro_rrw", 3),
+    "accel_vrw": ("accel_vrw", 2),
+    "accel_bias_instability": ("accel_bias_instability", 2),
+}
+
+#: the spawn-key tag of the noise streams: member i uses SeedSequence(seed, spawn_key=(i, TAG))
+NOISE_SPAWN_TAG = 0x6E6F6973  # "nois"
+
+_TWO32 = 2.0 ** -32
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_S30 = np.uint64(30)
+_S27 = np.uint64(27)
+_S31 = np.uint64(31)
+_S32 = np.uint64(32)
+_LOW32 = np.uint64(0xFFFFFFFF)
+
+
+# -- the generator ----------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _mix64(z):
+    """The splitmix64 finaliser (a bijection of uint64)."""
+    z = (z ^ (z >> _S30)) * _M1
+    z = (z ^ (z >> _S27)) * _M2
+    return z ^ (z >> _S31)
+
+
+@njit(cache=True, inline="always")
+def hash64(k0, k1, counter):
+    """64 random bits of (key k0, k1; counter): two keyed rounds of the splitmix64 finaliser."""
+    z = _mix64(k0 + counter * _GOLDEN)
+    return _mix64(z ^ k1)
+
+
+@njit(cache=True, inline="always")
+def normal_pair(k0, k1, step, pair):
+    """Two independent unit normals of (key, step, channel pair) by Box-Muller.
+
+    The high 32 bits give u1 in (0, 1) (so the radius is at most sqrt(64 ln 2) = 6.66), the
+    low 32 bits the angle.
+    """
+    h = hash64(k0, k1, np.uint64(step) * np.uint64(PAIRS_PER_STEP) + np.uint64(pair))
+    u1 = (float(h >> _S32) + 0.5) * _TWO32
+    u2 = float(h & _LOW32) * _TWO32
+    r = math.sqrt(-2.0 * math.log(u1))
+    th = 2.0 * math.pi * u2
+    return r * math.cos(th), r * math.sin(th)
+
+
+@njit(cache=True, inline="always")
+def normal(k0, k1, step, channel):
+    """The unit normal of (key, step, channel): one of the pair of ``channel // 2``."""
+    a, b = normal_pair(k0, k1, step, channel // 2)
+    return a if channel % 2 == 0 else b
+
+
+@njit(cache=True)
+def normals_at(k0, k1, steps, channels, out):
+    """out[n] = normal(k0, k1, steps[n], channels[n]) (for tests and the NumPy side)."""
+    for n in range(steps.shape[0]):
+        out[n] = normal(k0, k1, steps[n], channels[n])
+
+
+def normals_numpy(k0: int, k1: int, steps, channels) -> np.ndarray:
+    """The same normals as :func:`normal`, computed with NumPy's uint64 arithmetic (an
+    independent implementation of the generator's definition, for the tests and the twin)."""
+    steps = np.asarray(steps, dtype=np.uint64)
+    channels = np.asarray(channels, dtype=np.int64)
+    with np.errstate(over="ignore"):
+        ctr = steps * np.uint64(PAIRS_PER_STEP) + (channels // 2).astype(np.uint64)
+
+        def mix(z):
+            z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+            z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+            return z ^ (z >> np.uint64(31))
+
+        h = mix(mix(np.uint64(k0) + ctr * np.uint64(0x9E3779B97F4A7C15)) ^ np.uint64(k1))
+    u1 = ((h >> np.uint64(32)).astype(np.float64) + 0.5) * 2.0 ** -32
+    u2 = (h & np.uint64(0xFFFFFFFF)).astype(np.float64) * 2.0 ** -32
+    r = np.sqrt(-2.0 * np.log(u1))
+    th = 2.0 * np.pi * u2
+    return np.where(channels % 2 == 0, r * np.cos(th), r * np.sin(th))
+
+
+def member_keys(seed, members: int, first: int = 0) -> np.ndarray:
+    """Keys (members, 2) uint64 of the noise streams of members first .. first + members - 1.
+
+    Member i's key is ``SeedSequence(seed, spawn_key=(i, NOISE_SPAWN_TAG)).generate_state(2,
+    uint64)``: a child of the per-member seed ``SeedSequence(seed, spawn_key=(i,))`` of the
+    batch layer, so a member has the same noise wherever and with whatever others it runs.
+    ``seed`` None draws fresh entropy (then the realisation is not reproducible).
+    """
+    if seed is None:
+        seed = np.random.SeedSequence().entropy
+    out = np.empty((members, 2), dtype=np.uint64)
+    for j in range(members):
+        ss = np.random.SeedSequence(seed, spawn_key=(first + j, NOISE_SPAWN_TAG))
+        out[j] = ss.generate_state(2, np.uint64)
+    return out
+
+
+# -- coefficients ----------------------------------------------------------------------------
+def pack(noise: NoiseSettings, tau: float) -> np.ndarray:
+    """The kernel coefficients (:data:`N_PACKED`) of the exact discretisation at step tau [s];
+    an empty array when the noise is off (the kernels then take their noise-free path)."""
+    if not noise.enabled:
+        return np.zeros(0)
+    p = np.zeros(N_PACKED)
+    sq = math.sqrt(tau)
+    for i in range(3):
+        p[P_ARW + i] = noise.gyro_arw[i] / sq
+        phi = math.exp(-tau / noise.gyro_correlation_time[i])
+        s = noise.gyro_bias_instability[i]
+        p[P_GPHI + i] = phi
+        p[P_GQ + i] = s * math.sqrt(-math.expm1(-2.0 * tau / noise.gyro_correlation_time[i]))
+        p[P_GSIG + i] = s
+        p[P_RRW + i] = noise.gyro_rrw[i] * sq
+    for i in range(2):
+        p[P_VRW + i] = noise.accel_vrw[i] / sq
+        phi = math.exp(-tau / noise.accel_correlation_time[i])
+        s = noise.accel_bias_instability[i]
+        p[P_APHI + i] = phi
+        p[P_AQ + i] = s * math.sqrt(-math.expm1(-2.0 * tau / noise.accel_correlation_time[i]))
+        p[P_ASIG + i] = s
+    return p
+
+
+@njit(cache=True, inline="always")
+def init_state(p, k0, k1, state):
+    """The noise state at step 0: Gauss-Markov states drawn from their stationary law, random
+    walks zero."""
+    for i in range(3):
+        state[S_GGM + i] = p[P_GSIG + i] * normal(k0, k1, 0, CH_GGM0 + i) if p[P_GSIG + i] != 0.0 else 0.0
+        state[S_RRW + i] = 0.0
+    for i in range(2):
+        state[S_AGM + i] = p[P_ASIG + i] * normal(k0, k1, 0, CH_AGM0 + i) if p[P_ASIG + i] != 0.0 else 0.0
+
+
+@njit(cache=True)
+def init_states(p, keys, states):
+    """:func:`init_state` of every member: keys (members, 2), states (members, N_STATE)."""
+    for m in range(keys.shape[0]):
+        init_state(p, keys[m, 0], keys[m, 1], states[m])
+
+
+@njit(cache=True, inline="always")
+def step_terms(p, k0, k1, k, state, out):
+    """The noise terms held during step k into out[0:3] (gyro drift [rad/s]) and out[3:5]
+    (accelerometer bias [m/s^2]); then advance ``state`` to step k + 1 (exact transition)."""
+    for i in range(3):
+        d = state[S_GGM + i] + state[S_RRW + i]
+        if p[P_ARW + i] != 0.0:
+            d += p[P_ARW + i] * normal(k0, k1, k, CH_ARW + i)
+        out[i] = d
+        if p[P_GQ + i] != 0.0:
+            state[S_GGM + i] = p[P_GPHI + i] * state[S_GGM + i] + p[P_GQ + i] * normal(k0, k1, k, CH_GGM + i)
+        if p[P_RRW + i] != 0.0:
+            state[S_RRW + i] += p[P_RRW + i] * normal(k0, k1, k, CH_RRW + i)
+    for i in range(2):
+        b = state[S_AGM + i]
+        if p[P_VRW + i] != 0.0:
+            b += p[P_VRW + i] * normal(k0, k1, k, CH_VRW + i)
+        out[3 + i] = b
+        if p[P_AQ + i] != 0.0:
+            state[S_AGM + i] = p[P_APHI + i] * state[S_AGM + i] + p[P_AQ + i] * normal(k0, k1, k, CH_AGM + i)
+
+
+# -- sequences in NumPy (the twin's input, the Allan tests) -------------------------------------
+def _gm_filter(phi: float, q: float, x0: float, w: np.ndarray) -> np.ndarray:
+    """x_k, k = 0..n-1 of x_(k+1) = phi x_k + q w_k from x_0 (scipy's lfilter, exact)."""
+    from scipy.signal import lfilter
+
+    n = w.size
+    drive = np.empty(n)
+    drive[0] = x0
+    drive[1:] = q * w[:-1]
+    return lfilter([1.0], [1.0, -phi], drive)
+
+
+def sequence(noise: NoiseSettings, tau: float, key, n_steps: int) -> np.ndarray:
+    """The noise terms of one member over steps 0..n_steps-1, computed with NumPy:
+    (n_steps, 5): gyro drift x, y, z [rad/s], accelerometer bias x, y [m/s^2].
+
+    The same numbers as the kernels' :func:`step_terms` (an independent implementation of the
+    discretisation with :func:`normals_numpy`).
+    """
+    k0, k1 = int(key[0]), int(key[1])
+    out = np.zeros((n_steps, 5))
+    if not noise.enabled:
+        return out
+    steps = np.arange(n_steps, dtype=np.uint64)
+
+    def w(ch):
+        return normals_numpy(k0, k1, steps, np.full(n_steps, ch))
+
+    def w0(ch):
+        return float(normals_numpy(k0, k1, [0], [ch])[0])
+
+    for i in range(3):
+        if noise.gyro_arw[i]:
+            out[:, i] += noise.gyro_arw[i] / math.sqrt(tau) * w(CH_ARW + i)
+        s, T = noise.gyro_bias_instability[i], noise.gyro_correlation_time[i]
+        if s:
+            out[:, i] += _gm_filter(math.exp(-tau / T), s * math.sqrt(-math.expm1(-2 * tau / T)),
+                                    s * w0(CH_GGM0 + i), w(CH_GGM + i))
+        if noise.gyro_rrw[i]:
+            inc = noise.gyro_rrw[i] * math.sqrt(tau) * w(CH_RRW + i)
+            out[1:, i] += np.cumsum(inc[:-1])
+    for i in range(2):
+        if noise.accel_vrw[i]:
+            out[:, 3 + i] += noise.accel_vrw[i] / math.sqrt(tau) * w(CH_VRW + i)
+        s, T = noise.accel_bias_instability[i], noise.accel_correlation_time[i]
+        if s:
+            out[:, 3 + i] += _gm_filter(math.exp(-tau / T), s * math.sqrt(-math.expm1(-2 * tau / T)),
+                                        s * w0(CH_AGM0 + i), w(CH_AGM + i))
+    return out
+
+
+@njit(cache=True)
+def _sequence_kernel(p, k0, k1, n_steps, out):
+    state = np.empty(N_STATE)
+    init_state(p, k0, k1, state)
+    buf = np.empty(5)
+    for k in range(n_steps):
+        step_terms(p, k0, k1, k, state, buf)
+        for n in range(5):
+            out[k, n] = buf[n]
+
+
+def sequence_kernel(noise: NoiseSettings, tau: float, key, n_steps: int) -> np.ndarray:
+    """:func:`sequence` by the kernels' own step function (fast; for long Allan runs)."""
+    out = np.zeros((n_steps, 5))
+    p = pack(noise, tau)
+    if p.size:
+        _sequence_kernel(p, np.uint64(key[0]), np.uint64(key[1]), n_steps, out)
+    return out
+
+
+# -- Allan deviation --------------------------------------------------------------------------
+@dataclass
+class AllanDeviation:
+    """An overlapping Allan deviation.
+
+    Attributes
+    ----------
+    tau : numpy.ndarray
+        Averaging times [s].
+    m : numpy.ndarray
+        Averaging factors (samples per cluster).
+    adev : numpy.ndarray
+        Allan deviation at ``tau`` [the unit of the data].
+    n : int
+        Number of samples of the data.
+    """
+
+    tau: np.ndarray
+    m: np.ndarray
+    adev: np.ndarray
+    n: int
+
+
+def octave_factors(n: int, min_clusters: int = 8) -> np.ndarray:
+    """Averaging factors 1, 2, 4, ... with at least ``min_clusters`` clusters in n samples."""
+    m = [1]
+    while 2 * m[-1] * min_clusters <= n:
+        m.append(2 * m[-1])
+    return np.asarray(m, dtype=np.int64)
+
+
+def allan_deviation(rate, tau0: float, m=None) -> AllanDeviation:
+    """Overlapping Allan deviation of a rate sequence sampled every ``tau0`` [s].
+
+    sigma^2(m tau0) = 1 / (2 (n - 2m + 1)) sum_k (ybar_(k+m) - ybar_k)^2, ybar_k the mean of
+    samples k .. k+m-1 (IEEE Std 952, overlapping estimator), from cumulative sums.
+    """
+    y = np.asarray(rate, dtype=float)
+    n = y.size
+    if m is None:
+        m = octave_factors(n)
+    m = np.asarray(m, dtype=np.int64)
+    c = np.concatenate([[0.0], np.cumsum(y - y.mean())])
+    out = np.empty(m.size)
+    for j, mm in enumerate(m):
+        if 2 * mm > n:
+            raise ValueError(f"allan_deviation: m = {mm} needs at least {2 * mm} samples, got {n}")
+        # ybar_(k+m) - ybar_k = (c[k+2m] - 2 c[k+m] + c[k]) / m
+        d = (c[2 * mm:] - 2.0 * c[mm:n - mm + 1] + c[:n - 2 * mm + 1]) / mm
+        out[j] = math.sqrt(0.5 * np.mean(d * d))
+    return AllanDeviation(m * tau0, m, out, n)
+
+
+def allan_variance_theory(tau, *, arw=0.0, bias_instability=0.0, correlation_time=1.0, rrw=0.0):
+    """Allan variance of the continuous models at averaging time tau [s] (independent terms
+    add): N^2 / tau, Gauss-Markov 2 sigma^2 T^2 / tau^2 (tau/T - 3/2 + 2 e^(-tau/T) -
+    e^(-2 tau/T) / 2), rate random walk K^2 tau / 3."""
+    tau = np.asarray(tau, dtype=float)
+    x = tau / correlation_time
+    gm = 2.0 * bias_instability ** 2 / x ** 2 * (x - 1.5 + 2.0 * np.exp(-x) - 0.5 * np.exp(-2.0 * x))
+    return arw ** 2 / tau + gm + rrw ** 2 * tau / 3.0
+
+
+def allan_edf(n: int, m, kind: str) -> np.ndarray:
+    """Equivalent degrees of freedom of the overlapping Allan variance of n samples at
+    averaging factors m, for white FM ("white") or random-walk FM ("rw") noise (Howe, Allan
+    and Barnes 1981, the approximations of IEEE Std 1139 / NIST SP 1065 table 5)."""
+    m = np.asarray(m, dtype=float)
+    N = float(n)
+    if kind == "white":
+        return (3.0 * (N - 1.0) / (2.0 * m) - 2.0 * (N - 2.0) / N) * 4.0 * m * m / (4.0 * m * m + 5.0)
+    if kind == "rw":
+        return (N - 2.0) / m * ((N - 1.0) ** 2 - 3.0 * m * (N - 1.0) + 4.0 * m * m) / (N - 3.0) ** 2
+    raise ValueError(f"allan_edf: kind must be 'white' or 'rw', got {kind!r}")
