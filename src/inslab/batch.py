@@ -83,10 +83,13 @@ class BatchResult:
 
 
 def run_batch(scenario: Scenario, member_errors, *, labels=None,
-              progress: Callable[[int, int], None] | None = None, parallel: bool | None = None) -> BatchResult:
-    """Run one direct simulation per row of ``member_errors`` (members, n_err) [SI]."""
+              progress: Callable[[int, int], None] | None = None, parallel: bool | None = None,
+              noise_keys=None) -> BatchResult:
+    """Run one direct simulation per row of ``member_errors`` (members, n_err) [SI]; with
+    ``scenario.noise`` on, member i's noise stream has key ``noise_keys[i]``
+    (:func:`inslab.noise.member_keys`; default: members 0.. of ``scenario.noise.seed``)."""
     errs = np.atleast_2d(np.asarray(member_errors, dtype=float))
-    states = run_direct(scenario, errs, progress=progress, parallel=parallel)
+    states = run_direct(scenario, errs, progress=progress, parallel=parallel, noise_keys=noise_keys)
     cols = output_columns(scenario, states, member=None)
     columns = {name: np.atleast_2d(cols[name]) for name in ERROR_COLUMNS}
     if labels is None:
@@ -145,6 +148,13 @@ def monte_carlo_errors(sigmas: ErrorFactors, members: int, seed: int | None = No
 
 def monte_carlo(scenario: Scenario, sigmas: ErrorFactors, members: int, seed: int | None = None,
                 *, progress=None) -> BatchResult:
-    """A Monte Carlo set: the scenario's errors plus random constants of 1-sigma ``sigmas``."""
+    """A Monte Carlo set: the scenario's errors plus random constants of 1-sigma ``sigmas``;
+    with ``scenario.noise`` on, each member also draws its own sensor noise, from ``seed`` and
+    its index (:func:`inslab.noise.member_keys`)."""
     errs = scenario.errors.packed()[None, :] + monte_carlo_errors(sigmas, members, seed)
-    return run_batch(scenario, errs, progress=progress)
+    keys = None
+    if scenario.noise.enabled:
+        from inslab.noise import member_keys
+
+        keys = member_keys(seed, members)
+    return run_batch(scenario, errs, progress=progress, noise_keys=keys)

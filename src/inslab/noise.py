@@ -227,26 +227,37 @@ def init_states(p, keys, states):
         init_state(p, keys[m, 0], keys[m, 1], states[m])
 
 
+#: the packed coefficient of each per-step channel 0..12 (zero: the channel is off)
+CHANNEL_COEF = np.array([P_ARW, P_ARW + 1, P_ARW + 2, P_GQ, P_GQ + 1, P_GQ + 2, P_RRW, P_RRW + 1,
+                         P_RRW + 2, P_VRW, P_VRW + 1, P_AQ, P_AQ + 1], dtype=np.int64)
+N_STEP_CHANNELS = 13
+
+
 @njit(cache=True, inline="always")
-def step_terms(p, k0, k1, k, state, out):
+def step_terms(p, k0, k1, k, state, out, w):
     """The noise terms held during step k into out[0:3] (gyro drift [rad/s]) and out[3:5]
-    (accelerometer bias [m/s^2]); then advance ``state`` to step k + 1 (exact transition)."""
+    (accelerometer bias [m/s^2]); then advance ``state`` to step k + 1 (exact transition).
+
+    One hash gives both normals of a channel pair, so a pair is drawn when either of its
+    channels is on. ``w`` is a work array of at least :data:`N_STEP_CHANNELS` + 1 zeros (the
+    channels that are off stay zero).
+    """
+    for pr in range((N_STEP_CHANNELS + 1) // 2):
+        c0 = 2 * pr
+        on = p[CHANNEL_COEF[c0]] != 0.0
+        if c0 + 1 < N_STEP_CHANNELS:
+            on = on or p[CHANNEL_COEF[c0 + 1]] != 0.0
+        if on:
+            a, b = normal_pair(k0, k1, k, pr)
+            w[c0] = a
+            w[c0 + 1] = b
     for i in range(3):
-        d = state[S_GGM + i] + state[S_RRW + i]
-        if p[P_ARW + i] != 0.0:
-            d += p[P_ARW + i] * normal(k0, k1, k, CH_ARW + i)
-        out[i] = d
-        if p[P_GQ + i] != 0.0:
-            state[S_GGM + i] = p[P_GPHI + i] * state[S_GGM + i] + p[P_GQ + i] * normal(k0, k1, k, CH_GGM + i)
-        if p[P_RRW + i] != 0.0:
-            state[S_RRW + i] += p[P_RRW + i] * normal(k0, k1, k, CH_RRW + i)
+        out[i] = state[S_GGM + i] + state[S_RRW + i] + p[P_ARW + i] * w[CH_ARW + i]
+        state[S_GGM + i] = p[P_GPHI + i] * state[S_GGM + i] + p[P_GQ + i] * w[CH_GGM + i]
+        state[S_RRW + i] += p[P_RRW + i] * w[CH_RRW + i]
     for i in range(2):
-        b = state[S_AGM + i]
-        if p[P_VRW + i] != 0.0:
-            b += p[P_VRW + i] * normal(k0, k1, k, CH_VRW + i)
-        out[3 + i] = b
-        if p[P_AQ + i] != 0.0:
-            state[S_AGM + i] = p[P_APHI + i] * state[S_AGM + i] + p[P_AQ + i] * normal(k0, k1, k, CH_AGM + i)
+        out[3 + i] = state[S_AGM + i] + p[P_VRW + i] * w[CH_VRW + i]
+        state[S_AGM + i] = p[P_APHI + i] * state[S_AGM + i] + p[P_AQ + i] * w[CH_AGM + i]
 
 
 # -- sequences in NumPy (the twin's input, the Allan tests) -------------------------------------
@@ -305,8 +316,9 @@ def _sequence_kernel(p, k0, k1, n_steps, out):
     state = np.empty(N_STATE)
     init_state(p, k0, k1, state)
     buf = np.empty(5)
+    w = np.zeros(N_STEP_CHANNELS + 1)
     for k in range(n_steps):
-        step_terms(p, k0, k1, k, state, buf)
+        step_terms(p, k0, k1, k, state, buf, w)
         for n in range(5):
             out[k, n] = buf[n]
 

@@ -29,6 +29,7 @@ from inslab._kernels.geodesy import (
     trihedron_inverse_radii,
 )
 from inslab.noise import N_STATE as N_NOISE_STATE
+from inslab.noise import N_STEP_CHANNELS as N_NOISE_CHANNELS
 from inslab.noise import step_terms as noise_step_terms
 
 # Earth vector indices
@@ -416,6 +417,7 @@ def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_mem
         err = errs[mbr].copy()
         nst = noise_state[mbr].copy() if noisy else np.empty(0)
         nbuf = np.empty(5)
+        nw = np.zeros(N_NOISE_CHANNELS + 1)
         K = np.empty((ns, N_REAL))
         xs = np.empty(N_REAL)
         dx = np.empty(N_REAL)
@@ -423,7 +425,7 @@ def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_mem
         for k in range(k0, k1):
             row = k - k0
             if noisy:
-                noise_step_terms(noise_p, noise_keys[mbr, 0], noise_keys[mbr, 1], k, nst, nbuf)
+                noise_step_terms(noise_p, noise_keys[mbr, 0], noise_keys[mbr, 1], k, nst, nbuf, nw)
                 for n in range(3):
                     err[ER_DRIFT + n] = errs[mbr, ER_DRIFT + n] + nbuf[n]
                 err[ER_BIAS] = errs[mbr, ER_BIAS] + nbuf[3]
@@ -476,6 +478,7 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
         x = np.zeros((N_REAL + N_ERR) * BLOCK)  # states, then factors
         nst = np.zeros((BLOCK, N_NOISE_STATE))
         nbuf = np.empty(5)
+        nw = np.zeros(N_NOISE_CHANNELS + 1)
         for j in range(nbm):
             for n in range(N_REAL):
                 x[n * BLOCK + j] = real_x[m0 + j, n]
@@ -488,7 +491,7 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
             row = k - k0
             if noisy:
                 for j in range(nbm):
-                    noise_step_terms(noise_p, noise_keys[m0 + j, 0], noise_keys[m0 + j, 1], k, nst[j], nbuf)
+                    noise_step_terms(noise_p, noise_keys[m0 + j, 0], noise_keys[m0 + j, 1], k, nst[j], nbuf, nw)
                     for n in range(3):
                         x[(N_REAL + ER_DRIFT + n) * BLOCK + j] = errs[m0 + j, ER_DRIFT + n] + nbuf[n]
                     x[(N_REAL + ER_BIAS) * BLOCK + j] = errs[m0 + j, ER_BIAS] + nbuf[3]

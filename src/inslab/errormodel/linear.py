@@ -42,7 +42,7 @@ from scipy.linalg import expm
 from inslab._kernels import twin as _k
 from inslab.errors import FACTOR_OFFSET, N_ERROR_PARAMS
 from inslab.motion import plan_motion
-from inslab.scenario import Scenario
+from inslab.scenario import NoiseSettings, Scenario
 
 #: names of the error-state components
 STATE = ("dV_xi", "dV_eta", "alpha_x", "alpha_y", "alpha_z", "beta_x", "beta_y", "beta_z")
@@ -537,7 +537,8 @@ def reference_trajectory(scenario: Scenario, interval: float | None = None) -> R
 
     if interval is None:
         interval = reference_interval(scenario)
-    sc = scenario.replace(run=replace(scenario.run, output_interval=interval), errors=ErrorFactors())
+    sc = scenario.replace(run=replace(scenario.run, output_interval=interval), errors=ErrorFactors(),
+                          noise=NoiseSettings())
     st = run_direct(sc, np.zeros((1, N_ERROR_PARAMS)))
     return _reference_from_shared(sc, st.plan, st.shared)
 

@@ -1,0 +1,668 @@
+"""Covariance analysis of the linear error model: the 2-sigma envelope of every error column
+and each error source's share of it, without Monte Carlo.
+
+The linear error equations of :mod:`.linear` (state dx, 8: dV_xi, dV_eta, alpha, beta)
+
+    dx' = F(t) dx + B(t) e + (noise inputs),   dx(0) = G e,   y = H(t) dx
+
+are augmented with
+
+- the 26 random constants e (:mod:`inslab.errors` layout, e ~ N(0, diag sigma^2), e' = 0):
+  their effect is the sensitivity S(t) = d dx / d e (8 x 26), S' = F S + B, S(0) = G, and
+  the covariance S diag(sigma^2) S^T;
+- the random sensor errors of ``scenario.noise`` (:mod:`inslab.noise`), one group of states
+  per kind: white rate / acceleration noise (angle and velocity random walk) entering the
+  gyro-drift and accelerometer-bias columns of B directly; a first-order Gauss-Markov state
+  per axis (s' = -s/T + w, PSD 2 sigma^2/T, s(0) ~ N(0, sigma^2)); a rate random walk state
+  per axis (r' = w, PSD K^2, r(0) = 0).
+
+The kinds are independent of each other and of the constants, so the covariance of dx is the
+sum of one covariance per source, and the variance of each output column splits exactly into
+the sources' shares (the error budget).
+
+Discretisation: parked (F, B constant), exactly on the output interval: the matrix exponential
+of F with B appended, and Van Loan's exponential of [[-A, G Q G^T], [0, A^T]] dt for each noise
+group (one expm per output interval), then every output time from powers of the transition by
+repeated doubling (no step loop). Moving: along the reference trajectory of the direct run
+(the same truth), the sensitivity and the covariance ODE P' = A P + P A^T + G Q G^T by the
+classical RK4 method on the reference samples (:func:`propagate_moving`, a numba kernel;
+:func:`propagate_moving_numpy` is its plain twin).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numba import njit
+from scipy.linalg import expm
+
+from inslab.errormodel import linear as L
+from inslab.errors import FACTOR_OFFSET, FACTORS, N_ERROR_PARAMS, ErrorFactors
+from inslab.motion import plan_motion
+from inslab.scenario import NoiseSettings, Scenario
+
+#: the error columns (those of the direct run), in order
+COLUMNS = L.ERROR_COLUMNS
+N_COL = len(COLUMNS)
+RAD2ARCMIN = L.RAD2ARCMIN
+
+#: largest reference interval of the moving propagation [s] (RK4 on the reference samples)
+MAX_INTERVAL = 2.0
+#: the covariance step is at most this fraction of the shortest correlation time
+CORRELATION_STEP_FRACTION = 0.1
+
+
+# -- output rows -----------------------------------------------------------------------------
+def output_matrix(ref: L.Reference) -> np.ndarray:
+    """The rows (S + (10, 8)) that give the error columns (:data:`COLUMNS`, their units) from
+    dx: the linear model's H scaled to arcmin where the column is an angle, and alpha."""
+    Hm = L.H(ref)
+    S = ref.shape
+    out = np.zeros(S + (N_COL, 8))
+    rows = {"err_lat_arcmin": (0, RAD2ARCMIN), "err_lon_arcmin": (1, RAD2ARCMIN), "err_north_m": (5, 1.0),
+            "err_east_m": (6, 1.0), "err_track_arcmin": (2, RAD2ARCMIN), "err_vn_mps": (3, 1.0),
+            "err_ve_mps": (4, 1.0)}
+    for c, name in enumerate(COLUMNS):
+        if name in rows:
+            r, k = rows[name]
+            out[..., c, :] = k * Hm[..., r, :]
+        else:  # alpha_x/y/z_arcmin
+            out[..., c, 2 + "xyz".index(name[6])] = RAD2ARCMIN
+    return out
+
+
+# -- the noise groups ------------------------------------------------------------------------
+@dataclass(frozen=True)
+class NoiseGroup:
+    """One noise kind as linear-model inputs.
+
+    name: the source name (:data:`inslab.noise.KINDS`); rows: the dx rows the axes enter
+    (gyro x, y, z -> alpha rows 2, 3, 4; accel x, y -> dV rows 0, 1); shaping: False for white
+    noise (q is its PSD on the rows directly), True for a state per axis with s' = lam s + w,
+    PSD(w) = q; p0: initial variance of the shaping states.
+    """
+
+    name: str
+    rows: tuple
+    shaping: bool
+    lam: tuple
+    q: tuple
+    p0: tuple
+
+    @property
+    def nz(self) -> int:
+        return 8 + (len(self.rows) if self.shaping else 0)
+
+    def continuous(self, Fm: np.ndarray):
+        """A (nz x nz) with the constant F, and the noise intensity G Q G^T (nz x nz)."""
+        nz = self.nz
+        A = np.zeros((nz, nz))
+        A[:8, :8] = Fm
+        Qc = np.zeros((nz, nz))
+        for i, r in enumerate(self.rows):
+            if self.shaping:
+                A[r, 8 + i] = 1.0
+                A[8 + i, 8 + i] = self.lam[i]
+                Qc[8 + i, 8 + i] = self.q[i]
+            else:
+                Qc[r, r] += self.q[i]
+        return A, Qc
+
+    def initial(self) -> np.ndarray:
+        P0 = np.zeros((self.nz, self.nz))
+        if self.shaping:
+            for i in range(len(self.rows)):
+                P0[8 + i, 8 + i] = self.p0[i]
+        return P0
+
+
+def noise_groups(noise: NoiseSettings) -> list[NoiseGroup]:
+    """The active noise kinds of ``noise`` as :class:`NoiseGroup` (kinds with all axes zero are
+    left out; a zero axis of an active kind has a zero intensity)."""
+    g = (2, 3, 4)
+    a = (0, 1)
+    out = []
+    if any(noise.gyro_arw):
+        out.append(NoiseGroup("gyro_arw", g, False, (0.0,) * 3, tuple(x * x for x in noise.gyro_arw), (0.0,) * 3))
+    if any(noise.gyro_bias_instability):
+        s, T = noise.gyro_bias_instability, noise.gyro_correlation_time
+        out.append(NoiseGroup("gyro_bias_instability", g, True, tuple(-1.0 / t for t in T),
+                              tuple(2.0 * x * x / t for x, t in zip(s, T)), tuple(x * x for x in s)))
+    if any(noise.gyro_rrw):
+        out.append(NoiseGroup("gyro_rrw", g, True, (0.0,) * 3, tuple(x * x for x in noise.gyro_rrw), (0.0,) * 3))
+    if any(noise.accel_vrw):
+        out.append(NoiseGroup("accel_vrw", a, False, (0.0,) * 2, tuple(x * x for x in noise.accel_vrw), (0.0,) * 2))
+    if any(noise.accel_bias_instability):
+        s, T = noise.accel_bias_instability, noise.accel_correlation_time
+        out.append(NoiseGroup("accel_bias_instability", a, True, tuple(-1.0 / t for t in T),
+                              tuple(2.0 * x * x / t for x, t in zip(s, T)), tuple(x * x for x in s)))
+    return out
+
+
+def constant_sources(sigmas: ErrorFactors) -> dict[str, np.ndarray]:
+    """Factor key -> the packed indices of its components with a non-zero sigma."""
+    sig = sigmas.packed()
+    out = {}
+    for key, info in FACTORS.items():
+        idx = np.arange(FACTOR_OFFSET[key], FACTOR_OFFSET[key] + info.size)
+        idx = idx[sig[idx] != 0.0]
+        if idx.size:
+            out[key] = idx
+    return out
+
+
+# -- the result ------------------------------------------------------------------------------
+@dataclass
+class CovarianceResult:
+    """The covariance analysis of a scenario.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    sigmas : ErrorFactors
+        The 1-sigma values of the random constants [SI].
+    t_s : numpy.ndarray
+        (n_out,) the direct run's output times [s].
+    variance : dict of str to dict of str to numpy.ndarray
+        ``variance[source][column]`` (n_out,): the variance of an error column due to one
+        source, in the column's unit squared. Sources: factor keys of the constants with a
+        non-zero sigma (``"gyro_drift"``, ...), then the active noise kinds (``"gyro_arw"``,
+        ``"gyro_bias_instability"``, ``"gyro_rrw"``, ``"accel_vrw"``,
+        ``"accel_bias_instability"``).
+    method : str
+        "expm" (parked: exact on the output interval) or "rk4" (along the reference).
+    sensitivity : numpy.ndarray
+        (n_out, 8, 26) S = d dx / d e at the output times.
+    noise_covariance : dict of str to numpy.ndarray
+        Per noise kind, the (n_out, 8, 8) covariance of dx it causes (moving method only;
+        empty for "expm").
+    """
+
+    scenario: Scenario
+    sigmas: ErrorFactors
+    t_s: np.ndarray
+    variance: dict
+    method: str
+    sensitivity: np.ndarray = field(repr=False, default=None)
+    noise_covariance: dict = field(repr=False, default_factory=dict)
+
+    @property
+    def sources(self) -> list[str]:
+        return list(self.variance)
+
+    def total_variance(self, column: str) -> np.ndarray:
+        """Variance of one column over all sources (n_out,)."""
+        return sum((v[column] for v in self.variance.values()), np.zeros(self.t_s.size))
+
+    def std(self, column: str) -> np.ndarray:
+        """1-sigma of a column (n_out,), the column's unit."""
+        return np.sqrt(self.total_variance(column))
+
+    def two_sigma(self, column: str) -> np.ndarray:
+        return 2.0 * self.std(column)
+
+    def share(self, source: str, column: str) -> np.ndarray:
+        """The fraction (0..1) of a column's variance due to ``source`` (0 where it is 0)."""
+        tot = self.total_variance(column)
+        v = self.variance[source][column]
+        return np.divide(v, tot, out=np.zeros_like(v), where=tot > 0)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """``covariance.csv``: t_s, then ``<column>.std`` and ``<column>.two_sigma``."""
+        out = {"t_s": self.t_s}
+        for c in COLUMNS:
+            s = self.std(c)
+            out[f"{c}.std"] = s
+            out[f"{c}.two_sigma"] = 2.0 * s
+        return out
+
+    def budget_columns(self) -> dict[str, np.ndarray]:
+        """``budget.csv``: t_s, then ``<column>.<source>`` = the source's share of the
+        column's variance (0..1; the shares of a column add up to 1)."""
+        out = {"t_s": self.t_s}
+        for c in COLUMNS:
+            for s in self.sources:
+                out[f"{c}.{s}"] = self.share(s, c)
+        return out
+
+    def write(self, outdir) -> dict:
+        """Write covariance.csv, budget.csv and plots/ (envelopes, budget) into ``outdir``."""
+        from pathlib import Path
+
+        from inslab import io
+
+        outdir = Path(outdir)
+        paths = {"covariance": outdir / "covariance.csv", "budget": outdir / "budget.csv"}
+        io.write_csv(paths["covariance"], self.columns())
+        io.write_csv(paths["budget"], self.budget_columns())
+        paths["plots"] = self.plot(outdir / "plots")
+        return paths
+
+    def plot(self, outdir=None):
+        """2-sigma envelopes of every column and the stacked budget (each source's share of
+        the variance over time); PNGs into ``outdir`` when given. Returns the file paths
+        (or the figures when ``outdir`` is None)."""
+        return plot_covariance(self, outdir)
+
+
+# -- plots -------------------------------------------------------------------------------------
+#: panels of the envelope figure: title, columns, unit
+ENVELOPE_PANELS = (
+    ("position", ("err_north_m", "err_east_m"), "m"),
+    ("velocity", ("err_vn_mps", "err_ve_mps"), "m/s"),
+    ("platform angles", ("alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin"), "arcmin"),
+    ("track and coordinates", ("err_track_arcmin", "err_lat_arcmin", "err_lon_arcmin"), "arcmin"),
+)
+#: columns of the stacked budget figure
+BUDGET_COLUMNS = ("err_north_m", "err_east_m", "err_vn_mps", "alpha_x_arcmin", "alpha_y_arcmin",
+                  "alpha_z_arcmin")
+
+
+def plot_covariance(res: "CovarianceResult", outdir=None):
+    """Two figures: ``envelopes.png`` (+-2 sigma of the error columns against time) and
+    ``budget.png`` (stacked shares of the sources in the variance of the main columns)."""
+    from pathlib import Path
+
+    from inslab.plot import _subplots, time_axis
+
+    to_file = outdir is not None
+    t, tlabel = time_axis(res.t_s)
+    fig1, axes = _subplots(to_file, 2, 2, figsize=(11, 7), layout="constrained")
+    for ax, (title, cols, unit) in zip(axes.ravel(), ENVELOPE_PANELS):
+        for i, c in enumerate(cols):
+            s2 = res.two_sigma(c)
+            ax.plot(t, s2, color=f"C{i}", label=c)
+            ax.plot(t, -s2, color=f"C{i}")
+        ax.set_title(f"2σ envelope: {title}")
+        ax.set_xlabel(tlabel)
+        ax.set_ylabel(f"±2σ [{unit}]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    fig2, axes2 = _subplots(to_file, 2, 3, figsize=(13, 7), layout="constrained", sharex=True)
+    src = res.sources
+    for ax, c in zip(axes2.ravel(), BUDGET_COLUMNS):
+        if src:
+            ax.stackplot(t, *[res.share(s, c) for s in src], labels=src,
+                         colors=[f"C{i % 10}" for i in range(len(src))])
+        ax.set_title(c, fontsize=9)
+        ax.set_ylim(0.0, 1.0)
+        ax.set_xlabel(tlabel)
+        ax.set_ylabel("share of the variance")
+    if src:
+        axes2.ravel()[0].legend(fontsize=7, loc="upper right")
+    fig2.suptitle("error budget: each source's share of the variance")
+    if not to_file:
+        return [fig1, fig2]
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    paths = [outdir / "envelopes.png", outdir / "budget.png"]
+    from inslab.io import save_figure
+
+    for f, pth in zip((fig1, fig2), paths):
+        save_figure(f, pth)
+    return paths
+
+
+# -- propagation: parked -----------------------------------------------------------------------
+def _powers_apply(H0: np.ndarray, Phi: np.ndarray, n: int) -> np.ndarray:
+    """W[j] = H0 Phi^j for j = 0..n-1 (n, r, m) by repeated doubling: log2(n) batched products."""
+    W = np.empty((n,) + H0.shape)
+    W[0] = H0
+    have = 1
+    P = Phi.copy()
+    while have < n:
+        m = min(have, n - have)
+        W[have:have + m] = W[:m] @ P
+        have += m
+        if have < n:
+            P = P @ P
+    return W
+
+
+def van_loan(A: np.ndarray, Qc: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Phi = e^(A dt) and Qd = int_0^dt e^(A s) Qc e^(A^T s) ds by Van Loan's method (1978):
+    the exponential of [[-A, Qc], [0, A^T]] dt is [[., Phi^-1 Qd], [0, Phi^T]]."""
+    n = A.shape[0]
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n] = -A
+    M[:n, n:] = Qc
+    M[n:, n:] = A.T
+    E = expm(M * dt)
+    Phi = E[n:, n:].T
+    Qd = Phi @ E[:n, n:]
+    return Phi, 0.5 * (Qd + Qd.T)
+
+
+def _psd_factor(P: np.ndarray) -> np.ndarray:
+    """L with L L^T = P for a symmetric positive semi-definite P (eigen-decomposition)."""
+    w, V = np.linalg.eigh(0.5 * (P + P.T))
+    return V * np.sqrt(np.clip(w, 0.0, None))
+
+
+def _parked(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray):
+    ref0 = L.reference_initial(scenario)
+    Fm, Bm, G = L.F(ref0), L.B(ref0), L.initial_matrix(ref0)
+    Hc = output_matrix(ref0)
+    dt = scenario.run.output_interval
+    n = t_out.size
+    # constants: [dx; e]' = [[F, B], [0, 0]] [dx; e] -> one exponential
+    A = np.zeros((8 + N_ERROR_PARAMS, 8 + N_ERROR_PARAMS))
+    A[:8, :8] = Fm
+    A[:8, 8:] = Bm
+    E = expm(A * dt)
+    Phi, Gam = E[:8, :8], E[:8, 8:]
+    W = _powers_apply(Hc, Phi, n)                    # H Phi^j
+    # S_j = Phi^j G + sum_(i<j) Phi^i Gamma  ->  H S_j
+    HS = W @ G
+    HG = W @ Gam
+    HS[1:] += np.cumsum(HG[:-1], axis=0)
+    variance = {}
+    sig = sigmas.packed()
+    for key, idx in constant_sources(sigmas).items():
+        v = np.sum((HS[:, :, idx] * sig[idx]) ** 2, axis=2)
+        variance[key] = {c: v[:, i] for i, c in enumerate(COLUMNS)}
+    for grp in noise_groups(scenario.noise):
+        Az, Qc = grp.continuous(Fm)
+        Phz, Qd = van_loan(Az, Qc, dt)
+        Hz = np.zeros((N_COL, grp.nz))
+        Hz[:, :8] = Hc
+        Wz = _powers_apply(Hz, Phz, n)
+        v = np.sum((Wz @ _psd_factor(grp.initial())) ** 2, axis=2)
+        inc = np.sum((Wz @ _psd_factor(Qd)) ** 2, axis=2)
+        v[1:] += np.cumsum(inc[:-1], axis=0)
+        variance[grp.name] = {c: v[:, i] for i, c in enumerate(COLUMNS)}
+    # S at the output times (for the API): S_j = Phi^j G + sum Phi^i Gamma
+    Pw = _powers_apply(np.eye(8), Phi, n)
+    S = Pw @ G
+    S[1:] += np.cumsum((Pw @ Gam)[:-1], axis=0)
+    return variance, S, {}
+
+
+# -- propagation: moving ----------------------------------------------------------------------
+@njit(cache=True)
+def _lyap(A, P, Qc, out):
+    """out = A P + P A^T + Qc (P symmetric)."""
+    n = P.shape[0]
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += A[i, k] * P[k, j]
+            out[i, j] = acc
+    for i in range(n):
+        for j in range(i, n):
+            s = out[i, j] + out[j, i] + Qc[i, j]
+            out[i, j] = s
+            out[j, i] = s
+
+
+@njit(cache=True)
+def _sens(Fm, Bm, S, out):
+    """out = F S + B (8 x 26)."""
+    for i in range(8):
+        for j in range(S.shape[1]):
+            acc = Bm[i, j]
+            for k in range(8):
+                acc += Fm[i, k] * S[k, j]
+            out[i, j] = acc
+
+
+@njit(cache=True)
+def propagate_moving(Fr, Fl, Br, Bl, dt, S0, As, Qcs, P0s, nzs, every, S_out, P_out):
+    """RK4 of the sensitivity S' = F S + B and of the covariance ODEs
+    P' = A P + P A^T + Qc of the noise groups along the reference samples.
+
+    Fr, Fl (n, 8, 8): F at the samples (right and left limits); Br, Bl (n, 8, 26): B likewise;
+    dt: the sample interval [s]. Within interval k the stages use F at the start (right limit),
+    the mean at the middle and the left limit at the end (as :func:`.linear.propagate_rk4`).
+    As, Qcs, P0s (groups, nmax, nmax): A's constant part (the shaping; its dx block is filled
+    with F), Qc and P(0) of each group, nzs its size. Every ``every``-th sample r is written:
+    S_out[r] (8 x 26), P_out[r, g] (the dx block, 8 x 8).
+    """
+    n = Fr.shape[0]
+    ng = As.shape[0]
+    ne = Br.shape[2]
+    S = S0.copy()
+    Ps = P0s.copy()
+    Fh = np.empty((8, 8))
+    Bh = np.empty((8, ne))
+    k1 = np.empty((8, ne))
+    k2 = np.empty((8, ne))
+    k3 = np.empty((8, ne))
+    k4 = np.empty((8, ne))
+    tmp = np.empty((8, ne))
+    nmax = As.shape[1]
+    A0 = As.copy()
+    Ah = As.copy()
+    A1 = As.copy()
+    q1 = np.empty((nmax, nmax))
+    q2 = np.empty((nmax, nmax))
+    q3 = np.empty((nmax, nmax))
+    q4 = np.empty((nmax, nmax))
+    pt = np.empty((nmax, nmax))
+    r = 0
+    for g in range(ng):
+        for i in range(8):
+            for j in range(8):
+                P_out[0, g, i, j] = Ps[g, i, j]
+    for i in range(8):
+        for j in range(ne):
+            S_out[0, i, j] = S[i, j]
+    for k in range(n - 1):
+        F0 = Fr[k]
+        F1 = Fl[k + 1]
+        for i in range(8):
+            for j in range(8):
+                Fh[i, j] = 0.5 * (F0[i, j] + F1[i, j])
+            for j in range(ne):
+                Bh[i, j] = 0.5 * (Br[k, i, j] + Bl[k + 1, i, j])
+        # sensitivity
+        _sens(F0, Br[k], S, k1)
+        for i in range(8):
+            for j in range(ne):
+                tmp[i, j] = S[i, j] + 0.5 * dt * k1[i, j]
+        _sens(Fh, Bh, tmp, k2)
+        for i in range(8):
+            for j in range(ne):
+                tmp[i, j] = S[i, j] + 0.5 * dt * k2[i, j]
+        _sens(Fh, Bh, tmp, k3)
+        for i in range(8):
+            for j in range(ne):
+                tmp[i, j] = S[i, j] + dt * k3[i, j]
+        _sens(F1, Bl[k + 1], tmp, k4)
+        for i in range(8):
+            for j in range(ne):
+                S[i, j] += dt / 6.0 * (k1[i, j] + 2.0 * k2[i, j] + 2.0 * k3[i, j] + k4[i, j])
+        # covariances
+        for g in range(ng):
+            nz = nzs[g]
+            for i in range(8):
+                for j in range(8):
+                    A0[g, i, j] = F0[i, j]
+                    Ah[g, i, j] = Fh[i, j]
+                    A1[g, i, j] = F1[i, j]
+            Pg = Ps[g, :nz, :nz]
+            Qg = Qcs[g, :nz, :nz]
+            a = q1[:nz, :nz]
+            b = q2[:nz, :nz]
+            c = q3[:nz, :nz]
+            d = q4[:nz, :nz]
+            p = pt[:nz, :nz]
+            _lyap(A0[g, :nz, :nz], Pg, Qg, a)
+            for i in range(nz):
+                for j in range(nz):
+                    p[i, j] = Pg[i, j] + 0.5 * dt * a[i, j]
+            _lyap(Ah[g, :nz, :nz], p, Qg, b)
+            for i in range(nz):
+                for j in range(nz):
+                    p[i, j] = Pg[i, j] + 0.5 * dt * b[i, j]
+            _lyap(Ah[g, :nz, :nz], p, Qg, c)
+            for i in range(nz):
+                for j in range(nz):
+                    p[i, j] = Pg[i, j] + dt * c[i, j]
+            _lyap(A1[g, :nz, :nz], p, Qg, d)
+            for i in range(nz):
+                for j in range(nz):
+                    Pg[i, j] += dt / 6.0 * (a[i, j] + 2.0 * b[i, j] + 2.0 * c[i, j] + d[i, j])
+        if (k + 1) % every == 0:
+            r = (k + 1) // every
+            for i in range(8):
+                for j in range(ne):
+                    S_out[r, i, j] = S[i, j]
+            for g in range(ng):
+                for i in range(8):
+                    for j in range(8):
+                        P_out[r, g, i, j] = Ps[g, i, j]
+
+
+def propagate_moving_numpy(Fr, Fl, Br, Bl, dt, S0, groups_A, groups_Q, groups_P0, every):
+    """The plain NumPy twin of :func:`propagate_moving` (same equations, matrix algebra): the
+    test oracle. groups_* are lists of the (nz x nz) A (dx block ignored), Qc, P(0)."""
+    n = Fr.shape[0]
+    S = S0.copy()
+    Ps = [P.copy() for P in groups_P0]
+    S_out = [S.copy()]
+    P_out = [[P[:8, :8].copy() for P in Ps]]
+
+    def with_f(A, Fm):
+        A = A.copy()
+        A[:8, :8] = Fm
+        return A
+
+    for k in range(n - 1):
+        F0, F1 = Fr[k], Fl[k + 1]
+        Fh = 0.5 * (F0 + F1)
+        Bh = 0.5 * (Br[k] + Bl[k + 1])
+        f = [(F0, Br[k]), (Fh, Bh), (Fh, Bh), (F1, Bl[k + 1])]
+        K = []
+        for i, (Fm, Bm) in enumerate(f):
+            Si = S if i == 0 else S + (0.5 if i < 3 else 1.0) * dt * K[-1]
+            K.append(Fm @ Si + Bm)
+        S = S + dt / 6.0 * (K[0] + 2 * K[1] + 2 * K[2] + K[3])
+        for g, (Ag, Qg) in enumerate(zip(groups_A, groups_Q)):
+            P = Ps[g]
+            K = []
+            for i, (Fm, _) in enumerate(f):
+                A = with_f(Ag, Fm)
+                Pi = P if i == 0 else P + (0.5 if i < 3 else 1.0) * dt * K[-1]
+                K.append(A @ Pi + Pi @ A.T + Qg)
+            Ps[g] = P + dt / 6.0 * (K[0] + 2 * K[1] + 2 * K[2] + K[3])
+        if (k + 1) % every == 0:
+            S_out.append(S.copy())
+            P_out.append([P[:8, :8].copy() for P in Ps])
+    return np.array(S_out), np.array(P_out).reshape(len(P_out), len(groups_A), 8, 8)
+
+
+def covariance_interval(scenario: Scenario, max_interval: float = MAX_INTERVAL) -> float:
+    """The reference interval of the moving propagation [s]: the largest whole multiple of the
+    step dividing the output interval, at most ``max_interval`` and a tenth of the shortest
+    correlation time of an active Gauss-Markov process."""
+    lim = max_interval
+    for grp in noise_groups(scenario.noise):
+        for lam in grp.lam:
+            if lam < 0.0:
+                lim = min(lim, CORRELATION_STEP_FRACTION / -lam)
+    return L.reference_interval(scenario, lim)
+
+
+def _moving(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, reference=None,
+            max_interval: float = MAX_INTERVAL):
+    ref = reference if reference is not None else L.reference_trajectory(
+        scenario, covariance_interval(scenario, max_interval))
+    dt = float(ref.t[1] - ref.t[0])
+    every = int(round(scenario.run.output_interval / dt))
+    if abs(every * dt - scenario.run.output_interval) > 1e-9 * max(1.0, dt):
+        raise ValueError("covariance: the reference interval must divide the output interval")
+    n_need = (t_out.size - 1) * every + 1
+    if len(ref) < n_need:
+        raise ValueError("covariance: the reference trajectory is shorter than the run")
+    ref = ref.at(slice(0, n_need))
+    refl = ref.left()
+    Fr = np.ascontiguousarray(L.F(ref))
+    Br = np.ascontiguousarray(L.B(ref))
+    Fl = Fr if refl is ref else np.ascontiguousarray(L.F(refl))
+    Bl = Br if refl is ref else np.ascontiguousarray(L.B(refl))
+    S0 = L.initial_matrix(ref.at(0))
+    groups = noise_groups(scenario.noise)
+    ng = len(groups)
+    nmax = max([g.nz for g in groups], default=8)
+    As = np.zeros((ng, nmax, nmax))
+    Qs = np.zeros((ng, nmax, nmax))
+    P0s = np.zeros((ng, nmax, nmax))
+    for g, grp in enumerate(groups):
+        A, Qc = grp.continuous(np.zeros((8, 8)))
+        nz = grp.nz
+        As[g, :nz, :nz] = A
+        Qs[g, :nz, :nz] = Qc
+        P0s[g, :nz, :nz] = grp.initial()
+    n_out = t_out.size
+    S_out = np.empty((n_out, 8, N_ERROR_PARAMS))
+    P_out = np.empty((n_out, ng, 8, 8))
+    propagate_moving(Fr, Fl, Br, Bl, dt, np.ascontiguousarray(S0), As, Qs, P0s,
+                     np.array([g.nz for g in groups] or [8], dtype=np.int64), every, S_out, P_out)
+    ref_out = ref.at(slice(0, n_need, every))
+    Hc = output_matrix(ref_out)                       # (n_out, 10, 8)
+    HS = Hc @ S_out
+    variance = {}
+    sig = sigmas.packed()
+    for key, idx in constant_sources(sigmas).items():
+        v = np.sum((HS[:, :, idx] * sig[idx]) ** 2, axis=2)
+        variance[key] = {c: v[:, i] for i, c in enumerate(COLUMNS)}
+    noise_cov = {}
+    for g, grp in enumerate(groups):
+        P = P_out[:, g]
+        v = np.einsum("tci,tij,tcj->tc", Hc, P, Hc)
+        variance[grp.name] = {c: np.clip(v[:, i], 0.0, None) for i, c in enumerate(COLUMNS)}
+        noise_cov[grp.name] = P
+    return variance, S_out, noise_cov
+
+
+# -- the API -----------------------------------------------------------------------------------
+def covariance(scenario, sigmas: ErrorFactors | None = None, *, method: str = "auto",
+               reference=None, max_interval: float = MAX_INTERVAL) -> CovarianceResult:
+    """The covariance analysis of a scenario: the 1-sigma and 2-sigma of every error column of
+    the direct run at its output times, and each source's share of the variance.
+
+    Parameters
+    ----------
+    scenario : Scenario, dict, str or Path
+        Anything :func:`inslab.load_scenario` accepts; its ``noise`` gives the random sensor
+        errors, its ``errors`` only shift the mean (they do not change the covariance of the
+        linear model).
+    sigmas : ErrorFactors, optional
+        1-sigma of the random constants [SI] (a ``--sigma-file``); default: none.
+    method : {"auto", "expm", "rk4"}
+        "expm" (parked only): exact on the output interval; "rk4": along the reference
+        trajectory; "auto": expm when parked, else rk4.
+    reference : Reference, optional
+        A reference trajectory to reuse (``rk4``; :func:`.linear.reference_trajectory`).
+    max_interval : float
+        Largest reference interval of the ``rk4`` propagation [s].
+
+    Returns
+    -------
+    CovarianceResult
+    """
+    if not isinstance(scenario, Scenario):
+        from inslab.config import load_scenario
+
+        scenario = load_scenario(scenario)
+    if sigmas is None:
+        sigmas = ErrorFactors()
+    plan = plan_motion(scenario)
+    if scenario.run.duration is None:
+        scenario = scenario.replace(run=replace(scenario.run, duration=plan.duration))
+    t_out = L._output_grid(scenario, plan)
+    parked = L._is_parked(plan)
+    if method == "auto":
+        method = "expm" if parked else "rk4"
+    if method == "expm":
+        if not parked:
+            raise ValueError("covariance: method 'expm' needs a parked scenario (constant F)")
+        variance, S, ncov = _parked(scenario, sigmas, t_out)
+    elif method == "rk4":
+        variance, S, ncov = _moving(scenario, sigmas, t_out, reference, max_interval)
+    else:
+        raise ValueError(f"covariance: unknown method {method!r}; expected auto, expm or rk4")
+    return CovarianceResult(scenario, sigmas, t_out, variance, method, S, ncov)
