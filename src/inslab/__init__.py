@@ -23,7 +23,7 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-__all__ = ["load_scenario", "simulate", "Result", "Scenario", "ErrorFactors", "__version__"]
+__all__ = ["load_scenario", "simulate", "Result", "Scenario", "ErrorFactors", "covariance", "__version__"]
 
 
 def __getattr__(name):  # lazy: `import inslab` stays light
@@ -39,6 +39,10 @@ def __getattr__(name):  # lazy: `import inslab` stays light
         from inslab.scenario import Scenario
 
         return Scenario
+    if name == "covariance":
+        from inslab.errormodel.covariance import covariance
+
+        return covariance
     if name == "ErrorFactors":
         from inslab.errors import ErrorFactors
 

@@ -199,8 +199,9 @@ def montecarlo(config: Path = typer.Argument(..., help="scenario TOML file"),
 
     scenario = load_scenario(config)
     sigmas = load_sigmas(sigma_file)
-    if not sigmas.nonzero():
-        raise UsageError(f"--sigma-file {sigma_file}: every sigma is zero; give at least one 1-sigma value")
+    if not sigmas.nonzero() and not scenario.noise.enabled:
+        raise UsageError(f"--sigma-file {sigma_file}: every sigma is zero (and {config.name} has no [noise]); "
+                         "give at least one 1-sigma value")
     bar = LazyProgress(f"Monte Carlo, {members} members")
     try:
         batch = monte_carlo(scenario, sigmas, members, seed, progress=bar)
@@ -209,6 +210,41 @@ def montecarlo(config: Path = typer.Argument(..., help="scenario TOML file"),
     _write_batch(batch, out, "envelope", f"Monte Carlo: {members} members, seed {seed}")
     _batch_table(batch, f"Monte Carlo, {members} members (2σ at the end and its maximum over time)")
     _console().print(f"wrote {out}/ (members.csv, stats.csv, plots/envelope.png)")
+
+
+@app.command()
+def covariance(config: Path = typer.Argument(..., help="scenario TOML file (its [noise] table gives the sensor noise)"),
+               sigma_file: Optional[Path] = typer.Option(None, "--sigma-file", help="TOML with an [errors] table of 1-sigma values"),
+               out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder")):
+    """Covariance analysis: 2σ of every error column and each source's share; writes covariance.csv, budget.csv, plots/."""
+    import numpy as np
+    from rich.table import Table
+
+    from inslab.config import load_scenario, load_sigmas
+    from inslab.errormodel.covariance import COLUMNS
+    from inslab.errormodel.covariance import covariance as run_covariance
+
+    scenario = load_scenario(config)
+    sigmas = load_sigmas(sigma_file) if sigma_file is not None else None
+    if (sigmas is None or not sigmas.nonzero()) and not scenario.noise.enabled:
+        raise UsageError(f"nothing random: {config.name} has no [noise] table and no --sigma-file sigma is "
+                         "non-zero; give one of them")
+    t0 = time.perf_counter()
+    res = run_covariance(scenario, sigmas)
+    elapsed = time.perf_counter() - t0
+    res.write(out)
+    table = Table(title=f"covariance analysis ({res.method}, {elapsed * 1e3:.0f} ms): 2σ and the largest source at the end")
+    table.add_column("quantity")
+    table.add_column("2σ (final)", justify="right")
+    table.add_column("max 2σ", justify="right")
+    table.add_column("largest source (final share)")
+    for c in COLUMNS:
+        s2 = res.two_sigma(c)
+        shares = {src: float(res.share(src, c)[-1]) for src in res.sources}
+        top = max(shares, key=shares.get) if shares else "—"
+        table.add_row(c, f"{s2[-1]:.5g}", f"{np.max(s2):.5g}", f"{top} ({shares.get(top, 0.0):.0%})" if shares else "—")
+    _console().print(table)
+    _console().print(f"wrote {out}/ (covariance.csv, budget.csv, plots/envelopes.png, plots/budget.png)")
 
 
 @app.command()

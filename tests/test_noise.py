@@ -1,0 +1,253 @@
+"""Random sensor errors: the counter-based generator, the exact discretisation, the noise in
+the direct kernels (against the NumPy twin), reproducibility, and the Allan deviation of long
+simulated gyro outputs against the specified ARW, bias instability and RRW.
+
+Statistical tests are seeded; their bounds are two-sided Bonferroni intervals of total level
+ALPHA = 1e-5 (a correct implementation fails less than once in 10^5 runs).
+"""
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from inslab import noise as nz
+from inslab import simulation
+from inslab.errors import ErrorFactors
+from inslab.mechanization.numpy_twin import run_twin
+from inslab.motion import plan_motion
+from inslab.scenario import NoiseSettings, RunSettings, Scenario, StartPoint
+from inslab.simulation import run_direct
+
+from conftest import ARCMIN, DEG_H, UG
+
+ALPHA = 1e-5
+
+NOISE = NoiseSettings(
+    gyro_arw=(0.01 * ARCMIN, 0.02 * ARCMIN, 0.005 * ARCMIN), gyro_bias_instability=(0.01 * DEG_H,) * 3,
+    gyro_correlation_time=(30.0, 60.0, 90.0), gyro_rrw=(1e-9, 2e-9, 1e-9), accel_vrw=(1e-3, 2e-3),
+    accel_bias_instability=(1e-3, 5e-4), accel_correlation_time=(100.0, 200.0), seed=5,
+)
+
+
+def _z(m):
+    """Two-sided normal quantile of level ALPHA / m."""
+    return stats.norm.isf(ALPHA / (2 * m))
+
+
+# -- the generator ----------------------------------------------------------------------------
+def test_kernel_generator_equals_numpy_implementation():
+    keys = nz.member_keys(7, 2)
+    steps = np.arange(5000, dtype=np.int64) * 7919 % 100003
+    ch = np.arange(5000) % nz.N_CHANNELS
+    out = np.empty(5000)
+    nz.normals_at(keys[1, 0], keys[1, 1], steps, ch, out)
+    ref = nz.normals_numpy(int(keys[1, 0]), int(keys[1, 1]), steps, ch)
+    np.testing.assert_allclose(out, ref, rtol=0, atol=1e-15)  # same formulas: round-off only
+
+
+def test_normals_are_standard_normal_and_uncorrelated():
+    key = nz.member_keys(11, 1)[0]
+    n = 200_000
+    steps = np.repeat(np.arange(n // 4), 4)
+    ch = np.tile([0, 1, 2, 9], n // 4)   # both members of a pair (0, 1) and other pairs
+    w = nz.normals_numpy(int(key[0]), int(key[1]), steps, ch).reshape(-1, 4)
+    m = 4 + 4 + 6 + 3   # comparisons: means, variances, cross-correlations, lag-1 correlations
+    z = _z(m)
+    N = w.shape[0]
+    assert np.all(np.abs(w.mean(0)) < z / math.sqrt(N))
+    assert np.all(np.abs(w.var(0) - 1.0) < z * math.sqrt(2.0 / N))
+    c = np.corrcoef(w.T)
+    assert np.all(np.abs(c[np.triu_indices(4, 1)]) < z / math.sqrt(N))
+    for i in range(3):
+        assert abs(np.corrcoef(w[:-1, i], w[1:, i])[0, 1]) < z / math.sqrt(N)
+    # the distribution is normal (Kolmogorov-Smirnov on one channel), and members differ
+    assert stats.kstest(w[:, 0], "norm").pvalue > ALPHA
+    other = nz.member_keys(11, 2)[1]
+    w2 = nz.normals_numpy(int(other[0]), int(other[1]), steps[::4], np.zeros(N, dtype=int))
+    assert abs(np.corrcoef(w[:, 0], w2)[0, 1]) < z / math.sqrt(N)
+
+
+def test_member_keys_follow_the_per_member_seed_sequence():
+    keys = nz.member_keys(42, 5)
+    again = nz.member_keys(42, 3, first=2)
+    np.testing.assert_array_equal(keys[2:], again)
+    ss = np.random.SeedSequence(42, spawn_key=(3, nz.NOISE_SPAWN_TAG))
+    np.testing.assert_array_equal(keys[3], ss.generate_state(2, np.uint64))
+    assert len({tuple(k) for k in keys}) == 5
+
+
+# -- the discretisation ---------------------------------------------------------------------
+def test_sequence_numpy_equals_kernel_step_function():
+    key = nz.member_keys(3, 1)[0]
+    a = nz.sequence(NOISE, 0.1, key, 20_000)
+    b = nz.sequence_kernel(NOISE, 0.1, key, 20_000)
+    scale = np.abs(a).max(axis=0)
+    assert np.all(scale > 0)
+    assert np.all(np.max(np.abs(a - b), axis=0) <= 1e-12 * scale)  # two evaluation orders
+
+
+def test_discrete_statistics_are_exact_at_the_step():
+    """Across many members at one step: GM variance sigma^2 (stationary from the start),
+    lag correlation exp(-tau/T); RRW variance K^2 k tau; ARW per-step variance N^2 / tau."""
+    tau, T, s = 0.5, 20.0, 2.0e-7
+    K, N = 3e-9, 1e-6
+    ns = NoiseSettings(gyro_arw=(N, 0, 0), gyro_bias_instability=(0, s, 0), gyro_correlation_time=(1, T, 1),
+                       gyro_rrw=(0, 0, K))
+    members, n = 20_000, 200
+    keys = nz.member_keys(5, members)
+    seqs = np.stack([nz.sequence_kernel(ns, tau, k, n) for k in keys])  # (members, n, 5)
+    k1, k2 = 50, 90
+    checks = [
+        (seqs[:, k1, 0].var(), N * N / tau),
+        (seqs[:, 0, 1].var(), s * s),
+        (seqs[:, k2, 1].var(), s * s),
+        (seqs[:, k2, 2].var(), K * K * k2 * tau),
+    ]
+    z = _z(len(checks) + 1)
+    for v, expect in checks:
+        assert abs(v / expect - 1.0) < z * math.sqrt(2.0 / members)
+    r = np.corrcoef(seqs[:, k1, 1], seqs[:, k2, 1])[0, 1]
+    rho = math.exp(-(k2 - k1) * tau / T)
+    assert abs(np.arctanh(r) - np.arctanh(rho)) < z / math.sqrt(members - 3)  # Fisher z
+
+
+# -- the direct kernels -----------------------------------------------------------------------
+def _scenario(integrator, noise=NOISE, errors=ErrorFactors(gyro_drift=(0.01 * DEG_H, 0, 0.02 * DEG_H),
+                                                           accel_bias=(50 * UG, -30 * UG))):
+    from test_kernel_vs_numpy import LEGS
+
+    return Scenario(run=RunSettings(200.0, 0.1, 5.0, integrator),
+                    start=StartPoint(math.radians(60.0), math.radians(30.0), math.radians(20.0), 500.0),
+                    motion=LEGS, errors=errors, noise=noise)
+
+
+@pytest.mark.parametrize("integrator", ["rectangle", "heun", "rk4"])
+def test_kernel_with_noise_matches_numpy_twin(integrator):
+    """The kernels and the NumPy twin given the same noise sequence agree to round-off
+    (tolerances as in tests/test_kernel_vs_numpy.py); the noise moves the state."""
+    sc = _scenario(integrator)
+    k = run_direct(sc)
+    key = nz.member_keys(NOISE.seed, 1)[0]
+    seq = nz.sequence(NOISE, 0.1, key, 2000)
+    n = run_twin(sc, plan_motion(sc).as_dict(), noise_terms=seq)
+    r = k.members[0]
+    np.testing.assert_allclose(r[:, :6], n.real[:, :6], atol=1e-11, rtol=0)
+    np.testing.assert_allclose(r[:, 6:8], n.real[:, 6:8], atol=1e-8, rtol=0)
+    np.testing.assert_allclose(r[:, 8:11], n.real[:, 8:11], atol=1e-12, rtol=0)
+    quiet = run_direct(sc.replace(noise=NoiseSettings())).members[0]
+    assert np.max(np.abs(r[:, 8:11] - quiet[:, 8:11])) > 1e-6
+
+
+def test_member_noise_independent_of_chunks_threads_and_order(monkeypatch):
+    sc = _scenario("rectangle")
+    errs = np.repeat(sc.errors.packed()[None, :], 11, axis=0)
+    keys = nz.member_keys(9, 11)
+    a = run_direct(sc, errs, noise_keys=keys).members
+    monkeypatch.setattr(simulation, "CHUNK_STEPS", 37)
+    order = np.arange(11)[::-1]
+    b = run_direct(sc, errs[order], noise_keys=keys[order], parallel=False).members[::-1]
+    np.testing.assert_array_equal(a, b)
+    c = run_direct(sc, errs[3:4], noise_keys=keys[3:4]).members[0]
+    np.testing.assert_array_equal(a[3], c)
+    assert np.max(np.abs(a[0, -1] - a[1, -1])) > 0  # members differ
+    # heun (the generic member kernel) with small chunks equals one chunk
+    sh = _scenario("heun")
+    d = run_direct(sh, errs[:3], noise_keys=keys[:3]).members
+    monkeypatch.setattr(simulation, "CHUNK_STEPS", 16384)
+    e = run_direct(sh, errs[:3], noise_keys=keys[:3]).members
+    np.testing.assert_array_equal(d, e)
+
+
+def test_noise_off_is_the_noise_free_path():
+    assert nz.pack(NoiseSettings(), 0.1).size == 0
+    sc = _scenario("rectangle", noise=NoiseSettings())
+    a = run_direct(sc).members
+    b = run_direct(sc.replace(noise=NoiseSettings(seed=3))).members
+    np.testing.assert_array_equal(a, b)
+
+
+# -- Allan deviation ---------------------------------------------------------------------------
+def _ci_ok(ad, theory_avar, kind_edf, m_count):
+    """Every simulated Allan variance within its chi-square interval (edf from the smaller of
+    the white-FM and random-walk-FM formulas: conservative for mixtures)."""
+    edf = np.minimum(nz.allan_edf(ad.n, ad.m, "white"), nz.allan_edf(ad.n, ad.m, "rw")) if kind_edf == "mix" \
+        else nz.allan_edf(ad.n, ad.m, kind_edf)
+    a = ALPHA / (2 * m_count)
+    lo = stats.chi2.ppf(a, edf) / edf
+    hi = stats.chi2.isf(a, edf) / edf
+    ratio = ad.adev ** 2 / theory_avar
+    return (lo <= ratio) & (ratio <= hi), lo, hi, ratio
+
+
+@pytest.mark.parametrize("tau", [3.0, 100.0, 189.0, 2000.0])
+def test_gauss_markov_allan_variance_formula_against_its_spectrum(tau):
+    """The closed form against 2 int S(f) sin^4(pi f tau) / (pi f tau)^2 df with the one-sided
+    PSD S(f) = 4 sigma^2 T / (1 + (2 pi f T)^2) of the Gauss-Markov process (numerical)."""
+    from scipy.integrate import quad
+
+    s, T = 1.0, 100.0
+    f = lambda f: 8 * s * s * T / (1 + (2 * np.pi * f * T) ** 2) * np.sin(np.pi * f * tau) ** 4 / (np.pi * f * tau) ** 2
+    v = quad(f, 0, np.inf, limit=500)[0]
+    # 1e-6: the accuracy of quad on the oscillating infinite-range integrand
+    assert nz.allan_variance_theory(tau, bias_instability=s, correlation_time=T) == pytest.approx(v, rel=1e-6)
+
+
+def _recovered(avar, others, own, lo, hi):
+    """The parameter read from the measured Allan variance (its own term = avar - the other
+    terms' theory) is within the confidence interval of the measured variance: with
+    p_hat^2 / p^2 = (avar - others) / own, lo <= avar / (own + others) <= hi."""
+    p2 = (avar - others) / own
+    return lo * (1 + others / own) - others / own <= p2 <= hi * (1 + others / own) - others / own
+
+
+def test_allan_deviation_of_white_noise_recovers_arw_and_slope():
+    N, tau0 = 2.0e-6, 0.1
+    ns = NoiseSettings(gyro_arw=(N, 0, 0))
+    y = nz.sequence_kernel(ns, tau0, nz.member_keys(21, 1)[0], 2 ** 20)[:, 0]
+    ad = nz.allan_deviation(y, tau0)
+    ok, lo, hi, ratio = _ci_ok(ad, N * N / ad.tau, "white", ad.m.size + 1)
+    assert np.all(ok), (ratio, lo, hi)
+    # ARW read at tau = 1 s of the -1/2 line: N = sigma(tau) sqrt(tau)
+    j = int(np.argmin(np.abs(ad.tau - 1.0)))
+    assert lo[j] <= (ad.adev[j] * math.sqrt(ad.tau[j]) / N) ** 2 <= hi[j]
+    slope = np.polyfit(np.log(ad.tau[:8]), np.log(ad.adev[:8]), 1)[0]
+    assert abs(slope + 0.5) < 0.02  # 8 octaves, each within ~0.3 % (edf > 1e5)
+
+
+def test_allan_deviation_recovers_arw_bias_instability_and_rrw():
+    """ARW, a Gauss-Markov bias instability and a rate random walk together, with regimes
+    apart: the simulated deviation follows the sum of the three theoretical curves within
+    its confidence interval at every octave; the -1/2 slope at short times gives N, the flat
+    region around the Gauss-Markov maximum its sigma, the +1/2 slope at long times K."""
+    tau0 = 1.0
+    N, s, T, K = 1.0e-6, 1.0e-6, 100.0, 1.0e-9
+    ns = NoiseSettings(gyro_arw=(N, 0, 0), gyro_bias_instability=(s, 0, 0), gyro_correlation_time=(T, 1, 1),
+                       gyro_rrw=(K, 0, 0))
+    y = nz.sequence_kernel(ns, tau0, nz.member_keys(22, 1)[0], 2 ** 22)[:, 0]
+    ad = nz.allan_deviation(y, tau0)
+    theory = nz.allan_variance_theory(ad.tau, arw=N, bias_instability=s, correlation_time=T, rrw=K)
+    m_count = ad.m.size + 3
+    ok, lo, hi, ratio = _ci_ok(ad, theory, "mix", m_count)
+    assert np.all(ok), list(zip(ad.tau, ratio, lo, hi))
+    # ARW from the first octave: N = sigma(tau) sqrt(tau) (the other terms < 1 % there)
+    arw_first = N * N / ad.tau[0]
+    assert arw_first > 0.99 * theory[0]
+    assert _recovered(ad.adev[0] ** 2, theory[0] - arw_first, arw_first, lo[0], hi[0])
+    assert np.polyfit(np.log(ad.tau[:3]), np.log(ad.adev[:3]), 1)[0] == pytest.approx(-0.5, abs=0.05)
+    # the flat region: the Gauss-Markov maximum 0.6174 sigma at tau = 1.89 T
+    x = np.linspace(0.5, 5.0, 4001)
+    gm = np.sqrt(nz.allan_variance_theory(x * T, bias_instability=s, correlation_time=T))
+    assert gm.max() / s == pytest.approx(0.6174, abs=1e-4)
+    assert x[np.argmax(gm)] == pytest.approx(1.8925, abs=2e-3)
+    j = int(np.argmin(np.abs(np.log(ad.tau / (1.89 * T)))))
+    local = np.polyfit(np.log(ad.tau[j - 1:j + 2]), np.log(ad.adev[j - 1:j + 2]), 1)[0]
+    assert abs(local) < 0.15   # flat (ARW -1/2 and RRW +1/2 regions are far away)
+    gm_j = nz.allan_variance_theory(ad.tau[j], bias_instability=s, correlation_time=T)
+    assert gm_j > 0.9 * theory[j]
+    assert _recovered(ad.adev[j] ** 2, theory[j] - gm_j, gm_j, lo[j], hi[j])   # sigma
+    # RRW from the last octave: K = sigma(tau) sqrt(3 / tau) (the other terms < 2 % there)
+    rrw_last = K * K * ad.tau[-1] / 3.0
+    assert rrw_last > 0.98 * theory[-1]
+    assert _recovered(ad.adev[-1] ** 2, theory[-1] - rrw_last, rrw_last, lo[-1], hi[-1])   # K
+    assert np.polyfit(np.log(ad.tau[-4:]), np.log(ad.adev[-4:]), 1)[0] > 0.2
