@@ -102,7 +102,8 @@ def test_sensitivity_equals_linear_solver_response():
         assert np.all(np.max(np.abs(x - lin.x), axis=0) <= 1e-6 * scale)
 
 
-def test_moving_kernel_matches_numpy_twin():
+@pytest.mark.parametrize("stride", [1, 2])
+def test_moving_kernel_matches_numpy_twin(stride):
     sc = cruise_with_turns(duration=600.0, out=20.0).replace(noise=NOISE)
     ref = L.reference_trajectory(sc, 2.0)
     refl = ref.left()
@@ -110,20 +111,36 @@ def test_moving_kernel_matches_numpy_twin():
     S0 = L.initial_matrix(ref.at(0))
     groups = cv.noise_groups(NOISE)
     nmax = max(g.nz for g in groups)
-    As, Qs, P0s = (np.zeros((len(groups), nmax, nmax)) for _ in range(3))
+    ng = len(groups)
+    rows, lams, qs = np.zeros((ng, 3), dtype=np.int64), np.zeros((ng, 3)), np.zeros((ng, 3))
+    P0s = np.zeros((ng, nmax, nmax))
     for g, grp in enumerate(groups):
-        A, Q = grp.continuous(np.zeros((8, 8)))
-        As[g, :grp.nz, :grp.nz], Qs[g, :grp.nz, :grp.nz], P0s[g, :grp.nz, :grp.nz] = A, Q, grp.initial()
+        na = len(grp.rows)
+        rows[g, :na], lams[g, :na], qs[g, :na] = grp.rows, grp.lam, grp.q
+        P0s[g, :grp.nz, :grp.nz] = grp.initial()
+    every = 10 // stride
     n_out = (len(ref) - 1) // 10 + 1
     S_out = np.empty((n_out, 8, 26))
-    P_out = np.empty((n_out, len(groups), 8, 8))
-    cv.propagate_moving(Fr, Fl, Br, Bl, 2.0, S0, As, Qs, P0s, np.array([g.nz for g in groups]), 10, S_out, P_out)
-    S_np, P_np = cv.propagate_moving_numpy(
-        Fr, Fl, Br, Bl, 2.0, S0, [g.continuous(np.zeros((8, 8)))[0] for g in groups],
-        [g.continuous(np.zeros((8, 8)))[1] for g in groups], [g.initial() for g in groups], 10)
+    P_out = np.empty((n_out, ng, 8, 8))
+    h = 2.0 * stride
+    cv.propagate_moving(Fr, Fl, Br, Bl, h, stride, S0, np.array([g.nz for g in groups]),
+                        np.array([int(g.shaping) for g in groups]), np.array([len(g.rows) for g in groups]),
+                        rows, lams, qs, P0s, every, S_out, P_out)
+    S_np, P_np = cv.propagate_moving_numpy(Fr, Fl, Br, Bl, h, stride, S0, groups, every)
+    assert S_np.shape == S_out.shape and P_np.shape == P_out.shape
     np.testing.assert_allclose(S_out, S_np, rtol=1e-10, atol=1e-12 * np.abs(S_np).max())
-    for g in range(len(groups)):
+    for g in range(ng):
         np.testing.assert_allclose(P_out[:, g], P_np[:, g], rtol=1e-10, atol=1e-10 * np.abs(P_np[:, g]).max())
+
+
+def test_covariance_grid():
+    sc = Scenario(run=RunSettings(3600.0, 0.1, 60.0))
+    assert cv.covariance_grid(sc) == (pytest.approx(10.0), 2)
+    assert cv.covariance_grid(sc, 2.0) == (pytest.approx(2.0), 2)
+    sc3 = Scenario(run=RunSettings(3600.0, 0.1, 0.3))
+    assert cv.covariance_grid(sc3) == (pytest.approx(0.3), 1)
+    gm = sc.replace(noise=NoiseSettings(gyro_bias_instability=(1e-8, 0, 0), gyro_correlation_time=(20.0, 1, 1)))
+    assert cv.covariance_grid(gm)[0] == pytest.approx(2.0)  # a tenth of T
 
 
 def test_variance_grows_as_the_models_say_at_the_start():

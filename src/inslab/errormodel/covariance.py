@@ -25,7 +25,8 @@ of F with B appended, and Van Loan's exponential of [[-A, G Q G^T], [0, A^T]] dt
 group (one expm per output interval), then every output time from powers of the transition by
 repeated doubling (no step loop). Moving: along the reference trajectory of the direct run
 (the same truth), the sensitivity and the covariance ODE P' = A P + P A^T + G Q G^T by the
-classical RK4 method on the reference samples (:func:`propagate_moving`, a numba kernel;
+classical RK4 method with steps of up to 10 s, the reference sampled at the steps' ends and
+middles (:func:`propagate_moving`, a numba kernel;
 :func:`propagate_moving_numpy` is its plain twin).
 """
 from __future__ import annotations
@@ -47,8 +48,8 @@ COLUMNS = L.ERROR_COLUMNS
 N_COL = len(COLUMNS)
 RAD2ARCMIN = L.RAD2ARCMIN
 
-#: largest reference interval of the moving propagation [s] (RK4 on the reference samples)
-MAX_INTERVAL = 2.0
+#: largest RK4 step of the moving propagation [s] (the reference is sampled at half of it)
+MAX_INTERVAL = 10.0
 #: the covariance step is at most this fraction of the shortest correlation time
 CORRELATION_STEP_FRACTION = 0.1
 
@@ -173,7 +174,8 @@ class CovarianceResult:
     method : str
         "expm" (parked: exact on the output interval) or "rk4" (along the reference).
     sensitivity : numpy.ndarray
-        (n_out, 8, 26) S = d dx / d e at the output times.
+        (n_out, 8, 26) S = d dx / d e at the output times (the columns of constants with a
+        zero sigma are zero: not computed).
     noise_covariance : dict of str to numpy.ndarray
         Per noise kind, the (n_out, 8, 8) covariance of dx it causes (moving method only;
         empty for "expm").
@@ -306,18 +308,26 @@ def plot_covariance(res: "CovarianceResult", outdir=None):
 
 # -- propagation: parked -----------------------------------------------------------------------
 def _powers_apply(H0: np.ndarray, Phi: np.ndarray, n: int) -> np.ndarray:
-    """W[j] = H0 Phi^j for j = 0..n-1 (n, r, m) by repeated doubling: log2(n) batched products."""
-    W = np.empty((n,) + H0.shape)
+    """W[j] = H0 Phi^j for j = 0..n-1 (n, r, m) by repeated doubling: log2(n) products, each
+    one matrix product of the stacked rows."""
+    r, m = H0.shape
+    W = np.empty((n, r, m))
     W[0] = H0
     have = 1
     P = Phi.copy()
     while have < n:
-        m = min(have, n - have)
-        W[have:have + m] = W[:m] @ P
-        have += m
+        k = min(have, n - have)
+        W[have:have + k] = (W[:k].reshape(k * r, m) @ P).reshape(k, r, m)
+        have += k
         if have < n:
             P = P @ P
     return W
+
+
+def _rows_times(W: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """W (n, r, m) @ M (m, k) as one matrix product -> (n, r, k)."""
+    n, r, m = W.shape
+    return (W.reshape(n * r, m) @ M).reshape(n, r, M.shape[1])
 
 
 def van_loan(A: np.ndarray, Qc: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -354,52 +364,61 @@ def _parked(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray):
     Phi, Gam = E[:8, :8], E[:8, 8:]
     W = _powers_apply(Hc, Phi, n)                    # H Phi^j
     # S_j = Phi^j G + sum_(i<j) Phi^i Gamma  ->  H S_j
-    HS = W @ G
-    HG = W @ Gam
-    HS[1:] += np.cumsum(HG[:-1], axis=0)
-    variance = {}
-    sig = sigmas.packed()
-    for key, idx in constant_sources(sigmas).items():
-        v = np.sum((HS[:, :, idx] * sig[idx]) ** 2, axis=2)
-        variance[key] = {c: v[:, i] for i, c in enumerate(COLUMNS)}
+    HS = _rows_times(W, G)
+    HS[1:] += np.cumsum(_rows_times(W[:-1], Gam), axis=0)
+    variance = _constant_variance(HS, sigmas)
     for grp in noise_groups(scenario.noise):
         Az, Qc = grp.continuous(Fm)
         Phz, Qd = van_loan(Az, Qc, dt)
         Hz = np.zeros((N_COL, grp.nz))
         Hz[:, :8] = Hc
         Wz = _powers_apply(Hz, Phz, n)
-        v = np.sum((Wz @ _psd_factor(grp.initial())) ** 2, axis=2)
-        inc = np.sum((Wz @ _psd_factor(Qd)) ** 2, axis=2)
-        v[1:] += np.cumsum(inc[:-1], axis=0)
+        v = np.sum(_rows_times(Wz, _psd_factor(grp.initial())) ** 2, axis=2)
+        inc = np.sum(_rows_times(Wz[:-1], _psd_factor(Qd)) ** 2, axis=2)
+        v[1:] += np.cumsum(inc, axis=0)
         variance[grp.name] = {c: v[:, i] for i, c in enumerate(COLUMNS)}
-    # S at the output times (for the API): S_j = Phi^j G + sum Phi^i Gamma
+    # S at the output times (for the API)
     Pw = _powers_apply(np.eye(8), Phi, n)
-    S = Pw @ G
-    S[1:] += np.cumsum((Pw @ Gam)[:-1], axis=0)
+    S = _rows_times(Pw, G)
+    S[1:] += np.cumsum(_rows_times(Pw[:-1], Gam), axis=0)
+    S[:, :, sigmas.packed() == 0.0] = 0.0   # as the moving method: only the random constants
     return variance, S, {}
 
 
 # -- propagation: moving ----------------------------------------------------------------------
-@njit(cache=True)
-def _lyap(A, P, Qc, out):
-    """out = A P + P A^T + Qc (P symmetric)."""
-    n = P.shape[0]
-    for i in range(n):
-        for j in range(n):
+@njit(cache=True, inline="always")
+def _lyap(Fm, P, nz, shaping, na, rows, lam, q, out):
+    """out = A P + P A^T + G Q G^T (P symmetric, nz x nz) for a noise group: A = [[F, E],
+    [0, diag(lam)]] with E[rows[a], a] = 1 (shaping states), or A = F with the white
+    intensities q on the diagonal at ``rows`` (no shaping states). Uses A's structure: the
+    product costs 8 x 8 x nz."""
+    for i in range(8):
+        for j in range(nz):
             acc = 0.0
-            for k in range(n):
-                acc += A[i, k] * P[k, j]
+            for k in range(8):
+                acc += Fm[i, k] * P[k, j]
             out[i, j] = acc
-    for i in range(n):
-        for j in range(i, n):
-            s = out[i, j] + out[j, i] + Qc[i, j]
-            out[i, j] = s
-            out[j, i] = s
+    if shaping:
+        for a in range(na):
+            r = rows[a]
+            for j in range(nz):
+                out[r, j] += P[8 + a, j]
+                out[8 + a, j] = lam[a] * P[8 + a, j]
+    for i in range(nz):
+        for j in range(i, nz):
+            v = out[i, j] + out[j, i]
+            out[i, j] = v
+            out[j, i] = v
+    for a in range(na):
+        if shaping:
+            out[8 + a, 8 + a] += q[a]
+        else:
+            out[rows[a], rows[a]] += q[a]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _sens(Fm, Bm, S, out):
-    """out = F S + B (8 x 26)."""
+    """out = F S + B (8 x ne)."""
     for i in range(8):
         for j in range(S.shape[1]):
             acc = Bm[i, j]
@@ -408,21 +427,32 @@ def _sens(Fm, Bm, S, out):
             out[i, j] = acc
 
 
-@njit(cache=True)
-def propagate_moving(Fr, Fl, Br, Bl, dt, S0, As, Qcs, P0s, nzs, every, S_out, P_out):
-    """RK4 of the sensitivity S' = F S + B and of the covariance ODEs
-    P' = A P + P A^T + Qc of the noise groups along the reference samples.
+@njit(cache=True, inline="always")
+def _stage(X, K, c, out):
+    """out = X + c K (elementwise)."""
+    for i in range(X.shape[0]):
+        for j in range(X.shape[1]):
+            out[i, j] = X[i, j] + c * K[i, j]
 
-    Fr, Fl (n, 8, 8): F at the samples (right and left limits); Br, Bl (n, 8, 26): B likewise;
-    dt: the sample interval [s]. Within interval k the stages use F at the start (right limit),
-    the mean at the middle and the left limit at the end (as :func:`.linear.propagate_rk4`).
-    As, Qcs, P0s (groups, nmax, nmax): A's constant part (the shaping; its dx block is filled
-    with F), Qc and P(0) of each group, nzs its size. Every ``every``-th sample r is written:
-    S_out[r] (8 x 26), P_out[r, g] (the dx block, 8 x 8).
+
+@njit(cache=True)
+def propagate_moving(Fr, Fl, Br, Bl, h, stride, S0, nzs, shaping, nas, rows, lams, qs, P0s, every,
+                     S_out, P_out):
+    """Classical RK4 of the sensitivity S' = F S + B and of each noise group's covariance
+    P' = A P + P A^T + G Q G^T along the reference samples.
+
+    Fr, Fl (n, 8, 8), Br, Bl (n, 8, ne): F and B at the samples, right and left limits. One
+    RK4 step of h [s] spans ``stride`` sample intervals: stride 2, the middle sample is the
+    stage at h/2 (the mean of its two limits); stride 1, the stage at h/2 is the mean of the
+    ends (as :func:`.linear.propagate_rk4`). The start uses the right limit, the end the left
+    one. Groups: size nzs[g], shaping[g] (1: states, 0: white), nas[g] axes entering dx rows
+    rows[g, :], rates lams[g, :], intensities qs[g, :], P(0) = P0s[g]. After every ``every``-th
+    step r, S_out[r] = S and P_out[r, g] = the dx block of P_g.
     """
     n = Fr.shape[0]
-    ng = As.shape[0]
+    ng = nzs.shape[0]
     ne = Br.shape[2]
+    nmax = P0s.shape[1]
     S = S0.copy()
     Ps = P0s.copy()
     Fh = np.empty((8, 8))
@@ -432,183 +462,170 @@ def propagate_moving(Fr, Fl, Br, Bl, dt, S0, As, Qcs, P0s, nzs, every, S_out, P_
     k3 = np.empty((8, ne))
     k4 = np.empty((8, ne))
     tmp = np.empty((8, ne))
-    nmax = As.shape[1]
-    A0 = As.copy()
-    Ah = As.copy()
-    A1 = As.copy()
     q1 = np.empty((nmax, nmax))
     q2 = np.empty((nmax, nmax))
     q3 = np.empty((nmax, nmax))
     q4 = np.empty((nmax, nmax))
     pt = np.empty((nmax, nmax))
-    r = 0
     for g in range(ng):
+        P_out[0, g] = Ps[g, :8, :8]
+    S_out[0] = S
+    n_steps = (n - 1) // stride
+    for k in range(n_steps):
+        i0 = k * stride
+        i1 = i0 + stride
+        F0 = Fr[i0]
+        F1 = Fl[i1]
+        B0 = Br[i0]
+        B1 = Bl[i1]
+        im = i0 + 1 if stride == 2 else i0
+        jm = i0 + 1 if stride == 2 else i1
         for i in range(8):
             for j in range(8):
-                P_out[0, g, i, j] = Ps[g, i, j]
-    for i in range(8):
-        for j in range(ne):
-            S_out[0, i, j] = S[i, j]
-    for k in range(n - 1):
-        F0 = Fr[k]
-        F1 = Fl[k + 1]
-        for i in range(8):
-            for j in range(8):
-                Fh[i, j] = 0.5 * (F0[i, j] + F1[i, j])
+                Fh[i, j] = 0.5 * (Fr[im, i, j] + Fl[jm, i, j])
             for j in range(ne):
-                Bh[i, j] = 0.5 * (Br[k, i, j] + Bl[k + 1, i, j])
+                Bh[i, j] = 0.5 * (Br[im, i, j] + Bl[jm, i, j])
         # sensitivity
-        _sens(F0, Br[k], S, k1)
-        for i in range(8):
-            for j in range(ne):
-                tmp[i, j] = S[i, j] + 0.5 * dt * k1[i, j]
+        _sens(F0, B0, S, k1)
+        _stage(S, k1, 0.5 * h, tmp)
         _sens(Fh, Bh, tmp, k2)
-        for i in range(8):
-            for j in range(ne):
-                tmp[i, j] = S[i, j] + 0.5 * dt * k2[i, j]
+        _stage(S, k2, 0.5 * h, tmp)
         _sens(Fh, Bh, tmp, k3)
+        _stage(S, k3, h, tmp)
+        _sens(F1, B1, tmp, k4)
         for i in range(8):
             for j in range(ne):
-                tmp[i, j] = S[i, j] + dt * k3[i, j]
-        _sens(F1, Bl[k + 1], tmp, k4)
-        for i in range(8):
-            for j in range(ne):
-                S[i, j] += dt / 6.0 * (k1[i, j] + 2.0 * k2[i, j] + 2.0 * k3[i, j] + k4[i, j])
+                S[i, j] += h / 6.0 * (k1[i, j] + 2.0 * k2[i, j] + 2.0 * k3[i, j] + k4[i, j])
         # covariances
         for g in range(ng):
             nz = nzs[g]
-            for i in range(8):
-                for j in range(8):
-                    A0[g, i, j] = F0[i, j]
-                    Ah[g, i, j] = Fh[i, j]
-                    A1[g, i, j] = F1[i, j]
+            sh = shaping[g] != 0
+            na = nas[g]
             Pg = Ps[g, :nz, :nz]
-            Qg = Qcs[g, :nz, :nz]
             a = q1[:nz, :nz]
             b = q2[:nz, :nz]
             c = q3[:nz, :nz]
             d = q4[:nz, :nz]
             p = pt[:nz, :nz]
-            _lyap(A0[g, :nz, :nz], Pg, Qg, a)
+            _lyap(F0, Pg, nz, sh, na, rows[g], lams[g], qs[g], a)
+            _stage(Pg, a, 0.5 * h, p)
+            _lyap(Fh, p, nz, sh, na, rows[g], lams[g], qs[g], b)
+            _stage(Pg, b, 0.5 * h, p)
+            _lyap(Fh, p, nz, sh, na, rows[g], lams[g], qs[g], c)
+            _stage(Pg, c, h, p)
+            _lyap(F1, p, nz, sh, na, rows[g], lams[g], qs[g], d)
             for i in range(nz):
                 for j in range(nz):
-                    p[i, j] = Pg[i, j] + 0.5 * dt * a[i, j]
-            _lyap(Ah[g, :nz, :nz], p, Qg, b)
-            for i in range(nz):
-                for j in range(nz):
-                    p[i, j] = Pg[i, j] + 0.5 * dt * b[i, j]
-            _lyap(Ah[g, :nz, :nz], p, Qg, c)
-            for i in range(nz):
-                for j in range(nz):
-                    p[i, j] = Pg[i, j] + dt * c[i, j]
-            _lyap(A1[g, :nz, :nz], p, Qg, d)
-            for i in range(nz):
-                for j in range(nz):
-                    Pg[i, j] += dt / 6.0 * (a[i, j] + 2.0 * b[i, j] + 2.0 * c[i, j] + d[i, j])
+                    Pg[i, j] += h / 6.0 * (a[i, j] + 2.0 * b[i, j] + 2.0 * c[i, j] + d[i, j])
         if (k + 1) % every == 0:
             r = (k + 1) // every
-            for i in range(8):
-                for j in range(ne):
-                    S_out[r, i, j] = S[i, j]
+            S_out[r] = S
             for g in range(ng):
-                for i in range(8):
-                    for j in range(8):
-                        P_out[r, g, i, j] = Ps[g, i, j]
+                P_out[r, g] = Ps[g, :8, :8]
 
 
-def propagate_moving_numpy(Fr, Fl, Br, Bl, dt, S0, groups_A, groups_Q, groups_P0, every):
-    """The plain NumPy twin of :func:`propagate_moving` (same equations, matrix algebra): the
-    test oracle. groups_* are lists of the (nz x nz) A (dx block ignored), Qc, P(0)."""
+def propagate_moving_numpy(Fr, Fl, Br, Bl, h, stride, S0, groups, every):
+    """The plain NumPy twin of :func:`propagate_moving` (dense matrix algebra with each
+    group's A and G Q G^T from :meth:`NoiseGroup.continuous`): the test oracle."""
     n = Fr.shape[0]
     S = S0.copy()
-    Ps = [P.copy() for P in groups_P0]
+    Ps = [g.initial() for g in groups]
     S_out = [S.copy()]
     P_out = [[P[:8, :8].copy() for P in Ps]]
-
-    def with_f(A, Fm):
-        A = A.copy()
-        A[:8, :8] = Fm
-        return A
-
-    for k in range(n - 1):
-        F0, F1 = Fr[k], Fl[k + 1]
-        Fh = 0.5 * (F0 + F1)
-        Bh = 0.5 * (Br[k] + Bl[k + 1])
-        f = [(F0, Br[k]), (Fh, Bh), (Fh, Bh), (F1, Bl[k + 1])]
+    for k in range((n - 1) // stride):
+        i0, i1 = k * stride, k * stride + stride
+        im, jm = (i0 + 1, i0 + 1) if stride == 2 else (i0, i1)
+        stages = [(Fr[i0], Br[i0]), (0.5 * (Fr[im] + Fl[jm]), 0.5 * (Br[im] + Bl[jm]))]
+        stages = [stages[0], stages[1], stages[1], (Fl[i1], Bl[i1])]
+        frac = [0.0, 0.5, 0.5, 1.0]
         K = []
-        for i, (Fm, Bm) in enumerate(f):
-            Si = S if i == 0 else S + (0.5 if i < 3 else 1.0) * dt * K[-1]
-            K.append(Fm @ Si + Bm)
-        S = S + dt / 6.0 * (K[0] + 2 * K[1] + 2 * K[2] + K[3])
-        for g, (Ag, Qg) in enumerate(zip(groups_A, groups_Q)):
+        for i, (Fm, Bm) in enumerate(stages):
+            K.append(Fm @ (S + frac[i] * h * K[-1] if i else S) + Bm)
+        S = S + h / 6.0 * (K[0] + 2 * K[1] + 2 * K[2] + K[3])
+        for g, grp in enumerate(groups):
             P = Ps[g]
             K = []
-            for i, (Fm, _) in enumerate(f):
-                A = with_f(Ag, Fm)
-                Pi = P if i == 0 else P + (0.5 if i < 3 else 1.0) * dt * K[-1]
-                K.append(A @ Pi + Pi @ A.T + Qg)
-            Ps[g] = P + dt / 6.0 * (K[0] + 2 * K[1] + 2 * K[2] + K[3])
+            for i, (Fm, _) in enumerate(stages):
+                A, Qc = grp.continuous(Fm)
+                Pi = P + frac[i] * h * K[-1] if i else P
+                K.append(A @ Pi + Pi @ A.T + Qc)
+            Ps[g] = P + h / 6.0 * (K[0] + 2 * K[1] + 2 * K[2] + K[3])
         if (k + 1) % every == 0:
             S_out.append(S.copy())
             P_out.append([P[:8, :8].copy() for P in Ps])
-    return np.array(S_out), np.array(P_out).reshape(len(P_out), len(groups_A), 8, 8)
+    return np.array(S_out), np.array(P_out).reshape(len(P_out), len(groups), 8, 8)
 
 
-def covariance_interval(scenario: Scenario, max_interval: float = MAX_INTERVAL) -> float:
-    """The reference interval of the moving propagation [s]: the largest whole multiple of the
-    step dividing the output interval, at most ``max_interval`` and a tenth of the shortest
-    correlation time of an active Gauss-Markov process."""
+def covariance_grid(scenario: Scenario, max_interval: float = MAX_INTERVAL) -> tuple[float, int]:
+    """The RK4 step h [s] of the moving propagation and its reference stride.
+
+    h is the largest whole multiple of the run step that divides the output interval, is at
+    most ``max_interval`` and at most a tenth of the shortest correlation time of an active
+    Gauss-Markov process; when h/2 is also a multiple of the step the reference is sampled at
+    h/2 (stride 2: the RK4 middle stage is a true sample), else at h (stride 1).
+    """
     lim = max_interval
     for grp in noise_groups(scenario.noise):
-        for lam in grp.lam:
-            if lam < 0.0:
+        for lam, q in zip(grp.lam, grp.q):
+            if lam < 0.0 and q > 0.0:
                 lim = min(lim, CORRELATION_STEP_FRACTION / -lam)
-    return L.reference_interval(scenario, lim)
+    run = scenario.run
+    dec = run.decimation
+    best = (1, 1)
+    for d in range(1, dec + 1):
+        if dec % d == 0 and d * run.step <= lim + 1e-12:
+            stride = 2 if d % 2 == 0 else 1
+            if d > best[0] or (d == best[0] and stride > best[1]):
+                best = (d, stride)
+    return best[0] * run.step, best[1]
 
 
 def _moving(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, reference=None,
             max_interval: float = MAX_INTERVAL):
-    ref = reference if reference is not None else L.reference_trajectory(
-        scenario, covariance_interval(scenario, max_interval))
+    h, stride = covariance_grid(scenario, max_interval)
+    if reference is None:
+        reference = L.reference_trajectory(scenario, h / stride)
+    ref = reference
     dt = float(ref.t[1] - ref.t[0])
-    every = int(round(scenario.run.output_interval / dt))
-    if abs(every * dt - scenario.run.output_interval) > 1e-9 * max(1.0, dt):
-        raise ValueError("covariance: the reference interval must divide the output interval")
-    n_need = (t_out.size - 1) * every + 1
+    stride = int(round(h / dt))
+    if stride not in (1, 2) or abs(stride * dt - h) > 1e-9 * h:
+        raise ValueError(f"covariance: the reference interval must be {h:g} s or {h / 2:g} s, got {dt:g} s")
+    every = int(round(scenario.run.output_interval / h))
+    n_need = (t_out.size - 1) * every * stride + 1
     if len(ref) < n_need:
         raise ValueError("covariance: the reference trajectory is shorter than the run")
     ref = ref.at(slice(0, n_need))
     refl = ref.left()
+    cols = np.flatnonzero(sigmas.packed() != 0.0)
     Fr = np.ascontiguousarray(L.F(ref))
-    Br = np.ascontiguousarray(L.B(ref))
     Fl = Fr if refl is ref else np.ascontiguousarray(L.F(refl))
-    Bl = Br if refl is ref else np.ascontiguousarray(L.B(refl))
-    S0 = L.initial_matrix(ref.at(0))
+    Br = np.ascontiguousarray(L.B(ref)[:, :, cols])
+    Bl = Br if refl is ref else np.ascontiguousarray(L.B(refl)[:, :, cols])
+    S0 = np.ascontiguousarray(L.initial_matrix(ref.at(0))[:, cols])
     groups = noise_groups(scenario.noise)
     ng = len(groups)
     nmax = max([g.nz for g in groups], default=8)
-    As = np.zeros((ng, nmax, nmax))
-    Qs = np.zeros((ng, nmax, nmax))
-    P0s = np.zeros((ng, nmax, nmax))
+    nzs = np.array([g.nz for g in groups], dtype=np.int64)
+    shaping = np.array([int(g.shaping) for g in groups], dtype=np.int64)
+    nas = np.array([len(g.rows) for g in groups], dtype=np.int64)
+    rows = np.zeros((max(ng, 1), 3), dtype=np.int64)
+    lams = np.zeros((max(ng, 1), 3))
+    qs = np.zeros((max(ng, 1), 3))
+    P0s = np.zeros((max(ng, 1), nmax, nmax))
     for g, grp in enumerate(groups):
-        A, Qc = grp.continuous(np.zeros((8, 8)))
-        nz = grp.nz
-        As[g, :nz, :nz] = A
-        Qs[g, :nz, :nz] = Qc
-        P0s[g, :nz, :nz] = grp.initial()
+        na = len(grp.rows)
+        rows[g, :na], lams[g, :na], qs[g, :na] = grp.rows, grp.lam, grp.q
+        P0s[g, :grp.nz, :grp.nz] = grp.initial()
     n_out = t_out.size
-    S_out = np.empty((n_out, 8, N_ERROR_PARAMS))
-    P_out = np.empty((n_out, ng, 8, 8))
-    propagate_moving(Fr, Fl, Br, Bl, dt, np.ascontiguousarray(S0), As, Qs, P0s,
-                     np.array([g.nz for g in groups] or [8], dtype=np.int64), every, S_out, P_out)
-    ref_out = ref.at(slice(0, n_need, every))
+    S_act = np.empty((n_out, 8, cols.size))
+    P_out = np.empty((n_out, max(ng, 1), 8, 8))
+    propagate_moving(Fr, Fl, Br, Bl, h, stride, S0, nzs, shaping, nas, rows, lams, qs, P0s, every,
+                     S_act, P_out)
+    S_out = np.zeros((n_out, 8, N_ERROR_PARAMS))
+    S_out[:, :, cols] = S_act
+    ref_out = ref.at(slice(0, n_need, every * stride))
     Hc = output_matrix(ref_out)                       # (n_out, 10, 8)
-    HS = Hc @ S_out
-    variance = {}
-    sig = sigmas.packed()
-    for key, idx in constant_sources(sigmas).items():
-        v = np.sum((HS[:, :, idx] * sig[idx]) ** 2, axis=2)
-        variance[key] = {c: v[:, i] for i, c in enumerate(COLUMNS)}
+    variance = _constant_variance(Hc @ S_out, sigmas)
     noise_cov = {}
     for g, grp in enumerate(groups):
         P = P_out[:, g]
@@ -616,6 +633,17 @@ def _moving(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, referen
         variance[grp.name] = {c: np.clip(v[:, i], 0.0, None) for i, c in enumerate(COLUMNS)}
         noise_cov[grp.name] = P
     return variance, S_out, noise_cov
+
+
+def _constant_variance(HS: np.ndarray, sigmas: ErrorFactors) -> dict:
+    """Per factor key, the variance of every column: sum over its components of
+    (H S e_i sigma_i)^2, from HS (n_out, 10, 26)."""
+    variance = {}
+    sig = sigmas.packed()
+    for key, idx in constant_sources(sigmas).items():
+        v = np.sum((HS[:, :, idx] * sig[idx]) ** 2, axis=2)
+        variance[key] = {c: v[:, i] for i, c in enumerate(COLUMNS)}
+    return variance
 
 
 # -- the API -----------------------------------------------------------------------------------
@@ -638,7 +666,7 @@ def covariance(scenario, sigmas: ErrorFactors | None = None, *, method: str = "a
     reference : Reference, optional
         A reference trajectory to reuse (``rk4``; :func:`.linear.reference_trajectory`).
     max_interval : float
-        Largest reference interval of the ``rk4`` propagation [s].
+        Largest RK4 step of the ``rk4`` propagation [s] (:func:`covariance_grid`).
 
     Returns
     -------
