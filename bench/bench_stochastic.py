@@ -1,0 +1,98 @@
+"""Benchmarks of the stochastic part (docs/stochastic.md, "Speed").
+
+    python3 bench/bench_stochastic.py [--quick]
+
+- covariance of 24 h parked with all 26 random constants and every noise state;
+- covariance of 8 h of cruise with turns (with and without building the reference trajectory,
+  which is one noise-free direct run of the ideal computer);
+- the batch kernel (1000 members x 1 h at 0.1 s, rectangle scheme, all cores) without noise,
+  with every noise channel on, and with the common ARW + bias-instability set.
+
+Single-threaded BLAS (the small matrices of the covariance analysis lose time to OpenBLAS's
+threads on a shared machine). Prints one JSON object.
+"""
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import json  # noqa: E402
+import math  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from inslab.batch import monte_carlo_errors, run_batch  # noqa: E402
+from inslab.errormodel import linear as L  # noqa: E402
+from inslab.errormodel.covariance import covariance  # noqa: E402
+from inslab.errors import FACTORS, ErrorFactors  # noqa: E402
+from inslab.noise import member_keys  # noqa: E402
+from inslab.scenario import Leg, Motion, NoiseSettings, RunSettings, Scenario, StartPoint  # noqa: E402
+
+DEG_H = math.radians(1.0) / 3600.0
+ARCMIN = math.radians(1.0 / 60.0)
+UG = 9.80665e-6
+TYPICAL = {"angle": ARCMIN, "angle_or_length": ARCMIN / 60, "speed": 0.1, "angular_rate": 0.01 * DEG_H,
+           "acceleration": 50 * UG, "ratio": 1e-4}
+SIGMAS = ErrorFactors(**{k: (TYPICAL[f.dimension] if f.size == 1 else (TYPICAL[f.dimension],) * f.size)
+                         for k, f in FACTORS.items()})
+NOISE = NoiseSettings(gyro_arw=(math.radians(0.002) / 60,) * 3, gyro_bias_instability=(0.005 * DEG_H,) * 3,
+                      gyro_correlation_time=(1800.0,) * 3, gyro_rrw=(0.001 * DEG_H / 60,) * 3,
+                      accel_vrw=(20 * UG,) * 2, accel_bias_instability=(20 * UG,) * 2,
+                      accel_correlation_time=(600.0, 600.0))
+COMMON = NoiseSettings(gyro_arw=NOISE.gyro_arw, gyro_bias_instability=NOISE.gyro_bias_instability,
+                       gyro_correlation_time=NOISE.gyro_correlation_time)
+
+
+def best(f, n):
+    t = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        f()
+        t.append(time.perf_counter() - t0)
+    return min(t)
+
+
+def cruise_8h():
+    legs = []
+    for i in range(8):   # per hour: 50 min straight, a 90 deg turn in 2 min, 8 min straight
+        legs += [Leg(3000.0), Leg(120.0, turn=math.radians(90.0 if i % 2 == 0 else -90.0)), Leg(480.0)]
+    return Scenario(run=RunSettings(8 * 3600.0, 0.1, 60.0),
+                    start=StartPoint(math.radians(55.75), math.radians(37.62), math.radians(45.0), 1000.0),
+                    motion=Motion("legs", legs=tuple(legs), initial_speed=250.0), noise=NOISE)
+
+
+def main(quick=False):
+    rep = 3 if quick else 7
+    out = {}
+    parked = Scenario(run=RunSettings(24 * 3600.0, 0.1, 60.0), noise=NOISE)
+    covariance(parked, SIGMAS)
+    out["covariance_parked_24h_s"] = best(lambda: covariance(parked, SIGMAS), rep)
+    p10 = parked.replace(run=RunSettings(24 * 3600.0, 0.1, 10.0))
+    out["covariance_parked_24h_out10s_s"] = best(lambda: covariance(p10, SIGMAS), rep)
+    cr = cruise_8h()
+    covariance(cr, SIGMAS)
+    out["covariance_cruise_8h_s"] = best(lambda: covariance(cr, SIGMAS), rep)
+    ref = L.reference_trajectory(cr, 5.0)
+    out["covariance_cruise_8h_given_reference_s"] = best(lambda: covariance(cr, SIGMAS, reference=ref), rep)
+    out["reference_cruise_8h_s"] = best(lambda: L.reference_trajectory(cr, 5.0), rep)
+    members, dur = (200, 600.0) if quick else (1000, 3600.0)
+    sc = Scenario(run=RunSettings(dur, 0.1, 60.0))
+    errs = monte_carlo_errors(SIGMAS, members, 1)
+    keys = member_keys(1, members)
+    steps = members * int(round(dur / 0.1))
+    for name, ns in (("noise_free", NoiseSettings()), ("all_noise", NOISE), ("arw_bias_instability", COMMON)):
+        s = sc.replace(noise=ns)
+        run_batch(s, errs[:16], noise_keys=keys[:16])
+        t = best(lambda: run_batch(s, errs, noise_keys=keys), max(2, rep // 2))
+        out[f"batch_{name}_member_steps_per_s"] = steps / t
+    out["batch_all_noise_ratio"] = out["batch_all_noise_member_steps_per_s"] / out["batch_noise_free_member_steps_per_s"]
+    out["batch_arw_bias_instability_ratio"] = (out["batch_arw_bias_instability_member_steps_per_s"]
+                                              / out["batch_noise_free_member_steps_per_s"])
+    out["load_average"] = os.getloadavg()[0]
+    print(json.dumps(out, indent=1))
+    return out
+
+
+if __name__ == "__main__":
+    main("--quick" in sys.argv)
