@@ -38,12 +38,14 @@ def _z(m):
 # -- the generator ----------------------------------------------------------------------------
 def test_kernel_generator_equals_numpy_implementation():
     keys = nz.member_keys(7, 2)
-    steps = np.arange(5000, dtype=np.int64) * 7919 % 100003
-    ch = np.arange(5000) % nz.N_CHANNELS
-    out = np.empty(5000)
+    steps = np.arange(100_000, dtype=np.int64) * 7919 % 1000003
+    ch = np.arange(100_000) % nz.N_CHANNELS
+    out = np.empty(100_000)
     nz.normals_at(keys[1, 0], keys[1, 1], steps, ch, out)
     ref = nz.normals_numpy(int(keys[1, 0]), int(keys[1, 1]), steps, ch)
-    np.testing.assert_allclose(out, ref, rtol=0, atol=1e-15)  # same formulas: round-off only
+    # the kernels' branch-free series for ln, cos, sin against NumPy's library functions:
+    # ~1e-15 (a normal of unit scale; the state's response to 1e-15 of the noise is nil)
+    np.testing.assert_allclose(out, ref, rtol=0, atol=1e-14)
 
 
 def test_normals_are_standard_normal_and_uncorrelated():

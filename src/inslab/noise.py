@@ -116,19 +116,88 @@ def hash64(k0, k1, counter):
     return _mix64(z ^ k1)
 
 
+_LN2 = math.log(2.0)
+_SQRT2 = math.sqrt(2.0)
+_HALF_SQRT2 = 0.5 * math.sqrt(2.0)
+_QUARTER_PI = 0.25 * math.pi
+_TWO30 = 2.0 ** -30
+_LOW30 = np.uint64(0x3FFFFFFF)
+_S30U = np.uint64(30)
+
+
+@njit(cache=True, inline="always")
+def _log_u32(hi):
+    """ln((hi + 0.5) 2^-32) for an integer 0 <= hi < 2^32, branch-free (vectorisable): the
+    binary exponent by compare-and-scale, then 2 atanh(s) on [1/sqrt 2, sqrt 2) (11 terms;
+    relative error < 1e-16 of the series, round-off ~1e-16)."""
+    m = float(np.int64(hi)) + 0.5
+    e = 0.0
+    b = m >= 65536.0
+    m = m * (1.52587890625e-05 if b else 1.0)
+    e += 16.0 if b else 0.0
+    b = m >= 256.0
+    m = m * (0.00390625 if b else 1.0)
+    e += 8.0 if b else 0.0
+    b = m >= 16.0
+    m = m * (0.0625 if b else 1.0)
+    e += 4.0 if b else 0.0
+    b = m >= 4.0
+    m = m * (0.25 if b else 1.0)
+    e += 2.0 if b else 0.0
+    b = m >= 2.0
+    m = m * (0.5 if b else 1.0)
+    e += 1.0 if b else 0.0
+    # m in [0.5, 2): bring it to [1/sqrt 2, sqrt 2)
+    b = m < _HALF_SQRT2
+    m = m * (2.0 if b else 1.0)
+    e -= 1.0 if b else 0.0
+    b = m >= _SQRT2
+    m = m * (0.5 if b else 1.0)
+    e += 1.0 if b else 0.0
+    t = (m - 1.0) / (m + 1.0)
+    t2 = t * t
+    p = ((((((((((1.0 / 21.0) * t2 + 1.0 / 19.0) * t2 + 1.0 / 17.0) * t2 + 1.0 / 15.0) * t2 + 1.0 / 13.0) * t2
+              + 1.0 / 11.0) * t2 + 1.0 / 9.0) * t2 + 1.0 / 7.0) * t2 + 1.0 / 5.0) * t2 + 1.0 / 3.0) * t2 + 1.0
+    return (e - 32.0) * _LN2 + 2.0 * t * p
+
+
+@njit(cache=True, inline="always")
+def _cos_sin_u32(lo):
+    """cos and sin of 2 pi lo 2^-32 for an integer 0 <= lo < 2^32, branch-free: the quadrant
+    from the top 2 bits, Taylor series (degree 16/17) about pi/4 within it."""
+    q = lo >> _S30U
+    x = (float(np.int64(lo & _LOW30)) * _TWO30 - 0.5) * (0.5 * math.pi)   # [-pi/4, pi/4)
+    x2 = x * x
+    c = ((((((((1.0 / 20922789888000.0) * x2 - 1.0 / 87178291200.0) * x2 + 1.0 / 479001600.0) * x2
+             - 1.0 / 3628800.0) * x2 + 1.0 / 40320.0) * x2 - 1.0 / 720.0) * x2 + 1.0 / 24.0) * x2 - 0.5) * x2 + 1.0
+    s = ((((((((1.0 / 355687428096000.0) * x2 - 1.0 / 1307674368000.0) * x2 + 1.0 / 6227020800.0) * x2
+             - 1.0 / 39916800.0) * x2 + 1.0 / 362880.0) * x2 - 1.0 / 5040.0) * x2 + 1.0 / 120.0) * x2
+         - 1.0 / 6.0) * x2 + 1.0
+    s = s * x
+    # angle pi/4 + x within the quadrant, then the quadrant's rotation
+    c0 = _HALF_SQRT2 * (c - s)
+    s0 = _HALF_SQRT2 * (c + s)
+    odd = (q & np.uint64(1)) != np.uint64(0)
+    c1 = -s0 if odd else c0
+    s1 = c0 if odd else s0
+    neg = (q & np.uint64(2)) != np.uint64(0)
+    return (-c1 if neg else c1), (-s1 if neg else s1)
+
+
 @njit(cache=True, inline="always")
 def normal_pair(k0, k1, step, pair):
     """Two independent unit normals of (key, step, channel pair) by Box-Muller.
 
-    The high 32 bits give u1 in (0, 1) (so the radius is at most sqrt(64 ln 2) = 6.66), the
-    low 32 bits the angle.
+    The high 32 bits of the hash give u1 = (hi + 0.5) 2^-32 in (0, 1) (so the radius is at
+    most sqrt(64 ln 2) = 6.66), the low 32 bits the angle 2 pi lo 2^-32; ln, cos and sin are
+    evaluated by branch-free series (:func:`_log_u32`, :func:`_cos_sin_u32`, within ~1e-15 of
+    the library functions that :func:`normals_numpy` uses) so that loops over members
+    vectorise.
     """
     h = hash64(k0, k1, np.uint64(step) * np.uint64(PAIRS_PER_STEP) + np.uint64(pair))
-    u1 = (float(h >> _S32) + 0.5) * _TWO32
-    u2 = float(h & _LOW32) * _TWO32
-    r = math.sqrt(-2.0 * math.log(u1))
-    th = 2.0 * math.pi * u2
-    return r * math.cos(th), r * math.sin(th)
+    r = math.sqrt(-2.0 * _log_u32(h >> _S32))
+    c, s = _cos_sin_u32(h & _LOW32)
+    return r * c, r * s
 
 
 @njit(cache=True, inline="always")
@@ -258,6 +327,47 @@ def step_terms(p, k0, k1, k, state, out, w):
     for i in range(2):
         out[3 + i] = state[S_AGM + i] + p[P_VRW + i] * w[CH_VRW + i]
         state[S_AGM + i] = p[P_APHI + i] * state[S_AGM + i] + p[P_AQ + i] * w[CH_AGM + i]
+
+
+@njit(cache=True, inline="always")
+def block_step_terms(p, kk, k, nst, w, out, B):
+    """:func:`step_terms` for a block of B members in structure-of-arrays layout (component n
+    of member j at n * B + j), written as loops over the block so that they vectorise: keys
+    kk (2 B; k0 then k1), state nst (N_STATE B), work w ((N_STEP_CHANNELS + 1) B, zeros),
+    out (5 B). The same numbers as :func:`step_terms` member by member."""
+    ctr0 = np.uint64(k) * np.uint64(PAIRS_PER_STEP)
+    for pr in range((N_STEP_CHANNELS + 1) // 2):
+        c0 = 2 * pr
+        on = p[CHANNEL_COEF[c0]] != 0.0
+        if c0 + 1 < N_STEP_CHANNELS:
+            on = on or p[CHANNEL_COEF[c0 + 1]] != 0.0
+        if on:
+            ctr = ctr0 + np.uint64(pr)
+            for j in range(B):
+                h = hash64(kk[j], kk[B + j], ctr)
+                r = math.sqrt(-2.0 * _log_u32(h >> _S32))
+                c, s = _cos_sin_u32(h & _LOW32)
+                w[c0 * B + j] = r * c
+                w[(c0 + 1) * B + j] = r * s
+    for i in range(3):
+        a = p[P_ARW + i]
+        phi = p[P_GPHI + i]
+        q = p[P_GQ + i]
+        rq = p[P_RRW + i]
+        for j in range(B):
+            g = nst[(S_GGM + i) * B + j]
+            rr = nst[(S_RRW + i) * B + j]
+            out[i * B + j] = g + rr + a * w[(CH_ARW + i) * B + j]
+            nst[(S_GGM + i) * B + j] = phi * g + q * w[(CH_GGM + i) * B + j]
+            nst[(S_RRW + i) * B + j] = rr + rq * w[(CH_RRW + i) * B + j]
+    for i in range(2):
+        a = p[P_VRW + i]
+        phi = p[P_APHI + i]
+        q = p[P_AQ + i]
+        for j in range(B):
+            g = nst[(S_AGM + i) * B + j]
+            out[(3 + i) * B + j] = g + a * w[(CH_VRW + i) * B + j]
+            nst[(S_AGM + i) * B + j] = phi * g + q * w[(CH_AGM + i) * B + j]
 
 
 # -- sequences in NumPy (the twin's input, the Allan tests) -------------------------------------

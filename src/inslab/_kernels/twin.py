@@ -30,6 +30,7 @@ from inslab._kernels.geodesy import (
 )
 from inslab.noise import N_STATE as N_NOISE_STATE
 from inslab.noise import N_STEP_CHANNELS as N_NOISE_CHANNELS
+from inslab.noise import block_step_terms as noise_block_terms
 from inslab.noise import step_terms as noise_step_terms
 
 # Earth vector indices
@@ -475,27 +476,34 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
     for blk in prange(nb):
         m0 = blk * BLOCK
         nbm = min(m0 + BLOCK, nm) - m0
-        x = np.zeros((N_REAL + N_ERR) * BLOCK)  # states, then factors
-        nst = np.zeros((BLOCK, N_NOISE_STATE))
-        nbuf = np.empty(5)
-        nw = np.zeros(N_NOISE_CHANNELS + 1)
+        x = np.zeros((N_REAL + N_ERR + 5) * BLOCK)  # states, factors, then the constant drift and bias
+        nst = np.zeros(N_NOISE_STATE * BLOCK)          # noise states, keys, normals, terms (SoA)
+        nkey = np.zeros(2 * BLOCK, dtype=np.uint64)
+        nw = np.zeros((N_NOISE_CHANNELS + 1) * BLOCK)
+        nbuf = np.zeros(5 * BLOCK)
         for j in range(nbm):
             for n in range(N_REAL):
                 x[n * BLOCK + j] = real_x[m0 + j, n]
             for n in range(N_ERR):
                 x[(N_REAL + n) * BLOCK + j] = errs[m0 + j, n]
+            for n in range(3):
+                x[(N_REAL + N_ERR + n) * BLOCK + j] = errs[m0 + j, ER_DRIFT + n]
+            x[(N_REAL + N_ERR + 3) * BLOCK + j] = errs[m0 + j, ER_BIAS]
+            x[(N_REAL + N_ERR + 4) * BLOCK + j] = errs[m0 + j, ER_BIAS + 1]
             if noisy:
                 for n in range(N_NOISE_STATE):
-                    nst[j, n] = noise_state[m0 + j, n]
+                    nst[n * BLOCK + j] = noise_state[m0 + j, n]
+                nkey[j] = noise_keys[m0 + j, 0]
+                nkey[BLOCK + j] = noise_keys[m0 + j, 1]
         for k in range(k0, k1):
             row = k - k0
             if noisy:
-                for j in range(nbm):
-                    noise_step_terms(noise_p, noise_keys[m0 + j, 0], noise_keys[m0 + j, 1], k, nst[j], nbuf, nw)
+                noise_block_terms(noise_p, nkey, k, nst, nw, nbuf, BLOCK)
+                for j in range(BLOCK):
                     for n in range(3):
-                        x[(N_REAL + ER_DRIFT + n) * BLOCK + j] = errs[m0 + j, ER_DRIFT + n] + nbuf[n]
-                    x[(N_REAL + ER_BIAS) * BLOCK + j] = errs[m0 + j, ER_BIAS] + nbuf[3]
-                    x[(N_REAL + ER_BIAS + 1) * BLOCK + j] = errs[m0 + j, ER_BIAS + 1] + nbuf[4]
+                        x[(N_REAL + ER_DRIFT + n) * BLOCK + j] = x[(N_REAL + N_ERR + n) * BLOCK + j] + nbuf[n * BLOCK + j]
+                    x[(N_REAL + ER_BIAS) * BLOCK + j] = x[(N_REAL + N_ERR + 3) * BLOCK + j] + nbuf[3 * BLOCK + j]
+                    x[(N_REAL + ER_BIAS + 1) * BLOCK + j] = x[(N_REAL + N_ERR + 4) * BLOCK + j] + nbuf[4 * BLOCK + j]
             ax = stage_buf[row, 0, 0]
             ay = stage_buf[row, 0, 1]
             az = stage_buf[row, 0, 2]
@@ -531,7 +539,7 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
                 real_x[m0 + j, n] = x[n * BLOCK + j]
             if noisy:
                 for n in range(N_NOISE_STATE):
-                    noise_state[m0 + j, n] = nst[j, n]
+                    noise_state[m0 + j, n] = nst[n * BLOCK + j]
 
 
 def _twin_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, err, truth_u, ileg_arr,
