@@ -44,12 +44,20 @@ COMMON = NoiseSettings(gyro_arw=NOISE.gyro_arw, gyro_bias_instability=NOISE.gyro
                        gyro_correlation_time=NOISE.gyro_correlation_time)
 
 
-def best(f, n):
-    t = []
+CPU = {}
+
+
+def best(f, n, name=None):
+    """Best wall time of n runs; the best CPU time (process_time: a single-threaded job's time
+    on its core, less sensitive to other jobs on a shared machine) into CPU[name]."""
+    t, c = [], []
     for _ in range(n):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         f()
         t.append(time.perf_counter() - t0)
+        c.append(time.process_time() - c0)
+    if name:
+        CPU[name + "_cpu_s"] = min(c)
     return min(t)
 
 
@@ -67,14 +75,15 @@ def main(quick=False):
     out = {}
     parked = Scenario(run=RunSettings(24 * 3600.0, 0.1, 60.0), noise=NOISE)
     covariance(parked, SIGMAS)
-    out["covariance_parked_24h_s"] = best(lambda: covariance(parked, SIGMAS), rep)
+    out["covariance_parked_24h_s"] = best(lambda: covariance(parked, SIGMAS), rep, "covariance_parked_24h")
     p10 = parked.replace(run=RunSettings(24 * 3600.0, 0.1, 10.0))
-    out["covariance_parked_24h_out10s_s"] = best(lambda: covariance(p10, SIGMAS), rep)
+    out["covariance_parked_24h_out10s_s"] = best(lambda: covariance(p10, SIGMAS), rep, "covariance_parked_24h_out10s")
     cr = cruise_8h()
     covariance(cr, SIGMAS)
-    out["covariance_cruise_8h_s"] = best(lambda: covariance(cr, SIGMAS), rep)
+    out["covariance_cruise_8h_s"] = best(lambda: covariance(cr, SIGMAS), rep, "covariance_cruise_8h")
     ref = L.reference_trajectory(cr, 5.0)
-    out["covariance_cruise_8h_given_reference_s"] = best(lambda: covariance(cr, SIGMAS, reference=ref), rep)
+    out["covariance_cruise_8h_given_reference_s"] = best(lambda: covariance(cr, SIGMAS, reference=ref), rep,
+                                                          "covariance_cruise_8h_given_reference")
     out["reference_cruise_8h_s"] = best(lambda: L.reference_trajectory(cr, 5.0), rep)
     members, dur = (200, 600.0) if quick else (1000, 3600.0)
     sc = Scenario(run=RunSettings(dur, 0.1, 60.0))
@@ -89,6 +98,7 @@ def main(quick=False):
     out["batch_all_noise_ratio"] = out["batch_all_noise_member_steps_per_s"] / out["batch_noise_free_member_steps_per_s"]
     out["batch_arw_bias_instability_ratio"] = (out["batch_arw_bias_instability_member_steps_per_s"]
                                               / out["batch_noise_free_member_steps_per_s"])
+    out.update(CPU)
     out["load_average"] = os.getloadavg()[0]
     print(json.dumps(out, indent=1))
     return out

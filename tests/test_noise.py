@@ -253,3 +253,23 @@ def test_allan_deviation_recovers_arw_bias_instability_and_rrw():
     assert rrw_last > 0.98 * theory[-1]
     assert _recovered(ad.adev[-1] ** 2, theory[-1] - rrw_last, rrw_last, lo[-1], hi[-1])   # K
     assert np.polyfit(np.log(ad.tau[-4:]), np.log(ad.adev[-4:]), 1)[0] > 0.2
+
+
+# -- the geographic (I-21-type) system ---------------------------------------------------------
+@pytest.mark.parametrize("integrator", ["rectangle", "rk4"])
+def test_geographic_kernel_with_noise_matches_its_numpy_twin(integrator):
+    """The same noise sequence (sensor axes x = east, y = north, z = up) in the geographic
+    kernel and its NumPy twin: agreement to round-off (tolerances of tests/test_geographic.py)."""
+    from inslab.mechanization.geographic import run_geographic
+    from inslab.mechanization.geographic_numpy import run_geographic_twin
+
+    sc = _scenario(integrator)
+    k = run_geographic(sc)
+    seq = nz.sequence(NOISE, 0.1, nz.member_keys(NOISE.seed, 1)[0], 2000)
+    n = run_geographic_twin(sc, plan_motion(sc).as_dict(), noise_terms=seq)
+    r = k.members[0]
+    np.testing.assert_allclose(r[:, :2], n.real[:, :2], atol=1e-12, rtol=0)
+    np.testing.assert_allclose(r[:, 2:4], n.real[:, 2:4], atol=1e-9, rtol=0)
+    np.testing.assert_allclose(r[:, 4:7], n.real[:, 4:7], atol=1e-12, rtol=0)
+    quiet = run_geographic(sc.replace(noise=NoiseSettings())).members[0]
+    assert np.max(np.abs(r[:, 4:7] - quiet[:, 4:7])) > 1e-6

@@ -42,6 +42,8 @@ from inslab._kernels.twin import (
     stage_state,
     write_shared_row,
 )
+from inslab.noise import N_STEP_CHANNELS as N_NOISE_CHANNELS
+from inslab.noise import step_terms as noise_step_terms
 
 N_GIDEAL = 4
 N_GREAL = 7
@@ -120,14 +122,20 @@ def geo_rhs(x, with_alpha, sig, E, err, om_ref, dx, om_out):
 
 @njit(cache=True)
 def geo_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, errs, truth_u, ileg_arr,
-              ideal_x, real_x, out_shared, out_members, decim):
+              ideal_x, real_x, out_shared, out_members, decim, noise_p, noise_keys, noise_state):
     """Advance truth, the ideal computer and every member's real computer over steps k0..k1-1.
 
     ``ta``/``tb`` the Runge-Kutta tableau, ``tsub`` each stage's index on the truth grid of
     m_sub substeps per step. ``truth_u`` (6), ``ideal_x`` (4), ``real_x`` (members, 7) are
     updated in place; ``ileg_arr[0]`` carries the leg index between chunks. Every decim-th
     step is written to ``out_shared`` (n_out, 14) and ``out_members`` (members, n_out, 7).
+    Random sensor errors as in :func:`inslab._kernels.twin._members_chunk` (``noise_p`` empty:
+    none): the step's terms add to the drift and bias of the geographic axes x, y, z.
     """
+    noisy = noise_p.shape[0] > 0
+    nerr = errs.copy()
+    nbuf = np.empty(5)
+    nw = np.zeros(N_NOISE_CHANNELS + 1)
     ns = tb.shape[0]
     nm = errs.shape[0]
     k1v = np.empty(6)
@@ -150,13 +158,20 @@ def geo_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, errs, trut
         # the orthodromic truth, with the true track's cos and sin in sub[:, 5:7]
         ileg, rest_leg = advance_truth(k, tau, m_sub, legs, ileg, rest_leg, E_true, truth_u, sub,
                                        k1v, k2v, k3v, k4v, tmp)
+        if noisy:
+            for m in range(nm):
+                noise_step_terms(noise_p, noise_keys[m, 0], noise_keys[m, 1], k, noise_state[m], nbuf, nw)
+                for n in range(3):
+                    nerr[m, ER_DRIFT + n] = errs[m, ER_DRIFT + n] + nbuf[n]
+                nerr[m, ER_BIAS] = errs[m, ER_BIAS] + nbuf[3]
+                nerr[m, ER_BIAS + 1] = errs[m, ER_BIAS + 1] + nbuf[4]
         for i in range(ns):
             stage_state(ideal_x, Ki, ta, i, tau, xs)
             sg = sub[tsub[i]]
             geo_rhs(xs, False, sg, E_true, zero_err, zero_om, Ki[i], om)
             for m in range(nm):
                 stage_state(real_x[m], Kr[m], ta, i, tau, xrs)
-                geo_rhs(xrs, True, sg, E_comp, errs[m], om, Kr[m, i], omr)
+                geo_rhs(xrs, True, sg, E_comp, nerr[m], om, Kr[m, i], omr)
         rk_combine(ideal_x, Ki, tb, tau)
         for m in range(nm):
             rk_combine(real_x[m], Kr[m], tb, tau)

@@ -111,7 +111,7 @@ def _initial_states(scenario: Scenario, plan: MotionPlan, errs: np.ndarray):
 
 
 def run_geographic(scenario: Scenario, member_errors=None, *,
-                   progress: Callable[[int, int], None] | None = None) -> GeographicStates:
+                   progress: Callable[[int, int], None] | None = None, noise_keys=None) -> GeographicStates:
     """Integrate the truth, the ideal geographic computer and one real computer per member.
 
     Parameters
@@ -123,6 +123,9 @@ def run_geographic(scenario: Scenario, member_errors=None, *,
         y = north, z = up); default: the scenario's own errors.
     progress : callable, optional
         ``progress(steps_done, steps_total)`` after every chunk of steps.
+    noise_keys : array_like, optional
+        (members, 2) uint64 keys of the members' noise streams when ``scenario.noise`` is on
+        (as :func:`inslab.simulation.run_direct`; sensor axes x = east, y = north, z = up).
 
     Returns
     -------
@@ -139,11 +142,25 @@ def run_geographic(scenario: Scenario, member_errors=None, *,
     ta = np.ascontiguousarray(tab.a)
     tb = np.ascontiguousarray(tab.b)
     ileg = np.zeros(1, dtype=np.int64)
+    from inslab import noise as _noise
+
+    noise_p = _noise.pack(scenario.noise, tau)
+    if noise_p.size:
+        if noise_keys is None:
+            noise_keys = _noise.member_keys(scenario.noise.seed, errs.shape[0])
+        noise_keys = np.ascontiguousarray(noise_keys, dtype=np.uint64)
+        if noise_keys.shape != (errs.shape[0], 2):
+            raise ValueError(f"noise_keys: expected shape ({errs.shape[0]}, 2), got {noise_keys.shape}")
+        noise_state = np.empty((errs.shape[0], _noise.N_STATE))
+        _noise.init_states(noise_p, noise_keys, noise_state)
+    else:
+        noise_keys = np.zeros((0, 2), dtype=np.uint64)
+        noise_state = np.zeros((0, _noise.N_STATE))
     k0 = 0
     while k0 < n_steps:
         k1 = min(k0 + CHUNK_STEPS, n_steps)
         _kg.geo_chunk(k0, k1, tau, ta, tb, tab.stage_substep, tab.substeps, plan.legs, E_true, E_comp,
-                      errs, truth, ileg, ideal, real, shared, members, decim)
+                      errs, truth, ileg, ideal, real, shared, members, decim, noise_p, noise_keys, noise_state)
         k0 = k1
         if progress is not None:
             progress(k0, n_steps)

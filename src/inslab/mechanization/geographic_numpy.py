@@ -14,7 +14,7 @@ z up.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -90,12 +90,14 @@ def _to_enu(acc, u6):
                      a_xi * math.cos(chi) + a_eta * math.sin(chi), a_zeta])
 
 
-def run_geographic_twin(scenario, legs: dict, n_steps: int | None = None) -> GeoTwinStates:
+def run_geographic_twin(scenario, legs: dict, n_steps: int | None = None, noise_terms=None) -> GeoTwinStates:
     """Direct modelling of the ideal and real geographic computers (NumPy, step by step).
 
     ``legs`` is the motion table (:meth:`inslab.motion.MotionPlan.as_dict`), ``scenario``
     gives the step, decimation, integrator, Earths, start point (its ``track`` must be the
-    plan's initial track) and the error factors (geographic axes).
+    plan's initial track) and the error factors (geographic axes). ``noise_terms`` (n_steps,
+    5), optional: random drift x, y, z [rad/s] and bias x, y [m/s^2] held during each step
+    (:func:`inslab.noise.sequence`).
     """
     run = scenario.run
     tau = float(run.step)
@@ -147,6 +149,9 @@ def run_geographic_twin(scenario, legs: dict, n_steps: int | None = None) -> Geo
     r = 1
     for k in range(n_steps):
         motion.pinned = motion.index((k + 0.5) * tau)
+        rc = real_c if noise_terms is None else replace(
+            real_c, drift=tuple(np.add(err.gyro_drift, noise_terms[k, 0:3])),
+            ba=tuple(np.add(err.accel_bias, noise_terms[k, 3:5])))
         grid = [u]
         for j in range(n_sub):
             grid.append(truth.rk4_step(grid[-1], (k + j / n_sub) * tau, tau / n_sub))
@@ -161,8 +166,8 @@ def run_geographic_twin(scenario, legs: dict, n_steps: int | None = None) -> Geo
             ug = grid[sub_index[i]]
             f = _to_enu(truth.accelerations(ug, ti), ug)
             dxi, om = ideal_c.rhs(xs, f, mi.h, mi.hdot)
-            dxr, om_t = real_c.rhs(xrs, f, mi.h, mi.hdot)
-            dal = real_c.platform(om_t, om, xrs[4:7])
+            dxr, om_t = rc.rhs(xrs, f, mi.h, mi.hdot)
+            dal = rc.platform(om_t, om, xrs[4:7])
             Ki.append(dxi)
             Kr.append(np.concatenate([dxr, dal]))
         x = x + tau * sum(b * K for b, K in zip(tab.b, Ki))
