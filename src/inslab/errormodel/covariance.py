@@ -45,7 +45,11 @@ from inslab.scenario import NoiseSettings, Scenario
 
 #: the error columns (those of the direct run), in order
 COLUMNS = L.ERROR_COLUMNS
-N_COL = len(COLUMNS)
+#: derived rows whose variance the result also has (not written to covariance.csv): the
+#: heading error H = err_track + alpha_z of the requirements study [arcmin]
+DERIVED = ("err_heading_arcmin",)
+ROWS = COLUMNS + DERIVED
+N_COL = len(ROWS)
 RAD2ARCMIN = L.RAD2ARCMIN
 
 #: largest RK4 step of the moving propagation [s] (the reference is sampled at half of it)
@@ -56,8 +60,9 @@ CORRELATION_STEP_FRACTION = 0.1
 
 # -- output rows -----------------------------------------------------------------------------
 def output_matrix(ref: L.Reference) -> np.ndarray:
-    """The rows (S + (10, 8)) that give the error columns (:data:`COLUMNS`, their units) from
-    dx: the linear model's H scaled to arcmin where the column is an angle, and alpha."""
+    """The rows (S + (11, 8)) that give the error columns (:data:`ROWS`: :data:`COLUMNS` then
+    :data:`DERIVED`, their units) from dx: the linear model's H scaled to arcmin where the
+    column is an angle, alpha, and the heading error."""
     Hm = L.H(ref)
     S = ref.shape
     out = np.zeros(S + (N_COL, 8))
@@ -70,6 +75,8 @@ def output_matrix(ref: L.Reference) -> np.ndarray:
             out[..., c, :] = k * Hm[..., r, :]
         else:  # alpha_x/y/z_arcmin
             out[..., c, 2 + "xyz".index(name[6])] = RAD2ARCMIN
+    out[..., ROWS.index("err_heading_arcmin"), :] = (out[..., COLUMNS.index("err_track_arcmin"), :]
+                                                     + out[..., COLUMNS.index("alpha_z_arcmin"), :])
     return out
 
 
@@ -166,8 +173,8 @@ class CovarianceResult:
     t_s : numpy.ndarray
         (n_out,) the direct run's output times [s].
     variance : dict of str to dict of str to numpy.ndarray
-        ``variance[source][column]`` (n_out,): the variance of an error column due to one
-        source, in the column's unit squared. Sources: factor keys of the constants with a
+        ``variance[source][column]`` (n_out,): the variance of an error column (:data:`ROWS`)
+        due to one source, in the column's unit squared. Sources: factor keys of the constants with a
         non-zero sigma (``"gyro_drift"``, ...), then the active noise kinds (``"gyro_arw"``,
         ``"gyro_bias_instability"``, ``"gyro_rrw"``, ``"accel_vrw"``,
         ``"accel_bias_instability"``).
@@ -376,7 +383,7 @@ def _parked(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray):
         v = np.sum(_rows_times(Wz, _psd_factor(grp.initial())) ** 2, axis=2)
         inc = np.sum(_rows_times(Wz[:-1], _psd_factor(Qd)) ** 2, axis=2)
         v[1:] += np.cumsum(inc, axis=0)
-        variance[grp.name] = {c: v[:, i] for i, c in enumerate(COLUMNS)}
+        variance[grp.name] = {c: v[:, i] for i, c in enumerate(ROWS)}
     # S at the output times (for the API)
     Pw = _powers_apply(np.eye(8), Phi, n)
     S = _rows_times(Pw, G)
@@ -630,7 +637,7 @@ def _moving(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, referen
     for g, grp in enumerate(groups):
         P = P_out[:, g]
         v = np.einsum("tci,tij,tcj->tc", Hc, P, Hc)
-        variance[grp.name] = {c: np.clip(v[:, i], 0.0, None) for i, c in enumerate(COLUMNS)}
+        variance[grp.name] = {c: np.clip(v[:, i], 0.0, None) for i, c in enumerate(ROWS)}
         noise_cov[grp.name] = P
     return variance, S_out, noise_cov
 
@@ -642,7 +649,7 @@ def _constant_variance(HS: np.ndarray, sigmas: ErrorFactors) -> dict:
     sig = sigmas.packed()
     for key, idx in constant_sources(sigmas).items():
         v = np.sum((HS[:, :, idx] * sig[idx]) ** 2, axis=2)
-        variance[key] = {c: v[:, i] for i, c in enumerate(COLUMNS)}
+        variance[key] = {c: v[:, i] for i, c in enumerate(ROWS)}
     return variance
 
 
