@@ -109,3 +109,119 @@ def budget_noise(allowance: NoiseAllowance, correlation_time: float = 3600.0) ->
     for k, v in allowance.budget.items():
         n = _with(n, k, v)
     return n
+
+
+# -- the study (task 2: the noise terms of the budget, for the report) --------------------------
+def _run(base, ctx):
+    from inslab.batch import monte_carlo
+    from inslab.errors import ErrorFactors
+    from inslab.studies import _common as C
+    from inslab.studies._base import StudyResult
+    from inslab.studies.requirements import load_spec, mc_ratio_series
+
+    spec = load_spec(ctx.options.get("spec"))
+    res = StudyResult("noise_budget")
+    sc = C.with_duration(base.replace(errors=ErrorFactors(), noise=NoiseSettings()), spec.duration)
+    d_en, d_ru = C.describe(sc)
+    res.method(f"Scenario: {d_en}. Covariance analysis of the linear error model with the noise states "
+               "(docs/stochastic.md); Gauss-Markov correlation time 1 h; every gyro axis alike.",
+               f"Сценарий: {d_ru}. Ковариационный анализ линейной модели ошибок с состояниями шумов "
+               "(docs/stochastic.md); время корреляции гаусс-марковского процесса 1 ч; все оси гироскопов одинаковы.")
+    a = allowable_noise(sc, spec)
+    deg_sqrt_h = math.radians(1.0) / 60.0
+    deg_h = math.radians(1.0) / 3600.0
+    units = {"gyro_arw": (deg_sqrt_h, "deg/h^0.5"), "gyro_bias_instability": (deg_h, "deg/h")}
+    kinds = list(a.allowable)
+    res.add_table("noise_allowable", {
+        "kind": kinds, "unit": [units[k][1] for k in kinds],
+        "allowable_alone": [a.allowable[k] / units[k][0] for k in kinds],
+        "binding_figure": [a.binding[k] for k in kinds],
+        "budget": [a.budget[k] / units[k][0] for k in kinds]},
+        f"Allowable gyro noise for {spec.name} (2σ), from the covariance analysis",
+        f"Допустимые шумы гироскопов для {spec.name} (2σ) по ковариационному анализу")
+    # Monte Carlo of the direct model at the budget
+    noise = budget_noise(a)
+    run = sc.replace(noise=noise)
+    cov = covariance(run)
+    members = 100 if ctx.quick else 1000
+    mc = monte_carlo(run, ErrorFactors(), members, seed=2)
+    t = cov.t_s
+    ratio_cov = figure_ratios(cov, spec)
+    ratio_mc = {}
+    for fig in spec.figures:
+        if fig.key in ratio_cov:
+            _, r = mc_ratio_series(fig, mc.t_s, mc.columns)
+            ratio_mc[fig.key] = float(np.nanmax(r)) if np.any(np.isfinite(r)) else 0.0
+    res.data = {"allowable": a.allowable, "binding": a.binding, "budget": a.budget,
+                "budget_ratio_covariance": ratio_cov, "budget_ratio_monte_carlo": ratio_mc, "members": members}
+    # the budget chart: each figure's 2σ/limit at the budget, split into the kinds' shares
+    plt = C.plt()
+    fig_, ax = plt.subplots(figsize=(8.5, 4.2), layout="constrained")
+    keys = [k for k in ratio_cov if ratio_cov[k] > 0]
+    bottom = np.zeros(len(keys))
+    for i, kind in enumerate(kinds):
+        share = []
+        for k in keys:
+            f = next(f for f in spec.figures if f.key == k)
+            w = f.window(t)
+            j = np.flatnonzero(w)[np.argmax(figure_two_sigma(cov, f)[w] / f.limit_at(t[w]))]
+            rows = [_ROW[n][0] for n in QUANTITIES[f.quantity][0]]
+            tot = sum(cov.total_variance(r)[j] for r in rows)
+            share.append(sum(cov.variance[kind][r][j] for r in rows) / tot if tot > 0 else 0.0)
+        part = np.asarray(share) * np.array([ratio_cov[k] for k in keys])
+        ax.bar(keys, part, bottom=bottom, color=f"C{i}", label=kind)
+        bottom += part
+    ax.plot(keys, [ratio_mc[k] for k in keys], "kD", label=ctx.t(f"Monte Carlo ({members} members)",
+                                                             f"Монте-Карло ({members} реализаций)"))
+    ax.axhline(1.0, color="0.4", lw=0.8)
+    ax.set_ylabel(ctx.t("2σ / limit (largest over the window)", "2σ / допуск (наибольшее в окне)"))
+    ax.set_title(ctx.t(f"Noise budget for {spec.name}: each figure's 2σ split by source",
+                       f"Бюджет шумов для {spec.name}: 2σ каждой характеристики по источникам"), fontsize=10)
+    ax.legend(fontsize=8)
+    ax.tick_params(axis="x", labelsize=8, rotation=15)
+    p = C.save(fig_, ctx.outdir, "noise_budget.png")
+    res.add_figure(p, "The equal-share budget of gyro ARW and bias instability: the covariance's 2σ of each figure "
+                   "relative to its limit, stacked by source (share of the variance at the worst time), and the Monte "
+                   "Carlo value of the direct model.",
+                   "Бюджет с равными долями ARW и нестабильности дрейфа: 2σ каждой характеристики по ковариационному "
+                   "анализу относительно допуска, по источникам (доля дисперсии в худший момент), и значение "
+                   "Монте-Карло прямой модели.")
+    arw, bi = a.allowable["gyro_arw"] / deg_sqrt_h, a.allowable["gyro_bias_instability"] / deg_h
+    res.conclude(f"{spec.name} allows, alone, a gyro angle random walk of {C.en(arw)} deg/√h and a bias instability "
+                 f"of {C.en(bi)} deg/h (Gauss-Markov, T = 1 h); both are limited by the {a.binding['gyro_arw']} figure.",
+                 f"{spec.name} допускает в отдельности случайное блуждание угла {C.ru(arw)} град/√ч и нестабильность "
+                 f"дрейфа {C.ru(bi)} град/ч (гаусс-марковский процесс, T = 1 ч); обе ограничены характеристикой "
+                 f"{a.binding['gyro_arw']}.")
+    worst = max(ratio_mc, key=ratio_mc.get)
+    res.conclude(f"With both at 1/√2 of these values the covariance puts the {worst} figure at "
+                 f"{C.pct(ratio_cov[worst])} of its limit; the Monte Carlo of the direct model ({members} members) "
+                 f"gives {C.pct(ratio_mc[worst])}.",
+                 f"При обоих значениях, уменьшенных в √2 раз, ковариационный анализ даёт для характеристики {worst} "
+                 f"{C.pct(ratio_cov[worst], 'ru')} допуска; Монте-Карло прямой модели ({members} реализаций) — "
+                 f"{C.pct(ratio_mc[worst], 'ru')}.")
+    return res
+
+
+def _default(quick: bool):
+    from inslab.studies.requirements import default_scenario
+
+    return default_scenario(True)
+
+
+def _register():
+    from inslab.studies._base import Study, register
+
+    return register(Study(
+        name="noise_budget", task=(2,),
+        title_en="Requirements on the gyro noise (covariance analysis)",
+        title_ru="Требования к шумам гироскопов (ковариационный анализ)",
+        summary_en="For an accuracy specification (802M by default): the allowable gyro angle random walk and bias "
+                   "instability alone and an equal-share budget, from the covariance of the linear error model, "
+                   "verified by Monte Carlo of the direct model.",
+        summary_ru="Для заданных характеристик точности (по умолчанию 802М): допустимые случайное блуждание угла и "
+                   "нестабильность дрейфа гироскопов в отдельности и бюджет с равными долями по ковариации линейной "
+                   "модели ошибок с проверкой методом Монте-Карло прямой модели.",
+        make_default=_default, runner=_run))
+
+
+STUDY = _register()
