@@ -54,7 +54,7 @@ def runs(tmp_path_factory):
 def test_registry_has_every_task():
     assert set(NAMES) <= set(STUDIES)
     tasks = sorted(t for st in STUDIES.values() for t in st.task)
-    assert tasks == list(range(1, 10))
+    assert sorted(set(tasks)) == list(range(1, 10))  # every task; task 2 also has the noise budget
     for name, st in STUDIES.items():
         assert isinstance(st, Study) and st.name == name
         assert st.title_en and st.title_ru and st.summary_en and st.summary_ru
