@@ -1,4 +1,4 @@
-"""Direction cosines of the trihedron (SYSTEM.md section 2)."""
+"""Direction cosines of the trihedron (docs/specification.md §2)."""
 import numpy as np
 import pytest
 

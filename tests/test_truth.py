@@ -51,7 +51,7 @@ def test_route_flies_to_its_destination():
 
 
 def _truth_rhs_numpy(legs, E):
-    """Continuous Poisson equation of SYSTEM.md 3a written with NumPy, for solve_ivp."""
+    """Continuous Poisson equation of docs/specification.md §3a written with NumPy, for solve_ivp."""
     a, e2, ep2 = E[_k.E_A], E[_k.E_E2], E[_k.E_EPS]
 
     def rhs(t, u):
@@ -84,7 +84,7 @@ def test_truth_against_adaptive_dop853_with_turns_and_climb():
 
 
 def test_truth_at_rest_has_only_gravity():
-    """At rest the apparent acceleration is (0, 0, gamma) exactly (SYSTEM.md 3a)."""
+    """At rest the apparent acceleration is (0, 0, gamma) exactly (docs/specification.md §3a)."""
     for lat in (0.0, 0.5, 1.2):
         sc = Scenario(start=StartPoint(lat, 0.4, 0.3, 0.0))
         E_true, _ = earth_vectors(sc)

@@ -7,7 +7,7 @@ Conventions (written once, used everywhere)
 - Frames: Greenwich xi_G (polar axis), eta_G, zeta_G (equator, lambda = 0); the orthodromic
   trihedron xi, eta, zeta (zeta up, xi along the great circle, eta to its left); platform
   axes x, y, z. ``u[i, j]`` (``mat_tg``) is the cosine between trihedron axis i and
-  Greenwich axis j (SYSTEM.md section 2).
+  Greenwich axis j (docs/specification.md §2).
 - Every error is computed - true; in direct modelling real - ideal.
 - Kernels (``inslab._kernels``) see plain float64 arrays; each has a NumPy twin
   (:mod:`inslab.mechanization.numpy_twin`) that the tests compare it with.

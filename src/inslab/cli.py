@@ -218,7 +218,7 @@ def study(name: str = typer.Argument(..., help="study name: factors, requirement
           quick: bool = typer.Option(False, "--quick", help="reduced form (seconds)"),
           lang: str = typer.Option("en", "--lang", help="language of the figures and conclusions: en or ru"),
           spec: Optional[str] = typer.Option(None, "--spec", help="requirements only: accuracy spec TOML, or 802M (default)")):
-    """Run one laboratory study (SYSTEM.md section 7) and write its figures, tables and conclusions."""
+    """Run one laboratory study (docs/specification.md §7) and write its figures, tables and conclusions."""
     from inslab.studies import STUDIES
 
     if name not in STUDIES:

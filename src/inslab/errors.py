@@ -1,4 +1,4 @@
-"""The 13 error factors of the laboratory manual (SYSTEM.md section 5).
+"""The 13 error factors of the laboratory manual (docs/specification.md §5).
 
 Each factor is a config key of ``[errors]`` with a fixed number of components and a physical
 dimension. Values inside are SI (rad, rad/s, m/s, m/s^2, dimensionless); the config layer

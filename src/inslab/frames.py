@@ -1,4 +1,4 @@
-"""The orthodromic trihedron and its direction cosines (SYSTEM.md section 2).
+"""The orthodromic trihedron and its direction cosines (docs/specification.md §2).
 
 ``mat_tg[i, j]`` is u_(i+1)(j+1): the cosine between trihedron axis i (xi, eta, zeta) and
 Greenwich axis j (xi_G = polar axis, eta_G, zeta_G = equator at lambda = 0). Its columns are
@@ -42,7 +42,7 @@ def angles_from_columns(c1, c2):
     """phi, lambda, chi [rad] from the first two columns of u (arrays (..., 3)).
 
     phi = atan2(u31, sqrt(u11^2 + u21^2)), lambda = -atan2(u32, u33), chi = atan2(u21, u11).
-    The atan2 forms of SYSTEM.md section 2; a non-orthonormal u (as the rectangle scheme
+    The atan2 forms of docs/specification.md §2; a non-orthonormal u (as the rectangle scheme
     makes) is used as it is, as the manual's computer does.
     """
     c1 = np.asarray(c1, dtype=float)

@@ -1,8 +1,8 @@
 """The laboratory report: every study run, then ``report.html`` and ``report.pdf``.
 
 :func:`build_report` runs the studies of :data:`inslab.studies.STUDIES` (each into
-``outdir/<study>/``) and writes a report structured as the manual asks (section 5 of
-``lab-manual-ru.txt``): the goal of the work, the system, for each task its figures, tables
+``outdir/<study>/``) and writes a report structured as the laboratory work asks
+(docs/specification.md §7): the goal of the work, the system, for each task its figures, tables
 and conclusions, the answers to the 12 control questions, and overall conclusions. Both
 languages come from one Jinja2 template (``templates/report.html.j2``) with the strings of
 :data:`STRINGS`. The HTML is self-contained (figures embedded as base64 PNG); the PDF is made
@@ -31,7 +31,7 @@ STRINGS = {
     "en": {
         "title": "Study of the algorithm and the errors of a platform INS with an orthodromic trihedron",
         "generated": "Generated", "quick_note": "reduced (quick) form of the studies",
-        "contents": "Contents", "factors_list": "The error factors studied (SYSTEM.md §5)",
+        "contents": "Contents", "factors_list": "The error factors studied",
         "task": "Task", "study": "study", "method": "What was done", "figure": "Figure", "table": "Table",
         "conclusions": "Conclusions", "unavailable": "Not available", "yes": "yes", "no": "no",
         "page": "page",
@@ -43,7 +43,7 @@ STRINGS = {
         "title": "Исследование алгоритма и погрешностей платформенной ИНС с ортодромическим сопровождающим "
                  "трёхгранником",
         "generated": "Сформирован", "quick_note": "сокращённый (быстрый) вариант исследований",
-        "contents": "Содержание", "factors_list": "Исследуемые возмущающие факторы (SYSTEM.md §5)",
+        "contents": "Содержание", "factors_list": "Исследуемые возмущающие факторы",
         "task": "Задание", "study": "исследование", "method": "Что сделано", "figure": "Рис.", "table": "Таблица",
         "conclusions": "Выводы", "unavailable": "Недоступно", "yes": "да", "no": "нет", "page": "стр.",
         "headings": {"goal": "1. Цель работы", "system": "2. Исследуемая система",

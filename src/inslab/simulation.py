@@ -284,7 +284,7 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
 def navigation_outputs(x, h, E):
     """phi, lambda, chi [rad] and v_N, v_E [m/s] of a computer state array (..., >= 8).
 
-    v_N = -omega_E (M + h), v_E = omega_N (N + h) (SYSTEM.md section 3), from the relative
+    v_N = -omega_E (M + h), v_E = omega_N (N + h) (docs/specification.md §3), from the relative
     rates omega' = omega(V) - U u, each computer with its own Earth vector ``E``.
     """
     c1, c2 = x[..., 0:3], x[..., 3:6]

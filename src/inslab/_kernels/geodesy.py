@@ -51,7 +51,7 @@ def trihedron_inverse_radii(a, e2, eps, u11, u21, u31, h):
 
     R_E = a / sqrt(1 - e^2 u31^2) + h; 1/R_xi = (1 + eps u11^2)/R_E,
     1/R_eta = (1 + eps u21^2)/R_E, 1/R_xieta = eps u11 u21 / R_E, with eps = e'^2 (exact at
-    h = 0) or e^2 (the manual's first-order form). SYSTEM.md section 3.
+    h = 0) or e^2 (the manual's first-order form). docs/specification.md §3.
     """
     re = a / np.sqrt(1.0 - e2 * u31 * u31) + h
     inv = 1.0 / re

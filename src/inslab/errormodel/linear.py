@@ -1,4 +1,4 @@
-"""The linear error equations of the INS (SYSTEM.md section 6), written by hand.
+"""The linear error equations of the INS (docs/specification.md §6), written by hand.
 
 Obtained by variation of the equations of real operation (``docs/model.md``, continuous time)
 about the ideal ones: real = ideal + small variation, products of small quantities dropped.

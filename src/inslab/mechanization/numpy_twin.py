@@ -8,7 +8,7 @@ step by step, for clarity and literal faithfulness to the page, not for speed: i
 for a few thousand steps and is what the numba kernels are compared with.
 
 It uses nothing of :mod:`inslab._kernels` (nor :mod:`inslab.frames`): the direction-cosine
-table of ``SYSTEM.md`` section 2, the radii, the inverse radii of the trihedron planes and
+table of docs/specification.md §2, the radii, the inverse radii of the trihedron planes and
 normal gravity are all written out again here. Only constants and dataclasses are taken from
 :mod:`inslab.earth`, :mod:`inslab.scenario` and :mod:`inslab.errors`.
 
@@ -120,10 +120,10 @@ TABLEAUX: dict[str, Tableau] = {
 
 
 # ----------------------------------------------------------------------------------------
-# Geometry and Earth formulas, written out from docs/model.md and SYSTEM.md section 2
+# Geometry and Earth formulas, written out from docs/model.md and docs/specification.md §2
 # ----------------------------------------------------------------------------------------
 def cosines_from_angles(lat: float, lon: float, track: float) -> np.ndarray:
-    """Columns 1 and 2 of u_ij from phi, lambda, chi [rad] (SYSTEM.md section 2 table).
+    """Columns 1 and 2 of u_ij from phi, lambda, chi [rad] (docs/specification.md §2 table).
 
     Returns
     -------

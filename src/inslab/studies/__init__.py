@@ -1,4 +1,4 @@
-"""The laboratory studies of the manual (SYSTEM.md section 7), one per task.
+"""The laboratory studies of the manual (docs/specification.md §7), one per task.
 
 :data:`STUDIES` maps a study name to a :class:`Study`; each study runs the direct model (and
 the error model where the task asks for it) on a built-in scenario that it states, or on the

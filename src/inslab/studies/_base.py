@@ -122,7 +122,7 @@ class Study:
     ----------
     name : str
     task : tuple of int
-        The manual's task numbers (SYSTEM.md section 7).
+        The manual's task numbers (docs/specification.md §7).
     title_en, title_ru : str
     summary_en, summary_ru : str
         What the study does and its built-in scenario.

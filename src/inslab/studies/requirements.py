@@ -2,7 +2,7 @@
 
 A specification is a set of *figures*, each a limit on one output quantity of the direct
 model over a time window, all at the same confidence (2 sigma for the built-in 802M of
-SYSTEM.md section 8). How each figure of 802M maps to the outputs:
+docs/specification.md §8). How each figure of 802M maps to the outputs:
 
 ==================  ================================================================================
 figure              output and criterion
