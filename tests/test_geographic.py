@@ -16,16 +16,11 @@ import numpy as np
 import pytest
 
 from inslab.errors import ErrorFactors
-from inslab.mechanization.geographic import (
-    errors_from_orthodromic,
-    horizontal_position_error,
-    run_geographic,
-    simulate_geographic,
-)
+from inslab.mechanization.geographic import errors_from_orthodromic, horizontal_position_error
 from inslab.mechanization.geographic_numpy import run_geographic_twin
 from inslab.motion import plan_motion
 from inslab.scenario import ComputerModel, Leg, Motion, RunSettings, Scenario, StartPoint
-from inslab.simulation import simulate
+from inslab.simulation import run_geographic, simulate, simulate_geographic
 
 from conftest import ARCMIN, DEG_H, UG
 

@@ -30,7 +30,8 @@ NAMES = ("factors", "requirements", "sphere", "day", "coriolis", "gravity", "i21
 
 def _geo_available():
     try:
-        from inslab.mechanization.geographic import simulate_geographic  # noqa: F401
+        from inslab.mechanization.systems import SYSTEMS
+        SYSTEMS["geographic"]
     except Exception:
         return False
     return True

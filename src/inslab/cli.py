@@ -13,7 +13,7 @@ from typing import Optional
 import typer
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
-                  help="Simulate a platform INS with an orthodromic trihedron and study its errors.")
+                  help="Simulate a platform INS (orthodromic or geographic trihedron) and study its errors.")
 
 
 class UsageError(Exception):
@@ -84,7 +84,9 @@ def _run_and_write(scenario, out: Path, label: str):
         bar.close()
     paths = write_run(result, out)
     console.print(summary_table(result))
-    console.print(f"simulated {result.t_s[-1]:.0f} s in {elapsed:.2f} s; wrote {paths['timeseries'].parent}/"
+    for w in getattr(result, "warnings", ()):
+        console.print(f"[yellow]warning:[/yellow] {w}")
+    console.print(f"{result.scenario.system.kind} system: simulated {result.t_s[-1]:.0f} s in {elapsed:.2f} s; wrote {paths['timeseries'].parent}/"
                   f" (timeseries.csv, summary.json, plots/)")
     return result
 

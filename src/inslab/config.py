@@ -33,6 +33,7 @@ from inslab.scenario import (
     RunSettings,
     Scenario,
     StartPoint,
+    SystemSettings,
 )
 from inslab.units import expected_text, parse_any, parse_quantity
 
@@ -59,6 +60,10 @@ MOTION_KINDS = ("parked", "cruise", "route", "legs")
 INVERSE_RADII = ("exact", "first_order")
 #: accepted ``[model] earth`` names
 COMPUTER_EARTHS = ("same", "sphere")
+#: accepted ``[model] platform`` names (inslab.mechanization.contract.PLATFORM_MODELS)
+PLATFORM_MODELS = ("small_angle", "exact")
+#: ``[system] kind`` names while inslab.mechanization.systems cannot be imported
+_FALLBACK_SYSTEMS = ("orthodromic", "geographic")
 
 #: a route destination closer than this to the start is an error [m]
 MIN_ROUTE_DISTANCE = 1.0
@@ -88,6 +93,18 @@ def integrator_names() -> tuple[str, ...]:
             raise
         return _FALLBACK_INTEGRATORS
     return tuple(METHODS)
+
+
+def system_names() -> tuple[str, ...]:
+    """Names accepted for ``[system] kind``: the keys of
+    :data:`inslab.mechanization.systems.SYSTEMS`."""
+    try:
+        from inslab.mechanization.systems import SYSTEMS
+    except ModuleNotFoundError as exc:
+        if not (exc.name or "").startswith("inslab.mechanization"):
+            raise
+        return _FALLBACK_SYSTEMS
+    return tuple(SYSTEMS)
 
 
 # --------------------------------------------------------------------------------------------
@@ -150,6 +167,11 @@ class _ModelIn(_Section):
     coriolis: Optional[StrictBool | StrictStr] = None
     gravity_projection: Optional[StrictBool] = None
     inverse_radii: Optional[StrictStr] = None
+    platform: Optional[StrictStr] = None
+
+
+class _SystemIn(_Section):
+    kind: Optional[StrictStr] = None
 
 
 class _ScenarioIn(_Section):
@@ -159,6 +181,7 @@ class _ScenarioIn(_Section):
     motion: _MotionIn = _MotionIn()
     errors: _ErrorsIn = _ErrorsIn()
     model: _ModelIn = _ModelIn()
+    system: _SystemIn = _SystemIn()
 
 
 # --------------------------------------------------------------------------------------------
@@ -525,7 +548,18 @@ def _build_model(m: _ModelIn) -> ComputerModel:
         kw["gravity_projection"] = m.gravity_projection
     if m.inverse_radii is not None:
         kw["inverse_radii"] = _name(m.inverse_radii, "model.inverse_radii", INVERSE_RADII)
+    if m.platform is not None:
+        kw["platform"] = _name(m.platform, "model.platform", PLATFORM_MODELS)
     return ComputerModel(**kw)
+
+
+def _build_system(s: _SystemIn, model: ComputerModel) -> SystemSettings:
+    kind = _name(s.kind, "system.kind", system_names()) if s.kind is not None else "orthodromic"
+    if kind != "orthodromic" and model.platform != "small_angle":
+        raise ConfigError("model.platform", model.platform,
+                          f'"small_angle" with system.kind = "{kind}" (the exact platform model '
+                          'is implemented for the orthodromic system)')
+    return SystemSettings(kind=kind)
 
 
 def _build(data) -> Scenario:
@@ -541,8 +575,9 @@ def _build(data) -> Scenario:
     motion = _build_motion(raw.motion, start, earth)
     errors = _build_errors(raw.errors, start, earth)
     model = _build_model(raw.model)
+    system = _build_system(raw.system, model)
     return Scenario(run=run, earth=earth, start=start, motion=motion, errors=errors,
-                    model=model)
+                    model=model, system=system)
 
 
 def _read_toml(path: Path) -> dict:

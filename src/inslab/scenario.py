@@ -84,7 +84,10 @@ class ComputerModel:
     earth: "same" (the true Earth) or "sphere" (radius ``sphere_radius`` [m]; None means the
     mean radius (2a + b)/3 of the true ellipsoid); coriolis: include W (True), omit it (False),
     or "transport_only": omit only its Coriolis part 2 U x v'; gravity_projection:
-    include g'; inverse_radii: "exact" (e'^2) or "first_order" (the manual's e^2 form).
+    include g'; inverse_radii: "exact" (e'^2) or "first_order" (the manual's e^2 form);
+    platform: "small_angle" (the manual's linearised platform-to-trihedron cosines and platform
+    equations) or "exact" (the platform's orientation as a rotation, valid for any angle;
+    docs/model.md, "Exact platform model").
     """
 
     earth: str = "same"
@@ -92,6 +95,16 @@ class ComputerModel:
     coriolis: bool | str = True
     gravity_projection: bool = True
     inverse_radii: str = "exact"
+    platform: str = "small_angle"
+
+
+@dataclass(frozen=True)
+class SystemSettings:
+    """``[system]``: which INS is simulated. ``kind`` a key of
+    :data:`inslab.mechanization.systems.SYSTEMS`: "orthodromic" (the laboratory manual's
+    system, the default) or "geographic" (the I-21 type)."""
+
+    kind: str = "orthodromic"
 
 
 @dataclass(frozen=True)
@@ -104,6 +117,7 @@ class Scenario:
     motion: Motion = field(default_factory=Motion)
     errors: ErrorFactors = field(default_factory=ErrorFactors)
     model: ComputerModel = field(default_factory=ComputerModel)
+    system: SystemSettings = field(default_factory=SystemSettings)
 
     def to_dict(self) -> dict:
         """The scenario as plain data (SI units, radians), for ``summary.json``."""

@@ -206,9 +206,21 @@ def compare(scenario, *, kind: str = "auto", linear_method: str = "auto") -> Com
 
     res = simulate(scenario)
     sc = res.scenario
+    t = np.asarray(res.t_s)
+    if sc.system.kind != "orthodromic" or sc.model.platform != "small_angle":
+        # the error equations are those of the orthodromic system's small-angle model
+        nan = np.full(t.shape, np.nan)
+        cols = {"t_s": t}
+        for q in QUANTITIES:
+            cols[f"{q}.direct"] = np.asarray(res[q], dtype=float)
+            cols[f"{q}.linear"] = nan
+            cols[f"{q}.closed"] = nan
+        note = (f"no error equations for system.kind = {sc.system.kind!r}, model.platform = "
+                f"{sc.model.platform!r}: the linear and closed-form models describe the orthodromic "
+                "system's small-angle equations; only the direct run is given")
+        return Comparison(sc, cols, None, {"linear_method": None, "note": note})
     lin = solve_linear(sc, method=linear_method)
     cf = closed_form(sc, kind)
-    t = np.asarray(res.t_s)
     if len(lin.t_s) != len(t) or not np.allclose(lin.t_s, t):
         raise RuntimeError("compare: the linear solution's output times differ from the direct run's")
     cols = {"t_s": t}

@@ -8,23 +8,21 @@ system's (same scenario, same leg table, same true cosines), its apparent accele
 rotated into the geographic trihedron by the true track angle chi. The equations and the
 mapping of the 13 error factors are in ``docs/theory/i21.md``.
 
-Use::
+It implements the system contract (:class:`inslab.mechanization.contract.System`) and is
+registered as ``"geographic"``: ``[system] kind = "geographic"`` runs it through
+:func:`inslab.simulation.simulate`, ``inslab run``, ``compare``, ``sweep`` and ``montecarlo``::
 
-    from inslab.mechanization.geographic import simulate_geographic
-    res = simulate_geographic(scenario)          # an inslab.simulation.Result
+    res = inslab.simulate(scenario.replace(system=SystemSettings("geographic")))
     res["err_north_m"], res["alpha_z_arcmin"]
 
-The :class:`~inslab.simulation.Result` has the orthodromic column names
-(:data:`inslab.simulation.COLUMNS`) so that both systems can be compared side by side, plus
-:data:`EXTRA_COLUMNS`. Where a name means something different here (``track_deg``,
-``err_track_arcmin``), :data:`COLUMN_NOTES` says how.
+The columns keep the orthodromic names (:data:`inslab.mechanization.contract.COLUMNS`) so
+that both systems can be compared side by side, plus :data:`EXTRA_COLUMNS`. Where a name
+means something different here (``track_deg``, ``err_track_arcmin``, the platform angles'
+axes), :data:`COLUMN_NOTES` says how.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import replace
-from typing import Callable
-
 import numpy as np
 
 from inslab import frames
@@ -32,23 +30,20 @@ from inslab._kernels import geodesy as _g
 from inslab._kernels import geographic as _kg
 from inslab._kernels import twin as _k
 from inslab.errors import ErrorFactors, flat_index
-from inslab.motion import MotionPlan
-from inslab.scenario import Scenario
-from inslab.simulation import (
-    CHUNK_STEPS,
-    COLUMNS,
+from inslab.mechanization.common import (
     RAD2ARCMIN,
     RAD2DEG,
     DirectStates,
-    Result,
     earth_vectors,
     initial_velocity,
-    prepare_run,
     true_earth,
 )
+from inslab.mechanization.contract import COLUMNS, System
+from inslab.motion import MotionPlan
+from inslab.scenario import Scenario
 
 __all__ = [
-    "simulate_geographic", "run_geographic", "geographic_output_columns", "GeographicStates",
+    "GeographicSystem", "SYSTEM", "geographic_output_columns", "GeographicStates",
     "errors_from_orthodromic", "horizontal_position_error", "EXTRA_COLUMNS", "GEO_COLUMNS",
     "COLUMN_NOTES",
 ]
@@ -110,53 +105,13 @@ def _initial_states(scenario: Scenario, plan: MotionPlan, errs: np.ndarray):
     return truth, ideal, real
 
 
-def run_geographic(scenario: Scenario, member_errors=None, *,
-                   progress: Callable[[int, int], None] | None = None) -> GeographicStates:
-    """Integrate the truth, the ideal geographic computer and one real computer per member.
-
-    Parameters
-    ----------
-    scenario : Scenario
-        ``run.integrator`` any of :data:`inslab.mechanization.schemes.METHODS`.
-    member_errors : array_like, optional
-        (members, n_err) packed error vectors [SI] (:mod:`inslab.errors` layout, axes x = east,
-        y = north, z = up); default: the scenario's own errors.
-    progress : callable, optional
-        ``progress(steps_done, steps_total)`` after every chunk of steps.
-
-    Returns
-    -------
-    GeographicStates
-    """
-    g = prepare_run(scenario, member_errors)
-    tab, plan, errs, E_true, E_comp = g.tab, g.plan, g.errs, g.E_true, g.E_comp
-    truth, ideal, real = _initial_states(scenario, plan, errs)
-    tau, decim, n_steps, n_out = g.tau, g.decim, g.n_steps, g.n_out
-    shared = np.empty((n_out, _kg.N_GSHARED_OUT))
-    members = np.empty((errs.shape[0], n_out, _kg.N_GREAL))
-    _k.write_shared_row(shared, 0, 0.0, truth, plan.legs, 0, ideal)
-    members[:, 0, :] = real
-    ta = np.ascontiguousarray(tab.a)
-    tb = np.ascontiguousarray(tab.b)
-    ileg = np.zeros(1, dtype=np.int64)
-    k0 = 0
-    while k0 < n_steps:
-        k1 = min(k0 + CHUNK_STEPS, n_steps)
-        _kg.geo_chunk(k0, k1, tau, ta, tb, tab.stage_substep, tab.substeps, plan.legs, E_true, E_comp,
-                      errs, truth, ileg, ideal, real, shared, members, decim)
-        k0 = k1
-        if progress is not None:
-            progress(k0, n_steps)
-    return GeographicStates(shared, members, plan)
-
-
 def _ecef(ell, lat, lon, h):
     n = _g.prime_vertical_radius(ell.a, ell.e2, np.sin(lat))
     return np.stack([(n + h) * np.cos(lat) * np.cos(lon), (n + h) * np.cos(lat) * np.sin(lon),
                      (n * (1.0 - ell.e2) + h) * np.sin(lat)], axis=-1)
 
 
-def horizontal_position_error(result: Result) -> np.ndarray:
+def horizontal_position_error(result) -> np.ndarray:
     """Distance between the real and the ideal positions [m] of any Result (either system).
 
     From ``lat_deg``, ``lon_deg`` and ``err_lat_arcmin``, ``err_lon_arcmin``, as the chord
@@ -173,8 +128,9 @@ def horizontal_position_error(result: Result) -> np.ndarray:
     return np.sqrt(np.sum(d * d, axis=-1))
 
 
-def geographic_output_columns(scenario: Scenario, states: GeographicStates, member: int = 0) -> dict:
-    """The columns :data:`GEO_COLUMNS` of one member, engineering units as named."""
+def geographic_output_columns(scenario: Scenario, states: GeographicStates, member: int | None = 0) -> dict:
+    """The columns :data:`GEO_COLUMNS` of one member, engineering units as named
+    (``member=None``: the member-dependent columns of all members, (members, n_out))."""
     ell = true_earth(scenario)
     E_true, _ = earth_vectors(scenario)
     U = E_true[10]
@@ -182,8 +138,8 @@ def geographic_output_columns(scenario: Scenario, states: GeographicStates, memb
     t = sh[:, 0]
     h = sh[:, 7]
     lat, lon, ve, vn = (sh[:, 10 + i] for i in range(4))
-    real = states.members[member]
-    rlat, rlon, rve, rvn = (real[:, i] for i in range(4))
+    real = states.members if member is None else states.members[member]
+    rlat, rlon, rve, rvn = (real[..., i] for i in range(4))
     tlat, tlon, ttrk = frames.angles_from_columns(sh[:, 1:4], sh[:, 4:7])
     vx, vy = sh[:, 8], sh[:, 9]
     tvn = vx * np.cos(ttrk) + vy * np.sin(ttrk)
@@ -211,12 +167,12 @@ def geographic_output_columns(scenario: Scenario, states: GeographicStates, memb
         "err_lon_arcmin": dlon * RAD2ARCMIN,
         "err_north_m": dlat * m_r,
         "err_east_m": dlon * n_r * np.cos(lat),
-        "err_track_arcmin": real[:, 6] * RAD2ARCMIN,
+        "err_track_arcmin": real[..., 6] * RAD2ARCMIN,
         "err_vn_mps": rvn - vn,
         "err_ve_mps": rve - ve,
-        "alpha_x_arcmin": real[:, 4] * RAD2ARCMIN,
-        "alpha_y_arcmin": real[:, 5] * RAD2ARCMIN,
-        "alpha_z_arcmin": real[:, 6] * RAD2ARCMIN,
+        "alpha_x_arcmin": real[..., 4] * RAD2ARCMIN,
+        "alpha_y_arcmin": real[..., 5] * RAD2ARCMIN,
+        "alpha_z_arcmin": real[..., 6] * RAD2ARCMIN,
         "method_north_m": (lat - tlat) * m_r,
         "method_east_m": frames.wrap_pi(lon - tlon) * n_r * np.cos(lat),
         "method_vn_mps": vn - tvn,
@@ -226,35 +182,6 @@ def geographic_output_columns(scenario: Scenario, states: GeographicStates, memb
         "err_pos_m": np.sqrt(np.sum(d * d, axis=-1)),
         "cmd_up_degph": cmd_up * RAD2DEG * 3600.0,
     }
-
-
-def simulate_geographic(scenario, *, progress: Callable[[int, int], None] | None = None) -> Result:
-    """Direct simulation of the I-21-type (geographic-trihedron) INS on a scenario.
-
-    Parameters
-    ----------
-    scenario : Scenario, dict, str or Path
-        The same scenario the orthodromic :func:`inslab.simulation.simulate` takes. The error
-        factors are read in the geographic platform axes (x east, y north, z up; velocity
-        (dv_E, dv_N); integrator 2 (lambda, phi)); ``errors.track_input``,
-        ``model.gravity_projection`` and ``model.inverse_radii`` have no meaning for this
-        system and are ignored (docs/theory/i21.md). :func:`errors_from_orthodromic` maps
-        the factors of an orthodromic run with chi = 0 to these axes.
-    progress : callable, optional
-
-    Returns
-    -------
-    inslab.simulation.Result
-        Columns :data:`GEO_COLUMNS`; ``states`` is a :class:`GeographicStates`.
-    """
-    if not isinstance(scenario, Scenario):
-        from inslab.config import load_scenario
-
-        scenario = load_scenario(scenario)
-    states = run_geographic(scenario, progress=progress)
-    if scenario.run.duration is None:
-        scenario = scenario.replace(run=replace(scenario.run, duration=states.plan.duration))
-    return Result(scenario, geographic_output_columns(scenario, states), states)
 
 
 def errors_from_orthodromic(errors: ErrorFactors) -> ErrorFactors:
@@ -286,3 +213,42 @@ def errors_from_orthodromic(errors: ErrorFactors) -> ErrorFactors:
         integrator1_gain=gain(errors.integrator1_gain), integrator2_gain=errors.integrator2_gain,
         correction_gain=gain(errors.correction_gain[:2]) + (errors.correction_gain[2],),
     )
+
+
+class GeographicSystem(System):
+    """The I-21 type: geographic trihedron (x east, y north, z up), azimuth command
+    U sin(phi) + v_E tan(phi) / (N + h) (docs/theory/i21.md)."""
+
+    name = "geographic"
+    title = "platform INS of the I-21 type (geographic trihedron)"
+    title_ru = "платформенная ИНС типа И-21 (географический сопровождающий трёхгранник)"
+    ideal_state = ("phi_rad", "lambda_rad", "v_E_mps", "v_N_mps")
+    columns = GEO_COLUMNS
+    column_notes = COLUMN_NOTES
+    platform_models = ("small_angle",)
+
+    def real_state(self, scenario):
+        return self.ideal_state + ("alpha_x_rad", "alpha_y_rad", "alpha_z_rad")
+
+    def initial_states(self, scenario, grid):
+        return _initial_states(scenario, grid.plan, grid.errs)
+
+    def stepper(self, scenario, grid, truth, ideal, real, shared, members, *, parallel):
+        tab, plan, errs = grid.tab, grid.plan, grid.errs
+        ta = np.ascontiguousarray(tab.a)
+        tb = np.ascontiguousarray(tab.b)
+        ileg = np.zeros(1, dtype=np.int64)
+
+        def advance(k0, k1):
+            _kg.geo_chunk(k0, k1, grid.tau, ta, tb, tab.stage_substep, tab.substeps, plan.legs,
+                          grid.E_true, grid.E_comp, errs, truth, ileg, ideal, real, shared, members,
+                          grid.decim)
+
+        return advance
+
+    def output_columns(self, scenario, states, member=0):
+        return geographic_output_columns(scenario, states, member)
+
+
+#: the registered instance
+SYSTEM = GeographicSystem()

@@ -1,6 +1,8 @@
 """Task 7: comparison with an INS of the I-21 type (a platform INS with a geographic trihedron).
 
-The I-21-type model is :func:`inslab.mechanization.geographic.simulate_geographic`: the
+The I-21-type model is the registered system ``"geographic"``
+(:mod:`inslab.mechanization.geographic`), run through :func:`inslab.simulation.simulate` like
+the orthodromic one (``[system] kind``): the
 platform follows the geographic trihedron (x east, y north, z up) with the full azimuth
 correction U sin(phi) + V_E tg(phi)/(N + h); the computer integrates the ground velocity and
 phi, lambda. Both systems are driven by the same truth (same scenario, same motion).
@@ -28,7 +30,7 @@ import numpy as np
 
 from inslab.errors import ErrorFactors
 from inslab.scenario import Motion, RunSettings, StartPoint
-from inslab.simulation import simulate
+from inslab.simulation import on_system, simulate
 from inslab.studies._base import Context, Study, StudyResult, register
 from inslab.studies import _common as C
 
@@ -43,8 +45,8 @@ CAVEATS_RU = {"track_input": "геогр. система не используе
 
 def _geo():
     mod, why = C.optional("inslab.mechanization.geographic")
-    if mod is None or not hasattr(mod, "simulate_geographic"):
-        return None, why or "inslab.mechanization.geographic has no simulate_geographic"
+    if mod is None or not hasattr(mod, "SYSTEM"):
+        return None, why or "inslab.mechanization.geographic has no SYSTEM"
     return mod, None
 
 
@@ -126,8 +128,8 @@ def run(base, ctx: Context) -> StudyResult:
     for cname, (sc, chi0) in cases.items():
         for f in C.MANUAL_FACTORS:
             e = f.errors()
-            ro = simulate(sc.replace(errors=e))
-            rg = geo.simulate_geographic(sc.replace(errors=rotate_to_geographic(e, chi0)))
+            ro = simulate(on_system(sc.replace(errors=e), "orthodromic"))
+            rg = simulate(on_system(sc.replace(errors=rotate_to_geographic(e, chi0)), "geographic"))
             m, po, pg = _metrics(ro.columns, rg.columns, geo, ro, rg)
             rows["case"].append(cname)
             rows["number"].append(f.number)
@@ -161,9 +163,9 @@ def run(base, ctx: Context) -> StudyResult:
                          motion=Motion("route", speed=SPEED, destination=(math.radians(ROUTE_LAT0), math.radians(dl))),
                          run=RunSettings(None, sc0.run.step, sc0.run.output_interval, sc0.run.integrator))
         for ename, e in (("none", ErrorFactors()), ("typical", typical)):
-            ro = simulate(sc.replace(errors=e))
+            ro = simulate(on_system(sc.replace(errors=e), "orthodromic"))
             chi0 = math.radians(float(ro.columns["track_deg"][0]))
-            rg = geo.simulate_geographic(sc.replace(errors=rotate_to_geographic(e, chi0)))
+            rg = simulate(on_system(sc.replace(errors=rotate_to_geographic(e, chi0)), "geographic"))
             m, po, pg = _metrics(ro.columns, rg.columns, geo, ro, rg)
             mo = np.hypot(ro["method_north_m"], ro["method_east_m"])
             mg = np.hypot(rg["method_north_m"], rg["method_east_m"])
