@@ -8,13 +8,18 @@ output columns. Equations: docs/specification.md §3-§4 and docs/model.md.
 State layouts
 -------------
 ideal (8): u11 u21 u31 u12 u22 u32, V_xi, V_eta [m/s];
-real (11): the same + alpha_x, alpha_y, alpha_z [rad] (small-angle platform model).
+real (11): the same + alpha_x, alpha_y, alpha_z [rad] (small-angle platform model);
+real (12) with ``[model] platform = "exact"``: the same 8 + the unit quaternion q0..q3 of the
+platform relative to the trihedron (:mod:`inslab._kernels.exact_platform`); the initial
+platform angles (factors 1, 2) are then its rotation vector, and the ``alpha_*`` output
+columns are the rotation vector of q (equal to the small angles to first order).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from inslab import frames
+from inslab._kernels import exact_platform as _kx
 from inslab._kernels import geodesy as _g
 from inslab._kernels import twin as _k
 from inslab.errors import flat_index
@@ -35,6 +40,7 @@ __all__ = ["OrthodromicSystem", "SYSTEM", "initial_states", "navigation_outputs"
 
 IDEAL_STATE = ("u11", "u21", "u31", "u12", "u22", "u32", "V_xi_mps", "V_eta_mps")
 REAL_STATE_SMALL = IDEAL_STATE + ("alpha_x_rad", "alpha_y_rad", "alpha_z_rad")
+REAL_STATE_EXACT = IDEAL_STATE + ("q0", "q1", "q2", "q3")
 
 
 def _columns12(lat, lon, track):
@@ -183,6 +189,26 @@ def _small_angle_stepper(grid, truth, ideal, real, shared, members, parallel):
     return advance
 
 
+def _exact_stepper(grid, truth, ideal, real, shared, members, parallel):
+    """Truth and the ideal computer by twin's shared kernel, the members by the exact-platform
+    kernel (one path for any number of members)."""
+    tab, plan, errs = grid.tab, grid.plan, grid.errs
+    ta = np.ascontiguousarray(tab.a)
+    tb = np.ascontiguousarray(tab.b)
+    tsub = tab.stage_substep
+    chunk = min(CHUNK_STEPS, max(grid.n_steps, 1))
+    stage_buf = np.empty((chunk, tab.stages, _k.N_STAGE))
+    ileg = np.zeros(1, dtype=np.int64)
+    tau, decim = grid.tau, grid.decim
+
+    def advance(k0, k1):
+        _k.shared_chunk(k0, k1, tau, ta, tb, tsub, tab.substeps, plan.legs, grid.E_true, truth, ileg,
+                        ideal, stage_buf, shared, decim)
+        _kx.exact_members_chunk(k0, k1, tau, ta, tb, stage_buf, grid.E_comp, errs, real, members, decim)
+
+    return advance
+
+
 class OrthodromicSystem(System):
     """The manual's system: orthodromic trihedron, azimuth command U sin(phi) only."""
 
@@ -192,19 +218,29 @@ class OrthodromicSystem(System):
     ideal_state = IDEAL_STATE
     columns = COLUMNS
     column_notes = {}
-    platform_models = ("small_angle",)
+    platform_models = ("small_angle", "exact")
 
     def real_state(self, scenario):
-        return REAL_STATE_SMALL
+        return REAL_STATE_EXACT if scenario.model.platform == "exact" else REAL_STATE_SMALL
 
     def initial_states(self, scenario, grid):
-        return initial_states(scenario, grid.plan, grid.errs, grid.E_true, grid.E_comp)
+        truth, ideal, real = initial_states(scenario, grid.plan, grid.errs, grid.E_true, grid.E_comp)
+        if scenario.model.platform == "exact":
+            q = _kx.quaternion_from_rotation_vector(real[:, 8:11])
+            real = np.ascontiguousarray(np.concatenate([real[:, :8], q], axis=1))
+        return truth, ideal, real
 
     def stepper(self, scenario, grid, truth, ideal, real, shared, members, *, parallel):
+        if scenario.model.platform == "exact":
+            return _exact_stepper(grid, truth, ideal, real, shared, members, parallel)
         return _small_angle_stepper(grid, truth, ideal, real, shared, members, parallel)
 
     def output_columns(self, scenario, states, member=0):
-        return output_columns(scenario, states, member)
+        alpha = None
+        if states.members.shape[-1] == _kx.N_EXACT:
+            real = states.members if member is None else states.members[member]
+            alpha = _kx.rotation_vector_from_quaternion(real[..., 8:12])
+        return output_columns(scenario, states, member, alpha)
 
 
 #: the registered instance
