@@ -64,6 +64,61 @@ FACTORS: dict[str, FactorInfo] = {
     ]
 }
 
+#: Russian titles of the factors (the laboratory work's names), by key
+FACTOR_TITLES_RU: dict[str, str] = {
+    "tilt": "погрешности начального горизонтирования α_x(0), α_y(0)",
+    "azimuth": "погрешность начальной выставки в азимуте α_z(0)",
+    "track_input": "погрешность ввода начального путевого угла в вычислитель",
+    "velocity": "погрешности начальной выставки скоростей δV_ξ(0), δV_η(0)",
+    "position": "погрешности начальной выставки широты и долготы",
+    "gyro_drift": "постоянные скорости дрейфа гироскопов x, y (горизонтальные каналы), z (азимутальный канал)",
+    "accel_bias": "смещения нуля акселерометров",
+    "integrator1_offset": "смещения нулей первых интеграторов (ускорение → скорость)",
+    "integrator2_offset": "смещения нулей вторых интеграторов (угловая скорость → направляющие косинусы)",
+    "accel_scale": "нестабильность масштабных коэффициентов акселерометров",
+    "integrator1_gain": "нестабильность коэффициентов передачи первых интеграторов",
+    "integrator2_gain": "нестабильность коэффициентов передачи вторых интеграторов",
+    "correction_gain": "нестабильность коэффициентов передачи контура коррекции x, y, z",
+}
+
+#: short names of every component, (English, Russian) by key, one pair per component
+FACTOR_COMPONENTS: dict[str, tuple[tuple[str, str], ...]] = {
+    "tilt": (("tilt α_x(0)", "наклон α_x(0)"), ("tilt α_y(0)", "наклон α_y(0)")),
+    "azimuth": (("azimuth α_z(0)", "азимут α_z(0)"),),
+    "track_input": (("track input χ(0)", "ввод путевого угла χ(0)"),),
+    "velocity": (("velocity δV_ξ(0)", "скорость δV_ξ(0)"), ("velocity δV_η(0)", "скорость δV_η(0)")),
+    "position": (("latitude δφ(0)", "широта δφ(0)"), ("longitude δλ(0)", "долгота δλ(0)")),
+    "gyro_drift": (("gyro drift x", "дрейф гироскопа x"), ("gyro drift y", "дрейф гироскопа y"),
+                   ("gyro drift z", "дрейф гироскопа z")),
+    "accel_bias": (("accelerometer bias x", "смещение нуля акселерометра x"),
+                   ("accelerometer bias y", "смещение нуля акселерометра y")),
+    "integrator1_offset": (("integrator-1 offset ξ", "смещение нуля 1-го интегратора ξ"),
+                           ("integrator-1 offset η", "смещение нуля 1-го интегратора η")),
+    "integrator2_offset": (("integrator-2 offset ξ", "смещение нуля 2-го интегратора ξ"),
+                           ("integrator-2 offset η", "смещение нуля 2-го интегратора η")),
+    "accel_scale": (("accelerometer scale x", "масштабный коэффициент акселерометра x"),
+                    ("accelerometer scale y", "масштабный коэффициент акселерометра y")),
+    "integrator1_gain": (("integrator-1 gain ξ", "коэффициент передачи 1-го интегратора ξ"),
+                         ("integrator-1 gain η", "коэффициент передачи 1-го интегратора η")),
+    "integrator2_gain": (("integrator-2 gain ξ", "коэффициент передачи 2-го интегратора ξ"),
+                         ("integrator-2 gain η", "коэффициент передачи 2-го интегратора η")),
+    "correction_gain": (("correction gain x", "коэффициент передачи контура коррекции x"),
+                        ("correction gain y", "коэффициент передачи контура коррекции y"),
+                        ("correction gain z", "коэффициент передачи контура коррекции z")),
+}
+
+
+def factor_title(key: str, lang: str = "en") -> str:
+    """The title of factor ``key`` in English or Russian."""
+    return FACTOR_TITLES_RU[key] if lang == "ru" else FACTORS[key].title
+
+
+def component_title(key: str, index: int | None, lang: str = "en") -> str:
+    """The short name of one component (``index`` None for a scalar factor), en or ru."""
+    comps = FACTOR_COMPONENTS[key]
+    return comps[0 if index is None else index][1 if lang == "ru" else 0]
+
+
 #: offset of each factor in the packed error vector
 FACTOR_OFFSET: dict[str, int] = {}
 _o = 0

@@ -81,11 +81,11 @@ SYSTEM_TEXT = {
         "φ, λ, χ follow from the cosines; the ground velocity from the relative rates.",
         "Equations of real operation. The computer runs the same equations on its own values (with a tilde) "
         "from the measured signals; the platform is off the trihedron by small angles α_x, α_y, α_z, which obey "
-        "dα/dt = Δω + ω_др − ω × α, so the accelerometers sense ã_x = a_ξ + α_z a_η − α_y a_ζ + Δa_x, "
+        "dα/dt = Δω + ω_dr − ω × α, so the accelerometers sense ã_x = a_ξ + α_z a_η − α_y a_ζ + Δa_x, "
         "ã_y = −α_z a_ξ + a_η + α_x a_ζ + Δa_y. Direct modelling integrates the ideal and the real equations side "
         "by side on the same true motion; their differences are the errors of the system. The error equations "
         "are the linearisation of the real equations about the ideal ones (state δV, α and the rotation β of "
-        "the computed trihedron; ψ = α − β obeys dψ/dt = ω_др − ω × ψ); at rest on a sphere they give the Schuler "
+        "the computed trihedron; ψ = α − β obeys dψ/dt = ω_dr − ω × ψ); at rest on a sphere they give the Schuler "
         "oscillation (84.4 min), its Foucault rotation (2π/(U sin φ)) and the 24-hour terms.",
     ],
     "ru": [
@@ -329,16 +329,32 @@ def _fmt_cell(v, lang):
     return str(v), True
 
 
+def _cell_ru(v: str, own: dict | None = None) -> str:
+    """A text cell in Russian: the studies' tables hold identifiers (factor keys, case names,
+    units, the manual factors' English titles) as data; the study's own ``cells_ru``, then
+    :func:`inslab.lang.cell` render them."""
+    from inslab import lang as L
+    from inslab.studies._common import MANUAL_FACTORS
+
+    titles = {f.title_en: f.title_ru for f in MANUAL_FACTORS}
+    titles.update(own or {})
+    return titles.get(v.strip(), L.cell(v, "ru"))
+
+
 def _table_view(res, tname, lang):
+    from inslab import lang as L
+
     cols = res.tables[tname]
     names = list(cols)
-    header = [res.column_ru.get(c, c) if lang == "ru" else c for c in names]
+    header = [res.column_ru.get(c, L.cell(c, "ru")) if lang == "ru" else c for c in names]
     n = len(cols[names[0]]) if names else 0
     rows = []
     for i in range(n):
         row = []
         for c in names:
             v, text = _fmt_cell(cols[c][i], lang)
+            if text and lang == "ru":
+                v = _cell_ru(v, getattr(res, "cells_ru", None))
             row.append({"v": v, "text": text})
         rows.append(row)
     t_en, t_ru = res.table_titles.get(tname, (tname, tname))

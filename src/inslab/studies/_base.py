@@ -38,6 +38,9 @@ class StudyResult:
         ``{table_name: (title_en, title_ru)}``.
     column_ru : dict
         Russian headers of table columns, ``{column: header_ru}`` (missing: the column name).
+    cells_ru : dict
+        Russian renderings of this study's own text cells, ``{cell_text: text_ru}`` (factor
+        keys, units and the common identifiers are rendered by :func:`inslab.lang.cell`).
     """
 
     name: str
@@ -51,6 +54,7 @@ class StudyResult:
     captions: dict = field(default_factory=dict)
     table_titles: dict = field(default_factory=dict)
     column_ru: dict = field(default_factory=dict)
+    cells_ru: dict = field(default_factory=dict)
 
     def conclude(self, en: str, ru: str) -> None:
         """Add one conclusion in both languages."""

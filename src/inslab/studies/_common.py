@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from inslab.earth import EARTH_RATE, STANDARD_GRAVITY
+from inslab import lang as L
 from inslab.errors import FACTORS, ErrorFactors
 from inslab.scenario import ComputerModel, EarthSettings, Leg, Motion, RunSettings, Scenario, StartPoint
 
@@ -90,7 +91,8 @@ def describe(sc: Scenario) -> tuple[str, str]:
     en = (f"{kinds_en[m.kind]}, start {lat:.2f}°, {lon:.2f}°, track {trk:g}°, altitude {st.altitude:g} m, "
           f"Earth {sc.earth.model}, {hours} h, step {sc.run.step:g} s ({sc.run.integrator})")
     ru = (f"{kinds_ru[m.kind]}, начальная точка {lat:.2f}°, {lon:.2f}°, путевой угол {trk:g}°, высота "
-          f"{st.altitude:g} м, Земля {sc.earth.model}, {hours} ч, шаг {sc.run.step:g} с ({sc.run.integrator})")
+          f"{st.altitude:g} м, Земля {sc.earth.model}, {hours} ч, шаг {sc.run.step:g} с (метод "
+          f"{L.cell(sc.run.integrator, 'ru')})")
     return en, ru
 
 
@@ -113,6 +115,11 @@ class ManualFactor:
         for i in self.components:
             e = e.with_component(self.key, i, self.value_si * scale)
         return e
+
+    def text_in(self, lang: str) -> str:
+        """The magnitude as written, its unit in the language ("0.1 m/s" -> "0.1 м/с")."""
+        value, _, u = self.text.partition(" ")
+        return f"{value} {L.unit(u, lang)}" if u else self.text
 
     @property
     def label(self) -> str:

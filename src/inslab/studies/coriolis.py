@@ -46,8 +46,8 @@ def run(base, ctx: Context) -> StudyResult:
                "100, 250, 500 м/с на С и В) и исключает W в вычислителе; инструментальных погрешностей нет.")
     res.method("Two variants: the computer omits all of W (ComputerModel(coriolis=False)), and it omits only "
                "the Coriolis part 2U × v' and keeps the transport part (ComputerModel(coriolis=\"transport_only\")).",
-               "Два варианта: вычислитель исключает W целиком (ComputerModel(coriolis=False)) и только "
-               "кориолисову часть 2U × v', сохраняя переносную (ComputerModel(coriolis=\"transport_only\")).")
+               "Два варианта: вычислитель исключает W целиком (вариант «без W») и только "
+               "кориолисову часть 2U × v', сохраняя переносную (вариант «без кориолисовой части»).")
     variants = [("all", False), ("coriolis_part", PARTIAL)]
     rows = {k: [] for k in ("variant", "speed_mps", "direction", "W_mg", "radial_1h_m", "radial_max_m",
                             "speed_err_max_mps", "tilt_max_arcmin", "estimate_peak_m")}

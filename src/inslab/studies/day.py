@@ -132,8 +132,8 @@ def run(base, ctx: Context) -> StudyResult:
                    "'foucault' (exact for the linear model: Schuler oscillation, its Foucault rotation and the 24-hour "
                    "terms) and 'earth_rate' (the 24-hour solution without the free Schuler oscillation).",
                    "Аналитические решения: решения уравнений ошибок в покое на сфере радиуса R_E в замкнутом виде — "
-                   "'foucault' (точное для линейной модели: колебания Шулера, их поворот Фуко и суточные члены) и "
-                   "'earth_rate' (суточное решение без свободных колебаний Шулера).")
+                   "«Фуко» (точное для линейной модели: колебания Шулера, их поворот Фуко и суточные члены) и "
+                   "«суточное» (суточное решение без свободных колебаний Шулера).")
     else:
         res.method(f"The closed forms (inslab.errormodel) are not available ({why}); only the direct model is run.",
                    f"Аналитические решения (inslab.errormodel) недоступны ({why}); выполнено только прямое "
@@ -148,6 +148,7 @@ def run(base, ctx: Context) -> StudyResult:
               "foucault_s": 2 * math.pi / (C.U * abs(math.sin(lat))) if math.sin(lat) != 0 else float("inf"),
               "earth_s": SIDEREAL_DAY, "sin_lat": math.sin(lat)}
     results = {}
+    res.cells_ru.update({v[0]: v[1] for v in RUNS.values()})
     rows = {k: [] for k in ("run", "peak_north_km", "peak_east_km", "north_24h_km", "east_24h_km",
                             "foucault_rel_diff", "earth_rate_rel_diff")}
     for name, (ten, tru, err) in RUNS.items():
@@ -184,7 +185,7 @@ def run(base, ctx: Context) -> StudyResult:
                   "(max |аналит. − прямое| / max |прямое|)",
                   {"run": "расчёт", "peak_north_km": "max |δN|, км", "peak_east_km": "max |δE|, км",
                    "north_24h_km": "δN(24 ч), км", "east_24h_km": "δE(24 ч), км",
-                   "foucault_rel_diff": "'foucault': отн. отличие", "earth_rate_rel_diff": "'earth_rate': отн. отличие"})
+                   "foucault_rel_diff": "«Фуко»: отн. отличие", "earth_rate_rel_diff": "«суточное»: отн. отличие"})
     t, cv, _ = results["velocity"]
     zv = np.asarray(cv["err_north_m"]) + 1j * np.asarray(cv["err_east_m"])
     _, cd, _ = results["drift_y"]
@@ -237,14 +238,14 @@ def _figures(res, ctx, results, theory, meas, t, zv):
                "'earth_rate' 24-hour solution (dotted); grey lines every Schuler period (84.4 min), green the sidereal "
                "day, violet the Foucault period (or its half).",
                "Ошибки положения за 24 ч от дрейфов гироскопов: прямое моделирование (сплошные), аналитическое "
-               "решение 'foucault' (штрих), суточное решение 'earth_rate' (пунктир); серые линии — через период "
+               "решение «Фуко» (штрих), суточное решение «суточное» (пунктир); серые линии — через период "
                "Шулера (84,4 мин), зелёная — звёздные сутки, фиолетовая — период Фуко (или его половина)."),
               ("day_alignment.png", ("tilt_x", "tilt_y", "azimuth"),
                ctx.t("Alignment errors over 24 h", "Ошибки начальной выставки за 24 ч"),
                "Position errors over 24 h from the initial tilts and azimuth error: direct (solid), 'foucault' "
                "(dashed), 'earth_rate' (dotted, where it applies); the periods marked as in the drift figure.",
                "Ошибки положения за 24 ч от начальных наклонов и ошибки по азимуту: прямое моделирование "
-               "(сплошные), 'foucault' (штрих), 'earth_rate' (пунктир, где применимо); периоды отмечены так же."))
+               "(сплошные), «Фуко» (штрих), «суточное» (пунктир, где применимо); периоды отмечены так же."))
     for fname, names, title, cap_en, cap_ru in groups:
         fig, axes = plt.subplots(len(names), 1, figsize=(9, 8.5), layout="constrained", sharex=True)
         for ax, name in zip(axes, names):
@@ -372,15 +373,15 @@ def _conclude(res, rows, prow, theory, meas, have_cf, lat, r_mean, g):
                 f"Numeric against analytic: the exact closed form ('foucault') follows the direct model over 24 h to "
                 f"{C.en(100 * min(v for _, v in fo), 2)}–{C.en(100 * w[1], 2)}% of the peak (largest for {w[0]}; the "
                 "closed form neglects the flattening).",
-                f"Численное и аналитическое решения: точное аналитическое решение ('foucault') следует прямому "
+                f"Численное и аналитическое решения: точное аналитическое решение («Фуко») следует прямому "
                 f"моделированию за 24 ч с точностью {C.ru(100 * min(v for _, v in fo), 2)}–{C.ru(100 * w[1], 2)} % "
-                f"от максимума (наибольшее отличие — {w[0]}; аналитическое решение не учитывает сжатие Земли).")
+                f"от максимума (наибольшее отличие — {res.cells_ru.get(w[0], w[0])}; аналитическое решение не учитывает сжатие Земли).")
         if er:
             res.conclude(
                 "The 24-hour solution without the Schuler oscillation ('earth_rate') differs by "
                 f"{C.en(100 * min(v for _, v in er), 2)}–{C.en(100 * max(v for _, v in er), 2)}% of the peak: it is "
                 "the mean about which the Schuler oscillation of relative size ~U/ν swings.",
-                "Суточное решение без колебаний Шулера ('earth_rate') отличается на "
+                "Суточное решение без колебаний Шулера («суточное») отличается на "
                 f"{C.ru(100 * min(v for _, v in er), 2)}–{C.ru(100 * max(v for _, v in er), 2)} % от максимума: это "
                 "среднее, около которого происходят колебания Шулера относительной величины ~U/ν.")
 

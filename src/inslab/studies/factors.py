@@ -84,7 +84,7 @@ def run(base, ctx: Context) -> StudyResult:
     res.method("Each factor alone at its typical magnitude, every component at once: " +
                "; ".join(f"{f.number} {f.key} {f.text}" for f in C.MANUAL_FACTORS) + ".",
                "Каждый фактор отдельно при типовом значении, все составляющие одновременно: " +
-               "; ".join(f"{f.number} {f.key} {f.text}" for f in C.MANUAL_FACTORS) + ".")
+               "; ".join(f"{f.number} {f.title_ru} {f.text_in('ru')}" for f in C.MANUAL_FACTORS) + ".")
     if cmp_fn is not None:
         res.method("Each run is solved three ways: direct modelling (nonlinear ideal vs real equations), the linear "
                    "error equations along the same trajectory, and, parked, the closed form (exact solution of the "
@@ -92,7 +92,7 @@ def run(base, ctx: Context) -> StudyResult:
                    "motion.",
                    "Каждый расчёт выполнен тремя способами: прямое моделирование (нелинейные уравнения идеальной и "
                    "реальной работы), линейные уравнения ошибок вдоль той же траектории и, на стоянке, аналитическое "
-                   "решение (точное решение линейных уравнений в покое на сфере радиуса R_E, вид 'foucault'); для "
+                   "решение (точное решение линейных уравнений в покое на сфере радиуса R_E, вид «Фуко»); для "
                    "движения аналитического решения нет.")
     else:
         res.method(f"The error model (inslab.errormodel) is not available ({why}); only the direct model is run.",

@@ -28,6 +28,7 @@ import math
 
 import numpy as np
 
+from inslab import lang as L
 from inslab.errors import ErrorFactors
 from inslab.scenario import Motion, RunSettings, StartPoint
 from inslab.simulation import on_system, simulate
@@ -286,7 +287,7 @@ def _conclude(res, rows, prow):
             f"{ru_name} наибольшая ошибка места системы типа И-21 составляет {C.ru(min(ratios), 3)}–"
             f"{C.ru(max(ratios), 3)} от ошибки ортодромической системы по факторам (медиана "
             f"{C.ru(float(np.median(ratios)), 3)}); сильнее всего различается фактор {rows['number'][far]} "
-            f"({rows['factor'][far]}: {C.ru(rows['pos_orth_km'][far])} км против {C.ru(rows['pos_geo_km'][far])} км).")
+            f"({L.cell(rows['factor'][far], 'ru')}: {C.ru(rows['pos_orth_km'][far])} км против {C.ru(rows['pos_geo_km'][far])} км).")
     ti = [i for i in range(n) if rows["factor"][i] == "track_input"]
     if ti:
         res.conclude(

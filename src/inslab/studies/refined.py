@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from inslab import lang as L
 from inslab.errors import FACTORS, ErrorFactors
 from inslab.simulation import simulate
 from inslab.studies._base import Context, Study, StudyResult, register
@@ -59,12 +60,12 @@ def run(base, ctx: Context) -> StudyResult:
     ref_fn, why_ref = _refined_solver()
     d_en, d_ru = C.describe(sc0)
     res.method(f"Scenario: {d_en}. Factor {name} alone at " + ", ".join(f"{C.en(from_si(m, unit))} {unit}" for m in mags)
-               + ".", f"Сценарий: {d_ru}. Фактор {name} отдельно при значениях " +
-               ", ".join(f"{C.ru(from_si(m, unit))} {unit}" for m in mags) + ".")
+               + ".", f"Сценарий: {d_ru}. Фактор {L.cell(name, 'ru')} отдельно при значениях " +
+               ", ".join(f"{C.ru(from_si(m, unit))} {L.unit(unit, 'ru')}" for m in mags) + ".")
     if ref_fn is not None:
         res.method("Refined error equations (inslab.errormodel.refined) are available: they are solved alongside the "
                    "linear equations and the direct model.",
-                   "Уточнённые уравнения ошибок (inslab.errormodel.refined) доступны: они решены вместе с линейными "
+                   "Уточнённые уравнения ошибок (второго порядка) доступны: они решены вместе с линейными "
                    "уравнениями и прямым моделированием.")
     else:
         res.method("Refined error equations are not available in inslab.errormodel" +
@@ -90,7 +91,7 @@ def run(base, ctx: Context) -> StudyResult:
                 ref = ref_fn(d.scenario)
             except Exception as exc:  # reported, not hidden
                 res.method(f"The refined solver failed at {C.en(from_si(m, unit))} {unit}: {exc}",
-                           f"Уточнённое решение не получено при {C.ru(from_si(m, unit))} {unit}: {exc}")
+                           f"Уточнённое решение не получено при {C.ru(from_si(m, unit))} {L.unit(unit, 'ru')}: {exc}")
         peak_d = max(float(np.max(np.abs(d[q]))) for q in QUANTS)
         rel = max(float(np.max(np.abs(np.asarray(lin[q]) - d[q]))) for q in QUANTS) / peak_d
         rrel = (max(float(np.max(np.abs(np.asarray(ref[q]) - d[q]))) for q in QUANTS) / peak_d
@@ -103,7 +104,7 @@ def run(base, ctx: Context) -> StudyResult:
         rows["refined_rel_diff"].append(rrel)
         series.append((m, d.t_s, d.columns, lin.columns, None if ref is None else ref))
     res.add_table("refined_magnitudes", rows, f"Linear error equations against the direct model for growing {name}",
-                  f"Линейные уравнения ошибок и прямое моделирование при возрастающем {name}",
+                  f"Линейные уравнения ошибок и прямое моделирование при возрастающем {L.cell(name, 'ru')}",
                   {"magnitude": "величина", "unit": "ед.", "peak_direct_km": "max ошибки (прямое), км",
                    "peak_linear_km": "max ошибки (линейные), км", "linear_rel_diff": "линейные: отн. отличие",
                    "refined_rel_diff": "уточнённые: отн. отличие"})
@@ -133,25 +134,25 @@ def _figures(res, ctx, series, name, unit, rows, slope, icpt):
         mv = from_si(m, unit)
         for ax, q in zip(axes, QUANTS):
             ax.plot(t / C.HOUR, np.asarray(d[q]) / mv / 1e3, color=color, lw=1.6,
-                    label=f"{C.num(mv, 3, ctx.lang)} {unit}")
+                    label=f"{C.num(mv, 3, ctx.lang)} {L.unit(unit, ctx.lang)}")
             ax.plot(t / C.HOUR, np.asarray(lin[q]) / mv / 1e3, color=color, lw=0.9, ls="--")
             if ref is not None:
                 ax.plot(t / C.HOUR, np.asarray(ref[q]) / mv / 1e3, color=color, lw=0.9, ls=":")
     for ax, q in zip(axes, QUANTS):
         lab = ctx.t("north", "север") if q == "err_north_m" else ctx.t("east", "восток")
-        ax.set_ylabel(ctx.t(f"{lab} error per unit [km/{unit}]", f"ошибка ({lab}) на единицу [км/{unit}]"))
+        ax.set_ylabel(ctx.t(f"{lab} error per unit [km/{unit}]", f"ошибка ({lab}) на единицу [км/{L.unit(unit, 'ru')}]"))
         ax.grid(True, alpha=0.3)
     axes[0].plot([], [], color="k", ls="--", lw=0.9, label=ctx.t("linear equations", "линейные уравнения"))
     axes[0].legend(ncol=3, fontsize=7)
     axes[-1].set_xlabel(ctx.t("time [h]", "время [ч]"))
     fig.suptitle(C.wrap(ctx.t(f"Position error per unit of {name}: the linear solutions (dashed) coincide, the direct "
                               "model (solid) departs as the magnitude grows",
-                              f"Ошибка положения на единицу {name}: линейные решения (штрих) совпадают, прямое "
+                              f"Ошибка положения на единицу фактора «{L.cell(name, 'ru')}»: линейные решения (штрих) совпадают, прямое "
                               "моделирование (сплошные) расходится с ростом величины"), 100), fontsize=10)
     p = C.save(fig, ctx.outdir, "refined_scaled.png")
     res.add_figure(p, f"Position errors divided by the magnitude of {name}: the linear model scales exactly, the direct "
                       "model does not.",
-                   f"Ошибки положения, делённые на величину {name}: линейная модель масштабируется точно, прямое "
+                   f"Ошибки положения, делённые на величину {L.cell(name, 'ru')}: линейная модель масштабируется точно, прямое "
                    "моделирование — нет.")
     fig, ax = plt.subplots(figsize=(7, 4.5), layout="constrained")
     x = np.array(rows["magnitude"])
@@ -168,7 +169,7 @@ def _figures(res, ctx, series, name, unit, rows, slope, icpt):
                   label=ctx.t(f"fit ∝ magnitude^{slope:.2f}", f"аппроксимация ∝ величина^{C.ru(slope, 3)}"))
     ax.axhline(1.0, color="C3", lw=0.8, ls=":")
     ax.axhline(10.0, color="C3", lw=0.8, ls=":")
-    ax.set_xlabel(f"{name} [{unit}]")
+    ax.set_xlabel(f"{L.cell(name, ctx.lang)} [{L.unit(unit, ctx.lang)}]")
     ax.set_ylabel(ctx.t("max |model − direct| / max |direct| [%]", "max |модель − прямое| / max |прямое| [%]"))
     ax.set_title(ctx.t("Where linearisation breaks down", "Где линеаризация перестаёт быть верной"))
     ax.grid(True, which="both", alpha=0.3)
@@ -183,7 +184,7 @@ def _figures(res, ctx, series, name, unit, rows, slope, icpt):
 def _conclude(res, rows, name, unit, slope, at, have_refined):
     pairs_en = ", ".join(f"{C.en(100 * r, 2)}% at {C.en(m)} {unit}" for m, r in zip(rows["magnitude"],
                                                                                     rows["linear_rel_diff"]))
-    pairs_ru = ", ".join(f"{C.ru(100 * r, 2)} % при {C.ru(m)} {unit}" for m, r in zip(rows["magnitude"],
+    pairs_ru = ", ".join(f"{C.ru(100 * r, 2)} % при {C.ru(m)} {L.unit(unit, 'ru')}" for m, r in zip(rows["magnitude"],
                                                                                       rows["linear_rel_diff"]))
     res.conclude(f"The linear error equations differ from the direct model by {pairs_en} (largest difference of the "
                  "position errors relative to their peak).",
@@ -203,7 +204,7 @@ def _conclude(res, rows, name, unit, slope, at, have_refined):
             "equations, or direct modelling, are needed.",
             f"Отличие растёт как величина в степени {C.ru(slope, 3)}: отброшенные в линейных уравнениях члены — "
             f"произведения ошибок (второй порядок). Оно достигает 1 % примерно при {C.ru(from_si(at[0.01], unit))} "
-            f"{unit} и 10 % — при {C.ru(from_si(at[0.1], unit))} {unit}{ex_ru}; дальше нужны уточнённые (второго порядка) "
+            f"{L.unit(unit, 'ru')} и 10 % — при {C.ru(from_si(at[0.1], unit))} {L.unit(unit, 'ru')}{ex_ru}; дальше нужны уточнённые (второго порядка) "
             "уравнения ошибок или прямое моделирование.")
     if have_refined:
         pairs = [(m, r, l) for m, r, l in zip(rows["magnitude"], rows["refined_rel_diff"], rows["linear_rel_diff"])
@@ -215,7 +216,7 @@ def _conclude(res, rows, name, unit, slope, at, have_refined):
                 f"{C.en(100 * max(p[1] for p in pairs), 2)}% ({C.en(100 * r_top, 2)}% at {C.en(m_top)} {unit}, where "
                 f"the linear ones are off by {C.en(100 * l_top, 2)}%: {C.en(l_top / r_top)} times better).",
                 f"Уточнённые (второго порядка) уравнения ошибок отличаются от прямого моделирования не более чем на "
-                f"{C.ru(100 * max(p[1] for p in pairs), 2)} % ({C.ru(100 * r_top, 2)} % при {C.ru(m_top)} {unit}, где "
+                f"{C.ru(100 * max(p[1] for p in pairs), 2)} % ({C.ru(100 * r_top, 2)} % при {C.ru(m_top)} {L.unit(unit, 'ru')}, где "
                 f"линейные дают {C.ru(100 * l_top, 2)} %: в {C.ru(l_top / r_top)} раз точнее).")
             if len(pairs) >= 2:
                 p2 = float(np.polyfit(np.log([p[0] for p in pairs]), np.log([p[1] for p in pairs]), 1)[0])

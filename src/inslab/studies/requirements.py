@@ -56,6 +56,7 @@ from pathlib import Path
 import numpy as np
 
 from inslab.batch import monte_carlo, run_batch
+from inslab import lang as L
 from inslab.errors import FACTORS, N_ERROR_PARAMS, ErrorFactors, flat_index
 from inslab.studies._base import Context, Study, StudyResult, register
 from inslab.studies import _common as C
@@ -337,7 +338,7 @@ def run(base, ctx: Context) -> StudyResult:
                + ".",
                f"Требования {spec.name} ({spec.sigma:g}σ), проверка на интервале {C.ru(spec.duration / C.HOUR)} ч. "
                "Соответствие характеристик выходам модели: " +
-               "; ".join(f"{f.key}: {f.mapping_ru}" for f in spec.figures) + ".")
+               "; ".join(f"{L.cell(f.key, 'ru')}: {f.mapping_ru}" for f in spec.figures) + ".")
     for a, b in zip(spec.notes_en, spec.notes_ru):
         res.method(a[0].upper() + a[1:] + ".", b[0].upper() + b[1:] + ".")
     res.method("Allowable value of a factor: the largest value which, alone and of either sign, keeps every figure "
@@ -427,10 +428,10 @@ def run(base, ctx: Context) -> StudyResult:
         vrows["within_spec"].append(bool(mc_ratio[f.key] <= 1.0))
     res.add_table("verification", vrows, f"Verification of the budget: Monte Carlo ({members} members, seed {seed}) "
                   "and the deterministic worst-sign run, as fractions of each limit",
-                  f"Проверка бюджета: метод Монте-Карло ({members} реализаций, seed {seed}) и детерминированный "
+                  f"Проверка бюджета: метод Монте-Карло ({members} реализаций, начальное число генератора {seed}) и детерминированный "
                   "расчёт с наихудшими знаками, в долях нормы",
                   {"figure": "характеристика", "limit": "норма", "unit": "ед.",
-                   "mc_two_sigma_ratio": "2σ Монте-Карло / норма", "linear_rss_ratio": "линейная RSS-оценка",
+                   "mc_two_sigma_ratio": "2σ Монте-Карло / норма", "linear_rss_ratio": "линейная оценка (корень из суммы квадратов)",
                    "worst_sign_ratio": "наихудшие знаки", "worst_sign_linear_ratio": "наихудшие знаки (линейно)",
                    "within_spec": "в норме"})
     verification = {
@@ -461,8 +462,8 @@ def run(base, ctx: Context) -> StudyResult:
             f"Figure {f.key} applies until {C.en(f.t_to / C.HOUR)} h only; later in the run its 2σ reaches "
             f"{C.en(r_out * f.limit * u)} {f.unit} ({C.en(100 * r_out)}% of its limit), which the specification does "
             "not constrain.",
-            f"Характеристика {f.key} задана только до {C.ru(f.t_to / C.HOUR)} ч; далее её 2σ достигает "
-            f"{C.ru(r_out * f.limit * u)} {f.unit} ({C.ru(100 * r_out)} % нормы) — требованиями это не ограничено.")
+            f"Характеристика {L.cell(f.key, 'ru')} задана только до {C.ru(f.t_to / C.HOUR)} ч; далее её 2σ достигает "
+            f"{C.ru(r_out * f.limit * u)} {L.unit(f.unit, 'ru')} ({C.ru(100 * r_out)} % нормы) — требованиями это не ограничено.")
     return res
 
 
@@ -515,7 +516,7 @@ def _figures(res, ctx, spec, comps, allowable, t, mc_series, mc):
     fig, ax = plt.subplots(figsize=(10, 5.2), layout="constrained")
     y = np.arange(len(names))
     ax.barh(y, vals, color=[colors[l] for l in lims])
-    ax.set_yticks(y, names, fontsize=7)
+    ax.set_yticks(y, [L.cell(nm, ctx.lang) for nm in names], fontsize=7)
     ax.invert_yaxis()
     ax.set_xscale("log")
     ax.axvline(1.0, color="k", lw=0.8)
@@ -525,12 +526,12 @@ def _figures(res, ctx, spec, comps, allowable, t, mc_series, mc):
                        f"Допустимое значение каждого фактора в отдельности, требования {spec.name}"))
     for k in keys:
         if k in lims:
-            ax.bar(0, 0, color=colors[k], label=ctx.t("limited by ", "ограничивает: ") + k)
+            ax.bar(0, 0, color=colors[k], label=ctx.t("limited by ", "ограничивает: ") + L.cell(k, ctx.lang))
     ax.legend(fontsize=7, loc="lower right")
     ax.grid(True, axis="x", alpha=0.3)
     for yi, (n, v) in enumerate(zip(names, vals)):
         a = allowable[n]
-        ax.text(v, yi, f" {C.num(a['value'], 3, ctx.lang)} {a['unit']}", va="center", fontsize=6.5)
+        ax.text(v, yi, f" {C.num(a['value'], 3, ctx.lang)} {L.unit(a['unit'], ctx.lang)}", va="center", fontsize=6.5)
     p = C.save(fig, ctx.outdir, "requirements_allowable.png")
     res.add_figure(p, "Allowable value of each factor component alone relative to its typical value; the colour names "
                       "the figure that limits it.",
@@ -558,8 +559,8 @@ def _figures(res, ctx, spec, comps, allowable, t, mc_series, mc):
             ax.plot([0], [lim[0]], "rv", label=ctx.t("limit (t = 0)", "норма (t = 0)"))
         else:
             ax.plot(th[w], lim[w], color="C3", ls="--", lw=1.3, label=ctx.t("limit", "норма"))
-        ax.set_title(f"{f.key}: {ctx.t(f.title_en, f.title_ru)}", fontsize=8)
-        ax.set_ylabel(f"[{f.unit}]")
+        ax.set_title(ctx.t(f"{f.key}: {f.title_en}", f.title_ru), fontsize=8)
+        ax.set_ylabel(f"[{L.unit(f.unit, ctx.lang)}]")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
     for ax in axes.flat[nf:]:
@@ -581,7 +582,8 @@ def _figures(res, ctx, spec, comps, allowable, t, mc_series, mc):
 def _conclude(res, spec, comps, allowable, mc_ratio, pred, worst, n, members):
     names = [C.component_name(c.key, c.index) for c in comps]
     txt_en = "; ".join(f"{nm} {C.en(allowable[nm]['value'])} {allowable[nm]['unit']}" for nm in names)
-    txt_ru = "; ".join(f"{nm} {C.ru(allowable[nm]['value'])} {allowable[nm]['unit']}" for nm in names)
+    txt_ru = "; ".join(f"{L.cell(nm, 'ru')} {C.ru(allowable[nm]['value'])} {L.unit(allowable[nm]['unit'], 'ru')}"
+                       for nm in names)
     res.conclude(f"Allowable values of the factors alone ({spec.name}): {txt_en}.",
                  f"Допустимые значения факторов в отдельности ({spec.name}): {txt_ru}.")
     vr = [allowable[nm]["verified_ratio"] for nm in names if not allowable[nm]["unlimited_up_to_cap"]]
@@ -595,14 +597,14 @@ def _conclude(res, spec, comps, allowable, mc_ratio, pred, worst, n, members):
         lb = allowable[nm]["limited_by"] or "none"
         counts[lb] = counts.get(lb, 0) + 1
     res.conclude("The figures that limit the factors: " + ", ".join(f"{k} ({v})" for k, v in counts.items()) + ".",
-                 "Ограничивающие характеристики: " + ", ".join(f"{k} ({v})" for k, v in counts.items()) + ".")
+                 "Ограничивающие характеристики: " + ", ".join(f"{L.cell(k, 'ru')} ({v})" for k, v in counts.items()) + ".")
     ratios = {nm: allowable[nm]["value"] / allowable[nm]["typical"] for nm in names}
     tn = min(names, key=lambda nm: ratios[nm])
     ln = max(names, key=lambda nm: ratios[nm])
     res.conclude(f"Against the typical magnitudes of task 1 the tightest requirement is on {tn} (allowable "
                  f"{C.en(ratios[tn])} × typical), the loosest on {ln} ({C.en(ratios[ln])} × typical).",
-                 f"По сравнению с типовыми значениями задания 1 самое жёсткое требование — к {tn} (допустимое "
-                 f"{C.ru(ratios[tn])} × типового), самое мягкое — к {ln} ({C.ru(ratios[ln])} × типового).")
+                 f"По сравнению с типовыми значениями задания 1 самое жёсткое требование — к {L.cell(tn, 'ru')} (допустимое "
+                 f"{C.ru(ratios[tn])} × типового), самое мягкое — к {L.cell(ln, 'ru')} ({C.ru(ratios[ln])} × типового).")
     worst_mc = max(mc_ratio, key=mc_ratio.get)
     ok = all(v <= 1.0 for v in mc_ratio.values())
     res.conclude(
@@ -612,10 +614,10 @@ def _conclude(res, spec, comps, allowable, mc_ratio, pred, worst, n, members):
         + (f"the whole specification is met, the closest figure being {worst_mc}." if ok else
            f"figure {worst_mc} is exceeded ({C.en(100 * mc_ratio[worst_mc])}%)."),
         f"Бюджет с равными долями дисперсии (2σ_i = A_i/√{n}): расчёт методом Монте-Карло по нелинейной модели "
-        f"({members} реализаций) даёт 2σ, равные " + ", ".join(f"{k} {C.ru(100 * v)} %" for k, v in mc_ratio.items())
-        + " норм (линейная RSS-оценка: " + ", ".join(f"{C.ru(100 * pred[k])} %" for k in mc_ratio) + "); "
-        + (f"требования выполнены полностью, ближе всего к норме {worst_mc}." if ok else
-           f"характеристика {worst_mc} превышена ({C.ru(100 * mc_ratio[worst_mc])} %)."))
+        f"({members} реализаций) даёт 2σ, равные " + ", ".join(f"{L.cell(k, 'ru')} {C.ru(100 * v)} %" for k, v in mc_ratio.items())
+        + " норм (линейная оценка (корень из суммы квадратов): " + ", ".join(f"{C.ru(100 * pred[k])} %" for k in mc_ratio) + "); "
+        + (f"требования выполнены полностью, ближе всего к норме {L.cell(worst_mc, 'ru')}." if ok else
+           f"характеристика {L.cell(worst_mc, 'ru')} превышена ({C.ru(100 * mc_ratio[worst_mc])} %)."))
     ws = {k: v for k, v in worst.items() if math.isfinite(v.get("ratio", float("nan")))}
     if ws:
         wk = max(ws, key=lambda k: ws[k]["ratio"])
@@ -627,9 +629,9 @@ def _conclude(res, spec, comps, allowable, mc_ratio, pred, worst, n, members):
             f"worst case, not a 2σ event (the RSS budget bounds it by √{n} = {C.en(math.sqrt(n))} × limit); a "
             f"worst-case (arithmetic) budget would need 2σ_i = A_i/{n}.",
             f"Детерминированный расчёт с наихудшими знаками (все факторы на уровне 2σ со знаками, складывающимися в "
-            f"критический момент каждой характеристики): наибольшая доля — {wk}, {C.ru(100 * ws[wk]['ratio'])} % "
+            f"критический момент каждой характеристики): наибольшая доля — {L.cell(wk, 'ru')}, {C.ru(100 * ws[wk]['ratio'])} % "
             f"нормы; совпадает с линейной суммой откликов на отдельные факторы с точностью {C.ru(100 * dev, 2)} %. "
-            f"Совпадение знаков всех {n} факторов — наихудший случай, а не событие уровня 2σ (RSS-бюджет "
+            f"Совпадение знаков всех {n} факторов — наихудший случай, а не событие уровня 2σ (бюджет по сумме квадратов "
             f"ограничивает его величиной √{n} = {C.ru(math.sqrt(n))} нормы); для гарантированного (арифметического) "
             f"бюджета потребовалось бы 2σ_i = A_i/{n}.")
 
