@@ -2,7 +2,6 @@
 the import layering, and no citation of a document outside the repository."""
 import ast
 import json
-import math
 import subprocess
 from pathlib import Path
 
@@ -16,10 +15,9 @@ from inslab.errors import ErrorFactors, flat_index
 from inslab.mechanization.contract import COLUMNS, ERROR_COLUMNS, System
 from inslab.mechanization.geographic import COLUMN_NOTES, EXTRA_COLUMNS, errors_from_orthodromic
 from inslab.mechanization.systems import SYSTEMS, get_system
-from inslab.scenario import SystemSettings
-from inslab.simulation import on_system, run_direct, simulate
+from inslab.simulation import on_system, simulate
 
-from conftest import DEG_H, UG, sphere_parked
+from conftest import DEG_H, UG, sphere_parked  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src" / "inslab"

@@ -28,7 +28,6 @@ import numpy as np
 from inslab import frames
 from inslab._kernels import geodesy as _g
 from inslab._kernels import geographic as _kg
-from inslab._kernels import twin as _k
 from inslab.errors import ErrorFactors, flat_index
 from inslab.mechanization.common import (
     RAD2ARCMIN,
