@@ -198,3 +198,18 @@ def test_no_citation_outside_the_repository():
         for pat in pattern:
             assert pat not in text, f"{f} cites {pat!r}"
     assert (ROOT / "docs" / "specification.md").is_file()
+
+
+def test_run_prints_the_small_angle_warning(tmp_path, capsys):
+    cfg = tmp_path / "big.toml"
+    cfg.write_text('[run]\nduration = "5 min"\nstep = "1 s"\noutput_interval = "60 s"\n'
+                   '[errors]\ntilt = ["5 deg", "0 deg"]\n', encoding="utf-8")
+    code, out, err = _cli(["run", str(cfg), "--out", str(tmp_path / "o")], capsys)
+    assert code == 0, err
+    flat = " ".join(out.split())
+    assert "warning:" in flat and '[model] platform = "exact"' in flat
+    summ = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summ["warnings"] and "5 deg" in summ["warnings"][0]
+    cfg.write_text(cfg.read_text() + '[model]\nplatform = "exact"\n', encoding="utf-8")
+    code, out, _ = _cli(["run", str(cfg), "--out", str(tmp_path / "x")], capsys)
+    assert code == 0 and "warning:" not in out

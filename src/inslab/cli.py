@@ -84,8 +84,10 @@ def _run_and_write(scenario, out: Path, label: str):
         bar.close()
     paths = write_run(result, out)
     console.print(summary_table(result))
+    from rich.markup import escape
+
     for w in getattr(result, "warnings", ()):
-        console.print(f"[yellow]warning:[/yellow] {w}")
+        console.print(f"[yellow]warning:[/yellow] {escape(w)}")
     console.print(f"{result.scenario.system.kind} system: simulated {result.t_s[-1]:.0f} s in {elapsed:.2f} s; wrote {paths['timeseries'].parent}/"
                   f" (timeseries.csv, summary.json, plots/)")
     return result
