@@ -190,3 +190,28 @@ def test_members_path_and_config_key():
         np.testing.assert_array_equal(b.columns[c][0], one[c])
         np.testing.assert_array_equal(b.columns[c][2], one[c])
         assert np.max(np.abs(b.columns[c][1])) < 1e-9
+
+
+def test_difference_is_second_order_like_the_refined_models_second_order_term():
+    """Measured against the refined error equations' own second-order term (order 2 minus
+    order 1, :mod:`inslab.errormodel.refined`, an independent expansion of the small-angle
+    model): the ratio max|exact - small| / max|refined_2 - refined_1| does not depend on the
+    angle (a first-order discrepancy would make it grow as 1/eps). Both are O(eps^2), so the
+    ratio changes only by the third-order remainders, ~eps ~ 1 % here (measured: < 0.5 %);
+    the refined model itself matches the small-angle run to third order (x8 per doubling)."""
+    from inslab.errormodel.refined import solve_refined
+
+    ratios, third = {}, {}
+    for eps in (0.5 * DEG, 1.0 * DEG):
+        sc = sphere_parked(lat_deg=45.0, duration=1800.0, step=1.0, out=10.0, tilt=(eps, 0.0), azimuth=eps)
+        sc = sc.replace(run=RunSettings(1800.0, 1.0, 10.0, "rk4"))
+        s = simulate(sc)
+        x = simulate(sc.replace(model=EXACT))
+        r2 = solve_refined(sc, 2)
+        r1 = solve_refined(sc, 1)
+        for c in ("err_vn_mps", "err_north_m", "alpha_y_arcmin"):
+            ratios[eps, c] = np.max(np.abs(x[c] - s[c])) / np.max(np.abs(r2[c] - r1[c]))
+            third[eps, c] = np.max(np.abs(s[c] - r2[c]))
+    for c in ("err_vn_mps", "err_north_m", "alpha_y_arcmin"):
+        assert ratios[1.0 * DEG, c] == pytest.approx(ratios[0.5 * DEG, c], rel=0.02), c
+        assert third[1.0 * DEG, c] / third[0.5 * DEG, c] == pytest.approx(8.0, rel=0.15), c
