@@ -61,8 +61,9 @@ def default_scenario(quick: bool):
 def rotate_to_geographic(errors: ErrorFactors, chi0: float) -> ErrorFactors:
     """Orthodromic factors to geographic axes at an initial track chi0 [rad]: the (xi, eta) pairs of
     the vector factors rotated to (east, north) = (a sin chi - b cos chi, a cos chi + b sin chi);
-    scalars unchanged; gains and second-integrator offsets only at chi0 = 0 (colleague's
-    mapping) or 90 deg (identical axes), else set to zero; track_input dropped."""
+    scalars unchanged; gains only at chi0 = 0 (colleague's mapping) or 90 deg (identical
+    axes, the second-integrator gains swapped: xi -> phi, eta -> lambda), else set to zero;
+    second-integrator offsets only at chi0 = 0; track_input dropped."""
     from inslab.mechanization.geographic import errors_from_orthodromic
 
     if abs(chi0) < 1e-12:
@@ -81,7 +82,10 @@ def rotate_to_geographic(errors: ErrorFactors, chi0: float) -> ErrorFactors:
         accel_bias=rot(errors.accel_bias), integrator1_offset=rot(errors.integrator1_offset),
         integrator2_offset=zero2, accel_scale=errors.accel_scale if right else zero2,
         integrator1_gain=errors.integrator1_gain if right else zero2,
-        integrator2_gain=errors.integrator2_gain if right else zero2,
+        # at 90 deg the orthodromic second-integrator channels swap: omega'_xi = -phi' (xi east)
+        # and omega'_eta = lambda' cos(phi) (eta north) feed the geographic (lambda, phi)
+        # integrators as (eta, xi) (tests/test_geographic_motion.py)
+        integrator2_gain=(errors.integrator2_gain[1], errors.integrator2_gain[0]) if right else zero2,
         correction_gain=errors.correction_gain if right else (0.0, 0.0, errors.correction_gain[2]))
 
 
