@@ -226,6 +226,28 @@ def test_day_periods(runs):
         assert max(v for v in rows["foucault_rel_diff"] if v == v) < 0.1
 
 
+@pytest.mark.parametrize("period_h", [8.0, 10.0, 23.9345, 60.0])
+def test_day_period_measurement_is_not_seeded_with_the_answer(period_h):
+    """measure_periods on synthetic signals: Schuler modes at known w1, w2 (84.4 min, Foucault
+    coupling of 55.75 N) and, in the drift run, a pair exp(+-i w3 t) at a period that is not
+    the Earth's. A fit started from the Earth rate would report the sidereal day or fail; the
+    measurement must return the planted period (to 1e-6: noiseless data, 24 h of it). Started
+    from U, the fit ends at 15.5 h and 105 h for the 8 h and 10 h tones (measured)."""
+    from inslab.studies.day import measure_periods
+
+    t = np.arange(0, 86400.0, 60.0)
+    nu = 2 * math.pi / (84.4 * 60)
+    us = U * math.sin(math.radians(55.75))
+    w1, w2 = us + nu, us - nu
+    zv = 40 * np.exp(1j * w1 * t) - 35 * np.exp(1j * w2 * t)
+    w3 = 2 * math.pi / (period_h * 3600.0)
+    zd = 900 * np.exp(1j * w3 * t) - 700j * np.exp(-1j * w3 * t) + 200 + 30 * np.exp(1j * w1 * t) + 25j * np.exp(1j * w2 * t)
+    m = measure_periods(t, zv, zd)
+    assert m["earth_s"] == pytest.approx(period_h * 3600.0, rel=1e-6)
+    assert m["schuler_s"] == pytest.approx(2 * math.pi / math.sqrt(nu**2), rel=1e-6)
+    assert m["foucault_s"] == pytest.approx(2 * math.pi / us, rel=1e-6)
+
+
 def test_day_frequency_fit_recovers_known_tones():
     from inslab.studies.day import fit_exponentials, fft_peaks
 

@@ -297,3 +297,101 @@ def closed_form(scenario: Scenario, kind: str = "auto") -> ClosedFormResult | No
     cols["t_s"] = t
     params = {"R": pk.R, "g": pk.g, "nu": pk.nu, "U": pk.U, "latitude": math.asin(pk.s)}
     return ClosedFormResult(scenario, kind, cols, x, params, ASSUMPTIONS[kind])
+
+
+# -- the classical single-factor forms, derived on their own ----------------------------------
+#: factors the classical forms cover (every other factor must be zero)
+CLASSICAL_FACTORS = ("tilt", "azimuth", "velocity", "gyro_drift", "accel_bias", "integrator1_offset",
+                     "correction_gain")
+
+CLASSICAL_ASSUMPTIONS = (
+    "parked on the scenario's Earth (ellipsoid or sphere), any track chi; two single-channel Schuler "
+    "oscillators along xi and eta with the normal-section radii 1/R_xi = cos^2 chi/M + sin^2 chi/N, "
+    "1/R_eta = sin^2 chi/M + cos^2 chi/N (Euler) and g = normal gravity; the Earth rate enters only "
+    "through the constant effective drifts of an azimuth error (-U u21 alpha_z, U u11 alpha_z) and of "
+    "the correction-loop gains (k U u11, k U u21); neglected: the other Earth-rate couplings "
+    "(relative size U t and U sin(phi)/nu) and the cross curvature 1/R_xieta (<= e'^2 cos^2 phi / 2)")
+
+
+def classical(scenario: Scenario) -> ClosedFormResult | None:
+    """The textbook single-channel error solutions of a parked INS, written out from the
+    physics of the two horizontal channels, independently of :mod:`.linear` (no matrix of
+    that module is used).
+
+    Channel along xi (platform x, azimuth chi), position error s_xi [m] along xi: the x
+    accelerometer senses -g alpha_y + da_x (+ the first-integrator offset), the platform is
+    torqued about eta at s_xi'/R_xi, so with psi_y = alpha_y - s_xi/R_xi = alpha_y(0) + eps_y t
+
+        s_xi'' + nu_xi^2 s_xi = da_x - g psi_y,   nu_xi^2 = g / R_xi,
+
+    s_xi = (da_x - g alpha_y0)/nu^2 (1 - cos nu t) + dV_xi0/nu sin nu t - g eps_y/nu^2 (t - sin(nu t)/nu).
+    Channel along eta (platform y, to the left of xi): the y accelerometer senses +g alpha_x,
+    the platform turns about xi at -s_eta'/R_eta, psi_x = alpha_x + s_eta/R_eta:
+
+        s_eta = (da_y + g alpha_x0)/nu^2 (1 - cos nu t) + dV_eta0/nu sin nu t + g eps_x/nu^2 (t - sin(nu t)/nu).
+
+    North and east from xi = cos chi N + sin chi E, eta = sin chi N - cos chi E. The effective
+    drifts: the gyro drifts, the correction-loop gain k on the Earth-rate command (k U u11,
+    k U u21 with u11 = cos phi cos chi, u21 = cos phi sin chi), and an azimuth error alpha_z,
+    which turns the Earth rate into a horizontal rate error U (-u21, u11) alpha_z.
+
+    Returns None unless the vehicle is parked, the computer's model is the true Earth's and
+    only :data:`CLASSICAL_FACTORS` are nonzero. Columns: ``t_s`` and the error columns
+    err_north_m, err_east_m, err_vn_mps, err_ve_mps, alpha_x_arcmin, alpha_y_arcmin.
+    """
+    from inslab.earth import EARTH_RATE, earth_model
+
+    plan = plan_motion(scenario)
+    if not L._is_parked(plan):
+        return None
+    m = scenario.model
+    if not (m.coriolis is True and m.gravity_projection and m.earth == "same" and m.inverse_radii == "exact"):
+        return None
+    e = scenario.errors
+    if any(k not in CLASSICAL_FACTORS for k in e.nonzero()) or e.gyro_drift[2] != 0.0 \
+            or e.correction_gain[2] != 0.0:
+        return None
+    ell = earth_model(scenario.earth.model, scenario.earth.radius)
+    st = scenario.start
+    lat, chi, h = st.latitude, st.track, st.altitude
+    mr = float(ell.meridian_radius(lat)) + h
+    nr = float(ell.prime_vertical_radius(lat)) + h
+    cc, sc = math.cos(chi), math.sin(chi)
+    r_xi = 1.0 / (cc * cc / mr + sc * sc / nr)
+    r_eta = 1.0 / (sc * sc / mr + cc * cc / nr)
+    g = float(scenario.earth.gravity) if scenario.earth.gravity is not None else float(ell.normal_gravity(lat, h))
+    U = EARTH_RATE
+    u11, u21 = math.cos(lat) * cc, math.cos(lat) * sc
+    eps_x = e.gyro_drift[0] + e.correction_gain[0] * U * u11 - U * u21 * e.azimuth
+    eps_y = e.gyro_drift[1] + e.correction_gain[1] * U * u21 + U * u11 * e.azimuth
+    da_x = e.accel_bias[0] + e.integrator1_offset[0]
+    da_y = e.accel_bias[1] + e.integrator1_offset[1]
+    run = scenario.run
+    duration = plan.duration
+    n_out = int(round(duration / run.step)) // run.decimation + 1
+    t = np.arange(n_out) * run.decimation * run.step
+
+    def channel(f0, v0, eps_g, radius):
+        """s, s' of s'' + nu^2 s = f0 + eps_g t (eps_g the forcing's rate), s(0) = 0, s'(0) = v0."""
+        nu = math.sqrt(g / radius)
+        cs, sn = np.cos(nu * t), np.sin(nu * t)
+        s = f0 / nu**2 * (1.0 - cs) + v0 / nu * sn + eps_g / nu**2 * (t - sn / nu)
+        sd = f0 / nu * sn + v0 * cs + eps_g / nu**2 * (1.0 - cs)
+        return s, sd
+
+    s_xi, v_xi = channel(da_x - g * e.tilt[1], e.velocity[0], -g * eps_y, r_xi)
+    s_eta, v_eta = channel(da_y + g * e.tilt[0], e.velocity[1], g * eps_x, r_eta)
+    alpha_y = e.tilt[1] + eps_y * t + s_xi / r_xi
+    alpha_x = e.tilt[0] + eps_x * t - s_eta / r_eta
+    cols = {
+        "t_s": t,
+        "err_north_m": s_xi * cc + s_eta * sc,
+        "err_east_m": s_xi * sc - s_eta * cc,
+        "err_vn_mps": v_xi * cc + v_eta * sc,
+        "err_ve_mps": v_xi * sc - v_eta * cc,
+        "alpha_x_arcmin": alpha_x * L.RAD2ARCMIN,
+        "alpha_y_arcmin": alpha_y * L.RAD2ARCMIN,
+    }
+    params = {"R_xi": r_xi, "R_eta": r_eta, "g": g, "nu_xi": math.sqrt(g / r_xi), "nu_eta": math.sqrt(g / r_eta),
+              "U": U, "latitude": lat, "track": chi}
+    return ClosedFormResult(scenario, "classical", cols, np.empty((n_out, 0)), params, CLASSICAL_ASSUMPTIONS)

@@ -13,8 +13,9 @@ the northern hemisphere, at the Foucault rate);
 a least-squares fit of complex exponentials (started from the FFT peaks) gives nu' = (w1 - w2)/2
 and U sin(phi) = |w1 + w2|/2, so the Schuler period 2 pi/nu' and the Foucault period
 2 pi/(U sin phi). A drift of the y gyro (perpendicular to the Earth's axis) makes psi turn with
-the Earth: a fit of constant + e^{+-i w3 t} + the two Schuler modes to its position error
-gives the Earth period 2 pi / w3 (one sidereal day, 23.93 h).
+the Earth: a fit of constant + e^{+-i w3 t} + the two Schuler modes to its position error,
+started from a scan of periods 6-96 h (not from the Earth rate it is to measure), gives the
+Earth period 2 pi / w3 (one sidereal day, 23.93 h).
 """
 from __future__ import annotations
 
@@ -104,6 +105,27 @@ def fft_peaks(t, z, n_peaks=2, pad=16):
     return np.array(peaks), freqs, mag
 
 
+#: periods [h] the Earth-period scan covers (log-spaced): far below and far above one day
+SCAN_PERIODS_H = (6.0, 96.0)
+
+
+def scan_pair_frequency(t, z, fixed, periods_h=SCAN_PERIODS_H, n=241):
+    """Starting value [rad/s] for the frequency w of a pair exp(+-i w t): the w, on a
+    log-spaced grid of periods ``periods_h`` [h], with the smallest residual of the linear
+    least-squares fit of const + exp(+-i w t) + exp(i w_k t) (w_k in ``fixed``)."""
+    t = np.asarray(t, dtype=float)
+    z = np.asarray(z, dtype=complex)
+    best, best_w = np.inf, None
+    for period in np.geomspace(periods_h[0] * 3600.0, periods_h[1] * 3600.0, n):
+        w = 2 * math.pi / period
+        A = _design(t, [w, -w, *fixed], True)
+        coef, *_ = np.linalg.lstsq(A, z, rcond=None)
+        r = float(np.sum(np.abs(A @ coef - z) ** 2))
+        if r < best:
+            best, best_w = r, w
+    return best_w
+
+
 def measure_periods(t, zv, zd):
     """Schuler, Foucault and Earth periods [s] from the velocity-error run ``zv`` and the
     y-drift run ``zd`` (complex dN + i dE). Returns a dict with the fitted frequencies."""
@@ -112,8 +134,10 @@ def measure_periods(t, zv, zd):
     w1, w2 = max(om), min(om)
     nu_p = (w1 - w2) / 2.0
     us = abs(w1 + w2) / 2.0
-    # Earth rate: const + exp(+-i w3 t) + the two Schuler modes (all frequencies free)
-    om2, _, rel_d = fit_exponentials(t, zd, [C.U, -C.U, w1, w2], const=True)
+    # Earth rate: const + exp(+-i w3 t) + the two Schuler modes (all frequencies free), the
+    # fit started from the data (a scan of the residual), not from the Earth rate it measures
+    w3_0 = scan_pair_frequency(t, zd, [w1, w2])
+    om2, _, rel_d = fit_exponentials(t, zd, [w3_0, -w3_0, w1, w2], const=True)
     w3 = float(np.mean(np.abs(om2[:2])))
     return {"schuler_s": 2 * math.pi / nu_p, "foucault_s": 2 * math.pi / us if us > 0 else float("inf"),
             "earth_s": 2 * math.pi / w3, "w1": float(w1), "w2": float(w2), "w3_pair": [float(x) for x in om2[:2]],

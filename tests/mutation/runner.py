@@ -1,0 +1,274 @@
+"""Mutation testing of inslab: plant one plausible bug at a time in a COPY of the source tree
+and run the tests that are meant to catch it.
+
+    python tests/mutation/runner.py                 # every mutant (docs/testing.md lists them)
+    python tests/mutation/runner.py --fast          # the CI subset (no numba recompilation)
+    python tests/mutation/runner.py --only turn_sign_motion,report_km_unit
+    python tests/mutation/runner.py --check         # which anchors are found, nothing run
+    python tests/mutation/runner.py --json out.json # also write the results as JSON
+
+How a mutant is applied: the source tree ``src/`` is copied once into a temporary folder
+(file times preserved, so numba's on-disk caches stay valid for unchanged files); for each
+mutant that copy is copied again, the mutant's file is read, the body of its anchor function
+is located (``def NAME`` up to the next line indented at most as much), and the exact text
+``old`` must occur there exactly once; it is replaced by ``new``. An anchor or a text that is
+not found marks the mutant **stale** (the code it was written for has changed: the list is
+to be updated, the run goes on). When the mutated file holds numba kernels every numba cache
+of the copy is removed (a kernel inlined from another file would otherwise stay cached).
+The mutant's tests then run in a subprocess (``pytest -x``) with ``PYTHONPATH`` pointing at
+the copy, under a timeout; the worktree itself is never modified.
+
+Outcome per mutant: **killed** (a test failed), **survived** (all passed: the suite misses
+this bug), **timeout**, **error** (pytest could not run: counted as killed only when the
+mutant breaks the import), **stale**. Before the mutants the same tests run on the unmutated
+copy and must pass (otherwise a "kill" would mean nothing). Kill rate = killed / (mutants -
+stale).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+sys.path.insert(0, str(HERE))
+
+from mutants import MUTANTS, Mutant  # noqa: E402
+
+NUMBA_CACHE_SUFFIXES = (".nbi", ".nbc")
+
+
+@dataclass
+class Outcome:
+    name: str
+    category: str
+    status: str
+    seconds: float = 0.0
+    detail: str = ""
+    tests: list = field(default_factory=list)
+
+
+def anchor_region(text: str, anchor: str | None) -> tuple[int, int] | None:
+    """(start, end) character offsets of the body of ``def anchor`` (or class), the whole
+    file when ``anchor`` is None; None when the anchor is not found. ``Class.method`` is
+    accepted."""
+    if anchor is None:
+        return 0, len(text)
+    start, end = 0, len(text)
+    for part in anchor.split("."):
+        sub = text[start:end]
+        m = re.search(rf"^([ \t]*)(?:async\s+)?(?:def|class)\s+{re.escape(part)}\b", sub, re.M)
+        if m is None:
+            return None
+        indent = len(m.group(1).expandtabs())
+        s = start + m.start()
+        # the body ends at the next non-blank line indented at most as much as the def
+        pos = start + m.end()
+        nl = text.find("\n", pos)
+        e = end
+        while nl != -1 and nl < end:
+            line_end = text.find("\n", nl + 1)
+            line = text[nl + 1: line_end if line_end != -1 else len(text)]
+            if line.strip() and not line.lstrip().startswith("#"):
+                ind = len(line) - len(line.lstrip())
+                if ind <= indent and not line.lstrip().startswith((")", "]", "}")):
+                    e = nl + 1
+                    break
+            nl = line_end
+        start, end = s, e
+    return start, end
+
+
+def apply(mutant: Mutant, src_root: Path) -> str | None:
+    """Apply ``mutant`` to the tree under ``src_root`` in place. Returns None on success,
+    else why it is stale."""
+    path = src_root / mutant.file
+    if not path.exists():
+        return f"file {mutant.file} not found"
+    text = path.read_text(encoding="utf-8")
+    reg = anchor_region(text, mutant.anchor)
+    if reg is None:
+        return f"anchor {mutant.anchor!r} not found in {mutant.file}"
+    s, e = reg
+    body = text[s:e]
+    n = body.count(mutant.old)
+    if n != 1:
+        return f"text {mutant.old!r} found {n} times in {mutant.anchor or mutant.file} (need exactly 1)"
+    body = body.replace(mutant.old, mutant.new)
+    path.write_text(text[:s] + body + text[e:], encoding="utf-8")
+    return None
+
+
+def _is_numba_file(path: Path) -> bool:
+    t = path.read_text(encoding="utf-8")
+    return "njit" in t or "numba" in t
+
+
+def _clear_numba_caches(root: Path) -> None:
+    for p in root.rglob("*"):
+        if p.suffix in NUMBA_CACHE_SUFFIXES:
+            p.unlink()
+
+
+def _pytest(tests, src: Path, timeout: float, extra_env=None) -> tuple[str, float, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(src)
+    env.setdefault("MPLBACKEND", "Agg")
+    env["INSLAB_MUTATION_SRC"] = str(src)
+    env.pop("NUMBA_CACHE_DIR", None)
+    env.pop("NUMBA_DISABLE_JIT", None)
+    if extra_env:
+        env.update(extra_env)
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-n", "0", "-p", "no:cacheprovider",
+           "--no-header", "-o", "addopts=", *tests]
+    t0 = time.monotonic()
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, start_new_session=True)
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, _ = proc.communicate()
+        return "timeout", time.monotonic() - t0, out[-2000:]
+    dt = time.monotonic() - t0
+    if proc.returncode == 0:
+        return "passed", dt, out[-2000:]
+    if proc.returncode == 1:
+        return "failed", dt, out[-2000:]
+    return f"error(rc={proc.returncode})", dt, out[-2000:]
+
+
+def _copy_tree(src: Path, dst: Path) -> None:
+    shutil.copytree(src, dst, copy_function=shutil.copy2,
+                    ignore=shutil.ignore_patterns("*.egg-info"))
+
+
+def run(mutants, *, timeout: float = 900.0, log=print, keep: bool = False) -> list[Outcome]:
+    """Run ``mutants`` (a list of :class:`Mutant`); returns one :class:`Outcome` each."""
+    tmp = Path(tempfile.mkdtemp(prefix="inslab-mutation-"))
+    results = []
+    try:
+        base = tmp / "base" / "src"
+        _copy_tree(ROOT / "src", base)
+        # check the import really comes from the copy
+        chk = subprocess.run([sys.executable, "-c", "import inslab; print(inslab.__file__)"],
+                             env={**os.environ, "PYTHONPATH": str(base)}, capture_output=True, text=True)
+        if not chk.stdout.strip().startswith(str(base)):
+            raise RuntimeError(f"the copy is not imported: {chk.stdout} {chk.stderr}")
+        runnable = []
+        for m in mutants:
+            probe = tmp / "probe"
+            if probe.exists():
+                shutil.rmtree(probe)
+            probe.mkdir()
+            f = probe / m.file
+            f.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(base / m.file, f) if (base / m.file).exists() else None
+            why = apply(m, probe)
+            if why is not None:
+                results.append(Outcome(m.name, m.category, "stale", 0.0, why, list(m.tests)))
+                log(f"  STALE    {m.name}: {why}")
+            else:
+                runnable.append(m)
+        # baseline: the tests of every runnable mutant pass on the unmutated copy (this also
+        # warms the numba caches of the copy for the mutants that keep them)
+        tests = sorted({t for m in runnable for t in m.tests})
+        if tests:
+            log(f"baseline: {len(tests)} test targets on the unmutated copy ...")
+            st, dt, out = _pytest(tests, base, timeout * 2)
+            log(f"baseline {st} in {dt:.0f} s")
+            if st != "passed":
+                raise RuntimeError(f"the tests fail without any mutant ({st}):\n{out}")
+        for i, m in enumerate(runnable, 1):
+            work = tmp / f"m{i}"
+            _copy_tree(base, work / "src")
+            src = work / "src"
+            why = apply(m, src)
+            assert why is None, why
+            if _is_numba_file(src / m.file):
+                _clear_numba_caches(src)
+            st, dt, out = _pytest(list(m.tests), src, timeout)
+            status = {"failed": "killed", "passed": "survived"}.get(st, st)
+            if st.startswith("error") and ("ImportError" in out or "SyntaxError" in out):
+                status = "killed"
+            tail = "\n".join(l for l in out.splitlines() if l.startswith(("FAILED", "ERROR", "E ")))[:600]
+            results.append(Outcome(m.name, m.category, status, dt, tail, list(m.tests)))
+            log(f"  {status.upper():8s} {m.name} ({dt:.0f} s)")
+            if not keep:
+                shutil.rmtree(work, ignore_errors=True)
+    finally:
+        if not keep:
+            shutil.rmtree(tmp, ignore_errors=True)
+    return results
+
+
+def summary(results) -> dict:
+    n = len(results)
+    stale = sum(r.status == "stale" for r in results)
+    killed = sum(r.status == "killed" for r in results)
+    live = n - stale
+    return {"mutants": n, "stale": stale, "killed": killed,
+            "survived": [r.name for r in results if r.status == "survived"],
+            "other": {r.name: r.status for r in results if r.status not in ("killed", "survived", "stale")},
+            "kill_rate": killed / live if live else float("nan")}
+
+
+def select(names=None, fast=False):
+    ms = [m for m in MUTANTS if (not fast or m.fast)]
+    if names:
+        want = set(names)
+        unknown = want - {m.name for m in MUTANTS}
+        if unknown:
+            raise SystemExit(f"unknown mutants: {', '.join(sorted(unknown))}")
+        ms = [m for m in MUTANTS if m.name in want]
+    return ms
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--fast", action="store_true", help="only the CI subset")
+    ap.add_argument("--only", default="", help="comma-separated mutant names")
+    ap.add_argument("--check", action="store_true", help="only check that every anchor is found")
+    ap.add_argument("--timeout", type=float, default=900.0, help="seconds per mutant")
+    ap.add_argument("--json", default=None, help="write the results here")
+    ap.add_argument("--keep", action="store_true", help="keep the temporary copies")
+    a = ap.parse_args(argv)
+    ms = select([s for s in a.only.split(",") if s.strip()], a.fast)
+    if a.check:
+        bad = 0
+        with tempfile.TemporaryDirectory() as d:
+            for m in ms:
+                dst = Path(d) / m.name / m.file
+                dst.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(ROOT / "src" / m.file, dst)
+                why = apply(m, Path(d) / m.name)
+                print(f"{'stale' if why else 'ok':6s} {m.name}" + (f": {why}" if why else ""))
+                bad += why is not None
+        return 1 if bad else 0
+    print(f"{len(ms)} mutants")
+    res = run(ms, timeout=a.timeout, keep=a.keep)
+    s = summary(res)
+    print()
+    print(f"{'mutant':34s} {'category':22s} {'status':9s} {'s':>5s}")
+    for r in res:
+        print(f"{r.name:34s} {r.category:22s} {r.status:9s} {r.seconds:5.0f}")
+    print(f"\nkilled {s['killed']} of {s['mutants'] - s['stale']} live mutants "
+          f"(kill rate {100 * s['kill_rate']:.0f} %), {s['stale']} stale")
+    if a.json:
+        Path(a.json).write_text(json.dumps({"summary": s, "results": [asdict(r) for r in res]}, indent=1),
+                                encoding="utf-8")
+    return 0 if not s["survived"] and not s["other"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
