@@ -101,11 +101,23 @@ def test_longitude_error_stays_constant_at_rest():
 
 
 def test_latitude_error_starts_at_r_dphi():
-    r = _final(position=(ARCMIN, 0.0))
+    """A latitude error: the position starts off by R dphi, then the wrong Earth-rate command
+    U (u~ - u) acts like drifts of size U dphi. Its effect over the hour (-77.2 m north,
+    412 m east) against the Foucault-coupled closed form (exact for the linear equations at
+    rest on this sphere; inslab.errormodel.closed_forms, no direct simulation involved):
+    measured agreement 0.03 m / 0.2 m; tolerances 0.5 m / 1 m (1 % and 0.25 %), while a
+    flipped sign of the effect is off by 154 m / 820 m."""
+    from inslab.errormodel.closed_forms import closed_form
+
+    sc = sphere_parked(position=(ARCMIN, 0.0))
+    r = simulate(sc)
     assert r["err_north_m"][0] == pytest.approx(R_SPHERE * ARCMIN, rel=1e-9)
-    # the wrong Earth-rate command U*(u~ - u) acts like drifts of size U dphi: bounded by
-    # R * U dphi * t = 440 m over the hour
-    assert abs(r["err_north_m"][-1] - R_SPHERE * ARCMIN) < R_SPHERE * U * ARCMIN * T
+    cf = closed_form(sc, "foucault")
+    change = r["err_north_m"] - R_SPHERE * ARCMIN
+    assert change[-1] == pytest.approx(-77.2, abs=0.5)  # value of the closed form below
+    np.testing.assert_allclose(change, cf["err_north_m"] - R_SPHERE * ARCMIN, atol=0.5)
+    np.testing.assert_allclose(r["err_east_m"], cf["err_east_m"], atol=1.0)
+    assert np.max(np.abs(r["err_east_m"])) > 400.0
 
 
 def test_azimuth_gyro_drift_grows_alpha_z_linearly():
@@ -113,8 +125,12 @@ def test_azimuth_gyro_drift_grows_alpha_z_linearly():
     r = _final(gyro_drift=(0.0, 0.0, eps))
     t = r.t_s
     np.testing.assert_allclose(np.radians(r["alpha_z_arcmin"] / 60), eps * t, rtol=0.01, atol=1e-9)
-    # through U cos(phi) alpha_z it feeds the y channel: -R U cos(phi) eps t^2/2 early on
-    assert r["err_north_m"][-1] < 0
+    # through U cos(phi) alpha_z it is a ramp of y drift U cos(phi) eps t: the Schuler response
+    # to it is -R U cos(phi) eps (t^2/2 - (1 - cos nu t)/nu^2), -451.7 m at 1 h; the
+    # neglected Earth-rate couplings are U t-small here (measured 3.6 m): tolerance 2 % (9 m)
+    closed = -R_SPHERE * U * math.cos(math.radians(45)) * eps * (t**2 / 2 - (1 - np.cos(NU * t)) / NU**2)
+    assert closed[-1] == pytest.approx(-451.7, abs=0.1)
+    np.testing.assert_allclose(r["err_north_m"], closed, atol=0.02 * abs(closed[-1]))
 
 
 def test_integrator1_offset_equals_accelerometer_bias():

@@ -181,11 +181,19 @@ def test_truth_accelerations_are_the_specific_force_of_the_truth_path(model):
     up = np.stack([u31, u32, u33], 1)[sl]
     xi = np.stack([u11, u12, u13], 1)[sl]
     eta = np.stack([u21, u22, u23], 1)[sl]
-    gamma = tw._Gravity(ell, None)
-    g = np.array([gamma(s, hh) for s, hh in zip(u31[sl], h[sl])])
+    # normal gravity written out here from published constants, not the code's gravity
+    # function (which the accelerations under test use): WGS-84 Somigliana (NIMA TR8350.2
+    # eq. 4-1, Table 3.4; h = 0 on this path), sphere GM/r^2 - U^2 r cos^2(phi)
+    s2 = u31[sl] ** 2
+    if model == "WGS84":
+        assert np.all(h[sl] == 0.0)
+        g = 9.7803253359 * (1 + 0.00193185265241 * s2) / np.sqrt(1 - 0.00669437999014 * s2)
+    else:
+        rr = 6371.0e3 + h[sl]
+        g = 3.986004418e14 / rr**2 - EARTH_RATE**2 * rr * (1 - s2)
     f = rdd + 2.0 * np.cross([EARTH_RATE, 0.0, 0.0], rd) + g[:, None] * up
     f_tri = np.stack([(f * xi).sum(1), (f * eta).sum(1), (f * up).sum(1)], 1)
-    truth = tw._Truth(ell, gamma, tw._Legs(legs))
+    truth = tw._Truth(ell, tw._Gravity(ell, None), tw._Legs(legs))
     a = np.array([truth.accelerations(u[i], res.t[i]) for i in range(2, len(res.t) - 2)])
     assert np.max(np.abs(f_tri - a)) < 2e-8
     v_tri = np.stack([(rd * xi).sum(1), (rd * eta).sum(1), (rd * up).sum(1)], 1)

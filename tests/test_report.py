@@ -21,7 +21,7 @@ def test_both_files_written(report):
     assert paths["pdf"].name == "report.pdf"
     for name in STUDIES:
         assert paths[name].is_dir()
-        assert (paths[name] / f"{name}.json").exists() or name == "i21"
+        assert (paths[name] / f"{name}.json").exists(), name  # every chapter, the I-21 one too
 
 
 def test_html_sections_questions_images(report):
@@ -64,6 +64,7 @@ def test_questions_answered_in_both_languages():
 def test_report_subset_and_unavailable_study(tmp_path, monkeypatch):
     import inslab.studies.i21 as i21
 
+    # an optional model that is absent is the one failure the report states instead of failing
     monkeypatch.setattr(i21, "_geo", lambda: (None, "absent"))
     paths = build_report(None, tmp_path, lang="en", quick=True, studies=["gravity", "i21"])
     plain = html.unescape(paths["html"].read_text(encoding="utf-8"))
@@ -75,3 +76,42 @@ def test_report_subset_and_unavailable_study(tmp_path, monkeypatch):
         build_report(None, tmp_path, lang="fr", quick=True)
     with pytest.raises(ValueError):
         build_report(None, tmp_path, quick=True, studies=["nope"])
+
+
+def test_a_failing_study_fails_the_report(tmp_path, monkeypatch):
+    """Any exception of a study other than StudyUnavailable propagates: the report must not
+    be written around a broken study."""
+    from dataclasses import replace
+
+    import inslab.studies._base as base
+
+    def broken(scenario, ctx):
+        raise FloatingPointError("the gravity study diverged")
+
+    monkeypatch.setitem(base.STUDIES, "gravity", replace(STUDIES["gravity"], runner=broken))
+    with pytest.raises(FloatingPointError, match="diverged"):
+        build_report(None, tmp_path, lang="en", quick=True, studies=["gravity"])
+    assert not (tmp_path / "report.html").exists()
+
+
+def test_report_numbers_are_the_studies_numbers(tmp_path):
+    """The numbers the report prints come from the studies, in the units it names: every
+    conclusion of each study verbatim, every cell of the tables at 4 significant digits, and
+    the report's own Coriolis remark in km (the coriolis study's parked radial_max_m / 1000)."""
+    from inslab.studies._common import num
+
+    paths = build_report(None, tmp_path, lang="en", quick=True, studies=["gravity", "coriolis"])
+    plain = html.unescape(paths["html"].read_text(encoding="utf-8"))
+    res = {name: STUDIES[name].run(None, tmp_path / f"again_{name}", quick=True) for name in ("gravity", "coriolis")}
+    for name, r in res.items():
+        for c in r.conclusions_en:
+            assert c in plain, c
+        for tname, cols in r.tables.items():
+            for col, values in cols.items():
+                for v in values:
+                    if isinstance(v, float):
+                        assert num(v, 4, "en") in plain, (tname, col, v)
+    c = res["coriolis"].tables["coriolis_cases"]
+    km = c["radial_max_m"][c["speed_mps"].index(0.0)] / 1000.0
+    assert km > 10.0
+    assert f"Without it the position error reaches {num(km, 3, 'en')} km even parked" in plain

@@ -15,11 +15,10 @@ from __future__ import annotations
 import base64
 import datetime as _dt
 import math
-import traceback
-import warnings
 from pathlib import Path
 
 from inslab import io
+from inslab.studies._base import StudyUnavailable
 
 LANGS = ("en", "ru")
 SECTION_IDS = ("goal", "system", "tasks", "questions", "conclusions")
@@ -353,12 +352,9 @@ def _run_studies(scenario, outdir: Path, lang, quick, names):
         st = STUDIES[name]
         try:
             results[name] = (st, st.run(scenario, outdir / name, quick=quick, lang=lang), None)
-        except Exception as exc:  # the report still builds; the section says why
-            msg = f"{exc}"
-            if not isinstance(exc, RuntimeError):
-                warnings.warn(f"study {name} failed: {exc}\n{traceback.format_exc()}", RuntimeWarning, stacklevel=2)
-                msg = f"{type(exc).__name__}: {exc}"
-            results[name] = (st, None, msg)
+        except StudyUnavailable as exc:  # an optional model is absent: the section says so
+            results[name] = (st, None, f"{exc}")
+        # any other failure of a study fails the report (a report must not hide a broken study)
     return results
 
 

@@ -26,7 +26,7 @@ Use::
 """
 from __future__ import annotations
 
-from inslab.studies._base import STUDIES, Study, StudyResult, register
+from inslab.studies._base import STUDIES, Study, StudyResult, StudyUnavailable, register
 
 # each module registers its study on import (no dispatch on names anywhere)
 from inslab.studies import factors as _factors  # noqa: E402,F401
@@ -38,4 +38,4 @@ from inslab.studies import gravity as _gravity  # noqa: E402,F401
 from inslab.studies import i21 as _i21  # noqa: E402,F401
 from inslab.studies import refined as _refined  # noqa: E402,F401
 
-__all__ = ["STUDIES", "Study", "StudyResult", "register"]
+__all__ = ["STUDIES", "Study", "StudyResult", "StudyUnavailable", "register"]

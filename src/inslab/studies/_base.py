@@ -14,6 +14,11 @@ from inslab import io
 from inslab.scenario import Scenario
 
 
+class StudyUnavailable(RuntimeError):
+    """A study cannot run because an optional model it needs is absent (the report then says
+    so in the study's section; any other exception of a study fails the report)."""
+
+
 @dataclass
 class StudyResult:
     """What a study produced.

@@ -17,8 +17,8 @@ phi, lambda. Both systems are driven by the same truth (same scenario, same moti
    geographic axes by the route's initial track; the geographic azimuth command
    U sin(phi) + V_E tg(phi)/(N + h) is shown growing near the pole.
 
-If the module is absent the study is registered but raises ``RuntimeError("the I-21 model is
-not available")``.
+If the module is absent the study is registered but raises ``StudyUnavailable("the I-21 model
+is not available")`` (a RuntimeError).
 """
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ import numpy as np
 from inslab.errors import ErrorFactors
 from inslab.scenario import Motion, RunSettings, StartPoint
 from inslab.simulation import simulate
-from inslab.studies._base import Context, Study, StudyResult, register
+from inslab.studies._base import Context, Study, StudyResult, StudyUnavailable, register
 from inslab.studies import _common as C
 
 UNAVAILABLE = "the I-21 model is not available"
@@ -102,7 +102,7 @@ def _metrics(cols_o, cols_g, geo_mod, ro, rg):
 def run(base, ctx: Context) -> StudyResult:
     geo, why = _geo()
     if geo is None:
-        raise RuntimeError(f"{UNAVAILABLE} ({why})")
+        raise StudyUnavailable(f"{UNAVAILABLE} ({why})")
     res = StudyResult("i21")
     sc0 = base.replace(errors=ErrorFactors())
     d_en, d_ru = C.describe(sc0)

@@ -18,7 +18,7 @@ import numpy as np
 
 from inslab.errors import FACTORS, ErrorFactors
 from inslab.simulation import simulate
-from inslab.studies._base import Context, Study, StudyResult, register
+from inslab.studies._base import Context, Study, StudyResult, StudyUnavailable, register
 from inslab.studies import _common as C
 from inslab.units import from_si
 
@@ -75,7 +75,7 @@ def run(base, ctx: Context) -> StudyResult:
                    "ошибок сравниваются с прямым (нелинейным) моделированием при возрастающих значениях фактора, "
                    "чтобы показать, где линеаризация перестаёт быть верной, — это и есть мотив уточнения уравнений.")
     if lin_fn is None:
-        raise RuntimeError(f"the refined study needs the linear error equations: {why_lin}")
+        raise StudyUnavailable(f"the refined study needs the linear error equations: {why_lin}")
     rows = {k: [] for k in ("magnitude", "unit", "peak_direct_km", "peak_linear_km", "linear_rel_diff",
                             "refined_rel_diff")}
     series = []
