@@ -85,6 +85,27 @@ def _check_outputs(res: StudyResult, out, name):
     return doc
 
 
+#: a number and the unit printed right after it (longest units first; "m" not inside "mg")
+_NUM_UNIT = re.compile(r"(?<![\w.])(-?\d+(?:\.(\d+))?(?:e([-+]?\d+))?)\s*"
+                       r"(km|m/s²|m/s|mg|min|°/h|m|h|%|′)(?![\w/²])")
+
+
+def assert_printed(texts, value, unit, what=""):
+    """``value`` [in ``unit``] is printed somewhere in ``texts`` with ``unit`` after it, to the
+    precision printed (half a unit of the last digit shown)."""
+    found = []
+    for text in texts:
+        for m in _NUM_UNIT.finditer(text):
+            if m.group(4) != unit:
+                continue
+            x = float(m.group(1))
+            dec = len(m.group(2) or "") - int(m.group(3) or 0)
+            found.append(x)
+            if abs(x - value) <= 0.5 * 10.0 ** (-dec) * (1 + 1e-9) + 1e-12 * abs(value):
+                return
+    raise AssertionError(f"{what}: {value!r} {unit} is not printed; printed in {unit}: {found}")
+
+
 # -- task 1 ------------------------------------------------------------------------------------
 def test_factors(runs):
     res, out = runs("factors")
@@ -93,9 +114,20 @@ def test_factors(runs):
     assert len(t["number"]) == 14  # 13 factors + the track-angle input error (2b)
     # accelerometer bias and first-integrator offset are the same thing
     assert doc["accel_bias_vs_integrator1_offset_max_diff_m"] < 1e-6
-    # scale factors and gains 10-12 do nothing at rest; the correction-loop gain does (k U)
+    # scale factors and gains 10-12 do nothing at rest; the correction-loop gain does: at rest
+    # the torquing commands are the Earth rate, so a gain k is a drift k U (cos phi, 0, sin phi)
+    # (track 0); a fresh run with those drifts gives the same error to first order (1e-3)
     sp = doc["scale_gain_parked_max_m"]
-    assert max(sp["10"], sp["11"], sp["12"]) < 1e-6 and sp["13"] > 100.0
+    assert max(sp["10"], sp["11"], sp["12"]) < 1e-6
+    from inslab.studies._common import MANUAL_FACTORS
+
+    f13 = [f for f in MANUAL_FACTORS if f.number == "13"][0]
+    k = np.asarray(f13.errors().correction_gain)
+    base = STUDIES["factors"].default_scenario(not FULL)
+    lat0 = base.start.latitude
+    drift = (k[0] * U * math.cos(lat0), 0.0, k[2] * U * math.sin(lat0))
+    eq = simulate(base.replace(errors=ErrorFactors(gyro_drift=drift)))
+    assert sp["13"] == pytest.approx(float(np.max(np.hypot(eq["err_north_m"], eq["err_east_m"]))), rel=1e-3)
     # bias 1e-4 g on both axes: Schuler closed form sqrt(2) (da/nu^2)(1 - cos nu t) at 1 h
     lat = math.radians(55.75)
     g = float(WGS84.normal_gravity(lat))
@@ -106,7 +138,28 @@ def test_factors(runs):
     i7 = t["number"].index("7")
     assert t["radial_1h_km"][i7] * 1e3 == pytest.approx(closed, rel=0.05)
     if doc["errormodel_available"]:
-        assert max(v for v in t["linear_rel_diff"] if v == v) < 0.05
+        # no row may be dropped: a model that fails (NaN) for one factor must fail here.
+        # Linear vs direct: second-order terms, measured <= 1.5 % of the peak
+        assert all(math.isfinite(v) for v in t["linear_rel_diff"]), t["linear_rel_diff"]
+        assert max(t["linear_rel_diff"]) < 0.05
+        # closed forms exist exactly for the parked rows; they neglect the flattening, which
+        # shifts the Schuler phase over 24 h (e'^2 cos^2 phi / 2 per period, 17 periods):
+        # measured <= 6.1 % (factor 3), tolerance 10 %
+        for i, motion in enumerate(t["motion"]):
+            v = t["closed_rel_diff"][i]
+            if motion == "parked":
+                assert math.isfinite(v) and v < 0.1, (t["number"][i], v)
+            else:
+                assert math.isnan(v), (t["number"][i], v)
+    # the conclusions print the table's numbers in the units they name
+    cs = res.conclusions_en
+    assert_printed(cs, max(t["radial_1h_km"]), "km", "largest 1-h error")
+    assert_printed(cs, max(t["radial_24h_km"]), "km", "largest 24-h error")
+    assert_printed(cs, min(t["radial_max_km"]) * 1e3, "m", "smallest error")
+    assert_printed(cs, sp["13"], "m", "correction gain parked")
+    assert_printed(cs, t["radial_max_km"][i7], "km", "bias peak")
+    if doc["errormodel_available"]:
+        assert_printed(cs, 100 * max(t["linear_rel_diff"]), "%", "linear vs direct")
 
 
 # -- task 2 ------------------------------------------------------------------------------------
@@ -192,19 +245,48 @@ def test_sphere(runs):
     t = res.tables["sphere_cases"]
     n = len(t["motion"])
     assert n == 3 * 4 * 3
+    tracks = {"N": 0.0, "E": 90.0, "NE": 45.0}
     for i in range(n):
         if t["motion"][i] == "parked":
             # parked, the computer's sphere cancels: V~ = U R~ (u21, -u11) built with its own radius,
             # V~/R~ = U u whatever R~, and W~ = U^2 R~ u11 u31 = g~'
             assert t["radial_max_m"][i] < 1e-6
-        elif (t["latitude_deg"][i], t["motion"][i], t["radius"][i]) == (0.0, "E", "a"):
+            assert t["estimate_amp_m"][i] == 0.0
+            continue
+        lat, chi = math.radians(t["latitude_deg"][i]), math.radians(tracks[t["motion"][i]])
+        rc = t["R_km"][i] * 1e3
+        est = _sphere_estimate(lat, chi, rc, res.data["speed_mps"])
+        assert t["estimate_amp_m"][i] == pytest.approx(est, rel=1e-9, abs=1e-9)
+        if (t["latitude_deg"][i], t["motion"][i], t["radius"][i]) == (0.0, "E", "a"):
             # along the equator the orthodrome's radius is a: nothing to neglect
             assert t["radial_max_m"][i] < 1e-3
+        elif t["latitude_deg"][i] == 0.0:
+            # at the equator the Earth rate does not couple the channels (no Foucault term):
+            # the peak is the estimate's amplitude, measured to 0.7 %; tolerance 2 %
+            assert t["radial_max_m"][i] == pytest.approx(est, rel=0.02)
         else:
-            assert t["radial_max_m"][i] > 1.0
+            # off the equator the estimate ignores the Earth-rate coupling, which changes the
+            # peak by up to 70 % (measured ratio 0.99 .. 1.69)
+            assert 0.9 * est < t["radial_max_m"][i] < 1.8 * est
     # the radii are what they say
     r1 = [t["R_km"][i] for i in range(n) if t["radius"][i] == "R1"][0]
     assert r1 * 1e3 == pytest.approx((2 * WGS84.a + WGS84.b) / 3)
+    moving = [i for i in range(n) if t["motion"][i] != "parked"]
+    cs = res.conclusions_en
+    assert_printed(cs, max(t["radial_1h_m"][i] for i in moving), "m", "largest 1-h error")
+    assert_printed(cs, max(t["speed_err_max_mps"][i] for i in moving), "m/s", "largest speed error")
+
+
+def _sphere_estimate(lat, chi, r_comp, speed):
+    """R~ |delta omega| / nu from the normal-section curvature of the ellipsoid in the
+    direction chi (Euler: 1/R(chi) = cos^2 chi / M + sin^2 chi / N, torsion term
+    (1/M - 1/N) sin chi cos chi), M and N from inslab.earth (tested against GeographicLib)."""
+    m = float(WGS84.meridian_radius(lat))
+    n = float(WGS84.prime_vertical_radius(lat))
+    k_xi = math.cos(chi) ** 2 / m + math.sin(chi) ** 2 / n
+    k_x = (1 / m - 1 / n) * math.sin(chi) * math.cos(chi)
+    nu = math.sqrt(float(WGS84.normal_gravity(lat)) / r_comp)
+    return r_comp * speed * math.hypot(1 / r_comp - k_xi, k_x) / nu
 
 
 # -- task 4 ------------------------------------------------------------------------------------
@@ -223,7 +305,28 @@ def test_day_periods(runs):
     rows = res.tables["day_errors"]
     assert len(rows["run"]) == 7
     if doc["closed_forms_available"]:
-        assert max(v for v in rows["foucault_rel_diff"] if v == v) < 0.1
+        # 'foucault' covers every factor at rest: no row may be NaN; it neglects the flattening
+        # (measured <= 5.3 %, tolerance 10 %). 'earth_rate' has no form for the tilts and the
+        # velocity error (the free oscillation is all they excite): NaN exactly there;
+        # elsewhere it neglects the Schuler oscillation of relative size ~U/nu = 0.06 (measured
+        # <= 5.8 %), tolerance 1.25 U/nu + 1 % as in tests/test_errormodel.py
+        assert all(math.isfinite(v) and v < 0.1 for v in rows["foucault_rel_diff"]), rows["foucault_rel_diff"]
+        nu = 2 * math.pi / schuler
+        for name, v in zip(rows["run"], rows["earth_rate_rel_diff"]):
+            if name.startswith(("tilt", "velocity")):
+                assert math.isnan(v), name
+            else:
+                assert math.isfinite(v) and v < 1.25 * U / nu + 0.01, (name, v)
+    p = res.tables["day_periods"]
+    cs = res.conclusions_en
+    assert_printed(cs, p["measured_min"][0], "min", "Schuler measured")
+    assert_printed(cs, p["theory_min"][0], "min", "Schuler theory")
+    assert p["theory_min"][0] == pytest.approx(schuler / 60, rel=1e-9)
+    assert_printed(cs, p["measured_h"][1], "h", "Foucault measured")
+    assert_printed(cs, p["measured_h"][2], "h", "Earth measured")
+    assert p["theory_h"][2] == pytest.approx(2 * math.pi / U / 3600, rel=1e-12)
+    ix = rows["run"].index(next(r for r in rows["run"] if r.startswith("x gyro")))
+    assert_printed(cs, max(rows["peak_north_km"][ix], rows["peak_east_km"][ix]), "km", "x drift peak")
 
 
 @pytest.mark.parametrize("period_h", [8.0, 10.0, 23.9345, 60.0])
@@ -270,9 +373,38 @@ def test_coriolis(runs):
     # parked, W = U sin(phi) x the Earth-rotation velocity U R_E cos(phi)
     w = U * math.sin(lat) * U * float(WGS84.prime_vertical_radius(lat)) * math.cos(lat)
     assert t["W_mg"][i0] == pytest.approx(w / 9.80665e-3, rel=1e-6)
-    assert t["radial_max_m"][i0] > 10e3
-    # and its effect is that of an accelerometer bias |W|: peak 2|W|/nu^2
-    assert t["radial_max_m"][i0] == pytest.approx(t["estimate_peak_m"][i0], rel=0.1)
+    # and its effect is that of an accelerometer bias |W|: peak 2|W|/nu^2 (nu^2 = g/sqrt(MN)),
+    # measured to 0.4 %; tolerance 2 % (the Earth-rate coupling of the Schuler loop, ~U/nu
+    # of the oscillating part, is mostly averaged out at the peak)
+    r_g = math.sqrt(float(WGS84.meridian_radius(lat)) * float(WGS84.prime_vertical_radius(lat)))
+    nu2 = float(WGS84.normal_gravity(lat)) / r_g
+    assert t["radial_max_m"][i0] == pytest.approx(2 * w / nu2, rel=0.02)
+    # in motion |W| = U sin(phi) |V| with the absolute velocity V = ground + U R_E cos(phi) east:
+    # northbound |V| = sqrt(v^2 + (U N cos phi)^2), eastbound v + U N cos phi (exact at the start)
+    ue = U * float(WGS84.prime_vertical_radius(lat)) * math.cos(lat)
+    for i in range(len(t["variant"])):
+        v = t["speed_mps"][i]
+        if v == 0.0:
+            continue
+        vabs = math.hypot(v, ue) if t["direction"][i] == "N" else v + ue
+        assert t["W_mg"][i] == pytest.approx(U * math.sin(lat) * vabs / 9.80665e-3, rel=1e-6)
+        if t["variant"][i] == "all":
+            # measured 0.98 .. 1.03 of 2|W|/nu^2 (northbound the latitude, hence W, changes)
+            assert t["radial_max_m"][i] == pytest.approx(2 * U * math.sin(lat) * vabs / nu2, rel=0.05)
+        else:
+            # only 2 U x v' omitted: a bias 2 U sin(phi) v; eastbound to 2 %, northbound the
+            # latitude changes by up to 16 deg within the hour (measured +1.6 .. +6.5 %): 10 %
+            est = 2 * (2 * U * math.sin(lat) * v) / nu2
+            tol = 0.02 if t["direction"][i] == "E" else 0.1
+            assert t["radial_max_m"][i] == pytest.approx(est, rel=tol), (v, t["direction"][i])
+    cs = res.conclusions_en
+    assert_printed(cs, t["W_mg"][i0], "mg", "parked W")
+    assert_printed(cs, t["radial_max_m"][i0] / 1e3, "km", "parked peak")
+    assert_printed(cs, t["radial_1h_m"][i0] / 1e3, "km", "parked 1 h")
+    allrows = [i for i, x in enumerate(t["variant"]) if x == "all"]
+    worst = max(allrows, key=lambda i: t["radial_max_m"][i])
+    assert_printed(cs, t["radial_max_m"][worst] / 1e3, "km", "largest")
+    assert_printed(cs, t["W_mg"][worst], "mg", "largest W")
     assert set(t["speed_mps"]) == {0.0, 100.0, 250.0, 500.0}
     # omitting only the Coriolis part 2U x v' costs far less than omitting all of W when parked
     # (v' is then only the error velocity), and grows with speed
@@ -292,17 +424,40 @@ def test_gravity(runs):
     lat = math.radians(45.0)
     r = float(WGS84.prime_vertical_radius(lat))
     for i in range(len(t["latitude_deg"])):
-        if t["latitude_deg"][i] != 45.0:
-            continue
-        chi = math.radians(t["track_deg"][i])
-        gx = U**2 * r * math.cos(lat) * math.sin(lat) * math.cos(chi)
-        gy = U**2 * r * math.cos(lat) * math.sin(lat) * math.sin(chi)
-        assert t["g_xi_mg"][i] * 9.80665e-3 == pytest.approx(gx, abs=1e-12)
-        assert t["g_eta_mg"][i] * 9.80665e-3 == pytest.approx(gy, abs=1e-12)
+        # g' is (minus) the horizontal part of the centrifugal acceleration U^2 r_perp of the
+        # point r = R_E up (the model's radius), here from vectors in the Greenwich frame, not
+        # from the direction cosines the study uses
+        la, chi = math.radians(t["latitude_deg"][i]), math.radians(t["track_deg"][i])
+        re_ = float(WGS84.prime_vertical_radius(la))
+        up = np.array([math.cos(la), 0.0, math.sin(la)])
+        north = np.array([-math.sin(la), 0.0, math.cos(la)])
+        east = np.array([0.0, 1.0, 0.0])
+        xi = math.cos(chi) * north + math.sin(chi) * east
+        eta = math.sin(chi) * north - math.cos(chi) * east
+        omega = np.array([0.0, 0.0, U])
+        centrifugal = -np.cross(omega, np.cross(omega, re_ * up))
+        assert t["g_xi_mg"][i] * 9.80665e-3 == pytest.approx(-centrifugal @ xi, abs=1e-12)
+        assert t["g_eta_mg"][i] * 9.80665e-3 == pytest.approx(-centrifugal @ eta, abs=1e-12)
     e = res.tables["gravity_errors"]
     assert e["radial_max_m"][e["latitude_deg"].index(0.0)] < 1e-3       # g' = 0 on the equator
-    assert e["radial_max_m"][e["latitude_deg"].index(45.0)] > 10e3
+    # omitting g' is a bias |g'|: peak 2|g'|/nu^2 (nu^2 = g/sqrt(MN)); measured 0.99 .. 1.0,
+    # tolerance 2 % (as for W in the coriolis study)
+    for i, la_deg in enumerate(e["latitude_deg"]):
+        la = math.radians(la_deg)
+        gp = U**2 * float(WGS84.prime_vertical_radius(la)) * math.cos(la) * math.sin(la)
+        nu2 = float(WGS84.normal_gravity(la)) / math.sqrt(float(WGS84.meridian_radius(la))
+                                                          * float(WGS84.prime_vertical_radius(la)))
+        assert e["g_abs_mg"][i] * 9.80665e-3 == pytest.approx(gp, rel=1e-9, abs=1e-15)
+        if la_deg > 0.0:
+            assert e["radial_max_m"][i] == pytest.approx(2 * gp / nu2, rel=0.02), la_deg
+    # the equivalence runs differ by second-order terms only (measured 57 m of 22 km)
     assert max(e["bias_equivalence_diff_m"]) < 0.01 * max(e["radial_max_m"])
+    i45 = e["latitude_deg"].index(45.0)
+    cs = res.conclusions_en
+    assert_printed(cs, max(t["g_abs_mg"]), "mg", "largest g'")
+    assert_printed(cs, e["radial_max_m"][i45] / 1e3, "km", "peak at 45")
+    assert_printed(cs, e["radial_1h_m"][i45] / 1e3, "km", "1 h at 45")
+    assert_printed(cs, e["speed_err_max_mps"][i45], "m/s", "speed at 45")
 
 
 # -- task 7 ------------------------------------------------------------------------------------
@@ -312,12 +467,51 @@ def test_i21(runs):
     _check_outputs(res, out, "i21")
     t = res.tables["i21_factors"]
     for i in range(len(t["case"])):
-        if t["case"][i] == "parked" and t["factor"][i] in ("tilt", "gyro_drift", "accel_bias"):
-            # at rest both trihedra are fixed to the Earth and coincide up to the naming of axes
-            assert t["geo_to_orth"][i] == pytest.approx(1.0, abs=0.01)
+        case, num, ratio = t["case"][i], t["number"][i], t["geo_to_orth"][i]
+        if case == "parked":
+            if num in ("2b", "9"):
+                continue  # no geographic meaning / maps only at the equator (noted in the table)
+            if num in ("10", "11", "12"):
+                # nothing to scale at rest: both zero (the ratio is undefined)
+                assert t["pos_orth_km"][i] < 1e-9 and t["pos_geo_km"][i] < 1e-9 and math.isnan(ratio)
+                continue
+            # at rest both trihedra are fixed to the Earth and coincide up to the naming of the
+            # axes: the same first-order errors (measured |ratio - 1| <= 4e-5)
+            assert ratio == pytest.approx(1.0, abs=1e-3), num
+        elif num in ("1", "2", "3", "4", "6"):
+            # cruising east along the great circle the factors that do not depend on how the
+            # platform axes turn against north (scalars, and the initial tilt / velocity whose
+            # effect is set at the start) are the same physical error in both systems
+            # (measured |ratio - 1| <= 1.5e-4); the vector factors acting all the time are not,
+            # as the track turns by the meridian convergence (tests/test_geographic_motion.py
+            # compares those in flights where the axes stay aligned)
+            assert ratio == pytest.approx(1.0, abs=2e-3), num
+        elif num == "2b":
+            assert t["pos_geo_km"][i] == 0.0 and t["pos_orth_km"][i] > 1.0
+    # the azimuth command of the geographic platform, U sin(phi) + V_E tg(phi)/(N + h), at the
+    # route's vertex (V_E = v there), the vertex latitude from GeographicLib (Karney 2013);
+    # output every 60 s samples it up to 7.5 km from the vertex: tg(phi) within 0.3 %
+    from geographiclib.geodesic import Geodesic
+
     p = res.tables["i21_polar"]
-    cmd = {v: c for v, c in zip(p["vertex_deg"], p["max_azimuth_command_degph"])}
-    assert cmd[89.0] > cmd[85.0] > 15.04
+    geod = Geodesic(WGS84.a, WGS84.f)
+    lat0 = 70.0
+    for i, vtx in enumerate(p["vertex_deg"]):
+        dl = 2 * math.degrees(math.acos(math.tan(math.radians(lat0)) / math.tan(math.radians(vtx))))
+        g = geod.Inverse(lat0, 0.0, lat0, dl)
+        top = geod.Line(lat0, 0.0, g["azi1"]).Position(g["s12"] / 2)["lat2"]
+        assert p["max_lat_deg"][i] == pytest.approx(top, abs=3e-3)
+        la = math.radians(top)
+        cmd = U * math.sin(la) + 250.0 * math.tan(la) / float(WGS84.prime_vertical_radius(la))
+        assert p["max_azimuth_command_degph"][i] == pytest.approx(math.degrees(cmd) * 3600, rel=0.005), vtx
+    cs = res.conclusions_en
+    for i in range(len(p["vertex_deg"])):
+        assert_printed(cs, p["max_azimuth_command_degph"][i], "°/h", "azimuth command")
+        if p["errors"][i] == "typical":
+            assert_printed(cs, p["pos_orth_km"][i], "km", "orthodromic position error")
+            assert_printed(cs, p["pos_geo_km"][i], "km", "I-21 position error")
+            assert_printed(cs, p["heading_geo_arcmin"][i], "′", "I-21 heading error")
+    assert_printed(cs, math.degrees(U) * 3600, "°/h", "Earth rate")
 
 
 def test_i21_unavailable_raises(monkeypatch, tmp_path):
