@@ -107,3 +107,27 @@ def test_classical_forms_off_the_equator(name):
         peak = max(np.max(np.abs(d[q])) for q in group)
         for q in group:
             assert np.max(np.abs(cf[q] - d[q])) < tol * peak, (q, np.max(np.abs(cf[q] - d[q])) / peak)
+
+
+def test_psi_solution_equals_the_matrix_exponential():
+    """psi(t) of psi' = eps - U c x psi (Rodrigues form in closed_forms.psi_solution) against
+    scipy's expm of the augmented 4 x 4 system [[-U [c x], eps], [0, 0]]: an independent
+    evaluation of the same linear ODE, to round-off (1e-12 of |psi|)."""
+    from scipy.linalg import expm
+
+    from inslab.errormodel.closed_forms import psi_solution
+
+    rng = np.random.default_rng(5)
+    U = 7.292115e-5
+    t = np.linspace(0.0, 86400.0, 49)
+    for _ in range(3):
+        c = rng.normal(size=3)
+        c /= np.linalg.norm(c)
+        psi0 = rng.normal(size=3) * 1e-3
+        eps = rng.normal(size=3) * 1e-7
+        A = np.zeros((4, 4))
+        A[:3, :3] = -U * np.array([[0, -c[2], c[1]], [c[2], 0, -c[0]], [-c[1], c[0], 0]])
+        A[:3, 3] = eps
+        want = np.array([(expm(A * tk) @ np.append(psi0, 1.0))[:3] for tk in t])
+        got = psi_solution(t, psi0, eps, c, U)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.max(np.abs(want)))

@@ -89,29 +89,40 @@ def anchor_region(text: str, anchor: str | None) -> tuple[int, int] | None:
     return start, end
 
 
-def apply(mutant: Mutant, src_root: Path) -> str | None:
-    """Apply ``mutant`` to the tree under ``src_root`` in place. Returns None on success,
-    else why it is stale."""
-    path = src_root / mutant.file
+def apply_edit(src_root: Path, file: str, anchor, old: str, new: str) -> str | None:
+    """Apply one edit in place; None on success, else why it is stale."""
+    path = src_root / file
     if not path.exists():
-        return f"file {mutant.file} not found"
+        return f"file {file} not found"
     text = path.read_text(encoding="utf-8")
-    reg = anchor_region(text, mutant.anchor)
+    reg = anchor_region(text, anchor)
     if reg is None:
-        return f"anchor {mutant.anchor!r} not found in {mutant.file}"
+        return f"anchor {anchor!r} not found in {file}"
     s, e = reg
     body = text[s:e]
-    n = body.count(mutant.old)
+    n = body.count(old)
     if n != 1:
-        return f"text {mutant.old!r} found {n} times in {mutant.anchor or mutant.file} (need exactly 1)"
-    body = body.replace(mutant.old, mutant.new)
-    path.write_text(text[:s] + body + text[e:], encoding="utf-8")
+        return f"text {old!r} found {n} times in {anchor or file} (need exactly 1)"
+    path.write_text(text[:s] + body.replace(old, new) + text[e:], encoding="utf-8")
     return None
 
 
-def _is_numba_file(path: Path) -> bool:
-    t = path.read_text(encoding="utf-8")
-    return "njit" in t or "numba" in t
+def apply(mutant: Mutant, src_root: Path) -> str | None:
+    """Apply every edit of ``mutant`` to the tree under ``src_root`` in place. Returns None on
+    success, else why it is stale."""
+    for file, anchor, old, new in mutant.edits:
+        why = apply_edit(src_root, file, anchor, old, new)
+        if why is not None:
+            return why
+    return None
+
+
+_NUMBA_RE = re.compile(r"@njit|\bnjit\(|@jit\b|numba\.(?:njit|jit|vectorize)")
+
+
+def _touches_numba(mutant: Mutant, src: Path) -> bool:
+    """Whether a mutated file holds numba kernels (their caches must then be rebuilt)."""
+    return any(_NUMBA_RE.search((src / f).read_text(encoding="utf-8")) for f, *_ in mutant.edits)
 
 
 def _clear_numba_caches(root: Path) -> None:
@@ -171,9 +182,11 @@ def run(mutants, *, timeout: float = 900.0, log=print, keep: bool = False) -> li
             if probe.exists():
                 shutil.rmtree(probe)
             probe.mkdir()
-            f = probe / m.file
-            f.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(base / m.file, f) if (base / m.file).exists() else None
+            for file in {e[0] for e in m.edits}:
+                f = probe / file
+                f.parent.mkdir(parents=True, exist_ok=True)
+                if (base / file).exists():
+                    shutil.copy2(base / file, f)
             why = apply(m, probe)
             if why is not None:
                 results.append(Outcome(m.name, m.category, "stale", 0.0, why, list(m.tests)))
@@ -195,7 +208,7 @@ def run(mutants, *, timeout: float = 900.0, log=print, keep: bool = False) -> li
             src = work / "src"
             why = apply(m, src)
             assert why is None, why
-            if _is_numba_file(src / m.file):
+            if _touches_numba(m, src):
                 _clear_numba_caches(src)
             st, dt, out = _pytest(list(m.tests), src, timeout)
             status = {"failed": "killed", "passed": "survived"}.get(st, st)
@@ -248,9 +261,11 @@ def main(argv=None) -> int:
         bad = 0
         with tempfile.TemporaryDirectory() as d:
             for m in ms:
-                dst = Path(d) / m.name / m.file
-                dst.parent.mkdir(parents=True, exist_ok=True)
-                shutil.copy2(ROOT / "src" / m.file, dst)
+                for file in {e[0] for e in m.edits}:
+                    dst = Path(d) / m.name / file
+                    dst.parent.mkdir(parents=True, exist_ok=True)
+                    if (ROOT / "src" / file).exists():
+                        shutil.copy2(ROOT / "src" / file, dst)
                 why = apply(m, Path(d) / m.name)
                 print(f"{'stale' if why else 'ok':6s} {m.name}" + (f": {why}" if why else ""))
                 bad += why is not None

@@ -1,0 +1,182 @@
+"""The mutant list: plausible bugs, one at a time, each with the tests meant to kill it.
+
+Each :class:`Mutant` has one or more edits ``(file, anchor, old, new)``: ``file`` relative to
+``src/``, ``anchor`` the function (``Class.method`` allowed; None = the whole file) whose body
+must contain ``old`` exactly once. Anchors are function names plus a code fragment, so the
+list survives refactors that move code around; when the fragment is gone the mutant is
+reported as stale (update it), not run. ``fast`` marks the CI subset: mutants of plain-Python
+modules (no numba recompilation), each killed in seconds. ``finding`` names the review
+finding (docs/testing.md) the mutant demonstrates, when it does.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+TWIN_K = "inslab/_kernels/twin.py"
+GEO_K = "inslab/_kernels/geographic.py"
+GEO_NP = "inslab/mechanization/geographic_numpy.py"
+
+KVN = "tests/test_kernel_vs_numpy.py::test_kernel_matches_numpy_twin_all_factors_manoeuvre"
+KVN_SWITCH = "tests/test_kernel_vs_numpy.py::test_kernel_matches_numpy_twin_model_switches"
+GEO_TWIN = "tests/test_geographic.py::test_kernel_equals_numpy_twin"
+
+
+@dataclass(frozen=True)
+class Mutant:
+    name: str
+    category: str
+    edits: tuple          # ((file, anchor, old, new), ...)
+    tests: tuple
+    fast: bool = False
+    finding: str = ""
+
+    @property
+    def file(self) -> str:
+        return self.edits[0][0]
+
+
+M = Mutant
+MUTANTS = (
+    # -- a sign flipped in each equation block -------------------------------------------------
+    M("truth_poisson_sign", "sign", ((TWIN_K, "truth_deriv", "du[o + 2] = wy * u[o] - wx * u[o + 1]",
+                                      "du[o + 2] = wy * u[o] + wx * u[o + 1]"),), (KVN,)),
+    M("truth_signals_W_sign", "sign", ((TWIN_K, "truth_signals", "out[0] = Vdx + Wx - gx",
+                                        "out[0] = Vdx - Wx - gx"),), (KVN,)),
+    M("rhs_poisson_sign", "sign", ((TWIN_K, "rhs_core", "return (rz * u21 - ry * u31,",
+                                    "return (rz * u21 + ry * u31,"),), (KVN,)),
+    M("rhs_velocity_W_sign", "sign", ((TWIN_K, "rhs_core", "* (mx - Wx + gx + err[",
+                                       "* (mx + Wx + gx + err["),), (KVN,)),
+    M("rhs_accelerometer_tilt_sign", "sign", ((TWIN_K, "rhs_core", "(ax + alz * ay - aly * az)",
+                                               "(ax + alz * ay + aly * az)"),), (KVN,)),
+    M("rhs_platform_sign", "sign", ((TWIN_K, "rhs_core", "- (oy * alz - oz * aly)",
+                                     "+ (oy * alz - oz * aly)"),), (KVN,)),
+    M("rhs_gravity_projection_sign", "sign", ((TWIN_K, "rhs_core", "gx = cg * (U * U * re * u11 * u31)",
+                                               "gx = -cg * (U * U * re * u11 * u31)"),), (KVN,)),
+    M("gravity_somigliana_sign", "sign",
+      (("inslab/_kernels/geodesy.py", "somigliana_gravity", "g0 = gamma_e * (1.0 + k * s2)",
+        "g0 = gamma_e * (1.0 - k * s2)"),),
+      ("tests/test_numpy_twin.py::test_truth_accelerations_are_the_specific_force_of_the_truth_path",),
+      finding="8"),
+    M("geo_platform_sign", "sign", ((GEO_K, "geo_rhs", "- (ry * alz - rz * aly)", "+ (ry * alz - rz * aly)"),),
+      (GEO_TWIN,)),
+    M("geo_azimuth_correction_sign_in_kernel_and_twin", "sign",
+      ((GEO_K, "geo_rhs", "pU = vE * tp / rn", "pU = -vE * tp / rn"),
+       (GEO_NP, "rates", "vE * math.tan(phi) / rn", "-vE * math.tan(phi) / rn")),
+      ("tests/test_geographic_motion.py::test_meridian_flight_north_same_errors",), finding="2"),
+    M("linear_B_correction_gain_sign", "sign",
+      (("inslab/errormodel/linear.py", "B", "= c.om[..., i]", "= -c.om[..., i]"),),
+      ("tests/test_closed_forms_independent.py::test_linear_schuler_closed_form_equals_the_classical_derivation",),
+      finding="4"),
+    M("closed_form_psi_sign", "sign",
+      (("inslab/errormodel/closed_forms.py", "psi_solution", "E = I - np.sin(ut) * C", "E = I + np.sin(ut) * C"),),
+      ("tests/test_closed_forms_independent.py::test_psi_solution_equals_the_matrix_exponential",), finding="4"),
+    M("motion_climb_sign", "sign",
+      (("inslab/motion.py", "plan_motion", "rows.append((t, s, sdot, th, thdot, h, leg.climb_rate))",
+        "rows.append((t, s, sdot, th, thdot, h, -leg.climb_rate))"),),
+      ("tests/test_motion_semantics.py",), finding="1"),
+    M("motion_speed_ramp_sign", "sign",
+      (("inslab/motion.py", "plan_motion", "else (leg.speed - s) / d", "else (s - leg.speed) / d"),),
+      ("tests/test_motion_semantics.py",), finding="1"),
+    # -- the turn sign --------------------------------------------------------------------------
+    M("motion_turn_sign", "turn sign",
+      (("inslab/motion.py", "plan_motion", "thdot = leg.turn / d", "thdot = -leg.turn / d"),),
+      ("tests/test_motion_semantics.py",), fast=True, finding="1"),
+    M("profile_turn_sign", "turn sign", ((TWIN_K, "profile", "vdy = -sd * sn - s * c * thd",
+                                          "vdy = -sd * sn + s * c * thd"),), (KVN,)),
+    # -- degrees for radians --------------------------------------------------------------------
+    M("classical_deg_for_rad", "deg for rad",
+      (("inslab/errormodel/closed_forms.py", "classical", "u11, u21 = math.cos(lat) * cc, math.cos(lat) * sc",
+        "u11, u21 = math.cos(math.degrees(lat)) * cc, math.cos(math.degrees(lat)) * sc"),),
+      ("tests/test_closed_forms_independent.py::test_classical_forms_off_the_equator",), finding="4"),
+    M("sphere_estimate_deg_for_rad", "deg for rad",
+      (("inslab/studies/sphere.py", "schuler_estimate", "u11 = math.cos(lat) * math.cos(math.radians(track_deg))",
+        "u11 = math.cos(lat) * math.cos(track_deg)"),),
+      ("tests/test_studies.py::test_sphere",), finding="3"),
+    # -- a missing cos(phi) ---------------------------------------------------------------------
+    M("east_error_missing_cos_phi", "missing cos phi",
+      (("inslab/simulation.py", "output_columns", "n_r = (_g.prime_vertical_radius(ell.a, ell.e2, sl) + h) * np.cos(lat)",
+        "n_r = (_g.prime_vertical_radius(ell.a, ell.e2, sl) + h)"),),
+      ("tests/test_factors.py::test_longitude_error_stays_constant_at_rest",), fast=True),
+    M("classical_azimuth_missing_cos_phi", "missing cos phi",
+      (("inslab/errormodel/closed_forms.py", "classical", "+ U * u11 * e.azimuth", "+ U * cc * e.azimuth"),),
+      ("tests/test_closed_forms_independent.py::test_classical_forms_off_the_equator",), finding="4"),
+    M("geo_lambda_missing_cos_phi_in_kernel_and_twin", "missing cos phi",
+      ((GEO_K, "geo_rhs", "(vE / (rn * cp))", "(vE / rn)"),
+       (GEO_NP, "rhs", "vE / (rn * math.cos(phi))", "vE / rn")),
+      ("tests/test_geographic_motion.py::test_meridian_flight_north_same_errors",), finding="2"),
+    # -- a factor of 2 --------------------------------------------------------------------------
+    M("truth_rk4_weight", "factor of 2", ((TWIN_K, "truth_rk4_step", "(k1[n] + 2.0 * k2[n] + 2.0 * k3[n] + k4[n])",
+                                           "(k1[n] + k2[n] + 2.0 * k3[n] + k4[n])"),), (KVN,)),
+    M("coriolis_part_factor_2", "factor of 2",
+      ((TWIN_K, "rhs_core", "ct * (2.0 * U * (u21 * hd - u31 * vpy))", "ct * (U * (u21 * hd - u31 * vpy))"),),
+      (KVN_SWITCH,)),
+    M("classical_schuler_factor_2", "factor of 2",
+      (("inslab/errormodel/closed_forms.py", "classical.channel", "nu = math.sqrt(g / radius)",
+        "nu = math.sqrt(2.0 * g / radius)"),),
+      ("tests/test_closed_forms_independent.py::test_classical_forms_match_the_direct_model_on_the_ellipsoid",),
+      finding="4"),
+    # -- a swapped axis -------------------------------------------------------------------------
+    M("accel_scale_axis_swap", "swapped axis", ((TWIN_K, "rhs_core", "mx = (1.0 + err[j0 + ER_SCALE * js])",
+                                                  "mx = (1.0 + err[j0 + (ER_SCALE + 1) * js])"),), (KVN,)),
+    M("linear_initial_tilt_axis_swap", "swapped axis",
+      (("inslab/errormodel/linear.py", "initial_matrix",
+        'G[..., 2, o["tilt"]] = 1.0\n    G[..., 3, o["tilt"] + 1] = 1.0',
+        'G[..., 2, o["tilt"] + 1] = 1.0\n    G[..., 3, o["tilt"]] = 1.0'),),
+      ("tests/test_closed_forms_independent.py::test_linear_schuler_closed_form_equals_the_classical_derivation",),
+      fast=True, finding="4"),
+    M("geo_int2_gain_axis_swap_in_kernel_and_twin", "swapped axis",
+      ((GEO_K, "geo_rhs", "dx[0] = (1.0 + err[ER_I2_GAIN + 1]) * (vN / rm)", "dx[0] = (1.0 + err[ER_I2_GAIN]) * (vN / rm)"),
+       (GEO_K, "geo_rhs", "dx[1] = (1.0 + err[ER_I2_GAIN]) * (vE", "dx[1] = (1.0 + err[ER_I2_GAIN + 1]) * (vE"),
+       (GEO_NP, "rhs", "dphi = (1.0 + self.k2[1])", "dphi = (1.0 + self.k2[0])"),
+       (GEO_NP, "rhs", "dlam = (1.0 + self.k2[0])", "dlam = (1.0 + self.k2[1])")),
+      ("tests/test_geographic_motion.py::test_equator_flight_east_same_errors",), finding="2"),
+    M("i21_study_int2_gain_unswapped", "swapped axis",
+      (("inslab/studies/i21.py", "rotate_to_geographic",
+        "integrator2_gain=(errors.integrator2_gain[1], errors.integrator2_gain[0]) if right else zero2",
+        "integrator2_gain=errors.integrator2_gain if right else zero2"),),
+      ("tests/test_geographic_motion.py::test_study_mapping_at_90_degrees_is_the_equator_geometry",),
+      fast=True, finding="3"),
+    M("errors_from_orthodromic_scale_unswapped", "swapped axis",
+      (("inslab/mechanization/geographic.py", "errors_from_orthodromic", "accel_scale=gain(errors.accel_scale)",
+        "accel_scale=errors.accel_scale"),),
+      ("tests/test_geographic_motion.py::test_meridian_flight_north_same_errors",), finding="2"),
+    # -- an off-by-one stage index --------------------------------------------------------------
+    M("members_stage_off_by_one", "off-by-one stage",
+      ((TWIN_K, "_members_chunk", "sg = stage_buf[row, i]", "sg = stage_buf[row, max(i - 1, 0)]"),),
+      ("tests/test_batch_schemes.py",), finding="6"),
+    M("shared_stage_substep_off_by_one", "off-by-one stage",
+      ((TWIN_K, "_shared_chunk", "sg = sub[tsub[i]]", "sg = sub[tsub[max(i - 1, 0)]]"),),
+      ("tests/test_batch_schemes.py",), finding="6"),
+    M("twin_chunk_stage_off_by_one", "off-by-one stage",
+      ((TWIN_K, "_twin_chunk", "sg = sub[tsub[i]]", "sg = sub[tsub[max(i - 1, 0)]]"),), (KVN,)),
+    # -- a unit in the report ---------------------------------------------------------------------
+    M("report_coriolis_note_km", "unit in the report",
+      (("inslab/report.py", "_coriolis_note", 'km = d["radial_max_m"][i] / 1e3', 'km = d["radial_max_m"][i]'),),
+      ("tests/test_report.py::test_report_numbers_are_the_studies_numbers",), finding="5"),
+    M("report_table_digits", "unit in the report",
+      (("inslab/report.py", "_fmt_cell", "return num(v, 4, lang), False", "return num(v * 1e3, 4, lang), False"),),
+      ("tests/test_report.py::test_report_numbers_are_the_studies_numbers",), finding="5"),
+    M("coriolis_conclusion_km", "unit in the report",
+      (("inslab/studies/coriolis.py", "_conclude", "f\"{C.en(rows['radial_max_m'][p] / 1e3)} km within the run",
+        "f\"{C.en(rows['radial_max_m'][p])} km within the run"),),
+      ("tests/test_studies.py::test_coriolis",), finding="5"),
+    # -- the review's other findings ------------------------------------------------------------
+    M("report_swallows_study_failure", "finding",
+      (("inslab/report.py", "_run_studies", "except StudyUnavailable as exc:", "except Exception as exc:"),),
+      ("tests/test_report.py::test_a_failing_study_fails_the_report",), fast=True, finding="5"),
+    M("factors_nan_row", "finding",
+      (("inslab/studies/factors.py", "run", 'rows["linear_rel_diff"].append(max(',
+        'rows["linear_rel_diff"].append(float("nan") if f.number == "6" else max('),),
+      ("tests/test_studies.py::test_factors",), finding="9"),
+    M("day_fit_seeded_with_U", "finding",
+      (("inslab/studies/day.py", "measure_periods", "[w3_0, -w3_0, w1, w2]", "[C.U, -C.U, w1, w2]"),),
+      ("tests/test_studies.py::test_day_period_measurement_is_not_seeded_with_the_answer",), fast=True, finding="10"),
+    M("closed_form_psi_rodrigues_sign", "sign",
+      (("inslab/errormodel/closed_forms.py", "psi_solution", "E = I - np.sin(ut) * C + (1.0 - np.cos(ut)) * C2",
+        "E = I - np.sin(ut) * C - (1.0 - np.cos(ut)) * C2"),),
+      ("tests/test_closed_forms_independent.py::test_psi_solution_equals_the_matrix_exponential",), finding="4"),
+    M("latitude_effect_sign", "finding",
+      (("inslab/simulation.py", "initial_states", "ex, ey = _earth_rotation_velocity(u6, h0, E_comp)",
+        "ex, ey = _earth_rotation_velocity(truth, h0, E_comp)"),),
+      ("tests/test_factors.py::test_latitude_error_starts_at_r_dphi",), finding="7"),
+)
