@@ -530,9 +530,14 @@ def test_refined(runs):
     rel = rows["linear_rel_diff"]
     assert len(rel) == 4 and all(b > a for a, b in zip(rel, rel[1:]))
     assert rel[0] < 0.01 < rel[-1]
+    cs = res.conclusions_en
+    for r in rel:
+        assert_printed(cs, 100 * r, "%", "linear vs direct")
     if doc["refined_available"]:
         # the refined (second-order) equations beat the linear ones where linearisation fails
+        assert all(math.isfinite(v) for v in rows["refined_rel_diff"]), rows["refined_rel_diff"]
         assert rows["refined_rel_diff"][-1] < 0.2 * rel[-1]
+        assert_printed(cs, 100 * max(v for v in rows["refined_rel_diff"] if v > 0), "%", "refined vs direct")
     else:
         # second-order neglected terms: the difference grows in proportion to the magnitude
         assert 0.8 < doc["loglog_slope"] < 1.2

@@ -47,6 +47,14 @@ Kinds (each drops what its name says; the outputs then follow through H of :mod:
 On an ellipsoid the same formulas are used with R = R_E (the computer's radius at the start
 point): the flattening terms (relative size e'^2 cos^2 phi ~ 0.2 %) are neglected, which shifts
 the Schuler frequency and so the phase of the oscillation over many periods.
+
+These kinds take their inputs (effective drift, forcing, initial state) and their outputs from
+the matrices of :mod:`.linear`, so agreeing with its matrix exponential checks only the time
+propagation. :func:`classical` is derived on its own: the textbook single-factor forms of the
+two Schuler channels along xi and eta, written out from the physics with the ellipsoid's
+normal-section radii in the direction of the track, without any matrix of :mod:`.linear`
+(tests/test_closed_forms_independent.py checks it against the direct model and against the
+"schuler" kind).
 """
 from __future__ import annotations
 
