@@ -136,6 +136,8 @@ def _pytest(tests, src: Path, timeout: float, extra_env=None) -> tuple[str, floa
     env["PYTHONPATH"] = str(src)
     env.setdefault("MPLBACKEND", "Agg")
     env["INSLAB_MUTATION_SRC"] = str(src)
+    for k in [k for k in env if k.startswith(("PYTEST_XDIST", "PYTEST_CURRENT_TEST"))]:
+        env.pop(k)  # when run from inside a pytest session (tests/test_mutation.py)
     env.pop("NUMBA_CACHE_DIR", None)
     env.pop("NUMBA_DISABLE_JIT", None)
     if extra_env:
