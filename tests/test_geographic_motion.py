@@ -18,8 +18,9 @@ whole flight:
 The same instrument then has the same first-order errors in both systems. The flights
 accelerate (150 -> 300 m/s in the first hour) so that the scale factors and gains act.
 Differences are normalised by the peak of their group (position, velocity, tilt, heading):
-measured <= 8e-4 (the second-integrator offset's velocity, second order: it falls 10x with
-the factor), mostly 1e-5 .. 2e-4; the tolerance is 2e-3. A swapped or sign-flipped channel in
+measured <= 8.3e-4 (the heading with the horizontal drifts on the meridian; the
+second-integrator offset's velocity at the equator, 7.7e-4, is second order: it falls 10x
+with the factor), mostly 1e-5 .. 3e-4; the tolerance is 2e-3. A swapped or sign-flipped channel in
 either system gives differences of order 1.
 
 On the meridian the first-integrator and second-integrator gains (11, 12) are NOT the same

@@ -55,6 +55,10 @@ MUTANTS = (
     M("gravity_somigliana_sign", "sign",
       (("inslab/_kernels/geodesy.py", "somigliana_gravity", "g0 = gamma_e * (1.0 + k * s2)",
         "g0 = gamma_e * (1.0 - k * s2)"),),
+      ("tests/test_earth.py::test_normal_gravity_free_air_gradient", KVN)),
+    M("twin_gravity_somigliana_sign", "sign",
+      (("inslab/mechanization/numpy_twin.py", "_Gravity.__call__", "g0 = self.gamma_e * (1.0 + self.k * s2)",
+        "g0 = self.gamma_e * (1.0 - self.k * s2)"),),
       ("tests/test_numpy_twin.py::test_truth_accelerations_are_the_specific_force_of_the_truth_path",),
       finding="8"),
     M("geo_platform_sign", "sign", ((GEO_K, "geo_rhs", "- (ry * alz - rz * aly)", "+ (ry * alz - rz * aly)"),),
@@ -62,7 +66,10 @@ MUTANTS = (
     M("geo_azimuth_correction_sign_in_kernel_and_twin", "sign",
       ((GEO_K, "geo_rhs", "pU = vE * tp / rn", "pU = -vE * tp / rn"),
        (GEO_NP, "rates", "vE * math.tan(phi) / rn", "-vE * math.tan(phi) / rn")),
-      ("tests/test_geographic_motion.py::test_meridian_flight_north_same_errors",), finding="2"),
+      # on the meridian V_E tg(phi) acts only through the real computer's v_E error (enough to
+      # kill it, measured); the truth-following cruise at 45 deg catches it directly
+      ("tests/test_geographic_motion.py::test_meridian_flight_north_same_errors",
+       "tests/test_geographic.py::test_cruise_no_errors_follows_truth"), finding="2"),
     M("linear_B_correction_gain_sign", "sign",
       (("inslab/errormodel/linear.py", "B", "= c.om[..., i]", "= -c.om[..., i]"),),
       ("tests/test_closed_forms_independent.py::test_linear_schuler_closed_form_equals_the_classical_derivation",),
