@@ -260,7 +260,7 @@ def test_allan_deviation_recovers_arw_bias_instability_and_rrw():
 def test_geographic_kernel_with_noise_matches_its_numpy_twin(integrator):
     """The same noise sequence (sensor axes x = east, y = north, z = up) in the geographic
     kernel and its NumPy twin: agreement to round-off (tolerances of tests/test_geographic.py)."""
-    from inslab.mechanization.geographic import run_geographic
+    from inslab.simulation import run_geographic
     from inslab.mechanization.geographic_numpy import run_geographic_twin
 
     sc = _scenario(integrator)

@@ -252,6 +252,24 @@ def member_keys(seed, members: int, first: int = 0) -> np.ndarray:
     return out
 
 
+def run_noise(scenario, tau: float, members: int, keys=None):
+    """The noise arguments of the direct kernels for a run: (packed coefficients, keys
+    (members, 2) uint64, states (members, N_STATE) at step 0); empty arrays when the noise
+    is off (the kernels' noise-free path). ``keys`` default: members 0.. of
+    ``scenario.noise.seed``."""
+    p = pack(scenario.noise, tau)
+    if not p.size:
+        return p, np.zeros((0, 2), dtype=np.uint64), np.zeros((0, N_STATE))
+    if keys is None:
+        keys = member_keys(scenario.noise.seed, members)
+    keys = np.ascontiguousarray(keys, dtype=np.uint64)
+    if keys.shape != (members, 2):
+        raise ValueError(f"noise_keys: expected shape ({members}, 2), got {keys.shape}")
+    states = np.empty((members, N_STATE))
+    init_states(p, keys, states)
+    return p, keys, states
+
+
 # -- coefficients ----------------------------------------------------------------------------
 def pack(noise: NoiseSettings, tau: float) -> np.ndarray:
     """The kernel coefficients (:data:`N_PACKED`) of the exact discretisation at step tau [s];

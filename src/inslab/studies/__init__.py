@@ -1,4 +1,4 @@
-"""The laboratory studies of the manual (SYSTEM.md section 7), one per task.
+"""The laboratory studies of the manual (docs/specification.md §7), one per task.
 
 :data:`STUDIES` maps a study name to a :class:`Study`; each study runs the direct model (and
 the error model where the task asks for it) on a built-in scenario that it states, or on the
@@ -27,7 +27,7 @@ Use::
 """
 from __future__ import annotations
 
-from inslab.studies._base import STUDIES, Study, StudyResult, register
+from inslab.studies._base import STUDIES, Study, StudyResult, StudyUnavailable, register
 
 # each module registers its study on import (no dispatch on names anywhere)
 from inslab.studies import factors as _factors  # noqa: E402,F401
@@ -40,4 +40,4 @@ from inslab.studies import i21 as _i21  # noqa: E402,F401
 from inslab.studies import refined as _refined  # noqa: E402,F401
 from inslab.studies import noise_budget as _noise_budget  # noqa: E402,F401
 
-__all__ = ["STUDIES", "Study", "StudyResult", "register"]
+__all__ = ["STUDIES", "Study", "StudyResult", "StudyUnavailable", "register"]

@@ -13,8 +13,9 @@ the northern hemisphere, at the Foucault rate);
 a least-squares fit of complex exponentials (started from the FFT peaks) gives nu' = (w1 - w2)/2
 and U sin(phi) = |w1 + w2|/2, so the Schuler period 2 pi/nu' and the Foucault period
 2 pi/(U sin phi). A drift of the y gyro (perpendicular to the Earth's axis) makes psi turn with
-the Earth: a fit of constant + e^{+-i w3 t} + the two Schuler modes to its position error
-gives the Earth period 2 pi / w3 (one sidereal day, 23.93 h).
+the Earth: a fit of constant + e^{+-i w3 t} + the two Schuler modes to its position error,
+started from a scan of periods 6-96 h (not from the Earth rate it is to measure), gives the
+Earth period 2 pi / w3 (one sidereal day, 23.93 h).
 """
 from __future__ import annotations
 
@@ -104,6 +105,27 @@ def fft_peaks(t, z, n_peaks=2, pad=16):
     return np.array(peaks), freqs, mag
 
 
+#: periods [h] the Earth-period scan covers (log-spaced): far below and far above one day
+SCAN_PERIODS_H = (6.0, 96.0)
+
+
+def scan_pair_frequency(t, z, fixed, periods_h=SCAN_PERIODS_H, n=241):
+    """Starting value [rad/s] for the frequency w of a pair exp(+-i w t): the w, on a
+    log-spaced grid of periods ``periods_h`` [h], with the smallest residual of the linear
+    least-squares fit of const + exp(+-i w t) + exp(i w_k t) (w_k in ``fixed``)."""
+    t = np.asarray(t, dtype=float)
+    z = np.asarray(z, dtype=complex)
+    best, best_w = np.inf, None
+    for period in np.geomspace(periods_h[0] * 3600.0, periods_h[1] * 3600.0, n):
+        w = 2 * math.pi / period
+        A = _design(t, [w, -w, *fixed], True)
+        coef, *_ = np.linalg.lstsq(A, z, rcond=None)
+        r = float(np.sum(np.abs(A @ coef - z) ** 2))
+        if r < best:
+            best, best_w = r, w
+    return best_w
+
+
 def measure_periods(t, zv, zd):
     """Schuler, Foucault and Earth periods [s] from the velocity-error run ``zv`` and the
     y-drift run ``zd`` (complex dN + i dE). Returns a dict with the fitted frequencies."""
@@ -112,8 +134,10 @@ def measure_periods(t, zv, zd):
     w1, w2 = max(om), min(om)
     nu_p = (w1 - w2) / 2.0
     us = abs(w1 + w2) / 2.0
-    # Earth rate: const + exp(+-i w3 t) + the two Schuler modes (all frequencies free)
-    om2, _, rel_d = fit_exponentials(t, zd, [C.U, -C.U, w1, w2], const=True)
+    # Earth rate: const + exp(+-i w3 t) + the two Schuler modes (all frequencies free), the
+    # fit started from the data (a scan of the residual), not from the Earth rate it measures
+    w3_0 = scan_pair_frequency(t, zd, [w1, w2])
+    om2, _, rel_d = fit_exponentials(t, zd, [w3_0, -w3_0, w1, w2], const=True)
     w3 = float(np.mean(np.abs(om2[:2])))
     return {"schuler_s": 2 * math.pi / nu_p, "foucault_s": 2 * math.pi / us if us > 0 else float("inf"),
             "earth_s": 2 * math.pi / w3, "w1": float(w1), "w2": float(w2), "w3_pair": [float(x) for x in om2[:2]],
@@ -132,8 +156,8 @@ def run(base, ctx: Context) -> StudyResult:
                    "'foucault' (exact for the linear model: Schuler oscillation, its Foucault rotation and the 24-hour "
                    "terms) and 'earth_rate' (the 24-hour solution without the free Schuler oscillation).",
                    "Аналитические решения: решения уравнений ошибок в покое на сфере радиуса R_E в замкнутом виде — "
-                   "'foucault' (точное для линейной модели: колебания Шулера, их поворот Фуко и суточные члены) и "
-                   "'earth_rate' (суточное решение без свободных колебаний Шулера).")
+                   "«Фуко» (точное для линейной модели: колебания Шулера, их поворот Фуко и суточные члены) и "
+                   "«суточное» (суточное решение без свободных колебаний Шулера).")
     else:
         res.method(f"The closed forms (inslab.errormodel) are not available ({why}); only the direct model is run.",
                    f"Аналитические решения (inslab.errormodel) недоступны ({why}); выполнено только прямое "
@@ -148,6 +172,7 @@ def run(base, ctx: Context) -> StudyResult:
               "foucault_s": 2 * math.pi / (C.U * abs(math.sin(lat))) if math.sin(lat) != 0 else float("inf"),
               "earth_s": SIDEREAL_DAY, "sin_lat": math.sin(lat)}
     results = {}
+    res.cells_ru.update({v[0]: v[1] for v in RUNS.values()})
     rows = {k: [] for k in ("run", "peak_north_km", "peak_east_km", "north_24h_km", "east_24h_km",
                             "foucault_rel_diff", "earth_rate_rel_diff")}
     for name, (ten, tru, err) in RUNS.items():
@@ -184,7 +209,7 @@ def run(base, ctx: Context) -> StudyResult:
                   "(max |аналит. − прямое| / max |прямое|)",
                   {"run": "расчёт", "peak_north_km": "max |δN|, км", "peak_east_km": "max |δE|, км",
                    "north_24h_km": "δN(24 ч), км", "east_24h_km": "δE(24 ч), км",
-                   "foucault_rel_diff": "'foucault': отн. отличие", "earth_rate_rel_diff": "'earth_rate': отн. отличие"})
+                   "foucault_rel_diff": "«Фуко»: отн. отличие", "earth_rate_rel_diff": "«суточное»: отн. отличие"})
     t, cv, _ = results["velocity"]
     zv = np.asarray(cv["err_north_m"]) + 1j * np.asarray(cv["err_east_m"])
     _, cd, _ = results["drift_y"]
@@ -237,14 +262,14 @@ def _figures(res, ctx, results, theory, meas, t, zv):
                "'earth_rate' 24-hour solution (dotted); grey lines every Schuler period (84.4 min), green the sidereal "
                "day, violet the Foucault period (or its half).",
                "Ошибки положения за 24 ч от дрейфов гироскопов: прямое моделирование (сплошные), аналитическое "
-               "решение 'foucault' (штрих), суточное решение 'earth_rate' (пунктир); серые линии — через период "
+               "решение «Фуко» (штрих), суточное решение «суточное» (пунктир); серые линии — через период "
                "Шулера (84,4 мин), зелёная — звёздные сутки, фиолетовая — период Фуко (или его половина)."),
               ("day_alignment.png", ("tilt_x", "tilt_y", "azimuth"),
                ctx.t("Alignment errors over 24 h", "Ошибки начальной выставки за 24 ч"),
                "Position errors over 24 h from the initial tilts and azimuth error: direct (solid), 'foucault' "
                "(dashed), 'earth_rate' (dotted, where it applies); the periods marked as in the drift figure.",
                "Ошибки положения за 24 ч от начальных наклонов и ошибки по азимуту: прямое моделирование "
-               "(сплошные), 'foucault' (штрих), 'earth_rate' (пунктир, где применимо); периоды отмечены так же."))
+               "(сплошные), «Фуко» (штрих), «суточное» (пунктир, где применимо); периоды отмечены так же."))
     for fname, names, title, cap_en, cap_ru in groups:
         fig, axes = plt.subplots(len(names), 1, figsize=(9, 8.5), layout="constrained", sharex=True)
         for ax, name in zip(axes, names):
@@ -372,15 +397,15 @@ def _conclude(res, rows, prow, theory, meas, have_cf, lat, r_mean, g):
                 f"Numeric against analytic: the exact closed form ('foucault') follows the direct model over 24 h to "
                 f"{C.en(100 * min(v for _, v in fo), 2)}–{C.en(100 * w[1], 2)}% of the peak (largest for {w[0]}; the "
                 "closed form neglects the flattening).",
-                f"Численное и аналитическое решения: точное аналитическое решение ('foucault') следует прямому "
+                f"Численное и аналитическое решения: точное аналитическое решение («Фуко») следует прямому "
                 f"моделированию за 24 ч с точностью {C.ru(100 * min(v for _, v in fo), 2)}–{C.ru(100 * w[1], 2)} % "
-                f"от максимума (наибольшее отличие — {w[0]}; аналитическое решение не учитывает сжатие Земли).")
+                f"от максимума (наибольшее отличие — {res.cells_ru.get(w[0], w[0])}; аналитическое решение не учитывает сжатие Земли).")
         if er:
             res.conclude(
                 "The 24-hour solution without the Schuler oscillation ('earth_rate') differs by "
                 f"{C.en(100 * min(v for _, v in er), 2)}–{C.en(100 * max(v for _, v in er), 2)}% of the peak: it is "
                 "the mean about which the Schuler oscillation of relative size ~U/ν swings.",
-                "Суточное решение без колебаний Шулера ('earth_rate') отличается на "
+                "Суточное решение без колебаний Шулера («суточное») отличается на "
                 f"{C.ru(100 * min(v for _, v in er), 2)}–{C.ru(100 * max(v for _, v in er), 2)} % от максимума: это "
                 "среднее, около которого происходят колебания Шулера относительной величины ~U/ν.")
 
