@@ -272,6 +272,25 @@ def report(config: Optional[Path] = typer.Argument(None, help="scenario TOML (de
     _console().print(f"wrote {paths.get('html')} and {paths.get('pdf')}")
 
 
+@app.command()
+def lab(host: str = typer.Option("127.0.0.1", "--host", help="address to bind (not loopback: an access token is required)"),
+        port: int = typer.Option(8050, "--port", min=0, max=65535, help="port to bind"),
+        no_browser: bool = typer.Option(False, "--no-browser", help="do not open a browser"),
+        lang: str = typer.Option("en", "--lang", help="language of the page: en or ru"),
+        token: Optional[str] = typer.Option(None, "--token", help="access token (default: none on loopback, "
+                                                                  "a generated one otherwise)")):
+    """Start the interactive lab (a local web page) and open it in the browser."""
+    if lang not in ("en", "ru"):
+        raise UsageError(f"--lang {lang!r}: expected 'en' or 'ru'")
+    from inslab.lab import serve
+
+    try:
+        serve(host, port, token=token, lang=lang, open_browser=not no_browser,
+              echo=lambda text: _console().print(text, markup=False, highlight=False))
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
 def _batch_table(batch, title):
     import numpy as np
     from rich.table import Table

@@ -1,0 +1,156 @@
+"""Typed request and response bodies of the lab's JSON API (they make its OpenAPI schema at
+``/docs``).
+
+A scenario travels as the TOML's structure (sections ``run``, ``earth``, ``start``,
+``motion``, ``errors``, ``model``; quantities as strings with units, e.g. ``"0.01 deg/h"``);
+it is checked by :func:`inslab.config.load_scenario` itself, so it is typed here as a JSON
+object only.
+"""
+from __future__ import annotations
+
+from typing import Any, Literal, Optional
+
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, StrictStr
+
+Scenario = dict[str, Any]
+Series = list[Optional[float]]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class ErrorResponse(BaseModel):
+    """Every refused request: the message (for a bad scenario, the one ``inslab`` prints) and
+    the dotted config key at fault when there is one."""
+
+    error: str
+    key: Optional[str] = None
+
+
+class Summary(BaseModel):
+    final: dict[str, float]
+    max_abs: dict[str, float]
+
+
+class SpecFigure(BaseModel):
+    key: str
+    quantity: str
+    series: str = Field(description="name in spec.series of the quantity this figure limits")
+    unit: str
+    plot: Literal["position", "velocity", "angles"]
+    title_en: str
+    title_ru: str
+    mapping_en: str
+    mapping_ru: str
+    at_start: bool
+    limit: Series = Field(description="the limit on the run's time grid (null outside the figure's window)")
+    ratio: Optional[float] = Field(description="max over the window of quantity / limit (met when <= 1)")
+
+
+class Spec(BaseModel):
+    name: str
+    sigma: float
+    duration_s: float
+    series: dict[str, Series]
+    figures: list[SpecFigure]
+    notes_en: list[str]
+    notes_ru: list[str]
+
+
+class SimulateResponse(BaseModel):
+    """The direct simulation: every column of ``timeseries.csv`` (units in the names), the
+    summary of ``summary.json``, warnings, and the 802M figures along the run."""
+
+    columns: dict[str, Series]
+    summary: Summary
+    warnings: list[str]
+    spec: Spec
+    steps: int
+    rows: int
+    duration_s: float
+
+
+class CompareResponse(BaseModel):
+    """Direct vs linear error equations vs closed form (``inslab compare``)."""
+
+    columns: dict[str, Series] = Field(description="t_s and <quantity>.direct|linear|closed")
+    closed_kind: Optional[str]
+    metrics: dict[str, dict[str, Optional[float]]]
+    units: dict[str, str]
+    info: dict[str, Any]
+    warnings: list[str]
+
+
+class MonteCarloRequest(_Strict):
+    """A Monte Carlo set: the scenario's errors plus random constants N(0, sigma^2)."""
+
+    scenario: Scenario = Field(default_factory=dict)
+    sigmas: dict[str, Any] = Field(description="an [errors] table of 1-sigma values, as in a sigma file")
+    members: StrictInt = Field(100, description="number of members (bounded by the server)")
+    seed: Optional[StrictInt] = None
+
+
+class MonteCarloStats(BaseModel):
+    mean: Series
+    std: Series
+    two_sigma: Series
+
+
+class MonteCarloResponse(BaseModel):
+    t_s: Series
+    members: int
+    seed: Optional[int]
+    stats: dict[str, MonteCarloStats]
+    final: dict[str, Series]
+    warnings: list[str]
+
+
+class ValidateResponse(BaseModel):
+    ok: bool
+    steps: int
+    rows: int
+
+
+class ParseRequest(_Strict):
+    toml: StrictStr = Field(description="the text of a scenario TOML file")
+
+
+class ParseResponse(BaseModel):
+    scenario: Scenario
+
+
+class JobRequest(_Strict):
+    """A background job. ``simulate``/``compare``/``montecarlo`` run in the server (same
+    results as the synchronous endpoints, with progress); ``study`` and ``report`` run in a
+    separate process (one at a time) and produce files."""
+
+    kind: Literal["simulate", "compare", "montecarlo", "study", "report"]
+    scenario: Optional[Scenario] = Field(None, description="the scenario (study/report: none = built-in ones)")
+    sigmas: Optional[dict[str, Any]] = None
+    members: StrictInt = 100
+    seed: Optional[StrictInt] = None
+    study: Optional[StrictStr] = Field(None, description="study name (kind = study)")
+    studies: Optional[list[StrictStr]] = Field(None, description="report: the studies to include (default: all)")
+    lang: Literal["en", "ru"] = "en"
+    quick: StrictBool = True
+
+
+class JobStatus(BaseModel):
+    id: str
+    kind: str
+    state: Literal["queued", "running", "done", "failed", "cancelled"]
+    progress: float = Field(description="0..1")
+    message: str = ""
+    error: Optional[str] = None
+    key: Optional[str] = None
+    elapsed_s: float
+    files: list[str] = Field(default_factory=list, description="GET /api/jobs/{id}/files/{name}")
+    result: Optional[dict[str, Any]] = None
+
+
+class Health(BaseModel):
+    status: Literal["ok"]
+    version: str
+    running: int
+    limits: dict[str, Any]

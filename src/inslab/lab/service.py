@@ -1,0 +1,439 @@
+"""What the lab's API computes, as plain functions (no web framework here).
+
+Every function takes the scenario as the TOML's structure (a dict; quantities as strings with
+units), builds it with :func:`inslab.config.load_scenario` (so a bad value gets exactly the
+message the CLI prints), sizes the run against :class:`~inslab.lab.limits.Limits` before
+running it, and returns JSON-able dicts. :class:`LabError` carries the HTTP status and the
+message of anything the user can fix.
+"""
+from __future__ import annotations
+
+import io as _stdio
+import json
+import math
+import tempfile
+import tomllib
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from inslab._exceptions import ConfigError
+from inslab.errors import FACTORS
+from inslab.lab.limits import DEFAULT_LIMITS, Limits
+from inslab.units import format_quantity, from_si
+
+#: significant digits of the quantities written back from SI (relative error < 1e-12)
+DIGITS = 13
+
+
+class LabError(Exception):
+    """A request the lab cannot serve, with the message shown to the user.
+
+    Parameters
+    ----------
+    message : str
+    status : int
+        HTTP status (422: bad input or a run too large; 413: body too large; 503: busy).
+    key : str, optional
+        The dotted config key at fault (``"errors.gyro_drift[1]"``), when there is one.
+    """
+
+    def __init__(self, message: str, status: int = 422, key: str | None = None):
+        super().__init__(message)
+        self.message = message
+        self.status = status
+        self.key = key
+
+
+# --------------------------------------------------------------------------------------------
+# scenario in
+# --------------------------------------------------------------------------------------------
+def load(raw: Any, what: str = "scenario"):
+    """A :class:`~inslab.scenario.Scenario` from the TOML-shaped ``raw`` dict.
+
+    Raises :class:`LabError` (422) with the config's own message for anything wrong.
+    """
+    from inslab.config import load_scenario
+
+    if not isinstance(raw, dict):
+        raise LabError(f"{what}: expected a JSON object with the TOML's sections (run, earth, start, motion, "
+                       f"errors, model), got {_json_type(raw)}")
+    try:
+        return load_scenario(raw)
+    except ConfigError as exc:
+        raise LabError(str(exc), key=exc.key) from None
+
+
+def _json_type(x) -> str:
+    return {dict: "an object", list: "an array", str: "a string", bool: "a boolean", int: "a number",
+            float: "a number", type(None): "null"}.get(type(x), type(x).__name__)
+
+
+def run_size(scenario) -> tuple[int, int]:
+    """(integration steps, output rows) of a scenario's run, without running it."""
+    from inslab.simulation import prepare_run
+
+    g = prepare_run(scenario)
+    return g.n_steps, g.n_out
+
+
+def check_size(scenario, limits: Limits, members: int = 1) -> tuple[int, int]:
+    """Refuse (LabError 422) a run above the limits; return (steps, rows)."""
+    steps, rows = run_size(scenario)
+    dur = steps * scenario.run.step
+    if steps > limits.max_steps:
+        raise LabError(f"run too large: {steps:,} integration steps ({dur:g} s at run.step = {scenario.run.step:g} s); "
+                       f"the lab runs at most {limits.max_steps:,} steps: shorten run.duration or lengthen run.step")
+    if rows > limits.max_rows:
+        raise LabError(f"run too large: {rows:,} output rows (run.output_interval = {scenario.run.output_interval:g} s "
+                       f"over {dur:g} s); the lab returns at most {limits.max_rows:,} rows: lengthen "
+                       f"run.output_interval or shorten run.duration")
+    if members > 1:
+        if members * steps > limits.max_member_steps:
+            raise LabError(f"Monte Carlo run too large: {members} members x {steps:,} steps = {members * steps:,}; "
+                           f"the lab runs at most {limits.max_member_steps:,} member-steps: fewer members, a shorter "
+                           f"run or a longer run.step")
+        if members * rows > limits.max_member_rows:
+            raise LabError(f"Monte Carlo run too large: {members} members x {rows:,} output rows = {members * rows:,}; "
+                           f"the lab keeps at most {limits.max_member_rows:,}: fewer members or a longer "
+                           f"run.output_interval")
+    return steps, rows
+
+
+# --------------------------------------------------------------------------------------------
+# JSON out
+# --------------------------------------------------------------------------------------------
+def series(a) -> list:
+    """A float array as a JSON list (NaN and inf as null); floats keep every bit (repr)."""
+    arr = np.asarray(a, dtype=float)
+    out = arr.tolist()
+    if not np.all(np.isfinite(arr)):
+        out = [v if math.isfinite(v) else None for v in out]
+    return out
+
+
+def _finite_or_none(v):
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _check_finite(t, cols, names):
+    bad = [n for n in names if not np.all(np.isfinite(cols[n]))]
+    if bad:
+        k = int(np.argmax(~np.isfinite(np.asarray(cols[bad[0]]))))
+        raise LabError(f"numerical failure: {bad[0]} is not finite (NaN or inf) from t = {float(t[k]):g} s; the "
+                       f"errors are too large for the equations (reduce the error factors or run.step)")
+
+
+def _run_warnings(caught) -> list[str]:
+    seen = []
+    for w in caught:
+        text = f"{w.category.__name__}: {w.message}"
+        if text not in seen:
+            seen.append(text)
+    return seen
+
+
+# --------------------------------------------------------------------------------------------
+# 802M limits along a run
+# --------------------------------------------------------------------------------------------
+#: quantity of a spec figure -> (derived series name, plot unit, plot id)
+_FIGURE_SERIES = {
+    "position": ("radial_m", "m", "position"),
+    "speed": ("speed_err_mps", "m/s", "velocity"),
+    "tilt": ("tilt_arcmin", "arcmin", "angles"),
+    "heading": ("heading_arcmin", "arcmin", "angles"),
+    "heading_drift": ("heading_change_arcmin", "arcmin", "angles"),
+    "attitude": ("attitude_arcmin", "arcmin", "angles"),
+}
+
+
+def spec_lines(t, cols, spec=None) -> dict:
+    """The accuracy figures of ``spec`` (default the built-in 802M) along one run.
+
+    Returns ``{"name", "series": {name: [...]}, "figures": [...]}``: the derived quantities the
+    figures limit (radial position error, ground-speed error, tilt, heading error, its change,
+    attitude output), in plot units; and per figure its limit on the run's time grid (null
+    outside the figure's window) and the largest ratio quantity/limit over the window (the
+    figure is met when it is <= 1). The definitions are those of
+    :mod:`inslab.studies.requirements`.
+    """
+    from inslab.studies import requirements as R
+
+    spec = R.SPEC_802M if spec is None else spec
+    t = np.asarray(t, dtype=float)
+    derived = {}
+    for q, (name, unit, _) in _FIGURE_SERIES.items():
+        comps = R.components(cols, q)
+        if R.QUANTITIES[q][1] == "norm":
+            si = np.sqrt(sum(c * c for c in comps))
+        else:
+            si = np.max(np.abs(np.stack(comps)), axis=0)
+        derived[name] = si * from_si(1.0, unit)
+    figures = []
+    for f in spec.figures:
+        name, unit, plot = _FIGURE_SERIES[f.quantity]
+        w = f.window(t)
+        limit = np.where(w, f.limit_at(t), np.nan) * from_si(1.0, unit)
+        figures.append({"key": f.key, "quantity": f.quantity, "series": name, "unit": unit, "plot": plot,
+                        "title_en": f.title_en, "title_ru": f.title_ru, "mapping_en": f.mapping_en,
+                        "mapping_ru": f.mapping_ru, "at_start": f.t_to == 0.0, "limit": series(limit),
+                        "ratio": _finite_or_none(R.figure_ratio(f, t, cols))})
+    return {"name": spec.name, "sigma": spec.sigma, "duration_s": spec.duration,
+            "series": {k: series(v) for k, v in derived.items()}, "figures": figures,
+            "notes_en": list(spec.notes_en), "notes_ru": list(spec.notes_ru)}
+
+
+# --------------------------------------------------------------------------------------------
+# the computations
+# --------------------------------------------------------------------------------------------
+def simulate(raw: Any, limits: Limits = DEFAULT_LIMITS, progress=None) -> dict:
+    """``POST /api/simulate``: the direct simulation of a scenario.
+
+    Returns
+    -------
+    dict
+        ``columns`` (every column of :data:`inslab.simulation.COLUMNS`, units in the names),
+        ``summary`` (:meth:`inslab.simulation.Result.summary`), ``warnings``, ``spec`` (the
+        802M figures along the run, :func:`spec_lines`), ``steps`` and ``rows``.
+    """
+    from inslab.simulation import COLUMNS, ERROR_COLUMNS, simulate as run
+
+    sc = load(raw)
+    steps, rows = check_size(sc, limits)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = run(sc, progress=progress)
+    _check_finite(res.t_s, res.columns, ERROR_COLUMNS)
+    return {"columns": {n: series(res.columns[n]) for n in COLUMNS}, "summary": res.summary(),
+            "warnings": _run_warnings(caught), "spec": spec_lines(res.t_s, res.columns),
+            "steps": steps, "rows": rows, "duration_s": float(res.t_s[-1])}
+
+
+def simulate_csv(raw: Any, limits: Limits = DEFAULT_LIMITS) -> str:
+    """The run's ``timeseries.csv`` (the file ``inslab run`` writes) as text."""
+    from inslab import io
+    from inslab.simulation import simulate as run
+
+    sc = load(raw)
+    check_size(sc, limits)
+    res = run(sc)
+    with tempfile.TemporaryDirectory(prefix="inslab-lab-") as tmp:
+        path = io.write_csv(Path(tmp) / "timeseries.csv", res.columns)
+        return path.read_text(encoding="utf-8")
+
+
+def compare(raw: Any, limits: Limits = DEFAULT_LIMITS, kind: str = "auto") -> dict:
+    """``POST /api/compare``: direct vs linear error equations vs closed form
+    (:func:`inslab.errormodel.comparison.compare`).
+
+    Returns ``columns`` (``t_s`` and ``<quantity>.direct|linear|closed``), ``closed_kind``
+    (null when no closed form applies), ``metrics`` (max|method - direct| / max|direct|),
+    ``info`` and ``warnings``.
+    """
+    from inslab.errormodel.closed_forms import KINDS
+    from inslab.errormodel.comparison import QUANTITIES, compare as run, unit_of
+
+    if kind not in ("auto", *KINDS):
+        raise LabError(f"kind = {json.dumps(kind)}: expected one of " + ", ".join(f'"{k}"' for k in ("auto", *KINDS)))
+    sc = load(raw)
+    check_size(sc, limits)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            cmp = run(sc, kind=kind)
+        except ValueError as exc:  # a closed form asked for where it does not apply
+            raise LabError(f"compare: {exc}") from None
+    _check_finite(cmp.columns["t_s"], cmp.columns, [f"{q}.direct" for q in QUANTITIES])
+    notes = _run_warnings(caught)
+    if cmp.closed_kind is None:
+        notes.append("no closed form applies to this scenario (the closed forms are for a parked INS); "
+                     "direct and linear only")
+    metrics = {q: {m: _finite_or_none(v) for m, v in row.items()} for q, row in cmp.metrics().items()}
+    return {"columns": {n: series(v) for n, v in cmp.columns.items()}, "closed_kind": cmp.closed_kind,
+            "metrics": metrics, "units": {q: unit_of(q) for q in QUANTITIES},
+            "info": json.loads(json.dumps(cmp.info, default=_jsonable)), "warnings": notes}
+
+
+def _jsonable(x):
+    if isinstance(x, np.ndarray):
+        return series(x)
+    if isinstance(x, (np.floating, np.integer)):
+        return _finite_or_none(x)
+    return str(x)
+
+
+def sigmas(raw_errors: Any):
+    """1-sigma factors from an ``[errors]``-shaped dict, read like a sigma file
+    (:func:`inslab.config.load_sigmas`)."""
+    if not isinstance(raw_errors, dict):
+        raise LabError(f"sigmas: expected a JSON object with [errors] keys (e.g. {{\"gyro_drift\": "
+                       f"[\"0.01 deg/h\", \"0.01 deg/h\", \"0 deg/h\"]}}), got {_json_type(raw_errors)}")
+    return load({"errors": raw_errors}, "sigmas").errors
+
+
+def montecarlo(raw: Any, raw_sigmas: Any, members: int, seed: int | None,
+               limits: Limits = DEFAULT_LIMITS, progress=None) -> dict:
+    """``POST /api/montecarlo``: a Monte Carlo set (:func:`inslab.batch.monte_carlo`).
+
+    Returns ``t_s``, ``stats`` (per error column: ``mean``, ``std``, ``two_sigma``),
+    ``final`` (per error column, every member's final value), ``members``, ``seed``,
+    ``warnings``.
+    """
+    from inslab.batch import monte_carlo as run
+    from inslab.simulation import ERROR_COLUMNS
+
+    if not 1 <= members <= limits.max_members:
+        raise LabError(f"members = {members}: expected 1 to {limits.max_members} (the lab's bound)", key="members")
+    sc = load(raw)
+    sig = sigmas(raw_sigmas)
+    if not sig.nonzero():
+        raise LabError("sigmas: every sigma is zero; give at least one 1-sigma value", key="sigmas")
+    check_size(sc, limits, members)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        b = run(sc, sig, members, seed, progress=progress)
+    _check_finite(b.t_s, {n: b.columns[n] for n in ERROR_COLUMNS}, ERROR_COLUMNS)
+    st = b.stats()
+    return {"t_s": series(b.t_s), "members": members, "seed": seed,
+            "stats": {n: {k: series(st[n][k]) for k in ("mean", "std", "two_sigma")} for n in ERROR_COLUMNS},
+            "final": {n: series(b.columns[n][:, -1]) for n in ERROR_COLUMNS},
+            "warnings": _run_warnings(caught)}
+
+
+# --------------------------------------------------------------------------------------------
+# scenario out: SI back to the TOML's structure, TOML text
+# --------------------------------------------------------------------------------------------
+def _q(x: float, unit: str) -> str:
+    return format_quantity(x, unit, DIGITS)
+
+
+def _time(x: float) -> str:
+    """A time as written by a person: whole hours in h, whole minutes in min, else s."""
+    for unit, size in (("h", 3600.0), ("min", 60.0)):
+        if x >= size and abs(x / size - round(x / size)) < 1e-12:
+            return _q(x, unit)
+    return _q(x, "s")
+
+
+def scenario_to_raw(sc) -> dict:
+    """A :class:`~inslab.scenario.Scenario` in the TOML's structure (quantities as strings
+    with units, 13 significant digits); :func:`inslab.load_scenario` reads it back."""
+    run = {"duration": None if sc.run.duration is None else _time(sc.run.duration),
+           "step": _time(sc.run.step), "output_interval": _time(sc.run.output_interval),
+           "integrator": sc.run.integrator}
+    run = {k: v for k, v in run.items() if v is not None}
+    earth: dict = {"model": sc.earth.model}
+    if sc.earth.model == "sphere":
+        earth["radius"] = _q(sc.earth.radius, "m")
+    earth["gravity"] = "normal" if sc.earth.gravity is None else _q(sc.earth.gravity, "m/s^2")
+    st = sc.start
+    start = {"latitude": _q(st.latitude, "deg"), "longitude": _q(st.longitude, "deg"),
+             "track": _q(st.track, "deg"), "altitude": _q(st.altitude, "m")}
+    m = sc.motion
+    motion: dict = {"kind": m.kind}
+    if m.kind in ("cruise", "route"):
+        motion["speed"] = _q(m.speed, "m/s")
+    if m.kind == "route":
+        motion["to"] = {"latitude": _q(m.destination[0], "deg"), "longitude": _q(m.destination[1], "deg")}
+    if m.kind == "legs":
+        motion["initial_speed"] = _q(m.initial_speed, "m/s")
+        legs = []
+        for leg in m.legs:
+            d = {"duration": _time(leg.duration)}
+            if leg.speed is not None:
+                d["speed"] = _q(leg.speed, "m/s")
+            if leg.turn:
+                d["turn"] = _q(leg.turn, "deg")
+            if leg.climb_rate:
+                d["climb_rate"] = _q(leg.climb_rate, "m/s")
+            legs.append(d)
+        motion["legs"] = legs
+    errors = {}
+    for key, info in FACTORS.items():
+        v = getattr(sc.errors, key)
+        unit = info.display_unit
+        errors[key] = _q(v, unit) if info.size == 1 else [_q(x, unit) for x in v]
+    cm = sc.model
+    model: dict = {"earth": cm.earth}
+    if cm.earth == "sphere":
+        model["sphere_radius"] = "mean" if cm.sphere_radius is None else _q(cm.sphere_radius, "m")
+    model.update({"coriolis": cm.coriolis, "gravity_projection": cm.gravity_projection,
+                  "inverse_radii": cm.inverse_radii})
+    return {"run": run, "earth": earth, "start": start, "motion": motion, "errors": errors, "model": model}
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            raise LabError(f"cannot write {v!r} in TOML")
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)  # a TOML basic string
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    raise LabError(f"cannot write a {type(v).__name__} in TOML")
+
+
+def _toml_key(k: str) -> str:
+    k = str(k)
+    return k if k and all(c.isalnum() or c in "_-" for c in k) and k.isascii() else json.dumps(k)
+
+
+def to_toml(raw: dict) -> str:
+    """The TOML text of a (valid) TOML-shaped scenario dict: one ``[section]`` per table,
+    ``[[motion.legs]]`` for the legs."""
+    buf = _stdio.StringIO()
+    buf.write("# inslab scenario written by the interactive lab (inslab lab); keys: docs/config.md\n")
+    for section, table in raw.items():
+        if not isinstance(table, dict):
+            buf.write(f"{_toml_key(section)} = {_toml_value(table)}\n")
+            continue
+        buf.write(f"\n[{_toml_key(section)}]\n")
+        arrays = {}
+        for key, v in table.items():
+            if isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
+                arrays[key] = v
+                continue
+            buf.write(f"{_toml_key(key)} = {_toml_value(v)}\n")
+        for key, items in arrays.items():
+            for item in items:
+                buf.write(f"\n[[{_toml_key(section)}.{_toml_key(key)}]]\n")
+                for k, x in item.items():
+                    buf.write(f"{_toml_key(k)} = {_toml_value(x)}\n")
+    return buf.getvalue()
+
+
+def scenario_toml(raw: Any) -> str:
+    """``POST /api/scenario/toml``: the scenario (validated first) as TOML text."""
+    load(raw)
+    return to_toml(raw)
+
+
+def scenario_from_toml(text: Any) -> dict:
+    """``POST /api/scenario/parse``: TOML text (an uploaded file's content) to the scenario dict
+    (validated)."""
+    if not isinstance(text, str):
+        raise LabError(f"toml: expected a string with the TOML text, got {_json_type(text)}", key="toml")
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise LabError(f"invalid TOML: {exc}") from None
+    load(raw)
+    return raw
+
+
+def default_raw() -> dict:
+    """The built-in demo scenario as written in ``inslab/data/default.toml``."""
+    from inslab.config import DEFAULT_SCENARIO_PATH
+
+    with open(DEFAULT_SCENARIO_PATH, "rb") as fh:
+        return tomllib.load(fh)
