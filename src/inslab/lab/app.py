@@ -239,6 +239,8 @@ def create_app(*, limits: Limits = DEFAULT_LIMITS, token: str | None = None, lan
             resp.set_cookie(TOKEN_COOKIE, token, httponly=True, samesite="strict")
         return resp
 
+    app.add_middleware(BodyLimit, limit=limits.max_body_bytes)  # outermost: before anything reads the body
+
     # -- the page ---------------------------------------------------------------------------
     @app.get("/", response_class=HTMLResponse, include_in_schema=False)
     async def index():

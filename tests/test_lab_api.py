@@ -1,0 +1,524 @@
+"""The lab's JSON API (inslab.lab): same numbers as the library, the CLI's messages, bounds,
+access control, never a 500 for anything a user can type, eight users at once."""
+import copy
+import json
+import math
+import socket
+import threading
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("fastapi")
+pytest.importorskip("httpx")
+
+import httpx  # noqa: E402
+from fastapi.testclient import TestClient  # noqa: E402
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+import inslab  # noqa: E402
+from inslab.config import ConfigError, load_scenario  # noqa: E402
+from inslab.errors import FACTORS  # noqa: E402
+from inslab.lab import Limits, create_app, resolve_access  # noqa: E402
+from inslab.lab import service as S  # noqa: E402
+from inslab.lab.app import STATIC, plotly_js  # noqa: E402
+
+BASE = "http://127.0.0.1:8050"
+
+
+@pytest.fixture(scope="module")
+def client():
+    with TestClient(create_app(warm=False), base_url=BASE) as c:
+        yield c
+
+
+def default():
+    return copy.deepcopy(S.default_raw())
+
+
+def as_array(values):
+    return np.array([np.nan if v is None else v for v in values], dtype=float)
+
+
+def cli_message(raw):
+    try:
+        load_scenario(raw)
+    except ConfigError as exc:
+        return str(exc), exc.key
+    raise AssertionError("scenario unexpectedly valid")
+
+
+# -- same numbers as the library -------------------------------------------------------------
+def test_simulate_returns_the_library_numbers(client):
+    raw = default()
+    raw["errors"]["gyro_drift"][1] = "0.02 deg/h"
+    r = client.post("/api/simulate", json=raw)
+    assert r.status_code == 200, r.text
+    doc = r.json()
+    res = inslab.simulate(load_scenario(raw))
+    assert set(doc["columns"]) == set(res.columns)
+    for name, col in res.columns.items():
+        # JSON carries floats with all their bits (repr), so the numbers are identical
+        np.testing.assert_array_equal(as_array(doc["columns"][name]), col, err_msg=name)
+    assert doc["summary"] == res.summary()
+    assert doc["warnings"] == []
+    assert doc["steps"] == 36000 and doc["rows"] == 361
+
+
+def test_spec_lines_follow_the_802m_figures(client):
+    """The 802M lines and ratios, recomputed here from the figures' definitions."""
+    raw = default()
+    raw["run"]["duration"] = "2 h"
+    doc = client.post("/api/simulate", json=raw).json()
+    c = {k: as_array(v) for k, v in doc["columns"].items()}
+    t = c["t_s"]
+    figs = {f["key"]: f for f in doc["spec"]["figures"]}
+    radial = np.hypot(c["err_north_m"], c["err_east_m"])
+    coord = as_array(figs["coordinates"]["limit"])
+    np.testing.assert_allclose(coord, 3700.0 * np.maximum(t, 3600.0) / 3600.0, rtol=1e-12)
+    np.testing.assert_allclose(figs["coordinates"]["ratio"], np.max(radial / coord), rtol=1e-12)
+    speed = as_array(figs["ground_speed"]["limit"])
+    assert np.all(speed[t <= 3600.0] == 4.0) and np.all(np.isnan(speed[t > 3600.0]))
+    v = np.hypot(c["err_vn_mps"], c["err_ve_mps"])
+    np.testing.assert_allclose(figs["ground_speed"]["ratio"], np.max(v[t <= 3600.0]) / 4.0, rtol=1e-12)
+    # vertical 0.1 deg = 6 arcmin on max(|alpha_x|, |alpha_y|)
+    np.testing.assert_allclose(as_array(figs["vertical"]["limit"]), 6.0, rtol=1e-12)
+    tilt = np.maximum(np.abs(c["alpha_x_arcmin"]), np.abs(c["alpha_y_arcmin"]))
+    np.testing.assert_allclose(figs["vertical"]["ratio"], np.max(tilt) / 6.0, rtol=1e-12)
+    heading = c["err_track_arcmin"] + c["alpha_z_arcmin"]
+    np.testing.assert_allclose(as_array(doc["spec"]["series"]["heading_arcmin"]), np.abs(heading), rtol=1e-12)
+    assert figs["parking_heading"]["at_start"]
+    np.testing.assert_allclose(figs["parking_heading"]["ratio"], abs(heading[0]) / 15.0, rtol=1e-12)
+
+
+def test_compare_returns_the_library_numbers(client):
+    from inslab.errormodel.comparison import compare
+
+    raw = default()
+    r = client.post("/api/compare", json=raw)
+    assert r.status_code == 200, r.text
+    doc = r.json()
+    cmp = compare(load_scenario(raw))
+    assert doc["closed_kind"] == cmp.closed_kind
+    for name, col in cmp.columns.items():
+        np.testing.assert_array_equal(as_array(doc["columns"][name]), col, err_msg=name)
+    bad = client.post("/api/compare?kind=nonsense", json=raw)
+    assert bad.status_code == 422 and "kind" in bad.json()["error"]
+
+
+def test_montecarlo_returns_the_library_numbers(client):
+    from inslab.batch import monte_carlo
+
+    raw = default()
+    sig = {"gyro_drift": ["0.01 deg/h", "0.01 deg/h", "0 deg/h"], "accel_bias": ["50 ug", "50 ug"]}
+    r = client.post("/api/montecarlo", json={"scenario": raw, "sigmas": sig, "members": 20, "seed": 7})
+    assert r.status_code == 200, r.text
+    doc = r.json()
+    b = monte_carlo(load_scenario(raw), load_scenario({"errors": sig}).errors, 20, 7)
+    stats = b.stats()
+    for name in stats:
+        for k in ("mean", "std", "two_sigma"):
+            np.testing.assert_array_equal(as_array(doc["stats"][name][k]), stats[name][k], err_msg=f"{name}.{k}")
+        np.testing.assert_array_equal(as_array(doc["final"][name]), b.columns[name][:, -1])
+    for members in (0, 1001):
+        r = client.post("/api/montecarlo", json={"scenario": raw, "sigmas": sig, "members": members})
+        assert r.status_code == 422 and "members" in r.json()["error"]
+    r = client.post("/api/montecarlo", json={"scenario": raw, "sigmas": {}, "members": 5})
+    assert r.status_code == 422 and "every sigma is zero" in r.json()["error"]
+
+
+def test_csv_is_the_cli_timeseries(client, tmp_path):
+    from inslab.cli import main
+
+    raw = default()
+    raw["errors"]["azimuth"] = "3 arcmin"
+    r = client.post("/api/simulate/csv", json=raw)
+    assert r.status_code == 200 and r.headers["content-type"].startswith("text/csv")
+    path = tmp_path / "s.toml"
+    path.write_text(S.to_toml(raw), encoding="utf-8")
+    with pytest.raises(SystemExit) as ex:
+        main(["run", str(path), "--out", str(tmp_path / "out")])
+    assert ex.value.code == 0
+    assert r.text == (tmp_path / "out" / "timeseries.csv").read_text(encoding="utf-8")
+
+
+# -- scenario in and out ----------------------------------------------------------------------
+def test_toml_download_and_upload_round_trip(client):
+    raw = default()
+    raw["motion"] = {"kind": "legs", "initial_speed": "200 m/s",
+                     "legs": [{"duration": "10 min"}, {"duration": "5 min", "turn": "90 deg", "speed": "250 m/s"}]}
+    r = client.post("/api/scenario/toml", json=raw)
+    assert r.status_code == 200, r.text
+    assert tomllib.loads(r.text) == raw
+    back = client.post("/api/scenario/parse", json={"toml": r.text})
+    assert back.status_code == 200 and back.json()["scenario"] == raw
+    bad = client.post("/api/scenario/parse", json={"toml": "[run\nstep = 1"})
+    assert bad.status_code == 422 and bad.json()["error"].startswith("invalid TOML")
+
+
+def _close(a, b):
+    if isinstance(a, tuple) or isinstance(b, tuple):
+        return len(a) == len(b) and all(_close(x, y) for x, y in zip(a, b))
+    if isinstance(a, float) and isinstance(b, float):
+        # 13 significant digits written: relative 1e-12, or 1e-15 absolute for zeros
+        return math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-15)
+    if hasattr(a, "__dataclass_fields__"):
+        return all(_close(getattr(a, f), getattr(b, f)) for f in a.__dataclass_fields__)
+    return a == b
+
+
+@pytest.mark.parametrize("name", ["factors", "requirements", "sphere", "day", "coriolis", "gravity", "i21", "refined"])
+def test_scenario_to_raw_reads_back(name):
+    from inslab.lab.tasks import preset
+    from inslab.studies import STUDIES
+
+    sc = STUDIES[name].default_scenario(False)
+    back = load_scenario(S.scenario_to_raw(sc))
+    assert _close(back, sc)
+    raw = preset(name)
+    assert _close(load_scenario(S.scenario_to_raw(load_scenario(raw))), load_scenario(raw))
+
+
+# -- the CLI's messages, and never a 500 ---------------------------------------------------------
+BAD_SCENARIOS = [
+    {"errors": {"accel_bias": ["100 ug", "5 m"]}},
+    {"errors": {"gyro_drift": ["0.01 deg/h", "0.01 deg/h"]}},
+    {"errors": {"gyro_drif": ["0.01 deg/h", "0.01 deg/h", "0 deg/h"]}},
+    {"run": {"step": "-1 s"}},
+    {"run": {"step": "0.3 s", "output_interval": "1 s"}},
+    {"start": {"latitude": "95 deg"}},
+    {"motion": {"kind": "cruise"}},
+    {"motion": {"kind": "route", "speed": "250 m/s", "to": {"latitude": "55.75 deg", "longitude": "37.62 deg"}}},
+    {"motion": {"kind": "legs", "legs": []}},
+    {"earth": {"model": "wgs-84"}},
+    {"model": {"coriolis": "sometimes"}},
+    {"runs": {}},
+    {"run": {"duration": [1, 2]}},
+    {"run": 5},
+    {"errors": {"tilt": "1 arcmin"}},
+]
+
+
+@pytest.mark.parametrize("raw", BAD_SCENARIOS, ids=range(len(BAD_SCENARIOS)))
+def test_bad_scenario_gets_the_cli_message(client, raw):
+    message, key = cli_message(raw)
+    for path in ("/api/simulate", "/api/validate", "/api/compare", "/api/scenario/toml", "/api/simulate/csv"):
+        r = client.post(path, json=raw)
+        assert r.status_code == 422, (path, r.text)
+        assert r.json()["error"] == message
+        assert r.json().get("key") == key
+
+
+def test_bad_scenario_message_is_what_the_cli_prints(client, tmp_path, capsys):
+    """The same message as `inslab run` (which prefixes the file's path)."""
+    from inslab.cli import main
+
+    raw = {"errors": {"accel_bias": ["100 ug", "5 m"]}}
+    path = tmp_path / "bad.toml"
+    path.write_text(S.to_toml(raw), encoding="utf-8")
+    with pytest.raises(SystemExit) as ex:
+        main(["run", str(path), "--out", str(tmp_path / "o")])
+    assert ex.value.code == 2
+    printed = capsys.readouterr().err.strip()
+    api = client.post("/api/simulate", json=raw).json()["error"]
+    assert printed == f"error: {path}: {api}"
+
+
+RAW_BODIES = [b"", b"{", b"nul", b"[1, 2]", b'"text"', b"42", b"null", b"true", b'{"run": }', b"\xff\xfe",
+              b'{"run": {"duration": NaN}}', b'{"run": {"duration": Infinity}}', b"{" * 5000,
+              json.dumps({"errors": {"tilt": ["1e308 arcmin", "1e308 arcmin"]}}).encode(),
+              json.dumps({"errors": {"tilt": ["80 deg", "80 deg"]}, "run": {"duration": "2 h"}}).encode(),
+              json.dumps({"start": {"latitude": "90 deg"}, "motion": {"kind": "cruise", "speed": "250 m/s"}}).encode(),
+              json.dumps({"run": {"duration": "1e400 s"}}).encode(),
+              json.dumps({"run": {"step": "1e-300 s", "duration": "1 s"}}).encode(),
+              json.dumps({"run": {"integrator": None}}).encode(),
+              json.dumps({"motion": {"kind": "legs", "legs": [{"duration": "1 h", "turn": "1e9 deg"}]}}).encode(),
+              json.dumps({"earth": {"model": "sphere", "radius": "1 m"}}).encode(),
+              json.dumps({"earth": {"gravity": "1e-30 m/s^2"}}).encode(),
+              json.dumps({"errors": {"position": ["1e7 m", "1e7 m"]}}).encode(),
+              "{\"start\": {\"latitude\": \"55° 45′\"}}".encode(),
+              json.dumps({"a" * 1000: {"b": [[[[]]]]}}).encode()]
+POST_PATHS = ["/api/simulate", "/api/compare", "/api/validate", "/api/montecarlo", "/api/scenario/toml",
+              "/api/scenario/parse", "/api/jobs", "/api/simulate/csv"]
+
+
+@pytest.mark.parametrize("body", RAW_BODIES, ids=range(len(RAW_BODIES)))
+def test_anything_typed_gets_an_answer_not_a_500(client, body):
+    for path in POST_PATHS:
+        r = client.post(path, content=body, headers={"Content-Type": "application/json"})
+        assert r.status_code < 500 or r.status_code == 503, (path, body[:80], r.text)
+        if r.status_code >= 400:
+            assert isinstance(r.json()["error"], str) and r.json()["error"], (path, r.text)
+
+
+def test_wrong_types_of_request_fields(client):
+    cases = [("/api/montecarlo", {"sigmas": {"tilt": ["1 arcmin", "1 arcmin"]}, "members": "ten"}),
+             ("/api/montecarlo", {"sigmas": {"tilt": ["1 arcmin", "1 arcmin"]}, "members": 2.5}),
+             ("/api/montecarlo", {"sigmas": [1], "members": 3}),
+             ("/api/montecarlo", {"sigmas": {"tilt": "x"}, "members": 3, "colour": "red"}),
+             ("/api/jobs", {"kind": "explode"}),
+             ("/api/jobs", {"kind": "study", "study": "nonexistent"}),
+             ("/api/jobs", {"kind": "report", "studies": ["nope"]}),
+             ("/api/jobs", {"kind": "report", "lang": "de"}),
+             ("/api/scenario/parse", {"toml": 5}),
+             ("/api/scenario/parse", {"text": "x"})]
+    for path, body in cases:
+        r = client.post(path, json=body)
+        assert r.status_code == 422, (path, body, r.text)
+        assert r.json()["error"]
+    assert client.get("/api/jobs/doesnotexist").status_code == 404
+    assert client.get("/api/jobs/x/files/..%2F..%2Fetc%2Fpasswd").status_code == 404
+    assert client.get("/api/tasks/nonexistent/preset").status_code == 404
+    assert client.get("/api/tasks/factors/preset?factor=99").status_code == 422
+    assert client.get("/api/tasks?lang=de").status_code == 422
+    assert client.get("/nothing-here").json()["error"]
+    assert client.put("/api/simulate", json={}).status_code == 405
+
+
+_json_leaf = st.one_of(st.none(), st.booleans(), st.integers(-10**30, 10**30), st.floats(allow_nan=False, allow_infinity=False),
+                       st.text(max_size=30), st.sampled_from(["1 h", "0.1 s", "5 m", "100 ug", "deg", "", "1e999 s",
+                                                              "-0 arcmin", "NaN deg/h", "parked", "legs"]))
+_json_value = st.recursive(_json_leaf, lambda inner: st.one_of(st.lists(inner, max_size=4),
+                                                               st.dictionaries(st.text(max_size=12), inner, max_size=4)),
+                           max_leaves=12)
+_keys = ["run.duration", "run.step", "run.output_interval", "run.integrator", "start.latitude", "start.track",
+         "motion.kind", "motion.speed", "motion.to", "motion.legs", "earth.model", "earth.gravity", "model.coriolis",
+         "model.earth", "model.sphere_radius"] + [f"errors.{k}" for k in FACTORS]
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.lists(st.tuples(st.sampled_from(_keys), _json_value), max_size=3))
+def test_random_values_at_any_key_never_fail_the_server(client, pairs):
+    raw = {}
+    for key, value in pairs:
+        section, name = key.split(".")
+        if not isinstance(raw.setdefault(section, {}), dict):
+            continue
+        raw[section][name] = value
+    r = client.post("/api/validate", json=raw)
+    assert r.status_code in (200, 422), r.text
+    if r.status_code == 422:
+        assert r.json()["error"] == cli_message(raw)[0] or r.json()["error"].startswith("run too large")
+
+
+# -- bounds -------------------------------------------------------------------------------------
+def test_body_size_is_bounded():
+    with TestClient(create_app(warm=False, limits=Limits(max_body_bytes=1000)), base_url=BASE) as c:
+        r = c.post("/api/simulate", json={"run": {"duration": "1 h"}, "pad": "x" * 2000})
+        assert r.status_code == 413 and "1000 bytes" in r.json()["error"]
+
+        def chunks():  # no Content-Length: the bound still holds
+            for _ in range(10):
+                yield b" " * 200
+
+        r = c.post("/api/simulate", content=chunks(), headers={"Content-Type": "application/json"})
+        assert r.status_code == 413
+
+
+def test_run_size_is_bounded_before_running(client):
+    r = client.post("/api/simulate", json={"run": {"duration": "30 h", "step": "0.01 s"}})
+    assert r.status_code == 422
+    assert r.json()["error"].startswith("run too large: 10,800,000 integration steps")
+    r = client.post("/api/simulate", json={"run": {"duration": "24 h", "step": "1 s", "output_interval": "1 s"}})
+    assert r.status_code == 422 and "86,401 output rows" in r.json()["error"]
+    r = client.post("/api/montecarlo", json={"scenario": {"run": {"duration": "20 h", "step": "0.1 s", "output_interval": "60 s"}},
+                                             "sigmas": {"azimuth": "1 arcmin"}, "members": 1000})
+    assert r.status_code == 422 and "member-steps" in r.json()["error"]
+
+
+def test_post_must_be_json(client):
+    r = client.post("/api/simulate", content=b"{}", headers={"Content-Type": "text/plain"})
+    assert r.status_code == 415
+    r = client.post("/api/simulate", data={"run": "x"})
+    assert r.status_code == 415
+
+
+# -- access --------------------------------------------------------------------------------------
+def test_token_is_required_when_set():
+    with TestClient(create_app(warm=False, token="s3cret", allowed_hosts=()), base_url="http://10.1.2.3:8050") as c:
+        for path in ("/", "/api/health", "/static/lab.js", "/docs"):
+            r = c.get(path)
+            assert r.status_code == 401, path
+            assert "token" in r.json()["error"]
+        assert c.post("/api/simulate", json={}).status_code == 401
+        assert c.get("/api/health", headers={"Authorization": "Bearer wrong"}).status_code == 401
+        assert c.get("/api/health", headers={"Authorization": "Bearer s3cret"}).status_code == 200
+        assert c.get("/api/health", headers={"X-Inslab-Token": "s3cret"}).status_code == 200
+        r = c.get("/?token=s3cret")  # the printed address: sets a cookie for the page's own requests
+        assert r.status_code == 200 and "inslab_token" in r.headers.get("set-cookie", "")
+        assert c.get("/api/health").status_code == 200  # the cookie now
+
+
+def test_without_token_only_loopback_host_names():
+    with TestClient(create_app(warm=False), base_url="http://evil.example:8050") as c:
+        r = c.get("/api/health")
+        assert r.status_code == 403 and "loopback" in r.json()["error"]
+    for base in ("http://localhost:8050", "http://127.0.0.1:8050", "http://[::1]:8050"):
+        with TestClient(create_app(warm=False), base_url=base) as c:
+            assert c.get("/api/health").status_code == 200, base
+
+
+def test_resolve_access():
+    assert resolve_access("127.0.0.1", None) == (None, False)
+    assert resolve_access("localhost", None) == (None, False)
+    assert resolve_access("::1", None) == (None, False)
+    assert resolve_access("127.0.0.1", "abc") == ("abc", False)
+    assert resolve_access("0.0.0.0", "abc") == ("abc", False)
+    token, generated = resolve_access("0.0.0.0", None)
+    assert generated and len(token) >= 20
+    assert resolve_access("192.168.1.5", None)[1]
+    assert resolve_access("0.0.0.0", None)[0] != token  # random
+    with pytest.raises(ValueError):
+        resolve_access("0.0.0.0", "  ")
+
+
+def test_cli_lab_bad_option(capsys):
+    from inslab.cli import main
+
+    with pytest.raises(SystemExit) as ex:
+        main(["lab", "--lang", "de", "--no-browser"])
+    assert ex.value.code == 2
+    assert "--lang 'de'" in capsys.readouterr().err
+
+
+# -- the page and its files ------------------------------------------------------------------------
+def test_page_and_static_files_are_served_offline(client):
+    r = client.get("/")
+    assert r.status_code == 200 and 'data-action="run"' in r.text
+    assert client.get("/static/vendor/plotly.min.js").content == plotly_js().read_bytes()
+    for name in ("lab.js", "lab.css", "i18n.js"):
+        assert client.get(f"/static/{name}").status_code == 200
+    # nothing is fetched from the network: no absolute URL in the page or its scripts
+    for path in STATIC.iterdir():
+        text = path.read_text(encoding="utf-8")
+        assert "http://" not in text and "https://" not in text and "//cdn" not in text, path.name
+    assert client.get("/docs").status_code == 200
+    schema = client.get("/openapi.json").json()
+    for p in ("/api/simulate", "/api/compare", "/api/montecarlo", "/api/health", "/api/jobs"):
+        assert p in schema["paths"]
+
+
+def test_meta_lists_every_factor_with_its_units(client):
+    meta = client.get("/api/meta").json()
+    assert [f["key"] for f in meta["factors"]] == list(FACTORS)
+    for f in meta["factors"]:
+        assert f["unit"] == FACTORS[f["key"]].display_unit and f["size"] == FACTORS[f["key"]].size
+    assert meta["default_scenario"] == S.default_raw()
+    assert len(meta["manual_factors"]) == 14  # the 13 factors, with 2b (track input) listed apart
+
+
+def test_tasks_are_guided_pages(client):
+    from inslab.report import QUESTIONS
+    from inslab.studies import STUDIES
+
+    for lang in ("en", "ru"):
+        tasks = client.get(f"/api/tasks?lang={lang}").json()
+        assert [t["study"] for t in tasks] == list(STUDIES)
+        for t in tasks:
+            assert t["title"] and t["goal"] and t["set"] and t["look"] and t["questions"], t["study"]
+            for q in t["questions"]:
+                assert q["q"] == QUESTIONS[lang][q["n"] - 1][0]
+            if lang == "ru":
+                assert any("а" <= ch <= "я" for ch in t["set"][0].lower())
+    for t in tasks:
+        raw = client.get(f"/api/tasks/{t['study']}/preset").json()
+        r = client.post("/api/validate", json=raw)
+        assert r.status_code == 200, (t["study"], r.text)
+    for f in client.get("/api/meta").json()["manual_factors"]:
+        raw = client.get(f"/api/tasks/factors/preset?factor={f['number']}").json()
+        sc = load_scenario(raw)
+        assert sc.errors.nonzero() == [f["key"]]
+        assert (sc.motion.kind != "parked") == f["needs_motion"]
+
+
+# -- jobs ---------------------------------------------------------------------------------------------
+def _wait(c, job_id, timeout):
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        st = c.get(f"/api/jobs/{job_id}?wait=1").json()
+        if st["state"] not in ("queued", "running"):
+            return st
+    raise AssertionError(f"job {job_id} still running after {timeout} s")
+
+
+def test_simulate_job_gives_the_same_result(client):
+    raw = default()
+    raw["run"]["duration"] = "4 h"
+    st = client.post("/api/jobs", json={"kind": "simulate", "scenario": raw}).json()
+    st = _wait(client, st["id"], 60)
+    assert st["state"] == "done" and st["progress"] == 1.0
+    assert st["result"] == client.post("/api/simulate", json=raw).json()
+    bad = client.post("/api/jobs?wait=2", json={"kind": "simulate", "scenario": {"run": {"step": "x"}}}).json()
+    bad = _wait(client, bad["id"], 30)
+    assert bad["state"] == "failed" and bad["error"] == cli_message({"run": {"step": "x"}})[0]
+
+
+def test_report_job_makes_a_pdf(client):
+    r = client.post("/api/jobs", json={"kind": "report", "studies": ["coriolis"], "lang": "ru", "quick": True})
+    assert r.status_code == 200, r.text
+    st = _wait(client, r.json()["id"], 240)
+    assert st["state"] == "done", st
+    assert "report.pdf" in st["files"]
+    pdf = client.get(f"/api/jobs/{st['id']}/files/report.pdf")
+    assert pdf.status_code == 200 and pdf.content[:5] == b"%PDF-"
+    assert client.get(f"/api/jobs/{st['id']}/files/params.json").status_code == 404
+
+
+# -- eight users at once ----------------------------------------------------------------------------
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def live_server():
+    import uvicorn
+
+    port = _free_port()
+    server = uvicorn.Server(uvicorn.Config(create_app(warm=False), host="127.0.0.1", port=port, log_level="warning"))
+    th = threading.Thread(target=server.run, daemon=True)
+    th.start()
+    t_end = time.monotonic() + 30
+    while not server.started:
+        assert time.monotonic() < t_end, "server did not start"
+        time.sleep(0.05)
+    yield f"http://127.0.0.1:{port}"
+    server.should_exit = True
+    th.join(10)
+
+
+def test_eight_concurrent_users_get_their_own_results(live_server):
+    n = 8
+    scenarios = []
+    for k in range(n):
+        raw = default()
+        raw["errors"]["gyro_drift"] = [f"{0.005 * (k + 1)} deg/h", "0 deg/h", f"{0.01 * k} deg/h"]
+        raw["errors"]["azimuth"] = f"{k} arcmin"
+        scenarios.append(raw)
+    barrier = threading.Barrier(n + 1)
+    out = [None] * (n + 1)
+
+    def user(k, raw, path="/api/simulate"):
+        with httpx.Client(base_url=live_server, timeout=60) as c:
+            barrier.wait(30)
+            out[k] = c.post(path, json=raw)
+
+    threads = [threading.Thread(target=user, args=(k, raw)) for k, raw in enumerate(scenarios)]
+    threads.append(threading.Thread(target=user, args=(n, {"errors": {"tilt": "oops"}})))  # a bad one among them
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join(60)
+    for k, raw in enumerate(scenarios):
+        assert out[k] is not None and out[k].status_code == 200, out[k] and out[k].text
+        mine = inslab.simulate(load_scenario(raw))
+        for name in ("err_north_m", "err_east_m", "alpha_z_arcmin"):
+            np.testing.assert_array_equal(as_array(out[k].json()["columns"][name]), mine[name], err_msg=f"user {k}")
+    assert out[n].status_code == 422
+    with httpx.Client(base_url=live_server, timeout=10) as c:  # the bad input did not stop the server
+        assert c.get("/api/health").json()["status"] == "ok"
