@@ -31,13 +31,13 @@ class Guide:
 GUIDES = {g.study: g for g in (
     Guide("factors",
           ("Choose one factor in the list and press “Set the factor”: the scenario becomes a 24 h run parked at "
-           "Moscow (the scale-factor and gain errors 10–13 a cruise with turns) with only that factor at its "
+           "Moscow (for the scale-factor and gain errors 10–13: 4 h of cruise with turns) with only that factor at its "
            "typical magnitude.",
            "Press Run (or change a value: the plots redraw). The overlay shows the direct modelling (solid), the "
            "linear error equations (dashed) and, parked, the closed form (dotted).",
            "Change the factor's value in the factor panel and watch the errors scale."),
           ("Выберите фактор в списке и нажмите «Задать фактор»: сценарий станет 24-часовой стоянкой в Москве "
-           "(для ошибок масштабных коэффициентов и коэффициентов передачи 10–13 — полётом с разворотами) только с "
+           "(для ошибок масштабных коэффициентов и коэффициентов передачи 10–13 — 4 ч полёта с разворотами) только с "
            "этим фактором при типовом значении.",
            "Нажмите «Расчёт» (или измените значение — графики перерисуются). На графиках — прямое моделирование "
            "(сплошные), линейные уравнения ошибок (штрих) и, на стоянке, аналитическое решение (пунктир).",

@@ -1,0 +1,282 @@
+"""The lab in a real browser (Chromium driven by playwright) against `inslab lab` on a free
+loopback port: set a factor and run, the plotted values equal the API's numbers; a bad value
+shows the CLI's message; the Russian page is Russian; task 1 of the manual done in the page;
+downloads. Screenshots of the main views are saved under tests/artifacts/ (INSLAB_ARTIFACTS
+overrides); INSLAB_UPDATE_SCREENSHOT=1 also rewrites docs/img/lab.png. The factor-change redraw
+time is measured and recorded (tests/artifacts/lab_timing.json), not asserted.
+"""
+import copy
+import json
+import os
+import socket
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+playwright_api = pytest.importorskip("playwright.sync_api")
+httpx = pytest.importorskip("httpx")
+
+from inslab.config import ConfigError, load_scenario  # noqa: E402
+from inslab.lab import service as S  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+CHROMIUM = os.environ.get("INSLAB_CHROMIUM", "/usr/bin/chromium")
+ARTIFACTS = Path(os.environ.get("INSLAB_ARTIFACTS", ROOT / "tests" / "artifacts"))
+CHROMIUM_ARGS = ["--no-sandbox", "--headless", "--disable-gpu", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--no-first-run"]
+WAIT_MS = 60_000  # every wait in the page is bounded by this
+
+pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason=f"no Chromium at {CHROMIUM}")
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def server():
+    """`inslab lab` in a child process on a free loopback port."""
+    port = _free_port()
+    env = dict(os.environ, MPLBACKEND="Agg")
+    env["PYTHONPATH"] = str(ROOT / "src") + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    proc = subprocess.Popen([sys.executable, "-m", "inslab.cli", "lab", "--port", str(port), "--no-browser"],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    base = f"http://127.0.0.1:{port}"
+    t_end = time.monotonic() + 90
+    try:
+        while True:
+            assert proc.poll() is None, proc.stdout.read().decode(errors="replace")
+            try:
+                if httpx.get(base + "/api/health", timeout=2).status_code == 200:
+                    break
+            except httpx.HTTPError:
+                pass
+            assert time.monotonic() < t_end, "inslab lab did not answer within 90 s"
+            time.sleep(0.2)
+        yield base
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(10)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with playwright_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def page(browser, server):
+    ctx = browser.new_context(viewport={"width": 1440, "height": 1000}, accept_downloads=True)
+    pg = ctx.new_page()
+    pg.set_default_timeout(WAIT_MS)
+    pg.external = []
+    pg.errors = []
+    pg.on("request", lambda r: None if r.url.startswith(server) or r.url.startswith("data:") or r.url.startswith("blob:")
+          else pg.external.append(r.url))
+    pg.on("pageerror", lambda e: pg.errors.append(str(e)))
+    yield pg
+    assert pg.external == [], f"the page fetched from the network: {pg.external}"
+    assert pg.errors == [], f"script errors: {pg.errors}"
+    ctx.close()
+
+
+def shot(pg, name):
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    path = ARTIFACTS / name
+    pg.screenshot(path=str(path), full_page=False)
+    return path
+
+
+def open_lab(pg, server, query="lang=en"):
+    pg.goto(f"{server}/?{query}")
+    pg.wait_for_function("document.body.dataset.ready === '1' && document.body.dataset.state === 'done'")
+
+
+def run_id(pg):
+    return pg.evaluate("document.body.dataset.runId")
+
+
+def wait_run(pg, old, state="done"):
+    pg.wait_for_function(f"document.body.dataset.runId !== '{old}' && document.body.dataset.state === '{state}'")
+
+
+def traces(pg, plot):
+    return pg.evaluate(f"""() => Object.fromEntries(document.getElementById('{plot}').data
+        .filter(t => t.meta).map(t => [t.meta, {{x: Array.from(t.x), y: Array.from(t.y)}}]))""")
+
+
+def as_array(values):
+    return np.array([np.nan if v is None else v for v in values], dtype=float)
+
+
+def api(server, path, body):
+    r = httpx.post(server + path, json=body, timeout=60)
+    assert r.status_code == 200, r.text
+    return r
+
+
+def test_set_a_factor_run_and_the_plots_show_the_api_numbers(page, server):
+    open_lab(page, server)
+    page.uncheck('[data-action="live"]')
+    page.fill('[data-key="errors.gyro_drift[1]"]', "0.02 deg/h")
+    old = run_id(page)
+    page.click('[data-action="run"]')
+    wait_run(page, old)
+    raw = copy.deepcopy(S.default_raw())
+    raw["errors"]["gyro_drift"][1] = "0.02 deg/h"
+    doc = api(server, "/api/simulate", raw).json()
+    cols = doc["columns"]
+    t = as_array(cols["t_s"])
+    for plot, names in (("plot-position", ("err_north_m", "err_east_m")), ("plot-velocity", ("err_vn_mps", "err_ve_mps")),
+                        ("plot-angles", ("alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin"))):
+        tr = traces(page, plot)
+        for n in names:
+            # the page plots the API's numbers themselves: equal to the last bit
+            np.testing.assert_array_equal(as_array(tr[f"{n}.direct"]["y"]), as_array(cols[n]), err_msg=n)
+            # 1 h run: the time axis is in minutes
+            np.testing.assert_allclose(as_array(tr[f"{n}.direct"]["x"]) * 60.0, t, rtol=1e-12, atol=1e-9)
+    pos = traces(page, "plot-position")
+    limit = next(f for f in doc["spec"]["figures"] if f["key"] == "coordinates")["limit"]
+    np.testing.assert_array_equal(as_array(pos["limit.coordinates"]["y"]), as_array(limit))
+    final = page.get_attribute('#summary-table tr[data-column="err_north_m"] td:nth-child(2)', "data-value")
+    assert float(final) == doc["summary"]["final"]["err_north_m"]
+    assert page.evaluate("window.inslabLab.lastScenario.errors.gyro_drift[1]") == "0.02 deg/h"
+    shot(page, "lab-main.png")
+    if os.environ.get("INSLAB_UPDATE_SCREENSHOT") == "1":
+        page.screenshot(path=str(ROOT / "docs" / "img" / "lab.png"))
+
+
+def test_factor_change_redraw_time_is_recorded(page, server):
+    """Live mode: change a factor, the plots redraw (debounce + run + draw). Measured, not asserted."""
+    open_lab(page, server)
+    times = []
+    for k, value in enumerate(("0.03 deg/h", "0.04 deg/h", "0.05 deg/h", "0.06 deg/h", "0.07 deg/h", "0.08 deg/h")):
+        old = run_id(page)
+        page.fill('[data-key="errors.gyro_drift[0]"]', value)
+        wait_run(page, old)
+        rec = page.evaluate("window.inslabLab.redraws[window.inslabLab.redraws.length - 1]")
+        if k:  # the first redraw after load includes plotly's first layout of the figures
+            times.append(rec)
+    med = {key: statistics.median(r[key] for r in times) for key in ("change_to_redraw_ms", "compute_ms", "draw_ms")}
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    (ARTIFACTS / "lab_timing.json").write_text(json.dumps({"median": med, "runs": times, "debounce_ms": 300}, indent=2))
+    print(f"\nfactor change -> redraw (1 h parked at 0.1 s, live, 300 ms debounce included): "
+          f"median {med['change_to_redraw_ms']:.0f} ms (run {med['compute_ms']:.0f} ms, draw {med['draw_ms']:.0f} ms)")
+
+
+def test_a_bad_value_shows_the_cli_message(page, server):
+    open_lab(page, server)
+    old = run_id(page)
+    page.fill('[data-key="errors.accel_bias[1]"]', "5 m")
+    wait_run(page, old, state="error")
+    raw = copy.deepcopy(S.default_raw())
+    raw["errors"]["accel_bias"][1] = "5 m"
+    with pytest.raises(ConfigError) as exc:
+        load_scenario(raw)
+    assert page.inner_text("#error").strip() == str(exc.value)
+    assert "invalid" in page.get_attribute('[data-key="errors.accel_bias[1]"]', "class")
+    shot(page, "lab-error.png")
+    old = run_id(page)
+    page.fill('[data-key="errors.accel_bias[1]"]', "100 ug")  # fixed: the message goes, the run is drawn
+    wait_run(page, old)
+    assert page.is_hidden("#error")
+
+
+def test_the_russian_page_is_russian(page, server):
+    open_lab(page, server, "lang=ru")
+    strings = page.evaluate("window.INSLAB_I18N")
+    assert page.get_attribute("html", "lang") == "ru"
+    assert page.inner_text('[data-action="run"]') == strings["ru"]["run"] == "Расчёт"
+    for key, text in page.evaluate("""Array.from(document.querySelectorAll('[data-i18n]'))
+            .map(e => [e.dataset.i18n, e.textContent])"""):
+        assert text == strings["ru"][key], key
+        if strings["en"][key] != strings["ru"][key]:  # "API", "max |·|" are the same in both
+            assert text != strings["en"][key], key
+    titles = page.evaluate("""['plot-position', 'plot-velocity', 'plot-angles']
+        .map(id => document.getElementById(id).layout.title.text)""")
+    assert titles == [strings["ru"]["pos_title"], strings["ru"]["vel_title"], strings["ru"]["ang_title"]]
+    factor_titles = page.eval_on_selector_all("#factors .ftitle", "els => els.map(e => e.textContent)")
+    assert len(factor_titles) == 13 and all(any("а" <= c <= "я" for c in s.lower()) for s in factor_titles)
+    page.click('[data-view="tasks"]')
+    first = page.inner_text("#task-list li h3")
+    assert first.startswith("Задание 1")
+    shot(page, "lab-ru-tasks.png")
+    page.click('[data-view="lab"]')
+    shot(page, "lab-ru.png")
+
+
+def test_task_1_in_the_browser(page, server):
+    """Task 1: pick a factor, set it at its typical magnitude, run, compare the direct model with
+    the linear equations and the closed form, read the control questions."""
+    open_lab(page, server)
+    page.click('[data-view="tasks"]')
+    page.click('[data-action="open-task"][data-task="factors"]')
+    assert page.is_visible("#task-guide")
+    assert page.is_checked('[data-action="overlay"]')
+    page.select_option('[data-role="task-factor"]', "5")
+    old = run_id(page)
+    page.click('[data-action="set-factor"]')
+    wait_run(page, old)
+    preset = httpx.get(f"{server}/api/tasks/factors/preset?factor=5", timeout=30).json()
+    assert page.evaluate("window.inslabLab.lastScenario.errors.gyro_drift") == preset["errors"]["gyro_drift"]
+    cmp = api(server, "/api/compare", preset).json()
+    assert cmp["closed_kind"]
+    pos = traces(page, "plot-position")
+    for n in ("err_north_m", "err_east_m"):
+        for m in ("direct", "linear", "closed"):
+            np.testing.assert_array_equal(as_array(pos[f"{n}.{m}"]["y"]), as_array(cmp["columns"][f"{n}.{m}"]))
+    rows = page.eval_on_selector_all("#compare-table tbody tr", "rs => rs.map(r => r.dataset.column)")
+    assert "err_north_m" in rows
+    assert page.eval_on_selector_all("#task-guide .t-questions details", "d => d.length") >= 3
+    page.evaluate("window.scrollTo(0, 0)")
+    shot(page, "lab-task1.png")
+
+
+def test_route_on_the_graticule(page, server):
+    open_lab(page, server)
+    page.uncheck('[data-action="live"]')
+    page.select_option('[data-key="motion.kind"]', '"route"')
+    page.fill('[data-key="motion.speed"]', "250 m/s")
+    page.fill('[data-key="motion.to.latitude"]', "55.03 deg")
+    page.fill('[data-key="motion.to.longitude"]', "82.92 deg")
+    page.fill('[data-key="run.output_interval"]', "60 s")
+    page.fill('[data-key="run.step"]', "0.5 s")
+    page.fill('[data-key="run.duration"]', "")  # a route without a duration runs until arrival
+    old = run_id(page)
+    page.click('[data-action="run"]')
+    wait_run(page, old)
+    tr = traces(page, "plot-track")
+    assert tr["destination"]["x"] == [82.92] and tr["destination"]["y"] == [55.03]
+    # the route ends at the destination (the ideal solution follows the truth to < 1 km)
+    assert abs(tr["track"]["y"][-1] - 55.03) < 0.01 and abs(tr["track"]["x"][-1] - 82.92) < 0.01
+    page.eval_on_selector("#plot-track", "e => e.scrollIntoView()")
+    shot(page, "lab-route.png")
+
+
+def test_downloads(page, server):
+    open_lab(page, server)
+    with page.expect_download() as dl:
+        page.click('[data-action="download-csv"]')
+    csv = Path(dl.value.path()).read_text(encoding="utf-8")
+    raw = page.evaluate("window.inslabLab.lastScenario")
+    assert csv == api(server, "/api/simulate/csv", raw).text
+    with page.expect_download() as dl:
+        page.click('[data-action="download-toml"]')
+    assert dl.value.suggested_filename == "scenario.toml"
+    import tomllib
+
+    assert tomllib.loads(Path(dl.value.path()).read_text(encoding="utf-8")) == raw
