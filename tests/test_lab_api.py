@@ -522,3 +522,25 @@ def test_eight_concurrent_users_get_their_own_results(live_server):
     assert out[n].status_code == 422
     with httpx.Client(base_url=live_server, timeout=10) as c:  # the bad input did not stop the server
         assert c.get("/api/health").json()["status"] == "ok"
+
+
+# -- packaging ---------------------------------------------------------------------------------------
+@pytest.mark.slow
+def test_a_wheel_ships_the_page(tmp_path):
+    """A non-editable install gets the page's files (package data in pyproject.toml)."""
+    import subprocess
+    import sys
+    import zipfile
+
+    root = Path(__file__).resolve().parents[1]
+    proc = subprocess.run([sys.executable, "-m", "pip", "wheel", str(root), "--no-deps", "-q", "-w", str(tmp_path)],
+                          capture_output=True, text=True, timeout=300)
+    if proc.returncode != 0:
+        text = proc.stdout + proc.stderr
+        if any(s in text for s in ("No matching distribution", "Could not find a version", "NewConnectionError",
+                                   "Temporary failure in name resolution")):
+            pytest.skip("building a wheel needs setuptools from the package index, which is not reachable")
+        raise AssertionError(text)
+    names = zipfile.ZipFile(next(tmp_path.glob("inslab-*.whl"))).namelist()
+    for f in STATIC.iterdir():
+        assert f"inslab/lab/static/{f.name}" in names

@@ -8,6 +8,7 @@ message of anything the user can fix.
 """
 from __future__ import annotations
 
+import functools
 import io as _stdio
 import json
 import math
@@ -53,17 +54,39 @@ class LabError(Exception):
 def load(raw: Any, what: str = "scenario"):
     """A :class:`~inslab.scenario.Scenario` from the TOML-shaped ``raw`` dict.
 
-    Raises :class:`LabError` (422) with the config's own message for anything wrong.
+    Raises :class:`LabError` (422) with the config's own message for anything wrong. The
+    scenarios built are remembered (they are immutable): the page sends the same scenario to
+    several endpoints (simulate, compare, CSV), and reading the quantities with pint is most
+    of a short run's time.
     """
-    from inslab.config import load_scenario
-
     if not isinstance(raw, dict):
         raise LabError(f"{what}: expected a JSON object with the TOML's sections (run, earth, start, motion, "
                        f"errors, model), got {_json_type(raw)}")
     try:
+        text = json.dumps(raw, sort_keys=True, allow_nan=True)
+    except (TypeError, ValueError):  # not plain JSON data (only from Python callers): no cache
+        return _load(raw)
+    return _load_cached(text)
+
+
+@functools.lru_cache(maxsize=128)
+def _load_cached(text: str):
+    return _load(json.loads(text))
+
+
+def _load(raw: dict):
+    from inslab.config import load_scenario
+
+    try:
         return load_scenario(raw)
     except ConfigError as exc:
         raise LabError(str(exc), key=exc.key) from None
+
+
+@functools.lru_cache(maxsize=None)
+def _per_si(unit: str) -> float:
+    """Display units per SI unit (``from_si(1, unit)``)."""
+    return from_si(1.0, unit)
 
 
 def _json_type(x) -> str:
@@ -171,12 +194,12 @@ def spec_lines(t, cols, spec=None) -> dict:
             si = np.sqrt(sum(c * c for c in comps))
         else:
             si = np.max(np.abs(np.stack(comps)), axis=0)
-        derived[name] = si * from_si(1.0, unit)
+        derived[name] = si * _per_si(unit)
     figures = []
     for f in spec.figures:
         name, unit, plot = _FIGURE_SERIES[f.quantity]
         w = f.window(t)
-        limit = np.where(w, f.limit_at(t), np.nan) * from_si(1.0, unit)
+        limit = np.where(w, f.limit_at(t), np.nan) * _per_si(unit)
         figures.append({"key": f.key, "quantity": f.quantity, "series": name, "unit": unit, "plot": plot,
                         "title_en": f.title_en, "title_ru": f.title_ru, "mapping_en": f.mapping_en,
                         "mapping_ru": f.mapping_ru, "at_start": f.t_to == 0.0, "limit": series(limit),
