@@ -63,7 +63,7 @@ def load(raw: Any, what: str = "scenario"):
         raise LabError(f"{what}: expected a JSON object with the TOML's sections (run, earth, start, motion, "
                        f"errors, model), got {_json_type(raw)}")
     try:
-        text = json.dumps(raw, sort_keys=True, allow_nan=True)
+        text = json.dumps(raw, allow_nan=True)  # key order kept: messages show values as written
     except (TypeError, ValueError):  # not plain JSON data (only from Python callers): no cache
         return _load(raw)
     return _load_cached(text)
