@@ -156,6 +156,11 @@ def test_set_a_factor_run_and_the_plots_show_the_api_numbers(page, server):
     assert float(final) == doc["summary"]["final"]["err_north_m"]
     assert page.evaluate("window.inslabLab.lastScenario.errors.gyro_drift[1]") == "0.02 deg/h"
     shot(page, "lab-main.png")
+    old = run_id(page)
+    page.check('[data-action="overlay"]')  # direct vs linear vs closed form
+    wait_run(page, old)
+    assert "err_north_m.linear" in traces(page, "plot-position")
+    shot(page, "lab-overlay.png")
     if os.environ.get("INSLAB_UPDATE_SCREENSHOT") == "1":
         page.screenshot(path=str(ROOT / "docs" / "img" / "lab.png"))
 

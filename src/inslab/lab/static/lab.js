@@ -328,6 +328,8 @@
         out.push(line(x, f.limit.map((v) => (v === null ? null : t0h + v)), name, `limit.${f.key}`, COLORS.lim, "dashdot", common));
         out.push(line(x, f.limit.map((v) => (v === null ? null : t0h - v)), name, `limit.${f.key}.lo`, COLORS.lim, "dashdot", Object.assign({ showlegend: false }, common)));
       } else {
+        // the attitude output (0.5 deg) is far above the tilt limit: listed, drawn on demand
+        if (f.quantity === "attitude") common.visible = "legendonly";
         out.push(line(x, f.limit, name, `limit.${f.key}`, COLORS.lim, "dot", common));
         out.push(line(x, f.limit.map((v) => (v === null ? null : -v)), name, `limit.${f.key}.lo`, COLORS.lim, "dot", Object.assign({ showlegend: false }, common)));
       }
@@ -348,9 +350,9 @@
   }
 
   function layout(title, xt, yt) {
-    return { title: { text: title, font: { size: 14 } }, margin: { l: 60, r: 10, t: 36, b: 20 }, height: 330,
+    return { title: { text: title, font: { size: 14 } }, margin: { l: 60, r: 10, t: 36, b: 20 }, height: 340,
       xaxis: { title: { text: xt }, zeroline: false }, yaxis: { title: { text: yt } },
-      legend: { orientation: "h", y: -0.25, yanchor: "top", font: { size: 10 } }, hovermode: "x unified" };
+      legend: { orientation: "h", y: -0.3, yanchor: "top", font: { size: 10 } }, hovermode: "x unified" };
   }
 
   const CONFIG = { responsive: true, displaylogo: false };
