@@ -274,7 +274,7 @@ def report(config: Optional[Path] = typer.Argument(None, help="scenario TOML (de
 
 @app.command()
 def lab(host: str = typer.Option("127.0.0.1", "--host", help="address to bind (not loopback: an access token is required)"),
-        port: int = typer.Option(8050, "--port", min=0, max=65535, help="port to bind"),
+        port: int = typer.Option(8050, "--port", min=1, max=65535, help="port to bind"),
         no_browser: bool = typer.Option(False, "--no-browser", help="do not open a browser"),
         lang: str = typer.Option("en", "--lang", help="language of the page: en or ru"),
         token: Optional[str] = typer.Option(None, "--token", help="access token (default: none on loopback, "
