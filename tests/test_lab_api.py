@@ -91,6 +91,7 @@ def test_spec_lines_follow_the_802m_figures(client):
     np.testing.assert_allclose(figs["vertical"]["ratio"], np.max(tilt) / 6.0, rtol=1e-12)
     heading = c["err_track_arcmin"] + c["alpha_z_arcmin"]
     np.testing.assert_allclose(as_array(doc["spec"]["series"]["heading_arcmin"]), np.abs(heading), rtol=1e-12)
+    np.testing.assert_allclose(as_array(doc["spec"]["series"]["heading_error_arcmin"]), heading, rtol=1e-12)
     assert figs["parking_heading"]["at_start"]
     np.testing.assert_allclose(figs["parking_heading"]["ratio"], abs(heading[0]) / 15.0, rtol=1e-12)
 
@@ -544,3 +545,33 @@ def test_a_wheel_ships_the_page(tmp_path):
     names = zipfile.ZipFile(next(tmp_path.glob("inslab-*.whl"))).namelist()
     for f in STATIC.iterdir():
         assert f"inslab/lab/static/{f.name}" in names
+
+
+def test_cli_lab_off_loopback_prints_a_token(monkeypatch, capsys):
+    """`inslab lab --host 0.0.0.0` without --token generates one, prints it, and the app requires it
+    (uvicorn is replaced by a stub: tests bind loopback only)."""
+    import uvicorn
+
+    from inslab.cli import main
+
+    seen = {}
+
+    def fake_run(app, host, port, **kw):
+        seen.update(app=app, host=host, port=port)
+
+    monkeypatch.setattr(uvicorn, "run", fake_run)
+    with pytest.raises(SystemExit) as ex:
+        main(["lab", "--host", "0.0.0.0", "--port", "8123", "--no-browser"])
+    assert ex.value.code == 0
+    out = capsys.readouterr().out
+    token = seen["app"].state.token
+    assert seen["host"] == "0.0.0.0" and seen["port"] == 8123 and token
+    assert f"access token (required for every request): {token}" in out
+    assert f"http://127.0.0.1:8123/?lang=en&token={token}" in out
+    with TestClient(seen["app"], base_url="http://192.0.2.1:8123") as c:
+        assert c.get("/api/health").status_code == 401
+        assert c.get("/api/health", headers={"Authorization": f"Bearer {token}"}).status_code == 200
+    seen.clear()
+    with pytest.raises(SystemExit):
+        main(["lab", "--no-browser"])
+    assert seen["host"] == "127.0.0.1" and seen["app"].state.token is None

@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = os.environ.get("INSLAB_CHROMIUM", "/usr/bin/chromium")
 ARTIFACTS = Path(os.environ.get("INSLAB_ARTIFACTS", ROOT / "tests" / "artifacts"))
 CHROMIUM_ARGS = ["--no-sandbox", "--headless", "--disable-gpu", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--no-first-run"]
+                 "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-dev-shm-usage"]
 WAIT_MS = 60_000  # every wait in the page is bounded by this
 
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason=f"no Chromium at {CHROMIUM}")
@@ -40,34 +40,47 @@ def _free_port():
         return s.getsockname()[1]
 
 
-@pytest.fixture(scope="module")
-def server():
-    """`inslab lab` in a child process on a free loopback port."""
+def start_lab(*options, token=None):
+    """`inslab lab` in a child process on a free loopback port; (process, base URL)."""
     port = _free_port()
     env = dict(os.environ, MPLBACKEND="Agg")
     env["PYTHONPATH"] = str(ROOT / "src") + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-    proc = subprocess.Popen([sys.executable, "-m", "inslab.cli", "lab", "--port", str(port), "--no-browser"],
+    proc = subprocess.Popen([sys.executable, "-m", "inslab.cli", "lab", "--port", str(port), "--no-browser", *options],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     base = f"http://127.0.0.1:{port}"
+    headers = {"Authorization": f"Bearer {token}"} if token else {}
     t_end = time.monotonic() + 90
     try:
         while True:
             assert proc.poll() is None, proc.stdout.read().decode(errors="replace")
             try:
-                if httpx.get(base + "/api/health", timeout=2).status_code == 200:
-                    break
+                if httpx.get(base + "/api/health", timeout=2, headers=headers).status_code == 200:
+                    return proc, base
             except httpx.HTTPError:
                 pass
             assert time.monotonic() < t_end, "inslab lab did not answer within 90 s"
             time.sleep(0.2)
+    except BaseException:
+        stop_lab(proc)
+        raise
+
+
+def stop_lab(proc):
+    proc.terminate()
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(10)
+
+
+@pytest.fixture(scope="module")
+def server():
+    proc, base = start_lab()
+    try:
         yield base
     finally:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(10)
+        stop_lab(proc)
 
 
 @pytest.fixture(scope="module")
@@ -285,3 +298,25 @@ def test_downloads(page, server):
     import tomllib
 
     assert tomllib.loads(Path(dl.value.path()).read_text(encoding="utf-8")) == raw
+
+
+def test_with_a_token_the_printed_address_opens_the_page(browser):
+    """`inslab lab --token`: the page opened from the printed address (?token=...) works (its own
+    requests carry the cookie it sets); without the token the server answers 401."""
+    proc, base = start_lab("--token", "lab-test-token", token="lab-test-token")
+    try:
+        assert httpx.get(base + "/api/health", timeout=10).status_code == 401
+        ctx = browser.new_context()
+        pg = ctx.new_page()
+        pg.set_default_timeout(WAIT_MS)
+        pg.goto(f"{base}/?lang=en&token=lab-test-token")
+        pg.wait_for_function("document.body.dataset.ready === '1' && document.body.dataset.state === 'done'")
+        assert pg.evaluate("window.inslabLab.lastResult.rows") == 361
+        ctx.close()
+        other = browser.new_context()  # another browser without the token
+        pg = other.new_page()
+        resp = pg.goto(f"{base}/")
+        assert resp.status == 401
+        other.close()
+    finally:
+        stop_lab(proc)

@@ -48,7 +48,7 @@ class Limits:
     max_member_rows: int = 1_000_000
     workers: int = 2
     max_pending: int = 16
-    max_jobs: int = 16
+    max_jobs: int = 64
     job_timeout_s: float = 900.0
 
 

@@ -177,8 +177,8 @@ def spec_lines(t, cols, spec=None) -> dict:
     """The accuracy figures of ``spec`` (default the built-in 802M) along one run.
 
     Returns ``{"name", "series": {name: [...]}, "figures": [...]}``: the derived quantities the
-    figures limit (radial position error, ground-speed error, tilt, heading error, its change,
-    attitude output), in plot units; and per figure its limit on the run's time grid (null
+    figures limit (radial position error, ground-speed error, tilt, |heading error|, its change,
+    attitude output) and the signed heading error ``heading_error_arcmin``, in plot units; and per figure its limit on the run's time grid (null
     outside the figure's window) and the largest ratio quantity/limit over the window (the
     figure is met when it is <= 1). The definitions are those of
     :mod:`inslab.studies.requirements`.
@@ -195,6 +195,8 @@ def spec_lines(t, cols, spec=None) -> dict:
         else:
             si = np.max(np.abs(np.stack(comps)), axis=0)
         derived[name] = si * _per_si(unit)
+    # the heading error H = d_chi + alpha_z itself (signed), for drawing it and the drift band about H(0)
+    derived["heading_error_arcmin"] = R.components(cols, "heading")[0] * _per_si("arcmin")
     figures = []
     for f in spec.figures:
         name, unit, plot = _FIGURE_SERIES[f.quantity]

@@ -311,7 +311,7 @@
   function specTraces(res, x, plot) {
     const out = [];
     const spec = res.spec;
-    const t0h = spec.series.heading_arcmin[0];
+    const t0h = spec.series.heading_error_arcmin[0];
     spec.figures.filter((f) => f.plot === plot).forEach((f) => {
       const title = LANG === "ru" ? f.title_ru : f.title_en;
       const common = { legendgroup: "802M", hovertemplate: `${title}: %{y:.4g} ${f.unit}<extra></extra>` };
@@ -324,14 +324,13 @@
       }
       if (f.quantity === "position" || f.quantity === "speed") {
         out.push(line(x, f.limit, name, `limit.${f.key}`, COLORS.lim, "dash", common));
-      } else if (f.quantity === "heading_drift") {
-        out.push(line(x, f.limit.map((v) => (v === null ? null : t0h + v)), name, `limit.${f.key}`, COLORS.lim, "dashdot", common));
-        out.push(line(x, f.limit.map((v) => (v === null ? null : t0h - v)), name, `limit.${f.key}.lo`, COLORS.lim, "dashdot", Object.assign({ showlegend: false }, common)));
       } else {
-        // the attitude output (0.5 deg) is far above the tilt limit: listed, drawn on demand
-        if (f.quantity === "attitude") common.visible = "legendonly";
-        out.push(line(x, f.limit, name, `limit.${f.key}`, COLORS.lim, "dot", common));
-        out.push(line(x, f.limit.map((v) => (v === null ? null : -v)), name, `limit.${f.key}.lo`, COLORS.lim, "dot", Object.assign({ showlegend: false }, common)));
+        // a symmetric band: the + and - lines in one trace (a null between them)
+        const centre = f.quantity === "heading_drift" ? t0h : 0;
+        const band = (sign) => f.limit.map((v) => (v === null ? null : centre + sign * v));
+        if (f.quantity === "attitude") common.visible = "legendonly";  // 0.5 deg: far above the tilt limit
+        out.push(line([...x, null, ...x], [...band(1), null, ...band(-1)], name, `limit.${f.key}`, COLORS.lim,
+          f.quantity === "heading_drift" ? "dashdot" : "dot", common));
       }
     });
     return out;
@@ -373,7 +372,7 @@
       line(x, res.spec.series.speed_err_mps, T.speed_err, "speed_err_mps", COLORS.grey, "longdash", { visible: "legendonly" }),
       ...specTraces(res, x, "velocity")], layout(T.vel_title, ax.title, T.vel_unit), CONFIG);
     Plotly.react("plot-angles", [...direct(ang), ...overlayTraces(cmp, x, ang, pal),
-      line(x, res.spec.series.heading_arcmin, T.heading, "heading_arcmin", COLORS.d),
+      line(x, res.spec.series.heading_error_arcmin, T.heading, "heading_error_arcmin", COLORS.d),
       ...specTraces(res, x, "angles")], layout(T.ang_title, ax.title, T.ang_unit), CONFIG);
     drawTrack(res, raw);
     drawTables(res, cmp);
