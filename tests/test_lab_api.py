@@ -306,6 +306,54 @@ def test_random_values_at_any_key_never_fail_the_server(client, pairs):
         assert r.json()["error"] == cli_message(raw)[0] or r.json()["error"].startswith("run too large")
 
 
+# extreme but well-formed values: the run itself must fail cleanly (422), not the server
+EXTREME = {
+ "run.duration": ["1 s", "0.1 s", "10 min", "2 h", "1e-9 s"],
+ "run.step": ["0.1 s", "1 s", "10 s", "100 s", "1e-3 s"],
+ "run.output_interval": ["10 s", "100 s", "1 s", "1000 s"],
+ "run.integrator": ["rectangle", "heun", "rk4"],
+ "start.latitude": ["90 deg", "-90 deg", "89.9999 deg", "0 deg", "1e-12 deg"],
+ "start.longitude": ["180 deg", "-180 deg", "1e6 deg"],
+ "start.altitude": ["-6000 km", "1e7 m", "0 m", "-6371 km"],
+ "motion.kind": ["parked", "cruise", "route", "legs"],
+ "motion.speed": ["1e-9 m/s", "250 m/s", "1e6 m/s", "8000 m/s"],
+ "motion.to": [{"latitude": "-55 deg", "longitude": "-142 deg"}, {"latitude": "90 deg", "longitude": "0 deg"}, {"latitude": "55.7500001 deg", "longitude": "37.62 deg"}],
+ "motion.legs": [[{"duration": "1 h", "turn": "1e6 deg", "speed": "1e5 m/s"}], [{"duration": "1 s", "climb_rate": "1e6 m/s"}], [{"duration": "1e-6 s"}]],
+ "earth.model": ["sphere", "PZ90", "Krasovsky"],
+ "earth.radius": ["1 m", "1e12 m"],
+ "earth.gravity": ["1e-30 m/s^2", "1e6 m/s^2", "normal"],
+ "model.earth": ["sphere", "same"], "model.sphere_radius": ["1 m", "mean"],
+ "errors.tilt": [["90 deg", "90 deg"], ["1e5 arcmin", "0 arcmin"], ["180 deg", "180 deg"]],
+ "errors.gyro_drift": [["1e6 deg/h", "0 deg/h", "0 deg/h"], ["1 deg/s", "1 deg/s", "1 deg/s"]],
+ "errors.accel_bias": [["1e9 ug", "0 ug"], ["100 g", "100 g"]],
+ "errors.position": [["1e7 m", "1e7 m"], ["90 deg", "180 deg"]],
+ "errors.velocity": [["1e6 m/s", "0 m/s"]],
+ "errors.correction_gain": [["-1e6 ppm", "-1e6 ppm", "-1e6 ppm"], ["1e9 ppm", "0 ppm", "0 ppm"]],
+ "errors.integrator1_gain": [["-1e6 ppm", "-1e6 ppm"]],
+ "errors.accel_scale": [["1e12 ppm", "1e12 ppm"]],
+}
+
+
+def test_extreme_values_are_run_or_refused_never_a_500(client):
+    import random
+
+    rng = random.Random(20261215)
+    keys = list(EXTREME)
+    seen = set()
+    for i in range(80):
+        raw = {}
+        for k in rng.sample(keys, rng.randint(1, 5)):
+            section, name = k.split(".")
+            raw.setdefault(section, {})[name] = rng.choice(EXTREME[k])
+        for path in ("/api/simulate",) + (("/api/compare",) if i % 4 == 0 else ()):
+            r = client.post(path, json=raw)
+            assert r.status_code in (200, 422), (path, raw, r.text)
+            seen.add(r.status_code)
+            if r.status_code == 200 and path == "/api/simulate":  # a run that went through is finite
+                assert all(v is not None and math.isfinite(v) for v in r.json()["columns"]["err_north_m"])
+    assert seen == {200, 422}  # both kinds occur: the sample is not all rejects
+
+
 # -- bounds -------------------------------------------------------------------------------------
 def test_body_size_is_bounded():
     with TestClient(create_app(warm=False, limits=Limits(max_body_bytes=1000)), base_url=BASE) as c:
