@@ -517,6 +517,18 @@ def test_report_job_makes_a_pdf(client):
     assert client.get(f"/api/jobs/{st['id']}/files/params.json").status_code == 404
 
 
+def test_one_study_process_at_a_time_and_cancel(client):
+    first = client.post("/api/jobs", json={"kind": "study", "study": "gravity", "quick": True})
+    assert first.status_code == 200, first.text
+    second = client.post("/api/jobs", json={"kind": "report", "studies": ["gravity"]})
+    assert second.status_code == 503 and "one at a time" in second.json()["error"]
+    st = client.delete(f"/api/jobs/{first.json()['id']}").json()
+    assert st["state"] == "cancelled"
+    again = client.post("/api/jobs", json={"kind": "study", "study": "gravity"})  # a cancelled job is not running
+    assert again.status_code == 200
+    client.delete(f"/api/jobs/{again.json()['id']}")
+
+
 # -- eight users at once ----------------------------------------------------------------------------
 def _free_port():
     with socket.socket() as s:

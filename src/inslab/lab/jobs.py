@@ -124,7 +124,7 @@ class Jobs:
         self.compute = compute
         self.limits = limits
         self._jobs: dict[str, Job] = {}
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()
         self.root = Path(tempfile.mkdtemp(prefix="inslab-lab-"))
 
     # -- table ----------------------------------------------------------------------------
@@ -185,13 +185,13 @@ class Jobs:
 
     # -- child-process jobs (study, report) -------------------------------------------------
     def start_process(self, kind: str, params: dict, expected: list | None = None) -> Job:
-        with self._lock:
-            busy = [j for j in self._jobs.values() if j.proc is not None and j.state in ("queued", "running")]
-        if busy:
-            raise LabError(f"a {busy[0].kind} job is already running (one at a time); wait for it to finish",
-                           status=503)
-        job = self._add(kind)
-        job.folder = self.root / job.id
+        with self._lock:  # check and add at once: two requests cannot both start a process
+            busy = [j for j in self._jobs.values() if j.folder is not None and j.state in ("queued", "running")]
+            if busy:
+                raise LabError(f"a {busy[0].kind} job is already running (one at a time); wait for it to finish",
+                               status=503)
+            job = self._add(kind)
+            job.folder = self.root / job.id
         job.folder.mkdir()
         job.expected = list(expected or [])
         (job.folder / "params.json").write_text(json.dumps(params), encoding="utf-8")

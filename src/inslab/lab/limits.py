@@ -35,7 +35,8 @@ class Limits:
     max_pending : int
         Runs admitted at once (running + waiting); more get HTTP 503 "busy".
     max_jobs : int
-        Finished background jobs kept for download (the oldest are dropped).
+        Background jobs kept (the oldest finished ones are dropped first); with results of at
+        most ``max_rows`` rows this bounds the memory they hold.
     job_timeout_s : float
         A study or report job still running after this long is stopped [s].
     """
@@ -48,7 +49,7 @@ class Limits:
     max_member_rows: int = 1_000_000
     workers: int = 2
     max_pending: int = 16
-    max_jobs: int = 64
+    max_jobs: int = 32
     job_timeout_s: float = 900.0
 
 
