@@ -291,7 +291,7 @@ _keys = ["run.duration", "run.step", "run.output_interval", "run.integrator", "s
          "model.earth", "model.sphere_radius"] + [f"errors.{k}" for k in FACTORS]
 
 
-@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(st.lists(st.tuples(st.sampled_from(_keys), _json_value), max_size=3))
 def test_random_values_at_any_key_never_fail_the_server(client, pairs):
     raw = {}
