@@ -399,8 +399,9 @@ def _start(jobs: Jobs, limits: Limits, req: M.JobRequest):
 
 
 def _meta(limits: Limits, lang: str) -> dict:
-    from inslab.config import COMPUTER_EARTHS, EARTH_MODELS, INVERSE_RADII, MOTION_KINDS, integrator_names
-    from inslab.errors import FACTORS
+    from inslab.config import (COMPUTER_EARTHS, EARTH_MODELS, INVERSE_RADII, MOTION_KINDS, PLATFORM_MODELS,
+                               integrator_names, system_names)
+    from inslab.errors import FACTOR_TITLES_RU, FACTORS
     from inslab.lab.tasks import manual_factors
     from inslab.simulation import COLUMNS, ERROR_COLUMNS, METHOD_COLUMNS
     from inslab.studies import STUDIES
@@ -409,11 +410,13 @@ def _meta(limits: Limits, lang: str) -> dict:
     return {
         "version": __version__, "default_lang": lang,
         "factors": [{"key": f.key, "size": f.size, "dimension": f.dimension, "unit": f.display_unit,
-                     "si_unit": f.si_unit, "number": f.manual_number, "title": f.title} for f in FACTORS.values()],
+                     "si_unit": f.si_unit, "number": f.manual_number, "title": f.title,
+                     "title_ru": FACTOR_TITLES_RU.get(f.key, f.title)} for f in FACTORS.values()],
         "default_scenario": S.default_raw(),
         "choices": {"motion.kind": list(MOTION_KINDS), "earth.model": list(EARTH_MODELS),
                     "run.integrator": list(integrator_names()), "model.earth": list(COMPUTER_EARTHS),
-                    "model.inverse_radii": list(INVERSE_RADII), "model.coriolis": [True, False, "transport_only"]},
+                    "model.inverse_radii": list(INVERSE_RADII), "model.coriolis": [True, False, "transport_only"],
+                    "model.platform": list(PLATFORM_MODELS), "system.kind": list(system_names())},
         "columns": list(COLUMNS), "error_columns": list(ERROR_COLUMNS), "method_columns": list(METHOD_COLUMNS),
         "spec": {"name": SPEC_802M.name, "duration_s": SPEC_802M.duration,
                  "figures": [{"key": f.key, "title_en": f.title_en, "title_ru": f.title_ru} for f in SPEC_802M.figures]},

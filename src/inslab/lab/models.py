@@ -29,8 +29,12 @@ class ErrorResponse(BaseModel):
 
 
 class Summary(BaseModel):
+    """``Result.summary()``: final and peak values of the error and method columns."""
+
     final: dict[str, float]
     max_abs: dict[str, float]
+    system: Optional[str] = None
+    warnings: list[str] = Field(default_factory=list)
 
 
 class SpecFigure(BaseModel):

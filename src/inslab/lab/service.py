@@ -220,11 +220,11 @@ def simulate(raw: Any, limits: Limits = DEFAULT_LIMITS, progress=None) -> dict:
     Returns
     -------
     dict
-        ``columns`` (every column of :data:`inslab.simulation.COLUMNS`, units in the names),
+        ``columns`` (every column of the run, as in ``timeseries.csv``; units in the names),
         ``summary`` (:meth:`inslab.simulation.Result.summary`), ``warnings``, ``spec`` (the
         802M figures along the run, :func:`spec_lines`), ``steps`` and ``rows``.
     """
-    from inslab.simulation import COLUMNS, ERROR_COLUMNS, simulate as run
+    from inslab.simulation import ERROR_COLUMNS, simulate as run
 
     sc = load(raw)
     steps, rows = check_size(sc, limits)
@@ -232,8 +232,9 @@ def simulate(raw: Any, limits: Limits = DEFAULT_LIMITS, progress=None) -> dict:
         warnings.simplefilter("always")
         res = run(sc, progress=progress)
     _check_finite(res.t_s, res.columns, ERROR_COLUMNS)
-    return {"columns": {n: series(res.columns[n]) for n in COLUMNS}, "summary": res.summary(),
-            "warnings": _run_warnings(caught), "spec": spec_lines(res.t_s, res.columns),
+    notes = list(getattr(res, "warnings", [])) + _run_warnings(caught)
+    return {"columns": {n: series(v) for n, v in res.columns.items()}, "summary": res.summary(),
+            "warnings": notes, "spec": spec_lines(res.t_s, res.columns),
             "steps": steps, "rows": rows, "duration_s": float(res.t_s[-1])}
 
 
@@ -387,7 +388,12 @@ def scenario_to_raw(sc) -> dict:
         model["sphere_radius"] = "mean" if cm.sphere_radius is None else _q(cm.sphere_radius, "m")
     model.update({"coriolis": cm.coriolis, "gravity_projection": cm.gravity_projection,
                   "inverse_radii": cm.inverse_radii})
-    return {"run": run, "earth": earth, "start": start, "motion": motion, "errors": errors, "model": model}
+    raw = {"run": run, "earth": earth, "start": start, "motion": motion, "errors": errors, "model": model}
+    if hasattr(cm, "platform"):
+        model["platform"] = cm.platform
+    if hasattr(sc, "system"):
+        raw["system"] = {"kind": sc.system.kind}
+    return raw
 
 
 def _toml_value(v) -> str:

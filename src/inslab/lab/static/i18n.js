@@ -16,6 +16,7 @@ window.INSLAB_I18N = {
     earth_model: "true Earth", radius: "radius", gravity: "gravity",
     model_earth: "computer's Earth", sphere_radius: "sphere radius", coriolis: "Coriolis/transport W",
     gravity_projection: "gravity projections g′", inverse_radii: "inverse radii",
+    platform: "platform model", sec_system: "System", system_kind: "INS type",
     factors: "Error factors", factor_hint: "Values with units; a bare number is taken in the unit shown.",
     zero_factors: "All factors zero",
     downloads: "Downloads", download_toml: "Scenario (TOML)", download_csv: "Results (CSV)",
@@ -48,8 +49,7 @@ window.INSLAB_I18N = {
       alpha_y_arcmin: "α_y [arcmin]", alpha_z_arcmin: "α_z [arcmin]", method_north_m: "method error north [m]",
       method_east_m: "method error east [m]", method_vn_mps: "method error v_N [m/s]",
       method_ve_mps: "method error v_E [m/s]"
-    },
-    factor_titles: {}
+    }
   },
   ru: {
     title: "inslab: платформенная ИНС с ортодромическим сопровождающим трёхгранником",
@@ -67,6 +67,7 @@ window.INSLAB_I18N = {
     earth_model: "истинная Земля", radius: "радиус", gravity: "сила тяжести",
     model_earth: "Земля вычислителя", sphere_radius: "радиус сферы", coriolis: "переносные и кориолисовы W",
     gravity_projection: "проекции g′", inverse_radii: "обратные радиусы",
+    platform: "модель платформы", sec_system: "Система", system_kind: "тип ИНС",
     factors: "Возмущающие факторы", factor_hint: "Значения с единицами; число без единиц берётся в указанных единицах.",
     zero_factors: "Все факторы — ноль",
     downloads: "Файлы", download_toml: "Сценарий (TOML)", download_csv: "Результаты (CSV)",
@@ -100,21 +101,6 @@ window.INSLAB_I18N = {
       alpha_y_arcmin: "α_y [угл. мин]", alpha_z_arcmin: "α_z [угл. мин]", method_north_m: "методическая ошибка, север [м]",
       method_east_m: "методическая ошибка, восток [м]", method_vn_mps: "методическая ошибка v_N [м/с]",
       method_ve_mps: "методическая ошибка v_E [м/с]"
-    },
-    factor_titles: {
-      tilt: "погрешности начального горизонтирования α_x(0), α_y(0)",
-      azimuth: "погрешность начальной выставки в азимуте α_z(0)",
-      track_input: "погрешность ввода начального путевого угла",
-      velocity: "погрешности начальной выставки скоростей δV_ξ(0), δV_η(0)",
-      position: "погрешности начальной выставки широты и долготы",
-      gyro_drift: "дрейфы гироскопов x, y (горизонтальные каналы), z (азимутальный)",
-      accel_bias: "смещения нуля акселерометров",
-      integrator1_offset: "смещения нулей первых интеграторов",
-      integrator2_offset: "смещения нулей вторых интеграторов",
-      accel_scale: "нестабильность масштабного коэффициента акселерометров",
-      integrator1_gain: "нестабильность коэффициента передачи первых интеграторов",
-      integrator2_gain: "нестабильность коэффициента передачи вторых интеграторов",
-      correction_gain: "нестабильность коэффициента передачи контура коррекции x, y, z"
     }
   }
 };

@@ -92,7 +92,7 @@
       const div = document.createElement("div");
       div.className = "factor";
       div.dataset.factor = f.key;
-      const title = (T.factor_titles && T.factor_titles[f.key]) || f.title;
+      const title = LANG === "ru" ? f.title_ru : f.title;  // the registry's titles (inslab.errors)
       div.innerHTML = `<div class="factor-title"><span class="num">${f.number}</span> <code>${f.key}</code> ` +
         `<span class="ftitle"></span> <span class="unit">[${f.unit}]</span></div><div class="comps"></div>`;
       $(".ftitle", div).textContent = title;
@@ -142,7 +142,7 @@
       if (el.tagName === "SELECT") {
         const def = { "run.integrator": "rectangle", "motion.kind": "parked", "earth.model": "WGS84",
           "model.earth": "same", "model.coriolis": true, "model.gravity_projection": true,
-          "model.inverse_radii": "exact" }[el.dataset.key];
+          "model.inverse_radii": "exact", "model.platform": "small_angle", "system.kind": "orthodromic" }[el.dataset.key];
         const want = JSON.stringify(v === undefined ? def : v);
         if (!Array.from(el.options).some((o) => o.value === want)) {
           const o = document.createElement("option");
