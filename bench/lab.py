@@ -6,7 +6,9 @@ Starts `inslab lab` on a free loopback port in a child process, warms it up, the
 over HTTP (one keep-alive connection, like the page):
 
 - POST /api/simulate of a 1 h parked run at tau = 0.1 s (the default scenario: 36 000 steps,
-  361 output rows, every column): median and 90th percentile of the round trip [ms];
+  361 output rows, every column) with a new factor value each time (as when a factor moves):
+  median and 90th percentile of the round trip [ms]; and the same scenario again (the server
+  has it built already);
 - POST /api/compare of the same scenario (direct + linear + closed form);
 - POST /api/jobs?wait=1 of the same run (what the page sends);
 - eight users at once (eight threads, eight different scenarios): wall time of the batch.
@@ -90,11 +92,19 @@ def main(argv=None):
                 post("/api/compare", raw)
                 post("/api/jobs?wait=1", {"kind": "simulate", "scenario": raw})
             size = len(post("/api/simulate", raw).content)
-            out["simulate_1h_tau0.1"] = _timed(lambda: post("/api/simulate", raw), args.repeat)
+            counter = iter(range(10**6))
+
+            def fresh():  # a new factor value each time, as when a student moves a factor
+                sc = copy.deepcopy(raw)
+                sc["errors"]["gyro_drift"][1] = f"{0.01 + 1e-6 * next(counter)} deg/h"
+                return sc
+
+            out["simulate_1h_tau0.1"] = _timed(lambda: post("/api/simulate", fresh()), args.repeat)
             out["simulate_1h_tau0.1"]["response_bytes"] = size
-            out["compare_1h_tau0.1"] = _timed(lambda: post("/api/compare", raw), max(5, args.repeat // 3))
+            out["simulate_1h_tau0.1_same_scenario"] = _timed(lambda: post("/api/simulate", raw), args.repeat)
+            out["compare_1h_tau0.1"] = _timed(lambda: post("/api/compare", fresh()), max(5, args.repeat // 3))
             out["job_simulate_1h_tau0.1"] = _timed(
-                lambda: post("/api/jobs?wait=1", {"kind": "simulate", "scenario": raw}), args.repeat)
+                lambda: post("/api/jobs?wait=1", {"kind": "simulate", "scenario": fresh()}), args.repeat)
 
         def eight():
             users = []
