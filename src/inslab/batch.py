@@ -1,20 +1,47 @@
 """Batched runs: many error members on one truth (sweeps over a factor, Monte Carlo sets).
 
 All members share the truth motion and the ideal solution, which are computed once; the
-members' real computers run on all cores (numba ``prange``). Memory is
-O(members x output samples).
+members' real computers run on all cores (numba ``prange``).
+
+Two forms:
+
+- :func:`run_batch`, :func:`sweep`, :func:`monte_carlo` keep every member's time series in
+  memory (a :class:`BatchResult`, O(members x output samples)): for studies that need them.
+- :func:`run_members` streams members in chunks (tasks) through an executor (in-process, or a
+  Dask cluster via :mod:`inslab.distributed`) and keeps only online statistics
+  (:mod:`inslab.stats`), a few members' series for plots and the per-member table, written
+  as it goes (CSV, or Parquet when large): memory does not grow with the member count.
+
+Both give the same statistics bit for bit, whatever the chunking and wherever the chunks run,
+because (1) a member's random draws depend only on the seed and its index
+(:func:`member_seed_sequence`), (2) a member's integration does not depend on the other
+members of its batch (the kernels' blocks are independent), and (3) the statistics merge in
+a fixed order of fixed member blocks (:mod:`inslab.stats`).
 """
 from __future__ import annotations
 
+import hashlib
+import json
+import math
+import os
 import re
+import socket
+import time
+from collections import OrderedDict
+from contextlib import ExitStack
 from dataclasses import dataclass, field
-from typing import Callable
+from pathlib import Path
+from typing import Callable, Iterable
 
+import numba
 import numpy as np
 
+from inslab import stats as _st
+from inslab._kernels import twin as _k
 from inslab.errors import FACTORS, N_ERROR_PARAMS, ErrorFactors, flat_index
 from inslab.scenario import Scenario
-from inslab.simulation import ERROR_COLUMNS, output_columns, run_direct
+from inslab.simulation import CHUNK_STEPS as _SIM_CHUNK
+from inslab.simulation import ERROR_COLUMNS, DirectStates, initial_states, output_columns, prepare_run, run_direct
 
 
 @dataclass
@@ -45,41 +72,30 @@ class BatchResult:
     def members(self) -> int:
         return self.member_errors.shape[0]
 
-    def stats(self) -> dict[str, dict[str, np.ndarray]]:
+    def stats(self, quantile: str = "auto") -> dict[str, dict[str, np.ndarray]]:
         """Per error column over members, each (n_out,): ``mean``, ``std`` (ddof = 1 when
-        more than one member), ``two_sigma`` (2 std) and ``lo``/``hi`` = mean -/+ 2 std."""
-        out = {}
-        ddof = 1 if self.members > 1 else 0
-        for name in ERROR_COLUMNS:
-            x = self.columns[name]
-            mean = x.mean(axis=0)
-            std = x.std(axis=0, ddof=ddof)
-            out[name] = {"mean": mean, "std": std, "two_sigma": 2 * std, "lo": mean - 2 * std, "hi": mean + 2 * std}
-        return out
+        more than one member), ``two_sigma`` (2 std), ``lo``/``hi`` = mean -/+ 2 std and
+        ``q9545``, the empirical 95.45 % quantile of |.| (:mod:`inslab.stats`; the same bits
+        as :func:`run_members` on the same members)."""
+        x = np.concatenate([np.atleast_2d(self.columns[n]) for n in ERROR_COLUMNS], axis=1)
+        mean, std = _st.moments(x)
+        if _st.quantile_mode(self.members, quantile) == "exact":
+            q = _st.exact_quantile(np.abs(x))
+        else:
+            h = _st.LogHistogram(self.members, x.shape[1])
+            h.add_values(x)
+            q = h.quantile()
+        return _stats_dict(mean, std, q, len(self.t_s))
 
     def stats_columns(self) -> dict[str, np.ndarray]:
-        """The statistics as flat CSV columns: ``t_s``, ``<col>.mean``, ``<col>.std``, ``<col>.two_sigma``."""
-        cols = {"t_s": self.t_s}
-        for name, st in self.stats().items():
-            for k in ("mean", "std", "two_sigma"):
-                cols[f"{name}.{k}"] = st[k]
-        return cols
+        """The statistics as flat CSV columns (:func:`stats_columns`)."""
+        return stats_columns(self.t_s, self.stats())
 
     def member_table(self) -> dict[str, np.ndarray]:
         """Per member: its index, the factors that vary across members [SI], and the final
         and max |.| value of every error column."""
-        cols = {"member": np.arange(self.members, dtype=float)}
         varying = np.ptp(self.member_errors, axis=0) > 0
-        for key, info in FACTORS.items():
-            for i in range(info.size):
-                j = flat_index(key, None if info.size == 1 else i)
-                if varying[j]:
-                    name = key if info.size == 1 else f"{key}[{i}]"
-                    cols[f"{name}_si"] = self.member_errors[:, j]
-        for name in ERROR_COLUMNS:
-            cols[f"{name}.final"] = self.columns[name][:, -1]
-            cols[f"{name}.max_abs"] = np.max(np.abs(self.columns[name]), axis=1)
-        return cols
+        return member_table(0, self.member_errors, self.columns, factor_columns(varying))
 
 
 def run_batch(scenario: Scenario, member_errors, *, labels=None,
@@ -133,14 +149,48 @@ def sweep(scenario: Scenario, key: str, index: int | None, values_si, *, labels=
     return run_batch(scenario, errs, labels=labels, progress=progress)
 
 
-def monte_carlo_errors(sigmas: ErrorFactors, members: int, seed: int | None = None) -> np.ndarray:
-    """Random constant errors: every component N(0, sigma^2), drawn with a seeded
-    :class:`numpy.random.Generator` (PCG64); a zero sigma gives zero."""
+def member_seed_sequence(seed: int, index: int) -> np.random.SeedSequence:
+    """The random source of Monte Carlo member ``index`` of a run seeded ``seed``.
+
+    ``numpy.random.SeedSequence(seed, spawn_key=(index,))``: it depends on nothing else (not
+    on the member count, the chunking or the worker), so every member draws the same numbers
+    wherever it runs. The member's random *constant* errors are drawn from
+    ``Generator(PCG64(member_seed_sequence(seed, index)))`` (:func:`member_generator`). Any
+    other random stream of the member (sensor noise, ...) must be derived from the same
+    sequence without reusing that one, e.g. ``member_seed_sequence(seed, index).spawn(n)``
+    (children ``spawn_key = (index, 0..n-1)``) or ``.generate_state(words)``.
+    """
+    return np.random.SeedSequence(int(seed), spawn_key=(int(index),))
+
+
+def member_generator(seed: int, index: int) -> np.random.Generator:
+    """The generator of member ``index``'s random constant errors (:func:`member_seed_sequence`)."""
+    return np.random.Generator(np.random.PCG64(member_seed_sequence(seed, index)))
+
+
+def resolve_seed(seed: int | None) -> int:
+    """``seed``, or fresh OS entropy (a large int, to be reported) when None."""
+    if seed is None:
+        return int(np.random.SeedSequence().entropy)
+    seed = int(seed)
+    if seed < 0:
+        raise ValueError(f"seed must be >= 0, got {seed}")
+    return seed
+
+
+def monte_carlo_errors(sigmas: ErrorFactors, members: int, seed: int | None = None, start: int = 0) -> np.ndarray:
+    """Random constant errors of members ``start .. start + members - 1``: every component
+    N(0, sigma^2), member i drawn from :func:`member_generator` (seed, i); a zero sigma gives
+    zero. Rows do not depend on ``members`` or ``start``: row i here equals row 0 of
+    ``monte_carlo_errors(sigmas, 1, seed, start + i)``."""
     if members < 1:
         raise ValueError(f"members must be >= 1, got {members}")
-    rng = np.random.default_rng(seed)
-    sig = sigmas.packed()
-    return rng.standard_normal((members, N_ERROR_PARAMS)) * sig[None, :]
+    seed = resolve_seed(seed)
+    sig = np.asarray(sigmas.packed() if isinstance(sigmas, ErrorFactors) else sigmas, dtype=float)
+    out = np.empty((members, N_ERROR_PARAMS))
+    for i in range(members):
+        out[i] = member_generator(seed, start + i).standard_normal(N_ERROR_PARAMS) * sig
+    return out
 
 
 def monte_carlo(scenario: Scenario, sigmas: ErrorFactors, members: int, seed: int | None = None,
@@ -148,3 +198,587 @@ def monte_carlo(scenario: Scenario, sigmas: ErrorFactors, members: int, seed: in
     """A Monte Carlo set: the scenario's errors plus random constants of 1-sigma ``sigmas``."""
     errs = scenario.errors.packed()[None, :] + monte_carlo_errors(sigmas, members, seed)
     return run_batch(scenario, errs, progress=progress)
+
+
+# -- shared pieces of both forms -----------------------------------------------------------
+STAT_KEYS = ("mean", "std", "two_sigma", "q9545")
+
+
+def _stats_dict(mean, std, q, n_out: int) -> dict[str, dict[str, np.ndarray]]:
+    """Split flat (F,) statistics into per-column dicts (layout: column-major over ERROR_COLUMNS)."""
+    out = {}
+    for c, name in enumerate(ERROR_COLUMNS):
+        sl = slice(c * n_out, (c + 1) * n_out)
+        mu, sd = mean[sl], std[sl]
+        out[name] = {"mean": mu, "std": sd, "two_sigma": 2 * sd, "lo": mu - 2 * sd, "hi": mu + 2 * sd,
+                     "q9545": q[sl]}
+    return out
+
+
+def stats_columns(t_s, stats: dict) -> dict[str, np.ndarray]:
+    """Flat CSV columns: ``t_s``, then per error column ``.mean``, ``.std``, ``.two_sigma``
+    (2 std) and ``.q9545`` (empirical 95.45 % quantile of |.|), in the column's units."""
+    cols = {"t_s": np.asarray(t_s)}
+    for name, st in stats.items():
+        for k in STAT_KEYS:
+            cols[f"{name}.{k}"] = st[k]
+    return cols
+
+
+def factor_columns(varying) -> tuple[tuple[str, int], ...]:
+    """(table column name, packed index) of the factors flagged in ``varying`` (n_err,)."""
+    out = []
+    for key, info in FACTORS.items():
+        for i in range(info.size):
+            j = flat_index(key, None if info.size == 1 else i)
+            if varying[j]:
+                name = key if info.size == 1 else f"{key}[{i}]"
+                out.append((f"{name}_si", j))
+    return tuple(out)
+
+
+def member_table(i0: int, errs, columns, factor_cols) -> dict[str, np.ndarray]:
+    """Per-member table rows of members ``i0 ..``: index, factors [SI], final and max |.|."""
+    m = np.atleast_2d(errs).shape[0]
+    cols = {"member": np.arange(i0, i0 + m, dtype=float)}
+    for name, j in factor_cols:
+        cols[name] = errs[:, j]
+    for name in ERROR_COLUMNS:
+        y = np.atleast_2d(columns[name])
+        cols[f"{name}.final"] = y[:, -1]
+        cols[f"{name}.max_abs"] = np.max(np.abs(y), axis=1)
+    return cols
+
+
+# -- member sources ------------------------------------------------------------------------
+@dataclass(frozen=True)
+class MonteCarloMembers:
+    """Members ``base + N(0, sigma^2)`` per component, member i from :func:`member_generator`.
+
+    ``base`` and ``sigma`` are packed (n_err,) vectors [SI]; ``seed`` an int >= 0.
+    """
+
+    base: tuple
+    sigma: tuple
+    seed: int
+    count: int
+
+    def __len__(self):
+        return self.count
+
+    def errors(self, i0: int, i1: int) -> np.ndarray:
+        return np.asarray(self.base)[None, :] + monte_carlo_errors(np.asarray(self.sigma), i1 - i0, self.seed, i0)
+
+    def part(self, i0: int, i1: int) -> "MonteCarloMembers":
+        return self
+
+    def factor_columns(self):
+        return factor_columns(np.asarray(self.sigma) != 0.0)
+
+
+@dataclass(frozen=True)
+class ListedMembers:
+    """Members given by their packed error vectors ``errs`` (n, n_err) [SI]; row 0 is member
+    ``offset``. ``varying`` flags the factors listed in the member table."""
+
+    errs: np.ndarray
+    offset: int = 0
+    varying: tuple | None = None
+
+    def __len__(self):
+        return self.errs.shape[0]
+
+    def errors(self, i0: int, i1: int) -> np.ndarray:
+        return self.errs[i0 - self.offset:i1 - self.offset]
+
+    def part(self, i0: int, i1: int) -> "ListedMembers":
+        return ListedMembers(np.ascontiguousarray(self.errs[i0 - self.offset:i1 - self.offset]), i0,
+                             self.varying)
+
+    def factor_columns(self):
+        v = np.ptp(self.errs, axis=0) > 0 if self.varying is None else np.asarray(self.varying)
+        return factor_columns(v)
+
+
+def monte_carlo_members(scenario: Scenario, sigmas: ErrorFactors, members: int, seed: int | None) -> MonteCarloMembers:
+    """The Monte Carlo set of :func:`monte_carlo` as a streamable source (seed resolved)."""
+    if members < 1:
+        raise ValueError(f"members must be >= 1, got {members}")
+    return MonteCarloMembers(tuple(scenario.errors.packed()), tuple(sigmas.packed()), resolve_seed(seed), int(members))
+
+
+def sweep_members(scenario: Scenario, key: str, index: int | None, values_si) -> ListedMembers:
+    """The members of :func:`sweep` as a streamable source (the swept factor in the table)."""
+    base = scenario.errors.packed()
+    j = flat_index(key, index)
+    values_si = np.asarray(values_si, dtype=float)
+    errs = np.repeat(base[None, :], len(values_si), axis=0)
+    errs[:, j] = values_si
+    varying = np.zeros(N_ERROR_PARAMS, dtype=bool)
+    varying[j] = True
+    return ListedMembers(errs, 0, tuple(varying))
+
+
+# -- the shared truth, once per process ----------------------------------------------------
+#: the full stage buffer (truth and ideal inputs of every step) is cached up to this size;
+#: beyond, each task recomputes the truth chunk by chunk (cost: about one member)
+STAGE_CACHE_BYTES = 256 * 2 ** 20
+_TRUTH_CACHE: "OrderedDict[str, SharedTruth]" = OrderedDict()
+_TRUTH_CACHE_SIZE = 2
+
+
+@dataclass
+class SharedTruth:
+    """Truth and ideal computer of a scenario, shared by all its members.
+
+    ``shared`` (n_out, 18) output rows; ``stage_buf`` (n_steps, stages, 8) the per-step
+    inputs of the member kernels (None when larger than :data:`STAGE_CACHE_BYTES`);
+    ``truth0``/``ideal0`` the initial states; ``seconds`` [s] the time it took.
+    """
+
+    grid: object
+    shared: np.ndarray
+    stage_buf: np.ndarray | None
+    truth0: np.ndarray
+    ideal0: np.ndarray
+    seconds: float
+
+
+def scenario_key(scenario: Scenario) -> str:
+    """A hash of the scenario's content (the key of the per-process truth cache)."""
+    text = json.dumps(scenario.to_dict(), sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def _advance_truth(g, truth, ileg, ideal, stage_buf, shared, k0, k1):
+    tab = g.tab
+    _k.shared_chunk(k0, k1, g.tau, np.ascontiguousarray(tab.a), np.ascontiguousarray(tab.b), tab.stage_substep,
+                    tab.substeps, g.plan.legs, g.E_true, truth, ileg, ideal, stage_buf, shared, g.decim)
+
+
+def compute_truth(scenario: Scenario) -> SharedTruth:
+    """Integrate truth and the ideal computer of ``scenario`` once (no cache)."""
+    t0 = time.perf_counter()
+    g = prepare_run(scenario)
+    truth, ideal, _ = initial_states(scenario, g.plan, g.errs, g.E_true, g.E_comp)
+    shared = np.empty((g.n_out, _k.N_SHARED_OUT))
+    _k.write_shared_row(shared, 0, 0.0, truth, g.plan.legs, 0, ideal)
+    n = max(g.n_steps, 1)
+    full = n * g.tab.stages * _k.N_STAGE * 8 <= STAGE_CACHE_BYTES
+    chunk = n if full else min(_SIM_CHUNK, n)
+    buf = np.empty((chunk, g.tab.stages, _k.N_STAGE))
+    tr, idl, ileg = truth.copy(), ideal.copy(), np.zeros(1, dtype=np.int64)
+    for k0 in range(0, g.n_steps, chunk):
+        _advance_truth(g, tr, ileg, idl, buf, shared, k0, min(k0 + chunk, g.n_steps))
+    return SharedTruth(g, shared, buf if full else None, truth, ideal, time.perf_counter() - t0)
+
+
+def shared_truth(scenario: Scenario) -> tuple[SharedTruth, bool]:
+    """The truth of ``scenario`` from this process's cache (computed on first use).
+
+    Returns (truth, computed_now). On a Dask worker the cache lives in the worker process,
+    so each worker computes a scenario's truth once, whatever the number of tasks.
+    """
+    key = scenario_key(scenario)
+    hit = _TRUTH_CACHE.get(key)
+    if hit is not None:
+        _TRUTH_CACHE.move_to_end(key)
+        return hit, False
+    truth = compute_truth(scenario)
+    _TRUTH_CACHE[key] = truth
+    while len(_TRUTH_CACHE) > _TRUTH_CACHE_SIZE:
+        _TRUTH_CACHE.popitem(last=False)
+    return truth, True
+
+
+def integrate_members(scenario: Scenario, truth: SharedTruth, errs) -> np.ndarray:
+    """Real computers of members ``errs`` (m, n_err) on a shared truth -> (m, n_out, 11).
+
+    Same kernels and choice of kernel as :func:`inslab.simulation.run_direct`, so a member's
+    states are the same bits as in any other batch (members do not interact).
+    """
+    g = truth.grid
+    errs = np.ascontiguousarray(np.atleast_2d(errs), dtype=float)
+    _, _, real = initial_states(scenario, g.plan, errs, g.E_true, g.E_comp)
+    members = np.empty((errs.shape[0], g.n_out, _k.N_REAL))
+    members[:, 0, :] = real
+    tab = g.tab
+    ta, tb = np.ascontiguousarray(tab.a), np.ascontiguousarray(tab.b)
+
+    def advance(k0, k1, buf):
+        if tab.stages == 1:
+            _k.members_chunk_rect(k0, k1, g.tau, buf, g.E_comp, errs, real, members, g.decim)
+        else:
+            _k.members_chunk(k0, k1, g.tau, ta, tb, buf, g.E_comp, errs, real, members, g.decim)
+
+    if truth.stage_buf is not None:
+        if g.n_steps > 0:
+            advance(0, g.n_steps, truth.stage_buf)
+        return members
+    chunk = min(_SIM_CHUNK, max(g.n_steps, 1))
+    buf = np.empty((chunk, tab.stages, _k.N_STAGE))
+    scratch = np.empty_like(truth.shared)
+    tr, idl, ileg = truth.truth0.copy(), truth.ideal0.copy(), np.zeros(1, dtype=np.int64)
+    for k0 in range(0, g.n_steps, chunk):
+        k1 = min(k0 + chunk, g.n_steps)
+        _advance_truth(g, tr, ileg, idl, buf, scratch, k0, k1)
+        advance(k0, k1, buf)
+    return members
+
+
+# -- one task: a chunk of members reduced to statistics ------------------------------------
+#: estimated cost of one member-step on one core [s] (rectangle scheme, bench/run.py); sets
+#: the default chunk so that a task takes at least MIN_TASK_S
+MEMBER_STEP_S = 8e-9
+MIN_TASK_S = 0.5
+MAX_CHUNK = 65536
+#: target memory of one kernel batch inside a task [bytes]
+BATCH_BYTES = 64 * 2 ** 20
+
+
+@dataclass(frozen=True)
+class ReducePlan:
+    """What a task computes and sends back (same for every task of a run)."""
+
+    n_total: int
+    quantile: str
+    keep: int
+    factor_cols: tuple
+    batch: int
+    numba_threads: int | None = None
+
+
+@dataclass
+class ChunkResult:
+    """The reduced result of members ``i0 .. i1 - 1`` (one task).
+
+    ``counts``, ``means``, ``m2s``: block moments (:func:`inslab.stats.block_moments`);
+    ``quant``: ``("exact", top-k values)`` or ``("sketch", flat indices, counts)``;
+    ``table``: per-member rows; ``traj``: error columns of the members < ``keep``;
+    ``seconds`` [s] wall time of the task, ``truth_seconds`` [s] of the truth if computed by
+    it, ``host`` the worker ("host:pid").
+    """
+
+    i0: int
+    i1: int
+    t_s: np.ndarray
+    counts: np.ndarray
+    means: np.ndarray
+    m2s: np.ndarray
+    quant: tuple
+    table: dict
+    traj: dict | None
+    seconds: float
+    truth_seconds: float
+    host: str
+
+
+def _concat(parts: list) -> np.ndarray:
+    return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+
+def run_chunk(scenario: Scenario, source, i0: int, i1: int, plan: ReducePlan) -> ChunkResult:
+    """Run members ``i0 .. i1 - 1`` of ``source`` and reduce them (a task; pure function)."""
+    t0 = time.perf_counter()
+    threads = numba.get_num_threads()
+    if plan.numba_threads is not None:
+        numba.set_num_threads(max(1, min(plan.numba_threads, numba.config.NUMBA_NUM_THREADS)))
+    try:
+        truth, fresh = shared_truth(scenario)
+        n_out = truth.grid.n_out
+        nf = len(ERROR_COLUMNS) * n_out
+        exact = plan.quantile == "exact"
+        acc = _st.TopK(plan.n_total, nf) if exact else _st.LogHistogram(plan.n_total, nf)
+        counts, means, m2s, tables, traj = [], [], [], [], {n: [] for n in ERROR_COLUMNS}
+        for j0 in range(i0, i1, plan.batch):
+            j1 = min(j0 + plan.batch, i1)
+            errs = source.errors(j0, j1)
+            states = DirectStates(truth.shared, integrate_members(scenario, truth, errs), truth.grid.plan)
+            cols = output_columns(scenario, states, member=None)
+            x = np.concatenate([np.atleast_2d(cols[n]) for n in ERROR_COLUMNS], axis=1)
+            c, mu, q = _st.block_moments(x)
+            counts.append(c)
+            means.append(mu)
+            m2s.append(q)
+            if exact:
+                acc.add(np.abs(x).astype(np.float32))
+            else:
+                acc.add_values(x)
+            tables.append(member_table(j0, errs, cols, plan.factor_cols))
+            if j0 < plan.keep:
+                for n in ERROR_COLUMNS:
+                    traj[n].append(np.atleast_2d(cols[n])[:plan.keep - j0])
+            del states, cols, x
+        if exact:
+            acc._merge()
+            quant = ("exact", acc.top)
+        else:
+            quant = ("sketch",) + acc.sparse()
+        table = {k: _concat([t[k] for t in tables]) for k in tables[0]}
+        kept = {n: _concat(v) for n, v in traj.items()} if traj[ERROR_COLUMNS[0]] else None
+    finally:
+        numba.set_num_threads(threads)
+    return ChunkResult(i0, i1, truth.shared[:, 0].copy(), _concat(counts), _concat(means), _concat(m2s), quant,
+                       table, kept, time.perf_counter() - t0, truth.seconds if fresh else 0.0,
+                       f"{socket.gethostname()}:{os.getpid()}")
+
+
+# -- executors -----------------------------------------------------------------------------
+class InProcess:
+    """Run the tasks one after another in this process (numba on all cores)."""
+
+    numba_threads = None
+    slots = 1
+    description = "in-process"
+
+    def map_unordered(self, fn, tasks: Iterable[tuple]):
+        for args in tasks:
+            yield fn(*args)
+
+
+# -- the per-member table writer ------------------------------------------------------------
+#: members up to which the table is CSV (``auto``); beyond, Parquet
+CSV_MEMBER_LIMIT = 100_000
+#: rows per Parquet row group (fixed, so the file does not depend on the chunking)
+PARQUET_ROW_GROUP = 16384
+TABLE_FORMATS = ("auto", "csv", "parquet")
+
+
+def table_format(members: int, fmt: str = "auto") -> str:
+    """``csv`` or ``parquet`` for a table of ``members`` rows."""
+    if fmt not in TABLE_FORMATS:
+        raise ValueError(f"table format: expected one of {', '.join(TABLE_FORMATS)}, got {fmt!r}")
+    if fmt == "auto":
+        return "csv" if members <= CSV_MEMBER_LIMIT else "parquet"
+    return fmt
+
+
+class MemberTableWriter:
+    """Writes the per-member table in member order, in pieces, atomically at :meth:`close`.
+
+    ``path`` without suffix; ``fmt`` ``csv`` (same format as :func:`inslab.io.write_csv`) or
+    ``parquet`` (float64 columns, ``member`` int64, row groups of :data:`PARQUET_ROW_GROUP`).
+    """
+
+    def __init__(self, path, fmt: str):
+        from inslab import io
+
+        self.fmt = fmt
+        self.path = Path(path).with_suffix("." + fmt)
+        self._stack = ExitStack()
+        self._fh = self._stack.enter_context(io.atomic_open(self.path, "w" if fmt == "csv" else "wb",
+                                                            **({"encoding": "utf-8", "newline": ""} if fmt == "csv" else {})))
+        self._names = None
+        self._pq = None
+        self._buf = []
+        self._rows = 0
+
+    def write(self, cols: dict):
+        from inslab import io
+
+        if self._names is None:
+            self._names = list(cols)
+            if self.fmt == "csv":
+                self._fh.write(io.csv_text(cols, header=True, rows=False))
+        if self.fmt == "csv":
+            self._fh.write(io.csv_text(cols, header=False))
+            return
+        self._buf.append(cols)
+        self._rows += len(cols["member"])
+        while self._rows >= PARQUET_ROW_GROUP:
+            self._flush(PARQUET_ROW_GROUP)
+
+    def _flush(self, rows):
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        merged = {k: np.concatenate([b[k] for b in self._buf]) for k in self._names}
+        head = {k: v[:rows] for k, v in merged.items()}
+        arrays = [pa.array(head[k].astype(np.int64) if k == "member" else head[k]) for k in self._names]
+        tbl = pa.Table.from_arrays(arrays, names=self._names)
+        if self._pq is None:
+            self._pq = pq.ParquetWriter(self._fh, tbl.schema, compression="zstd")
+        self._pq.write_table(tbl, row_group_size=rows)
+        rest = {k: v[rows:] for k, v in merged.items()}
+        self._buf = [rest] if len(rest["member"]) else []
+        self._rows = len(rest["member"])
+
+    def close(self) -> Path:
+        if self.fmt == "parquet":
+            if self._rows:
+                self._flush(self._rows)
+            if self._pq is not None:
+                self._pq.close()
+        self._stack.close()
+        return self.path
+
+    def abort(self):
+        """Drop the partial file (nothing is left at ``path``)."""
+        exc = RuntimeError("member table aborted")
+        try:
+            self._stack.__exit__(RuntimeError, exc, None)
+        except RuntimeError:
+            pass
+
+
+# -- the streaming run ---------------------------------------------------------------------
+@dataclass
+class MemberRun:
+    """Result of :func:`run_members`: statistics of all members, a few members' series.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    members : int
+    t_s : numpy.ndarray
+        (n_out,) output times [s].
+    stats_by_column : dict
+        Per error column: ``mean``, ``std``, ``two_sigma``, ``lo``, ``hi``, ``q9545`` (n_out,).
+    quantile : str
+        ``exact`` or ``sketch`` (:mod:`inslab.stats`).
+    columns : dict
+        Error columns of the first ``len(labels)`` members, each (kept, n_out) (for plots).
+    labels : list of str
+    table : dict or None
+        The per-member table in memory (when no file was written).
+    table_path : Path or None
+    seed : int or None
+        The Monte Carlo seed (resolved).
+    chunk : int
+        Members per task as run (a multiple of :data:`inslab.stats.STAT_BLOCK`).
+    tasks : list of dict
+        Per task: ``i0``, ``i1``, ``seconds``, ``truth_seconds``, ``host``, ``bytes``.
+    seconds : float
+        Wall time of the run [s].
+    """
+
+    scenario: Scenario
+    members: int
+    t_s: np.ndarray
+    stats_by_column: dict
+    quantile: str
+    columns: dict
+    labels: list
+    table: dict | None
+    table_path: Path | None
+    seed: int | None
+    chunk: int
+    tasks: list
+    seconds: float
+
+    def stats(self) -> dict:
+        return self.stats_by_column
+
+    def stats_columns(self) -> dict[str, np.ndarray]:
+        return stats_columns(self.t_s, self.stats_by_column)
+
+    @property
+    def member_steps(self) -> int:
+        return self.members * int(round(self.t_s[-1] / self.scenario.run.step))
+
+
+def default_chunk(members: int, cost_steps: int, slots: int) -> int:
+    """Members per task: about 4 tasks per slot, each of >= MIN_TASK_S, <= MAX_CHUNK,
+    rounded up to a multiple of STAT_BLOCK."""
+    floor = math.ceil(MIN_TASK_S / (max(cost_steps, 1) * MEMBER_STEP_S))
+    target = math.ceil(members / (4 * max(slots, 1)))
+    return round_chunk(min(max(target, floor), MAX_CHUNK))
+
+
+def round_chunk(chunk: int) -> int:
+    """``chunk`` rounded up to a multiple of :data:`inslab.stats.STAT_BLOCK`."""
+    if chunk < 1:
+        raise ValueError(f"chunk must be >= 1 member, got {chunk}")
+    b = _st.STAT_BLOCK
+    return -(-int(chunk) // b) * b
+
+
+def run_members(scenario: Scenario, source, *, executor=None, chunk: int | None = None, table=None,
+                table_fmt: str = "auto", keep: int = 20, labels=None, quantile: str = "auto",
+                progress: Callable[[int, int], None] | None = None) -> MemberRun:
+    """Run every member of ``source`` in chunks and stream them into statistics.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    source : MonteCarloMembers or ListedMembers
+    executor : optional
+        :class:`InProcess` (default) or :class:`inslab.distributed.DaskExecutor`.
+    chunk : int, optional
+        Members per task (rounded up to a multiple of :data:`inslab.stats.STAT_BLOCK`);
+        default :func:`default_chunk`. Results do not depend on it.
+    table : path, optional
+        Write the per-member table here (suffix from the format); None keeps it in memory.
+    table_fmt : ``auto`` | ``csv`` | ``parquet``
+    keep : int
+        Keep the series of the first ``keep`` members (plots).
+    labels : list of str, optional
+        Labels of the kept members (default: member numbers).
+    quantile : ``auto`` | ``exact`` | ``sketch``
+    progress : callable, optional
+        ``progress(members_done, members_total)`` after every task.
+    """
+    t0 = time.perf_counter()
+    executor = executor or InProcess()
+    n = len(source)
+    if n < 1:
+        raise ValueError("no members to run")
+    g = prepare_run(scenario)
+    n_out = g.n_out
+    nf = len(ERROR_COLUMNS) * n_out
+    mode = _st.quantile_mode(n, quantile)
+    chunk = default_chunk(n, g.n_steps * g.tab.stages, executor.slots) if chunk is None else round_chunk(chunk)
+    per_member = n_out * (_k.N_REAL + 3 * len(ERROR_COLUMNS)) * 8
+    batch = max(_st.STAT_BLOCK, (BATCH_BYTES // per_member) // _st.STAT_BLOCK * _st.STAT_BLOCK)
+    keep = max(0, min(int(keep), n))
+    plan = ReducePlan(n, mode, keep, source.factor_columns(), min(batch, chunk), executor.numba_threads)
+    tasks = ((scenario, source.part(i0, min(i0 + chunk, n)), i0, min(i0 + chunk, n), plan)
+             for i0 in range(0, n, chunk))
+    moments = _st.OnlineMoments(nf)
+    acc = _st.TopK(n, nf) if mode == "exact" else _st.LogHistogram(n, nf)
+    writer = None if table is None else MemberTableWriter(table, table_format(n, table_fmt))
+    mem_table = []
+    pending, nxt, done, infos, t_s = {}, 0, 0, [], None
+    kept = {c: [] for c in ERROR_COLUMNS}
+    try:
+        for res in executor.map_unordered(run_chunk, tasks):
+            if res.quant[0] == "exact":
+                acc.add(res.quant[1])
+            else:
+                acc.add_sparse(res.quant[1], res.quant[2])
+            nbytes = sum(a.nbytes for a in (res.counts, res.means, res.m2s, *res.quant[1:]))
+            nbytes += sum(v.nbytes for v in res.table.values())
+            infos.append({"i0": res.i0, "i1": res.i1, "seconds": res.seconds, "truth_seconds": res.truth_seconds,
+                          "host": res.host, "bytes": nbytes})
+            res.quant = None
+            pending[res.i0] = res
+            while nxt in pending:  # merge in member order: the statistics' bits do not depend on arrival
+                r = pending.pop(nxt)
+                t_s = r.t_s
+                moments.add_blocks(r.counts, r.means, r.m2s)
+                if writer is not None:
+                    writer.write(r.table)
+                else:
+                    mem_table.append(r.table)
+                if r.traj is not None:
+                    for c in ERROR_COLUMNS:
+                        kept[c].append(r.traj[c])
+                nxt = r.i1
+            done += res.i1 - res.i0
+            if progress is not None:
+                progress(done, n)
+        if nxt != n:  # pragma: no cover - an executor that lost a task
+            raise RuntimeError(f"members {nxt}.. of {n} never came back from the executor")
+        q = acc.quantile()
+        path = writer.close() if writer is not None else None
+    except BaseException:
+        if writer is not None:
+            writer.abort()
+        raise
+    columns = {c: (_concat(v) if v else np.empty((0, n_out))) for c, v in kept.items()}
+    tab = {k: _concat([t[k] for t in mem_table]) for k in mem_table[0]} if mem_table else None
+    if labels is None:
+        labels = [str(i) for i in range(keep)]
+    return MemberRun(scenario, n, t_s, _stats_dict(moments.mean, moments.std(), q, n_out), mode, columns,
+                     list(labels)[:keep], tab, path, getattr(source, "seed", None), chunk,
+                     sorted(infos, key=lambda d: d["i0"]), time.perf_counter() - t0)

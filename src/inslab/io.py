@@ -45,19 +45,27 @@ def write_text(path, text: str) -> Path:
     return Path(path)
 
 
+def csv_text(columns: dict, fmt: str = "%.10g", *, header: bool = True, rows: bool = True) -> str:
+    """The CSV text of a dict of equal-length 1-D arrays: the header row and/or the data rows
+    (pieces of one table can be written one after another, e.g. by a streaming writer)."""
+    names = list(columns)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    if header:
+        w.writerow(names)
+    if rows:
+        data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names]) + 0.0  # no "-0"
+        for row in data:
+            w.writerow(["" if math.isnan(v) else fmt % v for v in row])
+    return buf.getvalue()
+
+
 def write_csv(path, columns: dict, fmt: str = "%.10g") -> Path:
     """Write a dict of equal-length 1-D arrays as a CSV with a header row, atomically.
 
     NaN is written as an empty field (loads as missing in spreadsheets and pandas).
     """
-    names = list(columns)
-    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names]) + 0.0  # no "-0"
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(names)
-    for row in data:
-        w.writerow(["" if math.isnan(v) else fmt % v for v in row])
-    return write_text(path, buf.getvalue())
+    return write_text(path, csv_text(columns, fmt))
 
 
 def _jsonable(obj):
