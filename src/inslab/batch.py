@@ -678,11 +678,13 @@ class MemberRun:
 
 
 def default_chunk(members: int, cost_steps: int, slots: int) -> int:
-    """Members per task: about 4 tasks per slot, each of >= MIN_TASK_S, <= MAX_CHUNK,
+    """Members per task: about 4 tasks per slot, each of >= MIN_TASK_S (estimated with
+    MEMBER_STEP_S), but never fewer tasks than slots and never more than MAX_CHUNK members;
     rounded up to a multiple of STAT_BLOCK."""
+    slots = max(slots, 1)
     floor = math.ceil(MIN_TASK_S / (max(cost_steps, 1) * MEMBER_STEP_S))
-    target = math.ceil(members / (4 * max(slots, 1)))
-    return round_chunk(min(max(target, floor), MAX_CHUNK))
+    target = math.ceil(members / (4 * slots))
+    return round_chunk(min(max(target, floor), math.ceil(members / slots), MAX_CHUNK))
 
 
 def round_chunk(chunk: int) -> int:

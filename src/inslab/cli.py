@@ -157,58 +157,108 @@ def _factor_values(scenario, factor: str, values: str):
     return key, index, texts, [parse_factor_value(v, key, index, scenario) for v in texts]
 
 
-def _write_batch(batch, out: Path, kind: str, title: str):
+def _run_members_cli(scenario, source, out: Path, *, kind: str, title: str, description: str, labels, keep: int,
+                     workers, scheduler, chunk, table: str):
+    """Run members in-process (default), on a local cluster (--workers) or a scheduler
+    (--scheduler); write members.csv|parquet, stats.csv and the plot; return the run."""
+    import contextlib
+
     from inslab import io
+    from inslab.batch import InProcess, run_members, table_format
+    from inslab.distributed import MemberProgress
     from inslab.plot import plot_batch
 
-    io.write_csv(out / "members.csv", batch.member_table())
-    io.write_csv(out / "stats.csv", batch.stats_columns())
-    plot_batch(batch, out / "plots", kind=kind, title=title)
+    if workers is not None and scheduler is not None:
+        raise UsageError("give either --scheduler tcp://HOST:PORT or --workers N, not both")
+    if chunk is not None and chunk < 1:
+        raise UsageError(f"--chunk {chunk}: expected a number of members >= 1")
+    try:
+        fmt = table_format(len(source), table)
+    except ValueError:
+        raise UsageError(f"--table {table!r}: expected auto, csv or parquet") from None
+    console = _console()
+    with contextlib.ExitStack() as stack:
+        executor = InProcess()
+        if workers is not None or scheduler is not None:
+            from inslab.distributed import DaskExecutor, cluster_client, dashboard_link
+
+            client = stack.enter_context(cluster_client(scheduler, workers))
+            executor = DaskExecutor(client)
+            link = dashboard_link(client)
+            console.print(f"{executor.description}" + (f"; dashboard: {link}" if link else ""))
+        bar = MemberProgress(description, len(source))
+        try:
+            run = run_members(scenario, source, executor=executor, chunk=chunk, table=out / "members", table_fmt=fmt,
+                              keep=keep, labels=labels, progress=bar)
+        finally:
+            bar.close()
+    io.write_csv(out / "stats.csv", run.stats_columns())
+    plot_batch(run, out / "plots", kind=kind, title=title)
+    console.print(f"{run.members} members in {run.seconds:.1f} s ({run.member_steps / run.seconds / 1e6:.1f} M "
+                  f"member-steps/s, {len(run.tasks)} tasks of {run.chunk} members, {executor.description})")
+    return run
+
+
+_WORKERS_HELP = "run on a local Dask cluster of N worker processes (127.0.0.1)"
+_SCHEDULER_HELP = "run on the Dask cluster of this scheduler, tcp://HOST:PORT"
+_CHUNK_HELP = "members per task (rounded up to a multiple of 256; default: about 4 tasks per worker, >= 0.5 s each)"
+_TABLE_HELP = "per-member table format: auto (CSV up to 100000 members, else Parquet), csv or parquet"
 
 
 @app.command()
 def sweep(config: Path = typer.Argument(..., help="scenario TOML file"),
           factor: str = typer.Option(..., "--factor", help="factor to vary, KEY or KEY[INDEX], e.g. gyro_drift[1]"),
           values: str = typer.Option(..., "--values", help='comma-separated values with units, e.g. "0 deg/h,0.01 deg/h"'),
-          out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder")):
+          out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder"),
+          workers: Optional[int] = typer.Option(None, "--workers", help=_WORKERS_HELP),
+          scheduler: Optional[str] = typer.Option(None, "--scheduler", help=_SCHEDULER_HELP),
+          chunk: Optional[int] = typer.Option(None, "--chunk", help=_CHUNK_HELP),
+          table: str = typer.Option("auto", "--table", help=_TABLE_HELP)):
     """Run one member per value of a factor on the same truth; write members.csv, stats.csv, plots/family.png."""
-    from inslab.batch import sweep as run_sweep
+    from inslab.batch import sweep_members
     from inslab.config import load_scenario
 
     scenario = load_scenario(config)
     key, index, texts, vals = _factor_values(scenario, factor, values)
-    bar = LazyProgress(f"sweeping {factor}")
-    try:
-        batch = run_sweep(scenario, key, index, vals, labels=[f"{factor} = {t}" for t in texts], progress=bar)
-    finally:
-        bar.close()
-    _write_batch(batch, out, "family", f"sweep of {factor}")
-    _batch_table(batch, f"sweep of {factor}")
-    _console().print(f"wrote {out}/ (members.csv, stats.csv, plots/family.png)")
+    source = sweep_members(scenario, key, index, vals)
+    run = _run_members_cli(scenario, source, out, kind="family", title=f"sweep of {factor}",
+                           description=f"sweeping {factor}", labels=[f"{factor} = {t}" for t in texts],
+                           keep=min(len(texts), 200), workers=workers, scheduler=scheduler, chunk=chunk, table=table)
+    _batch_table(run, f"sweep of {factor}")
+    _console().print(f"wrote {out}/ ({run.table_path.name}, stats.csv, plots/family.png)")
 
 
 @app.command()
 def montecarlo(config: Path = typer.Argument(..., help="scenario TOML file"),
                members: int = typer.Option(1000, "--members", min=1, help="number of members"),
                sigma_file: Path = typer.Option(..., "--sigma-file", help="TOML with an [errors] table of 1-sigma values"),
-               seed: Optional[int] = typer.Option(None, "--seed", help="seed of the random generator"),
-               out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder")):
-    """Monte Carlo set of random constant errors N(0, sigma^2); writes members.csv, stats.csv, plots/envelope.png."""
-    from inslab.batch import monte_carlo
+               seed: Optional[int] = typer.Option(None, "--seed", min=0, help="seed of the random generator (default: fresh, printed)"),
+               out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder"),
+               workers: Optional[int] = typer.Option(None, "--workers", help=_WORKERS_HELP),
+               scheduler: Optional[str] = typer.Option(None, "--scheduler", help=_SCHEDULER_HELP),
+               chunk: Optional[int] = typer.Option(None, "--chunk", help=_CHUNK_HELP),
+               table: str = typer.Option("auto", "--table", help=_TABLE_HELP)):
+    """Monte Carlo set of random constant errors N(0, sigma^2); writes members.csv, stats.csv, plots/envelope.png.
+
+    Member i draws from SeedSequence(seed, spawn_key=(i,)): the results do not depend on
+    where or in which chunks the members ran.
+    """
+    from inslab.batch import monte_carlo_members
     from inslab.config import load_scenario, load_sigmas
 
     scenario = load_scenario(config)
     sigmas = load_sigmas(sigma_file)
     if not sigmas.nonzero():
         raise UsageError(f"--sigma-file {sigma_file}: every sigma is zero; give at least one 1-sigma value")
-    bar = LazyProgress(f"Monte Carlo, {members} members")
-    try:
-        batch = monte_carlo(scenario, sigmas, members, seed, progress=bar)
-    finally:
-        bar.close()
-    _write_batch(batch, out, "envelope", f"Monte Carlo: {members} members, seed {seed}")
-    _batch_table(batch, f"Monte Carlo, {members} members (2σ at the end and its maximum over time)")
-    _console().print(f"wrote {out}/ (members.csv, stats.csv, plots/envelope.png)")
+    source = monte_carlo_members(scenario, sigmas, members, seed)
+    run = _run_members_cli(scenario, source, out, kind="envelope",
+                           title=f"Monte Carlo: {members} members, seed {source.seed}",
+                           description=f"Monte Carlo, {members} members", labels=None, keep=20,
+                           workers=workers, scheduler=scheduler, chunk=chunk, table=table)
+    _batch_table(run, f"Monte Carlo, {members} members (2σ at the end and its maximum over time)")
+    if seed is None:
+        _console().print(f"seed {source.seed} (pass --seed {source.seed} to repeat this run)")
+    _console().print(f"wrote {out}/ ({run.table_path.name}, stats.csv, plots/envelope.png)")
 
 
 @app.command()
@@ -284,9 +334,11 @@ def _batch_table(batch, title):
     table.add_column("mean (final)", justify="right")
     table.add_column("2σ (final)", justify="right")
     table.add_column("max 2σ", justify="right")
+    table.add_column("95.45 % |.| (final)", justify="right")
     for name in ERROR_COLUMNS:
         s = st[name]
-        table.add_row(name, f"{s['mean'][-1] + 0.0:+.5g}", f"{s['two_sigma'][-1]:.5g}", f"{np.max(s['two_sigma']):.5g}")
+        table.add_row(name, f"{s['mean'][-1] + 0.0:+.5g}", f"{s['two_sigma'][-1]:.5g}", f"{np.max(s['two_sigma']):.5g}",
+                      f"{s['q9545'][-1]:.5g}")
     _console().print(table)
 
 
