@@ -430,6 +430,8 @@ def integrate_members(scenario: Scenario, truth: SharedTruth, errs) -> np.ndarra
 #: estimated cost of one member-step on one core [s] (rectangle scheme, bench/run.py); sets
 #: the default chunk so that a task takes at least MIN_TASK_S
 MEMBER_STEP_S = 8e-9
+#: estimated per-member cost besides the steps [s] (its random draws, output columns, statistics)
+MEMBER_OVERHEAD_S = 3e-5
 MIN_TASK_S = 0.5
 MAX_CHUNK = 65536
 #: target memory of one kernel batch inside a task [bytes]
@@ -678,13 +680,12 @@ class MemberRun:
 
 
 def default_chunk(members: int, cost_steps: int, slots: int) -> int:
-    """Members per task: about 4 tasks per slot, each of >= MIN_TASK_S (estimated with
-    MEMBER_STEP_S), but never fewer tasks than slots and never more than MAX_CHUNK members;
-    rounded up to a multiple of STAT_BLOCK."""
-    slots = max(slots, 1)
-    floor = math.ceil(MIN_TASK_S / (max(cost_steps, 1) * MEMBER_STEP_S))
-    target = math.ceil(members / (4 * slots))
-    return round_chunk(min(max(target, floor), math.ceil(members / slots), MAX_CHUNK))
+    """Members per task: about 4 tasks per slot, but each of >= MIN_TASK_S (estimated with
+    MEMBER_STEP_S per member-step and MEMBER_OVERHEAD_S per member) and <= MAX_CHUNK members;
+    rounded up to a multiple of STAT_BLOCK. ``cost_steps`` = steps x stages of the scheme."""
+    floor = math.ceil(MIN_TASK_S / (max(cost_steps, 1) * MEMBER_STEP_S + MEMBER_OVERHEAD_S))
+    target = math.ceil(members / (4 * max(slots, 1)))
+    return round_chunk(min(max(target, floor), MAX_CHUNK))
 
 
 def round_chunk(chunk: int) -> int:
