@@ -72,14 +72,14 @@ def test_topk_quantile_equals_numpy_inverted_cdf_merged_in_any_order(n):
         acc = st.TopK(n, 5)
         cuts = np.sort(rng.integers(0, n, 4))
         for part in np.split(v[order], cuts):
-            acc.add(st.largest(part, acc.k))  # reduced where computed, then merged
+            acc.add(st.largest(st.abs_values(part), acc.k))  # reduced where computed, then merged
         np.testing.assert_array_equal(acc.quantile(), want)
     np.testing.assert_array_equal(st.exact_quantile(v), want)
 
 
 def test_topk_refuses_a_quantile_over_missing_members():
     acc = st.TopK(100, 2)
-    acc.add(np.ones((3, 2), dtype=np.float32))
+    acc.add(np.ones((2, 3), dtype=np.float32))
     with pytest.raises(ValueError, match="100 members"):
         acc.quantile()
 

@@ -503,7 +503,7 @@ def run_chunk(scenario: Scenario, source, i0: int, i1: int, plan: ReducePlan) ->
             means.append(mu)
             m2s.append(q)
             if exact:
-                acc.add(np.abs(x).astype(np.float32))
+                acc.add(_st.abs_values(x))
             else:
                 acc.add_values(x)
             tables.append(member_table(j0, errs, cols, plan.factor_cols))
@@ -512,8 +512,7 @@ def run_chunk(scenario: Scenario, source, i0: int, i1: int, plan: ReducePlan) ->
                     traj[n].append(np.atleast_2d(cols[n])[:plan.keep - j0])
             del states, cols, x
         if exact:
-            acc._merge()
-            quant = ("exact", acc.top)
+            quant = ("exact", acc.reduced())
         else:
             quant = ("sketch",) + acc.sparse()
         table = {k: _concat([t[k] for t in tables]) for k in tables[0]}
@@ -652,6 +651,8 @@ class MemberRun:
         Per task: ``i0``, ``i1``, ``seconds``, ``truth_seconds``, ``host``, ``bytes``.
     seconds : float
         Wall time of the run [s].
+    client_seconds : float
+        Time the client spent merging results and writing the table [s] (the serial part).
     """
 
     scenario: Scenario
@@ -667,6 +668,7 @@ class MemberRun:
     chunk: int
     tasks: list
     seconds: float
+    client_seconds: float = 0.0
 
     def stats(self) -> dict:
         return self.stats_by_column
@@ -743,8 +745,10 @@ def run_members(scenario: Scenario, source, *, executor=None, chunk: int | None 
     mem_table = []
     pending, nxt, done, infos, t_s = {}, 0, 0, [], None
     kept = {c: [] for c in ERROR_COLUMNS}
+    client_s = 0.0
     try:
         for res in executor.map_unordered(run_chunk, tasks):
+            tc = time.perf_counter()
             if res.quant[0] == "exact":
                 acc.add(res.quant[1])
             else:
@@ -768,6 +772,7 @@ def run_members(scenario: Scenario, source, *, executor=None, chunk: int | None 
                         kept[c].append(r.traj[c])
                 nxt = r.i1
             done += res.i1 - res.i0
+            client_s += time.perf_counter() - tc
             if progress is not None:
                 progress(done, n)
         if nxt != n:  # pragma: no cover - an executor that lost a task
@@ -784,4 +789,4 @@ def run_members(scenario: Scenario, source, *, executor=None, chunk: int | None 
         labels = [str(i) for i in range(keep)]
     return MemberRun(scenario, n, t_s, _stats_dict(moments.mean, moments.std(), q, n_out), mode, columns,
                      list(labels)[:keep], tab, path, getattr(source, "seed", None), chunk,
-                     sorted(infos, key=lambda d: d["i0"]), time.perf_counter() - t0)
+                     sorted(infos, key=lambda d: d["i0"]), time.perf_counter() - t0, client_s)

@@ -160,14 +160,18 @@ def moments(x, block: int = STAT_BLOCK):
 
 # -- the exact quantile --------------------------------------------------------------------
 def largest(values, k: int):
-    """The k largest rows per column of ``values`` (m, F) (all of them when m <= k)."""
-    if values.shape[0] <= k:
+    """The k largest values of each row of ``values`` (F, m) (all of them when m <= k)."""
+    m = values.shape[1]
+    if m <= k:
         return values
-    return np.partition(values, values.shape[0] - k, axis=0)[values.shape[0] - k:]
+    return np.partition(values, m - k, axis=1)[:, m - k:]
 
 
 class TopK:
     """The k largest float32 values per feature, merged from parts in any order.
+
+    Values are laid out feature-major, (F, m), so that the selection runs along contiguous
+    memory (:func:`abs_values` makes that layout from a member-major (m, F) array).
 
     Parameters
     ----------
@@ -177,21 +181,21 @@ class TopK:
     """
 
     #: features merged at a time (bounds the temporary copies)
-    SLAB = 4096
+    SLAB = 512
 
     def __init__(self, n_total: int, n_features: int):
         self.k = top_count(n_total)
         self.n_total = n_total
         self.n_features = n_features
-        self.top = np.empty((0, n_features), dtype=np.float32)
+        self.top = np.empty((n_features, 0), dtype=np.float32)
         self._pending = []
         self._pending_rows = 0
 
     def add(self, values):
-        """Add values (m, F) of further members (any order; float32 or already reduced)."""
+        """Add values (F, m) of further members (float32; raw or already reduced)."""
         v = np.asarray(values, dtype=np.float32)
         self._pending.append(v)
-        self._pending_rows += v.shape[0]
+        self._pending_rows += v.shape[1]
         if self._pending_rows >= self.k:
             self._merge()
 
@@ -199,23 +203,35 @@ class TopK:
         if not self._pending:
             return
         parts = [self.top] + self._pending
-        rows = sum(p.shape[0] for p in parts)
+        rows = sum(p.shape[1] for p in parts)
         keep = min(self.k, rows)
-        new = np.empty((keep, self.n_features), dtype=np.float32)
+        new = np.empty((self.n_features, keep), dtype=np.float32)
         for f0 in range(0, self.n_features, self.SLAB):
             sl = slice(f0, f0 + self.SLAB)
-            new[:, sl] = largest(np.concatenate([p[:, sl] for p in parts]), keep)
+            new[sl] = largest(np.concatenate([p[sl] for p in parts], axis=1), keep)
         self.top = new
         self._pending = []
         self._pending_rows = 0
 
+    def reduced(self) -> np.ndarray:
+        """The (F, <= k) largest values seen so far (what a task sends back)."""
+        self._merge()
+        return self.top
+
     def quantile(self) -> np.ndarray:
         """x_(r) per feature (float64 of the float32 values)."""
         self._merge()
-        if self.top.shape[0] != self.k:
+        if self.top.shape[1] != self.k:
             raise ValueError(f"quantile over {self.n_total} members needs their {self.k} largest values, "
-                             f"got {self.top.shape[0]}")
-        return self.top.min(axis=0).astype(np.float64)
+                             f"got {self.top.shape[1]}")
+        return self.top.min(axis=1).astype(np.float64)
+
+
+def abs_values(x) -> np.ndarray:
+    """|x| of a member-major (m, F) array as feature-major (F, m) float32 (for :class:`TopK`)."""
+    out = np.empty((x.shape[1], x.shape[0]), dtype=np.float32)
+    out[...] = x.T
+    return np.abs(out, out=out)
 
 
 # -- the sketch ----------------------------------------------------------------------------

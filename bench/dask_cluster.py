@@ -1,0 +1,166 @@
+"""Benchmarks of Monte Carlo on Dask: local cluster vs in-process, task overheads, client memory.
+
+Run: python3 bench/dask_cluster.py [--members 100000] [--step 0.1] [--memory-members 1000000]
+     [--memory-step 1.0] [--skip-memory] [--out docs/scale-out.json]
+
+- speed: the same Monte Carlo (parked 1 h, output every 10 s) in-process (numba on all
+  cores) and on a LocalCluster of 2 single-threaded worker processes; member-steps/s of the
+  whole streamed run (kernels, output columns, statistics, Parquet table), cluster start and
+  a warm-up excluded (both sides are warm);
+- overheads: per-task scheduler round trip of no-op tasks; per-task bytes sent back, task
+  times, truth time, client time per task (inputs of the scaling model in docs/scale-out.md);
+- memory: peak RSS (VmHWM) of a fresh client process running ``--memory-members`` members
+  (1 h, 10 s output) on a LocalCluster of 2 workers, the table to Parquet.
+Speed is measured here, never in the tests.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+
+def _scenario(step: float, duration: float = 3600.0, out: float = 10.0):
+    from inslab.scenario import RunSettings, Scenario
+
+    return Scenario(run=RunSettings(duration, step, out))
+
+
+def _sigmas():
+    from inslab.errors import ErrorFactors
+
+    return ErrorFactors(gyro_drift=(1e-8, 1e-8, 1e-8), accel_bias=(1e-3, 1e-3), tilt=(3e-4, 3e-4))
+
+
+def _run(sc, members, executor, folder, chunk=None):
+    from inslab import batch as B
+
+    src = B.monte_carlo_members(sc, _sigmas(), members, 1)
+    return B.run_members(sc, src, executor=executor, chunk=chunk, table=Path(folder) / "members", table_fmt="parquet")
+
+
+def _summary(run):
+    secs = [t["seconds"] for t in run.tasks]
+    return {"members": run.members, "member_steps": run.member_steps, "seconds": run.seconds,
+            "member_steps_per_s": run.member_steps / run.seconds, "tasks": len(run.tasks), "chunk": run.chunk,
+            "task_s_median": statistics.median(secs), "task_s_max": max(secs),
+            "truth_s": max(t["truth_seconds"] for t in run.tasks),
+            "bytes_per_task": statistics.median([t["bytes"] for t in run.tasks]),
+            "client_s": run.client_seconds, "client_s_per_task": run.client_seconds / len(run.tasks)}
+
+
+def bench_speed(members: int, step: float):
+    from inslab.batch import InProcess
+    from inslab.distributed import DaskExecutor, cluster_client
+
+    sc = _scenario(step)
+    res = {"scenario": f"parked 1 h, step {step} s, output 10 s", "members": members}
+    with tempfile.TemporaryDirectory() as tmp:
+        _run(_scenario(step, 60.0), 512, InProcess(), tmp)  # numba caches loaded
+        print("in-process ...", flush=True)
+        res["in_process"] = _summary(_run(sc, members, InProcess(), tmp))
+        print(json.dumps(res["in_process"]), flush=True)
+        with cluster_client(workers=2, dashboard=False, connect_timeout=30.0) as client:
+            client.wait_for_workers(2, timeout=120)
+            ex = DaskExecutor(client)
+            _run(_scenario(step, 60.0), 1024, ex, tmp, chunk=256)  # workers' numba caches loaded
+            print("local cluster, 2 workers ...", flush=True)
+            res["cluster2"] = _summary(_run(sc, members, ex, tmp))
+            print(json.dumps(res["cluster2"]), flush=True)
+            res["overhead"] = bench_overhead(client)
+    res["ratio"] = res["cluster2"]["member_steps_per_s"] / res["in_process"]["member_steps_per_s"]
+    return res
+
+
+def _noop(i):
+    return i
+
+
+def bench_overhead(client, n: int = 400):
+    """Scheduler + transfer round trip per task of no-op tasks (submitted at once)."""
+    client.gather(client.map(_noop, range(20), pure=False))
+    t = time.perf_counter()
+    client.gather(client.map(_noop, range(n), pure=False))
+    batch_s = (time.perf_counter() - t) / n
+    t = time.perf_counter()
+    for i in range(50):
+        client.submit(_noop, i, pure=False).result()
+    return {"per_task_s_batched": batch_s, "per_task_s_round_trip": (time.perf_counter() - t) / 50}
+
+
+_MEMORY_CHILD = """
+import json, sys, time, tempfile
+sys.path.insert(0, {src!r})
+from pathlib import Path
+from inslab import batch as B
+from inslab.distributed import DaskExecutor, cluster_client
+from inslab.errors import ErrorFactors
+from inslab.scenario import RunSettings, Scenario
+
+def main():
+    sc = Scenario(run=RunSettings(3600.0, {step}, 10.0))
+    src = B.monte_carlo_members(sc, ErrorFactors(gyro_drift=(1e-8,) * 3, accel_bias=(1e-3, 1e-3), tilt=(3e-4, 3e-4)),
+                                {members}, 1)
+    with tempfile.TemporaryDirectory() as tmp, cluster_client(workers=2, dashboard=False, connect_timeout=30.0) as c:
+        c.wait_for_workers(2, timeout=120)
+        t = time.perf_counter()
+        run = B.run_members(sc, src, executor=DaskExecutor(c), table=Path(tmp) / "members")
+        dt = time.perf_counter() - t
+        size = run.table_path.stat().st_size
+    kb = int([l for l in open("/proc/self/status") if l.startswith("VmHWM")][0].split()[1])
+    print(json.dumps({{"members": {members}, "step": {step}, "peak_rss_mb": kb / 1024, "seconds": dt,
+                      "tasks": len(run.tasks), "chunk": run.chunk, "quantile": run.quantile,
+                      "member_steps_per_s": run.member_steps / dt, "table": run.table_path.name,
+                      "table_mb": size / 2**20, "client_s": run.client_seconds}}))
+
+if __name__ == "__main__":
+    main()
+"""
+
+
+def bench_memory(members: int, step: float):
+    with tempfile.TemporaryDirectory() as tmp:
+        script = Path(tmp) / "child.py"
+        script.write_text(_MEMORY_CHILD.format(src=str(ROOT / "src"), step=step, members=members))
+        p = subprocess.run([sys.executable, str(script)], check=True, capture_output=True, text=True,
+                           env=dict(os.environ, PYTHONPATH=str(ROOT / "src")))
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--members", type=int, default=100_000)
+    ap.add_argument("--step", type=float, default=0.1)
+    ap.add_argument("--memory-members", type=int, default=1_000_000)
+    ap.add_argument("--memory-step", type=float, default=1.0)
+    ap.add_argument("--skip-speed", action="store_true")
+    ap.add_argument("--skip-memory", action="store_true")
+    ap.add_argument("--out", default=str(ROOT / "docs" / "scale-out.json"))
+    a = ap.parse_args(argv)
+    out = Path(a.out)
+    res = json.loads(out.read_text()) if out.exists() else {}
+    if not a.skip_speed:
+        res["speed"] = bench_speed(a.members, a.step)
+        print(json.dumps(res["speed"], indent=1), flush=True)
+    if not a.skip_memory:
+        print("memory ...", flush=True)
+        res["memory"] = bench_memory(a.memory_members, a.memory_step)
+        print(json.dumps(res["memory"], indent=1), flush=True)
+    from inslab.io import write_json
+
+    res["machine"] = {"cores": os.cpu_count(), "load_avg_at_end": os.getloadavg()}
+    write_json(out, res)
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
