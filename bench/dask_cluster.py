@@ -136,6 +136,42 @@ def bench_memory(members: int, step: float):
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
+def scaling_model(speed: dict, workers=(2, 10, 100, 1000), members=(100_000, 1_000_000),
+                  bandwidth_bps: float = 1.0e9):
+    """Estimated wall time of a run on W single-threaded workers (docs/scale-out.md).
+
+    T(W) = truth + max(compute, serial) + one task (the tail), where
+    compute = N c / min(W, tasks) with c the measured seconds per member on one worker,
+    serial = tasks (o + t_c + b / bandwidth) the client and scheduler's share per task
+    (o: measured scheduler round trip per task, t_c: measured client merge time per task,
+    b: bytes a task sends back, scaled with the chunk; bandwidth: client ingress [B/s]).
+    """
+    import math
+
+    from inslab.batch import default_chunk
+
+    c2 = speed["cluster2"]
+    c = c2["task_s_median"] / c2["chunk"]  # s per member on one worker
+    o = speed["overhead"]["per_task_s_batched"]
+    tc_per_member = c2["client_s"] / c2["members"]
+    b_per_member = c2["bytes_per_task"] / c2["chunk"]
+    steps = 36000 if "0.1 s" in speed["scenario"] else int(3600 / float(speed["scenario"].split("step ")[1].split(" ")[0]))
+    rows = []
+    for n in members:
+        for w in workers:
+            chunk = default_chunk(n, steps, w)
+            tasks = math.ceil(n / chunk)
+            compute = n * c / min(w, tasks)
+            serial = tasks * o + n * tc_per_member + n * b_per_member / bandwidth_bps
+            t_task = chunk * c
+            total = c2["truth_s"] + max(compute, serial) + t_task
+            rows.append({"members": n, "workers": w, "chunk": chunk, "tasks": tasks, "compute_s": compute,
+                         "serial_s": serial, "task_s": t_task, "total_s": total,
+                         "efficiency": n * c / w / total})
+    return {"c_member_s": c, "o_task_s": o, "client_s_per_member": tc_per_member,
+            "bytes_per_member": b_per_member, "bandwidth_Bps": bandwidth_bps, "rows": rows}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--members", type=int, default=100_000)
@@ -151,6 +187,10 @@ def main(argv=None):
     if not a.skip_speed:
         res["speed"] = bench_speed(a.members, a.step)
         print(json.dumps(res["speed"], indent=1), flush=True)
+    if "speed" in res:
+        res["model"] = scaling_model(res["speed"])
+        for r in res["model"]["rows"]:
+            print(r)
     if not a.skip_memory:
         print("memory ...", flush=True)
         res["memory"] = bench_memory(a.memory_members, a.memory_step)

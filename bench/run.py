@@ -176,6 +176,9 @@ TARGETS = [
     ("24 h parked linear solution", "linear", "parked_24h_s", "<=", 0.020, "s"),
     ("cached `inslab run` of the default scenario", "cli", "cached_run_s", "<=", 2.0, "s"),
     ("peak memory, 24 h at 0.01 s, 10 s output", "memory", "peak_rss_mb", "<=", 300.0, "MB"),
+    # measured by bench/dask_cluster.py (docs/scale-out.json, docs/scale-out.md)
+    ("local cluster of 2 workers / in-process, Monte Carlo", "dask", "ratio", ">=", 0.8, "x"),
+    ("client peak memory, Monte Carlo on a local cluster", "dask_memory", "peak_rss_mb", "<=", 500.0, "MB"),
 ]
 
 
@@ -185,7 +188,7 @@ def fmt(v, unit):
     if unit == "s":
         return f"{v * 1e3:.1f} ms" if v < 1 else f"{v:.2f} s"
     if unit == "x":
-        return f"{v:.0f}x"
+        return f"{v:.2f}x" if v < 10 else f"{v:.0f}x"
     return f"{v:.0f} {unit}"
 
 
@@ -255,6 +258,10 @@ def main(argv=None):
         print(json.dumps(res[name], indent=1))
     res["memory"] = bench_memory()
     print(res["memory"])
+    scale = ROOT / "docs" / "scale-out.json"  # written by bench/dask_cluster.py (slow; run separately)
+    if scale.exists():
+        sj = json.loads(scale.read_text())
+        res["dask"], res["dask_memory"] = sj.get("speed"), sj.get("memory")
     write_doc(res, a.out)
     from inslab.io import write_json
 

@@ -261,3 +261,19 @@ def test_default_chunk_uses_every_slot_and_long_enough_tasks():
     c = B.default_chunk(100_000, 36000, 1000)
     assert c % 256 == 0 and c * (36000 * B.MEMBER_STEP_S + B.MEMBER_OVERHEAD_S) >= B.MIN_TASK_S
     assert c < 2 * 1600
+
+
+def test_a_failed_run_leaves_no_partial_table(tmp_path):
+    class Failing(B.InProcess):
+        def map_unordered(self, fn, tasks):
+            for i, res in enumerate(super().map_unordered(fn, tasks)):
+                if i == 1:
+                    raise RuntimeError("worker lost for good")
+                yield res
+
+    sc = sphere_parked(duration=60.0, step=1.0, out=10.0)
+    for fmt in ("csv", "parquet"):
+        with pytest.raises(RuntimeError, match="for good"):
+            B.run_members(sc, B.monte_carlo_members(sc, SIG, 600, 1), chunk=256, executor=Failing(),
+                          table=tmp_path / "members", table_fmt=fmt)
+        assert list(tmp_path.iterdir()) == []
