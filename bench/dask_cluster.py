@@ -58,26 +58,34 @@ def _summary(run):
             "client_s": run.client_seconds, "client_s_per_task": run.client_seconds / len(run.tasks)}
 
 
-def bench_speed(members: int, step: float):
+def bench_speed(members: int, step: float, repeat: int = 1):
+    """In-process and cluster runs alternated ``repeat`` times (the machine's load drifts;
+    alternating exposes both to the same conditions); the medians are reported."""
     from inslab.batch import InProcess
     from inslab.distributed import DaskExecutor, cluster_client
 
     sc = _scenario(step)
-    res = {"scenario": f"parked 1 h, step {step} s, output 10 s", "members": members}
-    with tempfile.TemporaryDirectory() as tmp:
+    res = {"scenario": f"parked 1 h, step {step} s, output 10 s", "members": members, "repeat": repeat}
+    runs = {"in_process": [], "cluster2": []}
+    with tempfile.TemporaryDirectory() as tmp, \
+            cluster_client(workers=2, dashboard=False, connect_timeout=30.0) as client:
+        client.wait_for_workers(2, timeout=120)
+        ex = DaskExecutor(client)
         _run(_scenario(step, 60.0), 512, InProcess(), tmp)  # numba caches loaded
-        print("in-process ...", flush=True)
-        res["in_process"] = _summary(_run(sc, members, InProcess(), tmp))
-        print(json.dumps(res["in_process"]), flush=True)
-        with cluster_client(workers=2, dashboard=False, connect_timeout=30.0) as client:
-            client.wait_for_workers(2, timeout=120)
-            ex = DaskExecutor(client)
-            _run(_scenario(step, 60.0), 1024, ex, tmp, chunk=256)  # workers' numba caches loaded
-            print("local cluster, 2 workers ...", flush=True)
-            res["cluster2"] = _summary(_run(sc, members, ex, tmp))
-            print(json.dumps(res["cluster2"]), flush=True)
-            res["overhead"] = bench_overhead(client)
+        _run(_scenario(step, 60.0), 1024, ex, tmp, chunk=256)  # ... on the workers too
+        for i in range(repeat):
+            for name, executor in (("in_process", InProcess()), ("cluster2", ex)):
+                print(f"{name} {i + 1}/{repeat} ...", flush=True)
+                runs[name].append(_summary(_run(sc, members, executor, tmp)))
+                print(json.dumps(runs[name][-1]), flush=True)
+        res["overhead"] = bench_overhead(client)
+    for name, rs in runs.items():
+        best = sorted(rs, key=lambda r: r["member_steps_per_s"])[len(rs) // 2]
+        res[name] = dict(best, all_member_steps_per_s=[r["member_steps_per_s"] for r in rs])
     res["ratio"] = res["cluster2"]["member_steps_per_s"] / res["in_process"]["member_steps_per_s"]
+    res["ratios_paired"] = [c["member_steps_per_s"] / p["member_steps_per_s"]
+                            for p, c in zip(runs["in_process"], runs["cluster2"])]
+    res["load_avg"] = os.getloadavg()
     return res
 
 
@@ -172,20 +180,89 @@ def scaling_model(speed: dict, workers=(2, 10, 100, 1000), members=(100_000, 1_0
             "bytes_per_member": b_per_member, "bandwidth_Bps": bandwidth_bps, "rows": rows}
 
 
+def measurements_markdown(res: dict) -> str:
+    """The measurements section of docs/scale-out.md from the results."""
+    lines = []
+    sp = res.get("speed")
+    load = res.get("machine", {}).get("load_avg_at_end")
+    if sp:
+        ip, c2 = sp["in_process"], sp["cluster2"]
+        lines += [f"Measured by `python3 bench/dask_cluster.py` on this machine ({res['machine']['cores']} cores, "
+                  f"shared: load average {load[0]:.1f} at the end of the run, so absolute rates are low and noisy; "
+                  "the ratio is the figure of merit).", "",
+                  f"**Speed**, {sp['members']} members, {sp['scenario']} (whole streamed run: kernels, output columns, "
+                  "statistics, Parquet table; warm numba caches, cluster start excluded):", "",
+                  "| | member-steps/s | wall | tasks x members | median task | client time |",
+                  "|---|---:|---:|---:|---:|---:|"]
+        for name, r in (("in-process (numba on all cores)", ip), ("LocalCluster, 2 workers x 1 thread", c2)):
+            lines.append(f"| {name} | {r['member_steps_per_s'] / 1e6:.1f} M | {r['seconds']:.1f} s | "
+                         f"{r['tasks']} x {r['chunk']} | {r['task_s_median']:.2f} s | {r['client_s']:.2f} s |")
+        ok = "met" if sp["ratio"] >= 0.8 else "NOT met"
+        lines += ["", f"Cluster / in-process: **{sp['ratio']:.2f}** (target >= 0.80: {ok}).", "",
+                  f"Scheduler round trip per task (no-op tasks): {sp['overhead']['per_task_s_batched'] * 1e3:.1f} ms "
+                  f"submitted together, {sp['overhead']['per_task_s_round_trip'] * 1e3:.1f} ms one at a time; "
+                  f"a task sends back {c2['bytes_per_task'] / 2**20:.1f} MB (block moments, its k largest |errors|, "
+                  f"its table rows); truth {c2['truth_s'] * 1e3:.0f} ms once per worker.", ""]
+    mem = res.get("memory")
+    if mem:
+        ok = "met" if mem["peak_rss_mb"] < 500 else "NOT met"
+        lines += [f"**Memory**: {mem['members']} members, 1 h at a {mem['step']} s step, 10 s output, LocalCluster of "
+                  f"2 workers: peak RSS of the client process (VmHWM, includes the in-process scheduler) "
+                  f"**{mem['peak_rss_mb']:.0f} MB** (target < 500 MB: {ok}); {mem['tasks']} tasks of {mem['chunk']} "
+                  f"members, quantile {mem['quantile']}, {mem['member_steps_per_s'] / 1e6:.1f} M member-steps/s, "
+                  f"{mem['seconds']:.0f} s; table {mem['table']} {mem['table_mb']:.0f} MB.", ""]
+    mo = res.get("model")
+    if mo:
+        lines += ["### Scaling model", "",
+                  "Per run: the truth once per worker, then the tasks; the client and the scheduler handle the "
+                  "tasks one after another. With N members, W single-threaded workers, chunk C "
+                  "(`default_chunk`) and T = ceil(N / C) tasks:", "",
+                  "    T(W) = t_truth + max(N c / min(W, T), T o + N t_c + N b / B) + C c", "",
+                  f"- c = {mo['c_member_s'] * 1e3:.2f} ms per member on one worker (measured median task time / chunk);",
+                  f"- o = {mo['o_task_s'] * 1e3:.1f} ms scheduler overhead per task (measured, no-op tasks);",
+                  f"- t_c = {mo['client_s_per_member'] * 1e6:.1f} us client merge + table time per member (measured);",
+                  f"- b = {mo['bytes_per_member'] / 1e3:.1f} kB sent back per member (measured; less once chunks exceed "
+                  "k, or with the sketch), B = 1 GB/s client ingress (10 GbE; assumed);",
+                  "- C c: the last task (the tail).", "",
+                  "| members | workers | chunk | tasks | compute | serial | total | efficiency |",
+                  "|---:|---:|---:|---:|---:|---:|---:|---:|"]
+        for r in mo["rows"]:
+            lines.append(f"| {r['members']:,} | {r['workers']} | {r['chunk']} | {r['tasks']} | {r['compute_s']:.1f} s | "
+                         f"{r['serial_s']:.1f} s | {r['total_s']:.1f} s | {r['efficiency']:.0%} |")
+        lines += ["", "Reading: the compute term falls as 1/W until the tasks run out (the 0.5 s minimum task "
+                  "size caps the useful workers at T); beyond ~100 workers the client's serial share (merging "
+                  "every task's k largest values and writing the table) dominates; the 1000-worker case is "
+                  "bounded by it and by too few tasks. Larger runs keep more workers busy."]
+    return "\n".join(lines)
+
+
+def write_doc(res: dict, path=ROOT / "docs" / "scale-out.md"):
+    import re
+
+    from inslab.io import write_text
+
+    text = Path(path).read_text(encoding="utf-8")
+    new = re.sub(r"(<!-- measurements: written by bench/dask_cluster.py -->\n).*?(\n<!-- /measurements -->)",
+                 lambda m: m.group(1) + measurements_markdown(res) + m.group(2), text, flags=re.S)
+    write_text(path, new)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--members", type=int, default=100_000)
     ap.add_argument("--step", type=float, default=0.1)
+    ap.add_argument("--repeat", type=int, default=1, help="alternate in-process and cluster runs this many times")
     ap.add_argument("--memory-members", type=int, default=1_000_000)
     ap.add_argument("--memory-step", type=float, default=1.0)
     ap.add_argument("--skip-speed", action="store_true")
     ap.add_argument("--skip-memory", action="store_true")
     ap.add_argument("--out", default=str(ROOT / "docs" / "scale-out.json"))
+    ap.add_argument("--no-doc", dest="doc", action="store_false", help="do not rewrite docs/scale-out.md")
     a = ap.parse_args(argv)
     out = Path(a.out)
     res = json.loads(out.read_text()) if out.exists() else {}
     if not a.skip_speed:
-        res["speed"] = bench_speed(a.members, a.step)
+        res["speed"] = bench_speed(a.members, a.step, a.repeat)
         print(json.dumps(res["speed"], indent=1), flush=True)
     if "speed" in res:
         res["model"] = scaling_model(res["speed"])
@@ -199,6 +276,8 @@ def main(argv=None):
 
     res["machine"] = {"cores": os.cpu_count(), "load_avg_at_end": os.getloadavg()}
     write_json(out, res)
+    if a.doc:
+        write_doc(res)
     print(f"wrote {out}")
 
 

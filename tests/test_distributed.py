@@ -4,11 +4,9 @@ not results, the truth once per worker, bounded memory, clear errors for a bad s
 One LocalCluster (2 single-threaded worker processes, everything on 127.0.0.1, dashboard
 off) is shared by the module; every wait is bounded.
 """
-import math
 import os
 import signal
 import socket
-import sys
 import time
 import tracemalloc
 

@@ -47,14 +47,6 @@ def check_address(address: str) -> str:
     return text if "://" in text else "tcp://" + text
 
 
-def _dashboard_available() -> bool:
-    try:
-        import bokeh  # noqa: F401  (Dask's dashboard needs bokeh)
-    except ImportError:
-        return False
-    return True
-
-
 def dashboard_link(client) -> str | None:
     """The link to the scheduler's dashboard (its HTTP service), or None when it has none.
 
