@@ -166,6 +166,26 @@ def test_memory_does_not_grow_with_members():
     assert big < 1.3 * small + 2e6, (small, big)
 
 
+def test_task_memory_does_not_grow_with_its_chunk():
+    """A worker's task holds one kernel batch at a time: 16x the chunk, same traced peak
+    within 30 % + 2 MB (a table column that was a view of the batch's time series once kept
+    every batch alive)."""
+    sc = sphere_parked(duration=60.0, step=1.0, out=1.0)
+    src = B.monte_carlo_members(sc, SIG, 10 ** 6, 1)
+    plan = B.ReducePlan(10 ** 6, "sketch", 0, src.factor_columns(), 256, 1)
+    B.run_chunk(sc, src, 0, 256, plan)  # truth cached, kernels loaded
+
+    def peak(m):
+        tracemalloc.start()
+        B.run_chunk(sc, src, 0, m, plan)
+        p = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        return p
+
+    small, big = peak(256), peak(4096)
+    assert big < 1.3 * small + 2e6, (small, big)
+
+
 def _free_port():
     s = socket.socket()
     s.bind(("127.0.0.1", 0))

@@ -241,11 +241,12 @@ def member_table(i0: int, errs, columns, factor_cols) -> dict[str, np.ndarray]:
     """Per-member table rows of members ``i0 ..``: index, factors [SI], final and max |.|."""
     m = np.atleast_2d(errs).shape[0]
     cols = {"member": np.arange(i0, i0 + m, dtype=float)}
+    # copies, not views: a view would keep the members' whole time series alive
     for name, j in factor_cols:
-        cols[name] = errs[:, j]
+        cols[name] = errs[:, j].copy()
     for name in ERROR_COLUMNS:
         y = np.atleast_2d(columns[name])
-        cols[f"{name}.final"] = y[:, -1]
+        cols[f"{name}.final"] = y[:, -1].copy()
         cols[f"{name}.max_abs"] = np.max(np.abs(y), axis=1)
     return cols
 
