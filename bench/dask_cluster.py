@@ -135,6 +135,60 @@ if __name__ == "__main__":
 """
 
 
+_REPLAY_CHILD = """
+import json, pickle, sys, tempfile, copy
+sys.path.insert(0, {src!r})
+import numpy as np
+from pathlib import Path
+from inslab import batch as B
+from inslab.errors import ErrorFactors
+from inslab.scenario import RunSettings, Scenario
+
+sc = Scenario(run=RunSettings(3600.0, {step}, 10.0))
+src = B.monte_carlo_members(sc, ErrorFactors(gyro_drift=(1e-8,) * 3, accel_bias=(1e-3, 1e-3), tilt=(3e-4, 3e-4)),
+                            {members}, 1)
+if sys.argv[1] == "template":  # one real task of the run, as a worker would send it back
+    plan = B.ReducePlan({members}, "sketch", 0, src.factor_columns(), 512, 1)
+    r = B.run_chunk(sc, src, 0, {chunk}, plan)
+    Path(sys.argv[2]).write_bytes(pickle.dumps(r, protocol=5))
+else:  # the client: every task's result replayed (shifted member numbers) through run_members
+    blob = Path(sys.argv[2]).read_bytes()
+
+    class Replay(B.InProcess):
+        slots = 2
+
+        def map_unordered(self, fn, tasks):
+            for _sc, _src, i0, i1, plan in tasks:
+                r = pickle.loads(blob)  # deserialised as if it came over the network
+                r.i0, r.i1 = i0, i1
+                r.table["member"] = np.arange(i0, i1, dtype=float)
+                r.traj = None
+                yield r
+
+    with tempfile.TemporaryDirectory() as tmp:
+        run = B.run_members(sc, src, executor=Replay(), chunk={chunk}, table=Path(tmp) / "members")
+        size = run.table_path.stat().st_size
+    kb = int([l for l in open("/proc/self/status") if l.startswith("VmHWM")][0].split()[1])
+    print(json.dumps({{"members": {members}, "step": {step}, "chunk": {chunk}, "tasks": len(run.tasks),
+                      "peak_rss_mb": kb / 1024, "result_mb": len(blob) / 2**20, "quantile": run.quantile,
+                      "table": run.table_path.name, "table_mb": size / 2**20, "client_s": run.client_seconds}}))
+"""
+
+
+def bench_memory_replay(members: int, step: float, chunk: int):
+    """Client peak memory of a ``members`` run whose task results are one real task's result
+    replayed (the workers' compute skipped; the client's merging and table writing real)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        script = Path(tmp) / "replay.py"
+        script.write_text(_REPLAY_CHILD.format(src=str(ROOT / "src"), step=step, members=members, chunk=chunk))
+        env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+        blob = str(Path(tmp) / "task.pkl")
+        subprocess.run([sys.executable, str(script), "template", blob], check=True, env=env)
+        p = subprocess.run([sys.executable, str(script), "replay", blob], check=True, capture_output=True,
+                           text=True, env=env)
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
 def bench_memory(members: int, step: float):
     with tempfile.TemporaryDirectory() as tmp:
         script = Path(tmp) / "child.py"
@@ -211,6 +265,18 @@ def measurements_markdown(res: dict) -> str:
                   f"**{mem['peak_rss_mb']:.0f} MB** (target < 500 MB: {ok}); {mem['tasks']} tasks of {mem['chunk']} "
                   f"members, quantile {mem['quantile']}, {mem['member_steps_per_s'] / 1e6:.1f} M member-steps/s, "
                   f"{mem['seconds']:.0f} s; table {mem['table']} {mem['table_mb']:.0f} MB.", ""]
+    rep = res.get("memory_replay")
+    if rep:
+        ok = "met" if rep["peak_rss_mb"] < 500 else "NOT met"
+        lines += [f"**Memory, client side at full size** ({rep['members']:,} members, 1 h at a {rep['step']} s step, "
+                  f"10 s output): one real task's result ({rep['chunk']} members, {rep['result_mb']:.0f} MB pickled) "
+                  f"replayed for each of the {rep['tasks']} tasks through the client's merge and the Parquet writer "
+                  f"(the workers' compute skipped): peak RSS **{rep['peak_rss_mb']:.0f} MB** (target < 500 MB: {ok}); "
+                  f"quantile {rep['quantile']}, table {rep['table']} {rep['table_mb']:.0f} MB, client time "
+                  f"{rep['client_s']:.0f} s.", ""]
+    part = res.get("memory_partial")
+    if part:
+        lines += [f"**Memory, real run (partial)**: {part['text']}", ""]
     mo = res.get("model")
     if mo:
         lines += ["### Scaling model", "",
@@ -254,6 +320,8 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=1, help="alternate in-process and cluster runs this many times")
     ap.add_argument("--memory-members", type=int, default=1_000_000)
     ap.add_argument("--memory-step", type=float, default=1.0)
+    ap.add_argument("--memory-replay", action="store_true",
+                    help="memory: replay one real task's result for every task (client side only; fast)")
     ap.add_argument("--skip-speed", action="store_true")
     ap.add_argument("--skip-memory", action="store_true")
     ap.add_argument("--out", default=str(ROOT / "docs" / "scale-out.json"))
@@ -270,8 +338,11 @@ def main(argv=None):
             print(r)
     if not a.skip_memory:
         print("memory ...", flush=True)
-        res["memory"] = bench_memory(a.memory_members, a.memory_step)
-        print(json.dumps(res["memory"], indent=1), flush=True)
+        if a.memory_replay:
+            res["memory_replay"] = bench_memory_replay(a.memory_members, a.memory_step, 16384)
+        else:
+            res["memory"] = bench_memory(a.memory_members, a.memory_step)
+        print(json.dumps(res.get("memory_replay") or res.get("memory"), indent=1), flush=True)
     from inslab.io import write_json
 
     res["machine"] = {"cores": os.cpu_count(), "load_avg_at_end": os.getloadavg()}
