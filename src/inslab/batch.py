@@ -41,7 +41,8 @@ from inslab._kernels import twin as _k
 from inslab.errors import FACTORS, N_ERROR_PARAMS, ErrorFactors, flat_index
 from inslab.scenario import Scenario
 from inslab.simulation import CHUNK_STEPS as _SIM_CHUNK
-from inslab.simulation import ERROR_COLUMNS, DirectStates, initial_states, output_columns, prepare_run, run_direct
+from inslab.simulation import (ERROR_COLUMNS, DirectStates, initial_states, output_columns, prepare_run, run_direct,
+                               system_of)
 
 
 @dataclass
@@ -357,6 +358,14 @@ def _advance_truth(g, truth, ileg, ideal, stage_buf, shared, k0, k1):
                     tab.substeps, g.plan.legs, g.E_true, truth, ileg, ideal, stage_buf, shared, g.decim)
 
 
+def truth_is_shared(scenario: Scenario) -> bool:
+    """Whether members can run on a cached truth: the orthodromic system with the
+    small-angle platform (its kernels take the truth's per-step inputs from a buffer). Other
+    systems run each kernel batch through :func:`inslab.simulation.run_direct` (truth and
+    ideal recomputed per batch: about one member's cost)."""
+    return system_of(scenario).name == "orthodromic" and scenario.model.platform == "small_angle"
+
+
 def compute_truth(scenario: Scenario) -> SharedTruth:
     """Integrate truth and the ideal computer of ``scenario`` once (no cache)."""
     t0 = time.perf_counter()
@@ -487,8 +496,11 @@ def run_chunk(scenario: Scenario, source, i0: int, i1: int, plan: ReducePlan) ->
     if plan.numba_threads is not None:
         numba.set_num_threads(max(1, min(plan.numba_threads, numba.config.NUMBA_NUM_THREADS)))
     try:
-        truth, fresh = shared_truth(scenario)
-        n_out = truth.grid.n_out
+        if truth_is_shared(scenario):
+            truth, fresh = shared_truth(scenario)
+        else:
+            truth, fresh = None, False
+        n_out = prepare_run(scenario).n_out
         nf = len(ERROR_COLUMNS) * n_out
         exact = plan.quantile == "exact"
         acc = _st.TopK(plan.n_total, nf) if exact else _st.LogHistogram(plan.n_total, nf)
@@ -496,7 +508,11 @@ def run_chunk(scenario: Scenario, source, i0: int, i1: int, plan: ReducePlan) ->
         for j0 in range(i0, i1, plan.batch):
             j1 = min(j0 + plan.batch, i1)
             errs = source.errors(j0, j1)
-            states = DirectStates(truth.shared, integrate_members(scenario, truth, errs), truth.grid.plan)
+            if truth is None:
+                states = run_direct(scenario, errs, parallel=True)
+            else:
+                states = DirectStates(truth.shared, integrate_members(scenario, truth, errs), truth.grid.plan,
+                                      "orthodromic")
             cols = output_columns(scenario, states, member=None)
             x = np.concatenate([np.atleast_2d(cols[n]) for n in ERROR_COLUMNS], axis=1)
             c, mu, q = _st.block_moments(x)
@@ -511,6 +527,7 @@ def run_chunk(scenario: Scenario, source, i0: int, i1: int, plan: ReducePlan) ->
             if j0 < plan.keep:
                 for n in ERROR_COLUMNS:
                     traj[n].append(np.atleast_2d(cols[n])[:plan.keep - j0])
+            t_s = states.shared[:, 0].copy()
             del states, cols, x
         if exact:
             quant = ("exact", acc.reduced())
@@ -520,7 +537,7 @@ def run_chunk(scenario: Scenario, source, i0: int, i1: int, plan: ReducePlan) ->
         kept = {n: _concat(v) for n, v in traj.items()} if traj[ERROR_COLUMNS[0]] else None
     finally:
         numba.set_num_threads(threads)
-    return ChunkResult(i0, i1, truth.shared[:, 0].copy(), _concat(counts), _concat(means), _concat(m2s), quant,
+    return ChunkResult(i0, i1, t_s, _concat(counts), _concat(means), _concat(m2s), quant,
                        table, kept, time.perf_counter() - t0, truth.seconds if fresh else 0.0,
                        f"{socket.gethostname()}:{os.getpid()}")
 
