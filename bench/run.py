@@ -261,7 +261,8 @@ def main(argv=None):
     scale = ROOT / "docs" / "scale-out.json"  # written by bench/dask_cluster.py (slow; run separately)
     if scale.exists():
         sj = json.loads(scale.read_text())
-        res["dask"], res["dask_memory"] = sj.get("speed"), sj.get("memory")
+        res["dask"] = sj.get("speed_alternated") or sj.get("speed")
+        res["dask_memory"] = sj.get("memory") or sj.get("memory_replay")
     write_doc(res, a.out)
     from inslab.io import write_json
 
