@@ -263,8 +263,10 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
         while k0 < n_steps:
             k1 = min(k0 + chunk, n_steps)
             if fused:
-                _k.twin_chunk(k0, k1, tau, ta, tb, tsub, tab.substeps, plan.legs, E_true, E_comp, errs[0],
-                              truth, ileg, ideal, real[0], shared, members[0], decim)
+                # the rectangle scheme has its own (smaller, faster) kernel with the same arguments
+                twin = _k.twin_chunk_rect if tab.stages == 1 else _k.twin_chunk
+                twin(k0, k1, tau, ta, tb, tsub, tab.substeps, plan.legs, E_true, E_comp, errs[0],
+                     truth, ileg, ideal, real[0], shared, members[0], decim)
             else:
                 _k.shared_chunk(k0, k1, tau, ta, tb, tsub, tab.substeps, plan.legs, E_true, truth, ileg,
                                 ideal, stage_buf, shared, decim)

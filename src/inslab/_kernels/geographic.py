@@ -36,20 +36,24 @@ from inslab._kernels.twin import (
     ER_I2_OFF,
     ER_SCALE,
     N_ERR,
-    advance_truth,
+    P_TRUTH,
     leg_index,
+    macro_end,
     rk_combine,
     stage_state,
+    truth_interp,
+    truth_macro,
+    truth_row_u,
     write_shared_row,
 )
 
 N_GIDEAL = 4
 N_GREAL = 7
-N_GSIG = 7  # truth signals of advance_truth: a (3), hdot, h, cos chi, sin chi
+N_GSIG = 7  # truth signals of truth_macro: a (3), hdot, h, cos chi, sin chi
 N_GSHARED_OUT = 14
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def geo_rhs(x, with_alpha, sig, E, err, om_ref, dx, om_out):
     """Right-hand side of a geographic computer (ideal: with_alpha False, err zero).
 
@@ -123,8 +127,8 @@ def geo_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, errs, trut
               ideal_x, real_x, out_shared, out_members, decim):
     """Advance truth, the ideal computer and every member's real computer over steps k0..k1-1.
 
-    ``ta``/``tb`` the Runge-Kutta tableau, ``tsub`` each stage's index on the truth grid of
-    m_sub substeps per step. ``truth_u`` (6), ``ideal_x`` (4), ``real_x`` (members, 7) are
+    ``ta``/``tb`` the Runge-Kutta tableau; stage i is at t_k + (tsub[i] / m_sub) tau (the
+    truth's signals, cos chi and sin chi included, interpolated there: :func:`truth_macro`). ``truth_u`` (6), ``ideal_x`` (4), ``real_x`` (members, 7) are
     updated in place; ``ileg_arr[0]`` carries the leg index between chunks. Every decim-th
     step is written to ``out_shared`` (n_out, 14) and ``out_members`` (members, n_out, 7).
     """
@@ -135,7 +139,10 @@ def geo_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, errs, trut
     k3v = np.empty(6)
     k4v = np.empty(6)
     tmp = np.empty(6)
-    sub = np.empty((m_sub + 1, N_GSIG))
+    tab = np.empty((P_TRUTH + 1, N_GSIG + 6))
+    node = np.empty(N_GSIG)
+    sg = np.empty(N_GSIG)
+    urow = np.empty(6)
     Ki = np.empty((ns, N_GIDEAL))
     Kr = np.empty((nm, ns, N_GREAL))
     xs = np.empty(N_GIDEAL)
@@ -144,27 +151,35 @@ def geo_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, errs, trut
     omr = np.empty(3)
     zero_err = np.zeros(N_ERR)
     zero_om = np.zeros(3)
+    cst = np.empty(ns)
+    for i in range(ns):
+        cst[i] = tsub[i] / m_sub
     ileg = ileg_arr[0]
-    rest_leg = -1
-    for k in range(k0, k1):
-        # the orthodromic truth, with the true track's cos and sin in sub[:, 5:7]
-        ileg, rest_leg = advance_truth(k, tau, m_sub, legs, ileg, rest_leg, E_true, truth_u, sub,
-                                       k1v, k2v, k3v, k4v, tmp)
-        for i in range(ns):
-            stage_state(ideal_x, Ki, ta, i, tau, xs)
-            sg = sub[tsub[i]]
-            geo_rhs(xs, False, sg, E_true, zero_err, zero_om, Ki[i], om)
+    kA = k0
+    while kA < k1:
+        # the orthodromic truth, with the true track's cos and sin in channels 5, 6
+        ileg = leg_index(legs, kA * tau + 0.5 * tau, ileg)
+        kB, rest = macro_end(legs, ileg, kA, k1, tau)
+        truth_macro(kA, kB, tau, legs, ileg, rest, E_true, truth_u, tab, node, k1v, k2v, k3v, k4v, tmp)
+        sc = P_TRUTH / (kB - kA)
+        for k in range(kA, kB):
+            for i in range(ns):
+                stage_state(ideal_x, Ki, ta, i, tau, xs)
+                truth_interp(tab, (k - kA + cst[i]) * sc, 0, N_GSIG, sg)
+                geo_rhs(xs, False, sg, E_true, zero_err, zero_om, Ki[i], om)
+                for m in range(nm):
+                    stage_state(real_x[m], Kr[m], ta, i, tau, xrs)
+                    geo_rhs(xrs, True, sg, E_comp, errs[m], om, Kr[m, i], omr)
+            rk_combine(ideal_x, Ki, tb, tau)
             for m in range(nm):
-                stage_state(real_x[m], Kr[m], ta, i, tau, xrs)
-                geo_rhs(xrs, True, sg, E_comp, errs[m], om, Kr[m, i], omr)
-        rk_combine(ideal_x, Ki, tb, tau)
-        for m in range(nm):
-            rk_combine(real_x[m], Kr[m], tb, tau)
-        if (k + 1) % decim == 0:
-            r = (k + 1) // decim
-            tt = (k + 1) * tau
-            write_shared_row(out_shared, r, tt, truth_u, legs, leg_index(legs, tt, ileg), ideal_x)
-            for m in range(nm):
-                for n in range(N_GREAL):
-                    out_members[m, r, n] = real_x[m, n]
+                rk_combine(real_x[m], Kr[m], tb, tau)
+            if (k + 1) % decim == 0:
+                r = (k + 1) // decim
+                tt = (k + 1) * tau
+                truth_row_u(tab, k + 1, kA, kB, sc, truth_u, N_GSIG, urow)
+                write_shared_row(out_shared, r, tt, urow, legs, leg_index(legs, tt, ileg), ideal_x)
+                for m in range(nm):
+                    for n in range(N_GREAL):
+                        out_members[m, r, n] = real_x[m, n]
+        kA = kB
     ileg_arr[0] = ileg

@@ -11,23 +11,39 @@ Layout of the packed vectors (all float64, SI):
 - Stage buffer ``stage_buf`` (chunk, stages, 8): a_xi, a_eta, a_zeta, hdot, h (truth at the
   stage time) and omega_xi, omega_eta, omega_zeta (the ideal computer's stage rate).
 - Shared output rows (18): t, truth u (6), h, v'_xi, v'_eta, ideal state (8).
+- Truth table ``tab`` (P_TRUTH + 1, n_sig + 6): forward differences of the truth signals
+  (a_xi, a_eta, a_zeta, hdot, h [, cos chi, sin chi]) and of the true cosines (6) at the
+  P_TRUTH + 1 nodes of the current truth step (:func:`truth_macro`).
 
 The equations are those of ``docs/model.md``; the NumPy twin implements the same page
 independently.
+
+The truth (performance, ``docs/performance.md``): the true motion is smooth within a leg, so
+it is integrated by RK4 on its own coarse grid (P_TRUTH steps of at most H_NODE_MAX per truth
+step, each turning at most TURN_NODE_MAX) and its signals are interpolated to the computers'
+step and stage times by the polynomial through the P_TRUTH + 1 nodes. A truth step never
+spans a leg boundary nor a chunk boundary. The computers' Earth radius is updated by Newton
+steps from its previous value (:func:`inslab._kernels.geodesy.earth_radius_newton`) instead
+of a square root and two divisions per right-hand side.
 """
 import types
 
 import numpy as np
 from numba import njit, prange
 
-from inslab._kernels.geodesy import (
-    GRAVITY_CONSTANT,
-    GRAVITY_SPHERE,
-    relative_rates,
-    somigliana_gravity,
-    sphere_gravity,
-    trihedron_inverse_radii,
-)
+from inslab._kernels import geodesy as _geodesy
+from inslab._kernels.geodesy import GRAVITY_CONSTANT, GRAVITY_SPHERE
+
+_G = _geodesy.jitted()
+earth_radius_newton = _G.earth_radius_newton
+earth_radius_newton_start = _G.earth_radius_newton_start
+plane_inverse_radii = _G.plane_inverse_radii
+relative_rates = _G.relative_rates
+trihedron_rates = _G.trihedron_rates
+fma = _G.fma
+somigliana_gravity = _G.somigliana_gravity
+sphere_gravity = _G.sphere_gravity
+trihedron_inverse_radii = _G.trihedron_inverse_radii
 
 # Earth vector indices
 E_A, E_E2, E_EPS, E_F, E_GKIND, E_GCONST, E_GAMMA_E, E_K, E_M, E_GM, E_U, E_CORIOLIS, E_GPROJ = range(13)
@@ -51,9 +67,24 @@ N_IDEAL = 8
 N_REAL = 11
 N_STAGE = 8
 N_SHARED_OUT = 18
+N_SIG = 5  # truth signals: a_xi, a_eta, a_zeta, hdot, h
+
+#: truth RK4 steps (and degree of the signal interpolation) per truth step (truth_interp
+#: is written out for 4)
+P_TRUTH = 4
+#: largest truth RK4 step [s]
+H_NODE_MAX = 0.5
+#: largest heading change per truth RK4 step on a turning leg [rad]
+TURN_NODE_MAX = 0.01
+# Interpolation error of a signal f over a truth step of nodes h apart (degree 4, equispaced):
+# |f^(5)| h^5 max|x(x-1)...(x-4)| / 5! <= 0.03 |f^(5)| h^5. On a turn f ~ A cos(theta_dot t)
+# with A = s theta_dot, so the error is <= 0.03 A (theta_dot h)^5 <= 3e-12 A (TURN_NODE_MAX):
+# 3e-11 m/s^2 (3 ng) in a 10 m/s^2 turn; the slow parts (Earth rate, v/R < 2e-4 rad/s) add
+# < 0.03 * 10 * (1e-4)^5 m/s^2. The truth's RK4 at h <= 0.5 s has a local error ~ (v/R)
+# (theta_dot h)^4 h / 2880 < 1e-17 per step (tests/test_truth.py: GeographicLib, DOP853).
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def leg_index(legs, t, i0):
     """Index of the leg containing t, searching forward from i0."""
     i = i0
@@ -65,7 +96,7 @@ def leg_index(legs, t, i0):
     return i
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def profile(legs, i, t):
     """Ground velocity v'_xi, v'_eta, its derivative, h, hdot at t in leg i [SI]."""
     dt = t - legs[i, 0]
@@ -87,7 +118,7 @@ def profile(legs, i, t):
     return vx, vy, vdx, vdy, h, legs[i, 6]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def gravity(E, sin_lat, h):
     """Normal gravity of the packed Earth vector [m/s^2]."""
     kind = E[E_GKIND]
@@ -98,7 +129,7 @@ def gravity(E, sin_lat, h):
     return somigliana_gravity(E[E_A], E[E_F], E[E_E2], E[E_GAMMA_E], E[E_K], E[E_M], sin_lat, h)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def truth_deriv(u, vx, vy, h, E, du):
     """Continuous Poisson equation of the true trihedron, columns 1 and 2."""
     re, irx, iry, irxy = trihedron_inverse_radii(E[E_A], E[E_E2], E[E_EPS], u[0], u[1], u[2], h)
@@ -114,8 +145,8 @@ def truth_deriv(u, vx, vy, h, E, du):
 def truth_rk4_step(u, t, dt, legs, i, E, k1, k2, k3, k4, tmp):
     """Advance the true cosines ``u`` (6) by one RK4 step of ``dt`` from ``t`` in place.
 
-    The whole step uses leg ``i`` (the leg of the step's midpoint; its linear profile is
-    exact up to the step's ends, so a leg boundary on the grid costs no accuracy).
+    The whole step uses leg ``i`` (the leg of the computer steps' midpoints; its linear profile
+    is exact up to the step's ends, so a leg boundary on the grid costs no accuracy).
     """
     vx, vy, _, _, h, _ = profile(legs, i, t)
     truth_deriv(u, vx, vy, h, E, k1)
@@ -136,7 +167,7 @@ def truth_rk4_step(u, t, dt, legs, i, E, k1, k2, k3, k4, tmp):
         u[n] += dt / 6.0 * (k1[n] + 2.0 * k2[n] + 2.0 * k3[n] + k4[n])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def truth_signals(u, legs, i, t, E, out):
     """True apparent accelerations a_xi, a_eta, a_zeta, hdot and h at time t into out[0:5]
     (and cos chi, sin chi of the true track into out[5:7] when ``out`` has room).
@@ -179,15 +210,6 @@ def truth_signals(u, legs, i, t, E, out):
         out[6] = u21 / c
 
 
-@njit(cache=True, inline="always")
-def earth_scalars(E):
-    """The packed Earth vector as the scalars :func:`rhs_core` takes: a, e2, eps, U and the
-    switches cw (W on), ct (W without its Coriolis part), cg (g' on) as 1.0 / 0.0."""
-    cor = E[E_CORIOLIS]
-    return (E[E_A], E[E_E2], E[E_EPS], E[E_U], 1.0 if cor != CORIOLIS_NONE else 0.0,
-            1.0 if cor == CORIOLIS_TRANSPORT_ONLY else 0.0, 1.0 if E[E_GPROJ] != 0.0 else 0.0)
-
-
 @njit(cache=True)
 def truth_signals_at(u6s, t, legs, leg_idx, E, out):
     """:func:`truth_signals` at many times: row n of ``out`` (n, 5) from the true cosines
@@ -196,64 +218,179 @@ def truth_signals_at(u6s, t, legs, leg_idx, E, out):
         truth_signals(u6s[n], legs, leg_idx[n], t[n], E, out[n])
 
 
+# -- the truth on its coarse grid -----------------------------------------------------------
+@njit(cache=True)
+def macro_end(legs, ileg, kA, k1, tau):
+    """End kB (exclusive) of the truth step that starts at computer step kA on leg ``ileg``,
+    and whether the vehicle is at rest on that leg.
+
+    The truth step ends at k1 (the chunk's end), at the first step whose midpoint lies in a
+    later leg, and (when moving) after P_TRUTH RK4 steps of at most H_NODE_MAX and of at most
+    TURN_NODE_MAX of heading change each.
+    """
+    kB = k1
+    if ileg + 1 < legs.shape[0]:
+        tn = legs[ileg + 1, 0]
+        n = int(tn / tau)
+        if n < kA + 1:
+            n = kA + 1
+        while n < kB and n * tau + 0.5 * tau < tn:
+            n += 1
+        while n > kA + 1 and (n - 1) * tau + 0.5 * tau >= tn:
+            n -= 1
+        if n < kB:
+            kB = n
+    rest = legs[ileg, 1] == 0.0 and legs[ileg, 2] == 0.0 and legs[ileg, 6] == 0.0
+    if not rest:
+        hn = H_NODE_MAX
+        thd = abs(legs[ileg, 4])
+        if thd * hn > TURN_NODE_MAX:
+            hn = TURN_NODE_MAX / thd
+        m = int(P_TRUTH * hn / tau)
+        if m < 1:
+            m = 1
+        if kA + m < kB:
+            kB = kA + m
+    return kB, rest
+
+
+@njit(cache=True)
+def truth_macro(kA, kB, tau, legs, ileg, rest, E, truth_u, tab, node, k1v, k2v, k3v, k4v, tmp):
+    """One truth step over computer steps kA..kB on leg ``ileg``: advance ``truth_u`` to
+    t = kB tau by P_TRUTH RK4 steps and fill ``tab`` (P_TRUTH + 1, n_sig + 6) with the forward
+    differences of the signals (:func:`truth_signals`, n_sig = ``node.shape[0]``) and of the
+    cosines at the P_TRUTH + 1 equispaced nodes. At rest the truth is constant: one
+    evaluation, zero differences. Evaluate with :func:`truth_interp`.
+    """
+    ns = node.shape[0]
+    tA = kA * tau
+    truth_signals(truth_u, legs, ileg, tA, E, node)
+    for n in range(ns):
+        tab[0, n] = node[n]
+    for n in range(6):
+        tab[0, ns + n] = truth_u[n]
+    if rest:
+        for j in range(1, P_TRUTH + 1):
+            for n in range(ns + 6):
+                tab[j, n] = 0.0
+        return
+    hT = (kB - kA) * tau / P_TRUTH
+    for j in range(1, P_TRUTH + 1):
+        truth_rk4_step(truth_u, tA + (j - 1) * hT, hT, legs, ileg, E, k1v, k2v, k3v, k4v, tmp)
+        truth_signals(truth_u, legs, ileg, tA + j * hT, E, node)
+        for n in range(ns):
+            tab[j, n] = node[n]
+        for n in range(6):
+            tab[j, ns + n] = truth_u[n]
+    for lvl in range(1, P_TRUTH + 1):
+        for j in range(P_TRUTH, lvl - 1, -1):
+            for n in range(ns + 6):
+                tab[j, n] -= tab[j - 1, n]
+
+
+@njit(cache=True)
+def truth_interp(tab, x, n0, n, out):
+    """out[0:n] = channels n0..n0+n-1 of the truth table at x (in node spacings, 0..P_TRUTH),
+    Newton's forward-difference form (exact at the nodes; constant at rest)."""
+    w1 = x - 1.0
+    w2 = (x - 2.0) * (1.0 / 3.0)
+    w3 = (x - 3.0) * 0.25
+    for c in range(n):
+        # P_TRUTH = 4: f0 + x (d1 + (x-1)/2 (d2 + (x-2)/3 (d3 + (x-3)/4 d4)))
+        r = fma(w3, tab[4, n0 + c], tab[3, n0 + c])
+        r = fma(w2, r, tab[2, n0 + c])
+        r = fma(0.5 * w1, r, tab[1, n0 + c])
+        out[c] = fma(x, r, tab[0, n0 + c])
+
+
+# -- the computers ----------------------------------------------------------------------------
+@njit(cache=True)
+def earth_scalars(E):
+    """The packed Earth vector as the scalars the computers take: a, e2, eps, U and the
+    coefficients of -W + g' in :func:`rhs_core`: cw (W on, 1.0 / 0.0), ca = (cw - 2 ct) U,
+    cb = (cg - 2 ct) U^2, cc = 2 ct U, with ct = 1.0 for W without its Coriolis part and
+    cg = 1.0 for g' on (else 0.0)."""
+    cor = E[E_CORIOLIS]
+    U = E[E_U]
+    cw = 1.0 if cor != CORIOLIS_NONE else 0.0
+    ct = 1.0 if cor == CORIOLIS_TRANSPORT_ONLY else 0.0
+    cg = 1.0 if E[E_GPROJ] != 0.0 else 0.0
+    return E[E_A], E[E_E2], E[E_EPS], U, cw, (cw - 2.0 * ct) * U, (cg - 2.0 * ct) * U * U, 2.0 * ct * U
+
+
+#: error-vector entries that the kernels hold in gain form 1 + k (:func:`gain_form`)
+GAIN_ENTRIES = (ER_I2_GAIN, ER_I2_GAIN + 1, ER_SCALE, ER_SCALE + 1, ER_I1_GAIN, ER_I1_GAIN + 1,
+                ER_CORR_GAIN, ER_CORR_GAIN + 1, ER_CORR_GAIN + 2)
+
+
+@njit(cache=True)
+def gain_form(err):
+    """A copy of the packed error vector with the gain-type factors (scale, integrator and
+    correction gains) as 1 + k: the form :func:`rhs_core` reads (computed once, not per step)."""
+    g = err.copy()
+    for n in GAIN_ENTRIES:
+        g[n] += 1.0
+    return g
+
+
 @njit(cache=True, inline="always")
-def rhs_core(u11, u21, u31, u12, u22, u32, Vx, Vy, alx, aly, alz, ax, ay, az, hd, h,
-             a, e2, eps, U, cw, ct, cg, err, j0, js, ox, oy, oz, with_alpha):
+def rhs_core(u11, u21, u31, u12, u22, u32, Vx, Vy, alx, aly, alz, ax, ay, az, hd, re, inv_re,
+             eps, U, cw, ca, cb, cc, err, j0, js, ox, oy, oz, with_alpha):
     """The computers' right-hand side on scalars (docs/model.md, "The computers").
 
-    Earth and model switches as from :func:`earth_scalars`; the switches multiply their terms
-    (1.0 or 0.0), so the code has no branches and vectorises across members. The factors are
-    read from ``err`` at ``j0 + n * js`` for factor component n (js = 1 for a packed error
-    vector; js = block width for the blocked member layout). Returns the 11 derivatives
-    (6 cosines, 2 velocities, 3 platform angles) and the computed absolute rate omega~ (3).
-    ``with_alpha`` False is the ideal computer: no platform angles and no factors (``err`` is
-    not read).
+    ``re`` and ``inv_re`` are the computer's R_E and 1/R_E at this state (exact, or by
+    :func:`earth_radius_newton`). Earth and model coefficients as from :func:`earth_scalars`;
+    they multiply their terms, so the code has no branches and vectorises across members.
+    The factors are read from ``err`` in gain form (:func:`gain_form`) at ``j0 + n * js`` for
+    factor component n (js = 1 for a packed error vector; js = block width for the blocked
+    member layout). Returns the 11 derivatives (6 cosines, 2 velocities, 3 platform angles)
+    and the computed absolute rate omega~ (3). ``with_alpha`` False is the ideal computer: no
+    platform angles and no factors (``err`` is not read).
     """
-    re, irx, iry, irxy = trihedron_inverse_radii(a, e2, eps, u11, u21, u31, h)
-    wx, wy = relative_rates(irx, iry, irxy, Vx, Vy)
+    wx, wy = trihedron_rates(eps, u11, u21, inv_re, Vx, Vy)
     wz = U * u31
-    rz = wz - U * u31
     if with_alpha:
-        rx = (1.0 + err[j0 + ER_I2_GAIN * js]) * (wx - U * u11) + err[j0 + ER_I2_OFF * js]
-        ry = (1.0 + err[j0 + (ER_I2_GAIN + 1) * js]) * (wy - U * u21) + err[j0 + (ER_I2_OFF + 1) * js]
-        mx = (1.0 + err[j0 + ER_SCALE * js]) * (ax + alz * ay - aly * az) + err[j0 + ER_BIAS * js]
-        my = (1.0 + err[j0 + (ER_SCALE + 1) * js]) * (-alz * ax + ay + alx * az) + err[j0 + (ER_BIAS + 1) * js]
+        rx = err[j0 + ER_I2_GAIN * js] * (wx - U * u11) + err[j0 + ER_I2_OFF * js]
+        ry = err[j0 + (ER_I2_GAIN + 1) * js] * (wy - U * u21) + err[j0 + (ER_I2_OFF + 1) * js]
+        mx = err[j0 + ER_SCALE * js] * (ax + alz * ay - aly * az) + err[j0 + ER_BIAS * js]
+        my = err[j0 + (ER_SCALE + 1) * js] * (ay - alz * ax + alx * az) + err[j0 + (ER_BIAS + 1) * js]
     else:  # the ideal computer: no factors
         rx = wx - U * u11
         ry = wy - U * u21
         mx = ax
         my = ay
-    # W; with ct = 1 without its Coriolis part 2 U x v' (v' = V - U R_E (u21, -u11), v'_zeta = hdot)
-    vpx = Vx - U * re * u21
-    vpy = Vy + U * re * u11
-    Wx = cw * (wy * hd - wz * Vy) - ct * (2.0 * U * (u21 * hd - u31 * vpy))
-    Wy = cw * (wz * Vx - wx * hd) - ct * (2.0 * U * (u31 * vpx - u11 * hd))
-    gx = cg * (U * U * re * u11 * u31)
-    gy = cg * (U * U * re * u21 * u31)
+    # -W + g' expanded (docs/model.md step 5): W = cw (w x V)_h - ct 2 U x v' with
+    # v' = V - U R_E (u21, -u11), v'_zeta = hdot, and g' = cg U^2 R_E u31 (u11, u21)
+    cbre = cb * re
+    fx = u31 * (ca * Vy + cbre * u11) - hd * (cw * wy - cc * u21)
+    fy = u31 * (cbre * u21 - ca * Vx) + hd * (cw * wx - cc * u11)
     dax = 0.0
     day = 0.0
     daz = 0.0
     if not with_alpha:
-        dvx = mx - Wx + gx
-        dvy = my - Wy + gy
+        dvx = mx + fx
+        dvy = my + fy
     else:
-        dvx = (1.0 + err[j0 + ER_I1_GAIN * js]) * (mx - Wx + gx + err[j0 + ER_I1_OFF * js])
-        dvy = (1.0 + err[j0 + (ER_I1_GAIN + 1) * js]) * (my - Wy + gy + err[j0 + (ER_I1_OFF + 1) * js])
-        dax = (1.0 + err[j0 + ER_CORR_GAIN * js]) * wx - ox + err[j0 + ER_DRIFT * js] - (oy * alz - oz * aly)
-        day = (1.0 + err[j0 + (ER_CORR_GAIN + 1) * js]) * wy - oy + err[j0 + (ER_DRIFT + 1) * js] - (oz * alx - ox * alz)
-        daz = (1.0 + err[j0 + (ER_CORR_GAIN + 2) * js]) * wz - oz + err[j0 + (ER_DRIFT + 2) * js] - (ox * aly - oy * alx)
-    return (rz * u21 - ry * u31, rx * u31 - rz * u11, ry * u11 - rx * u21,
-            rz * u22 - ry * u32, rx * u32 - rz * u12, ry * u12 - rx * u22,
+        dvx = err[j0 + ER_I1_GAIN * js] * (mx + fx + err[j0 + ER_I1_OFF * js])
+        dvy = err[j0 + (ER_I1_GAIN + 1) * js] * (my + fy + err[j0 + (ER_I1_OFF + 1) * js])
+        dax = err[j0 + ER_CORR_GAIN * js] * wx - ox + err[j0 + ER_DRIFT * js] - (oy * alz - oz * aly)
+        day = err[j0 + (ER_CORR_GAIN + 1) * js] * wy - oy + err[j0 + (ER_DRIFT + 1) * js] - (oz * alx - ox * alz)
+        daz = err[j0 + (ER_CORR_GAIN + 2) * js] * wz - oz + err[j0 + (ER_DRIFT + 2) * js] - (ox * aly - oy * alx)
+    # Poisson with rho_zeta = omega~'_zeta = 0 (omega~_zeta = U u31 exactly)
+    return (-ry * u31, rx * u31, ry * u11 - rx * u21,
+            -ry * u32, rx * u32, ry * u12 - rx * u22,
             dvx, dvy, dax, day, daz, wx, wy, wz)
 
 
 @njit(cache=True, inline="always")
-def computer_rhs(x, with_alpha, sig, E, err, om_ref, dx, om_out):
+def computer_rhs(x, with_alpha, sig, E, err, om_ref, dx, om_out, rq):
     """Right-hand side of a computer on arrays (ideal: with_alpha False, err zero; real: True).
 
     ``x`` the state (8 or 11), ``sig`` the truth a_xi, a_eta, a_zeta, hdot, h at the stage
     time, ``err`` the packed error vector, ``om_ref`` the ideal (reference) absolute rate for
-    the platform equation. Writes dx and the computed absolute rate omega~ into om_out.
+    the platform equation (``err`` in gain form, :func:`gain_form`), ``rq`` (2) the computer's Newton pair (r, 1/R_E) of
+    :func:`earth_radius_newton`, updated in place. Writes dx and the computed absolute rate
+    omega~ into om_out.
     """
     if with_alpha:
         alx = x[8]
@@ -263,9 +400,12 @@ def computer_rhs(x, with_alpha, sig, E, err, om_ref, dx, om_out):
         alx = 0.0
         aly = 0.0
         alz = 0.0
-    a, e2, eps, U, cw, ct, cg = earth_scalars(E)
+    a, e2, eps, U, cw, ca, cb, cc = earth_scalars(E)
+    re, r, q = earth_radius_newton(a, e2, x[2], sig[4], rq[0], rq[1])
+    rq[0] = r
+    rq[1] = q
     d = rhs_core(x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], alx, aly, alz,
-                 sig[0], sig[1], sig[2], sig[3], sig[4], a, e2, eps, U, cw, ct, cg, err, 0, 1,
+                 sig[0], sig[1], sig[2], sig[3], re, q, eps, U, cw, ca, cb, cc, err, 0, 1,
                  om_ref[0], om_ref[1], om_ref[2], with_alpha)
     for n in range(8):
         dx[n] = d[n]
@@ -276,6 +416,14 @@ def computer_rhs(x, with_alpha, sig, E, err, om_ref, dx, om_out):
     om_out[0] = d[11]
     om_out[1] = d[12]
     om_out[2] = d[13]
+
+
+@njit(cache=True)
+def newton_init(E, u31, h, rq):
+    """Exact Newton pair (r, 1/R_E) of a computer (Earth vector E) at u31 and h into ``rq``."""
+    r, q = earth_radius_newton_start(E[E_A], E[E_E2], u31, h)
+    rq[0] = r
+    rq[1] = q
 
 
 @njit(cache=True, inline="always")
@@ -290,95 +438,13 @@ def stage_state(x, K, ta, i, tau, xs):
 
 @njit(cache=True, inline="always")
 def rk_combine(x, K, tb, tau):
-    """x += tau sum_i b[i] K[i] (the end of an explicit RK step), in place."""
+    """x += tau sum_i b[i] K[i] (the end of an explicit RK step), in place (the last
+    operation a fused multiply-add, as in the rectangle kernels)."""
     for n in range(x.shape[0]):
         acc = 0.0
         for i in range(tb.shape[0]):
             acc += tb[i] * K[i, n]
-        x[n] += tau * acc
-
-
-@njit(cache=True, inline="always")
-def advance_truth(k, tau, m_sub, legs, ileg, rest_leg, E, truth_u, sub, k1v, k2v, k3v, k4v, tmp):
-    """Truth signals at the m_sub + 1 substep times of step k into ``sub``, advancing
-    ``truth_u`` to t_(k+1). On a leg at rest the constant signals are evaluated once
-    (``rest_leg`` remembers for which leg ``sub`` holds them). Returns (ileg, rest_leg)."""
-    t = k * tau
-    ileg = leg_index(legs, t + 0.5 * tau, ileg)
-    if legs[ileg, 1] == 0.0 and legs[ileg, 2] == 0.0 and legs[ileg, 6] == 0.0:
-        if rest_leg != ileg:
-            truth_signals(truth_u, legs, ileg, t, E, sub[0])
-            for j in range(1, m_sub + 1):
-                for n in range(sub.shape[1]):
-                    sub[j, n] = sub[0, n]
-            rest_leg = ileg
-    else:
-        rest_leg = -1
-        dsub = tau / m_sub
-        truth_signals(truth_u, legs, ileg, t, E, sub[0])
-        for j in range(1, m_sub + 1):
-            truth_rk4_step(truth_u, (k + (j - 1) / m_sub) * tau, dsub, legs, ileg, E,
-                           k1v, k2v, k3v, k4v, tmp)
-            truth_signals(truth_u, legs, ileg, (k + j / m_sub) * tau, E, sub[j])
-    return ileg, rest_leg
-
-
-def _shared_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, truth_u, ileg_arr, ideal_x,
-                  stage_buf, out_shared, decim):
-    """Advance truth and the ideal computer over steps k0..k1-1; fill stage_buf and outputs.
-
-    ``ta``/``tb`` the tableau, ``tsub`` each stage's index on the substep grid (m_sub substeps
-    per step). ``ileg_arr[0]`` carries the current leg index between chunks. On a leg where
-    the vehicle is at rest the truth is constant: it is evaluated once, not integrated.
-    """
-    ns = tb.shape[0]
-    k1v = np.empty(6)
-    k2v = np.empty(6)
-    k3v = np.empty(6)
-    k4v = np.empty(6)
-    tmp = np.empty(6)
-    sub = np.empty((m_sub + 1, 5))
-    K = np.empty((ns, N_IDEAL))
-    xs = np.empty(N_IDEAL)
-    dx = np.empty(N_IDEAL)
-    om = np.empty(3)
-    zero_err = np.zeros(N_ERR)
-    zero_om = np.zeros(3)
-    ileg = ileg_arr[0]
-    rest_leg = -1  # leg whose constant truth signals are in sub
-    left = decim - k0 % decim  # steps to the next output row (no integer division per step)
-    for k in range(k0, k1):
-        ileg, rest_leg = advance_truth(k, tau, m_sub, legs, ileg, rest_leg, E_true, truth_u, sub,
-                                       k1v, k2v, k3v, k4v, tmp)
-        row = k - k0
-        if ns == 1:
-            # the rectangle scheme: x[k+1] = x[k] + tau f(x[k])
-            computer_rhs(ideal_x, False, sub[0], E_true, zero_err, zero_om, dx, om)
-            for n in range(5):
-                stage_buf[row, 0, n] = sub[0, n]
-            stage_buf[row, 0, 5] = om[0]
-            stage_buf[row, 0, 6] = om[1]
-            stage_buf[row, 0, 7] = om[2]
-            for n in range(N_IDEAL):
-                ideal_x[n] += tau * dx[n]
-        else:
-            for i in range(ns):
-                stage_state(ideal_x, K, ta, i, tau, xs)
-                sg = sub[tsub[i]]
-                computer_rhs(xs, False, sg, E_true, zero_err, zero_om, K[i], om)
-                for n in range(5):
-                    stage_buf[row, i, n] = sg[n]
-                stage_buf[row, i, 5] = om[0]
-                stage_buf[row, i, 6] = om[1]
-                stage_buf[row, i, 7] = om[2]
-            rk_combine(ideal_x, K, tb, tau)
-        left -= 1
-        if left == 0:
-            left = decim
-            r = (k + 1) // decim
-            tt = (k + 1) * tau
-            write_shared_row(out_shared, r, tt, truth_u, legs, leg_index(legs, tt, ileg), ideal_x)
-    ileg_arr[0] = ileg
+        x[n] = fma(tau, acc, x[n])
 
 
 @njit(cache=True)
@@ -396,6 +462,77 @@ def write_shared_row(out, r, t, truth_u, legs, ileg, ideal_x):
         out[r, 10 + n] = ideal_x[n]
 
 
+@njit(cache=True)
+def truth_row_u(tab, kk1, kA, kB, sc, truth_u, ns, u_out):
+    """The true cosines at the end of step kk1 - 1 of the truth step kA..kB: the node
+    ``truth_u`` at its end, else interpolated (``sc`` = P_TRUTH / (kB - kA))."""
+    if kk1 == kB:
+        for n in range(6):
+            u_out[n] = truth_u[n]
+    else:
+        truth_interp(tab, (kk1 - kA) * sc, ns, 6, u_out)
+
+
+def _shared_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, truth_u, ileg_arr, ideal_x,
+                  stage_buf, out_shared, decim):
+    """Advance truth and the ideal computer over steps k0..k1-1; fill stage_buf and outputs.
+
+    ``ta``/``tb`` the tableau; stage i is at t_k + (tsub[i] / m_sub) tau. ``ileg_arr[0]``
+    carries the current leg index between chunks. The truth advances by truth steps
+    (:func:`truth_macro`) and its signals are interpolated to the stage times.
+    """
+    ns = tb.shape[0]
+    k1v = np.empty(6)
+    k2v = np.empty(6)
+    k3v = np.empty(6)
+    k4v = np.empty(6)
+    tmp = np.empty(6)
+    tab = np.empty((P_TRUTH + 1, N_SIG + 6))
+    node = np.empty(N_SIG)
+    sig = np.empty(N_SIG)
+    urow = np.empty(6)
+    rq = np.empty(2)
+    K = np.empty((ns, N_IDEAL))
+    xs = np.empty(N_IDEAL)
+    om = np.empty(3)
+    zero_err = np.zeros(N_ERR)
+    zero_om = np.zeros(3)
+    cst = np.empty(ns)
+    for i in range(ns):
+        cst[i] = tsub[i] / m_sub
+    ileg = ileg_arr[0]
+    left = decim - k0 % decim  # steps to the next output row (no integer division per step)
+    kA = k0
+    while kA < k1:
+        ileg = leg_index(legs, kA * tau + 0.5 * tau, ileg)
+        kB, rest = macro_end(legs, ileg, kA, k1, tau)
+        truth_macro(kA, kB, tau, legs, ileg, rest, E_true, truth_u, tab, node, k1v, k2v, k3v, k4v, tmp)
+        if kA == k0:
+            newton_init(E_true, ideal_x[2], tab[0, 4], rq)
+        sc = P_TRUTH / (kB - kA)
+        for k in range(kA, kB):
+            row = k - k0
+            for i in range(ns):
+                stage_state(ideal_x, K, ta, i, tau, xs)
+                truth_interp(tab, (k - kA + cst[i]) * sc, 0, N_SIG, sig)
+                computer_rhs(xs, False, sig, E_true, zero_err, zero_om, K[i], om, rq)
+                for n in range(N_SIG):
+                    stage_buf[row, i, n] = sig[n]
+                stage_buf[row, i, 5] = om[0]
+                stage_buf[row, i, 6] = om[1]
+                stage_buf[row, i, 7] = om[2]
+            rk_combine(ideal_x, K, tb, tau)
+            left -= 1
+            if left == 0:
+                left = decim
+                r = (k + 1) // decim
+                tt = (k + 1) * tau
+                truth_row_u(tab, k + 1, kA, kB, sc, truth_u, N_SIG, urow)
+                write_shared_row(out_shared, r, tt, urow, legs, leg_index(legs, tt, ileg), ideal_x)
+        kA = kB
+    ileg_arr[0] = ileg
+
+
 def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_members, decim):
     """Advance every member's real computer and platform over steps k0..k1-1.
 
@@ -406,24 +543,19 @@ def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_mem
     ns = tb.shape[0]
     for mbr in prange(nm):
         x = real_x[mbr].copy()
-        err = errs[mbr]
+        err = gain_form(errs[mbr])
         K = np.empty((ns, N_REAL))
         xs = np.empty(N_REAL)
-        dx = np.empty(N_REAL)
         om = np.empty(3)
+        rq = np.empty(2)
+        newton_init(E_comp, x[2], stage_buf[0, 0, 4], rq)
         for k in range(k0, k1):
             row = k - k0
-            if ns == 1:
-                sg = stage_buf[row, 0]
-                computer_rhs(x, True, sg, E_comp, err, sg[5:8], dx, om)
-                for n in range(N_REAL):
-                    x[n] += tau * dx[n]
-            else:
-                for i in range(ns):
-                    stage_state(x, K, ta, i, tau, xs)
-                    sg = stage_buf[row, i]
-                    computer_rhs(xs, True, sg, E_comp, err, sg[5:8], K[i], om)
-                rk_combine(x, K, tb, tau)
+            for i in range(ns):
+                stage_state(x, K, ta, i, tau, xs)
+                sg = stage_buf[row, i]
+                computer_rhs(xs, True, sg, E_comp, err, sg[5:8], K[i], om, rq)
+            rk_combine(x, K, tb, tau)
             if (k + 1) % decim == 0:
                 r = (k + 1) // decim
                 for n in range(N_REAL):
@@ -434,29 +566,37 @@ def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_mem
 
 #: members per block of the blocked rectangle-scheme kernel
 BLOCK = 8
+_RQ = N_REAL + N_ERR  # rows of the Newton pair (r, 1/R_E) in a block's buffer
 
 
 def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_members, decim):
     """The rectangle scheme for many members, in blocks of :data:`BLOCK` members.
 
     Same equations and same results (bit for bit) as :func:`_members_chunk` with the
-    one-stage tableau. A block's states and factors live in one flat structure-of-arrays
-    buffer (component n of member j at n * BLOCK + j): with a single base pointer and
-    constant offsets LLVM can prove the accesses independent and vectorises the loop over
-    the block's members (AVX2: 4 members per instruction).
+    one-stage tableau. A block's states, factors and Newton pairs live in one flat
+    structure-of-arrays buffer (component n of member j at n * BLOCK + j): with a single base
+    pointer and constant offsets LLVM can prove the accesses independent and vectorises the
+    loop over the block's members (AVX2: 4 members per instruction).
     """
     nm = errs.shape[0]
     nb = (nm + BLOCK - 1) // BLOCK
-    a, e2, eps, U, cw, ct, cg = earth_scalars(E_comp)
+    a, e2, eps, U, cw, ca, cb, cc = earth_scalars(E_comp)
+    h0 = stage_buf[0, 0, 4]
     for blk in prange(nb):
         m0 = blk * BLOCK
         nbm = min(m0 + BLOCK, nm) - m0
-        x = np.zeros((N_REAL + N_ERR) * BLOCK)  # states, then factors
+        x = np.zeros((_RQ + 2) * BLOCK)  # states, factors, Newton pairs
         for j in range(nbm):
             for n in range(N_REAL):
                 x[n * BLOCK + j] = real_x[m0 + j, n]
             for n in range(N_ERR):
                 x[(N_REAL + n) * BLOCK + j] = errs[m0 + j, n]
+            for n in GAIN_ENTRIES:  # gain form (gain_form)
+                x[(N_REAL + n) * BLOCK + j] += 1.0
+        for j in range(BLOCK):
+            r0, q0 = earth_radius_newton_start(a, e2, x[2 * BLOCK + j], h0)
+            x[_RQ * BLOCK + j] = r0
+            x[(_RQ + 1) * BLOCK + j] = q0
         for k in range(k0, k1):
             row = k - k0
             ax = stage_buf[row, 0, 0]
@@ -468,22 +608,27 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
             oy = stage_buf[row, 0, 6]
             oz = stage_buf[row, 0, 7]
             for j in range(BLOCK):
+                re, r, q = earth_radius_newton(a, e2, x[2 * BLOCK + j], h, x[_RQ * BLOCK + j],
+                                               x[(_RQ + 1) * BLOCK + j])
+                x[_RQ * BLOCK + j] = r
+                x[(_RQ + 1) * BLOCK + j] = q
                 d = rhs_core(x[j], x[BLOCK + j], x[2 * BLOCK + j], x[3 * BLOCK + j], x[4 * BLOCK + j],
                              x[5 * BLOCK + j], x[6 * BLOCK + j], x[7 * BLOCK + j], x[8 * BLOCK + j],
-                             x[9 * BLOCK + j], x[10 * BLOCK + j], ax, ay, az, hd, h,
-                             a, e2, eps, U, cw, ct, cg, x, N_REAL * BLOCK + j, BLOCK, ox, oy, oz, True)
-                # written out (not a loop over the tuple) so that the loop over j vectorises
-                x[j] += tau * d[0]
-                x[BLOCK + j] += tau * d[1]
-                x[2 * BLOCK + j] += tau * d[2]
-                x[3 * BLOCK + j] += tau * d[3]
-                x[4 * BLOCK + j] += tau * d[4]
-                x[5 * BLOCK + j] += tau * d[5]
-                x[6 * BLOCK + j] += tau * d[6]
-                x[7 * BLOCK + j] += tau * d[7]
-                x[8 * BLOCK + j] += tau * d[8]
-                x[9 * BLOCK + j] += tau * d[9]
-                x[10 * BLOCK + j] += tau * d[10]
+                             x[9 * BLOCK + j], x[10 * BLOCK + j], ax, ay, az, hd, re, q,
+                             eps, U, cw, ca, cb, cc, x, N_REAL * BLOCK + j, BLOCK, ox, oy, oz, True)
+                # written out (not a loop over the tuple) so that the loop over j vectorises;
+                # fma as in twin_chunk_rect (the same results bit for bit)
+                x[j] = fma(tau, d[0], x[j])
+                x[BLOCK + j] = fma(tau, d[1], x[BLOCK + j])
+                x[2 * BLOCK + j] = fma(tau, d[2], x[2 * BLOCK + j])
+                x[3 * BLOCK + j] = fma(tau, d[3], x[3 * BLOCK + j])
+                x[4 * BLOCK + j] = fma(tau, d[4], x[4 * BLOCK + j])
+                x[5 * BLOCK + j] = fma(tau, d[5], x[5 * BLOCK + j])
+                x[6 * BLOCK + j] = fma(tau, d[6], x[6 * BLOCK + j])
+                x[7 * BLOCK + j] = fma(tau, d[7], x[7 * BLOCK + j])
+                x[8 * BLOCK + j] = fma(tau, d[8], x[8 * BLOCK + j])
+                x[9 * BLOCK + j] = fma(tau, d[9], x[9 * BLOCK + j])
+                x[10 * BLOCK + j] = fma(tau, d[10], x[10 * BLOCK + j])
             if (k + 1) % decim == 0:
                 r = (k + 1) // decim
                 for j in range(nbm):
@@ -508,48 +653,180 @@ def _twin_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, err, tru
     k3v = np.empty(6)
     k4v = np.empty(6)
     tmp = np.empty(6)
-    sub = np.empty((m_sub + 1, 5))
+    tab = np.empty((P_TRUTH + 1, N_SIG + 6))
+    node = np.empty(N_SIG)
+    sig = np.empty(N_SIG)
+    urow = np.empty(6)
+    rq = np.empty(2)
+    rqr = np.empty(2)
     K = np.empty((ns, N_IDEAL))
     Kr = np.empty((ns, N_REAL))
     xs = np.empty(N_IDEAL)
     xrs = np.empty(N_REAL)
-    dx = np.empty(N_IDEAL)
-    dxr = np.empty(N_REAL)
     om = np.empty(3)
     omr = np.empty(3)
     zero_err = np.zeros(N_ERR)
     zero_om = np.zeros(3)
+    cst = np.empty(ns)
+    for i in range(ns):
+        cst[i] = tsub[i] / m_sub
+    errg = gain_form(err)
     ileg = ileg_arr[0]
-    rest_leg = -1
-    left = decim - k0 % decim  # steps to the next output row (no integer division per step)
-    for k in range(k0, k1):
-        ileg, rest_leg = advance_truth(k, tau, m_sub, legs, ileg, rest_leg, E_true, truth_u, sub,
-                                       k1v, k2v, k3v, k4v, tmp)
-        if ns == 1:
-            sg = sub[0]
-            computer_rhs(ideal_x, False, sg, E_true, zero_err, zero_om, dx, om)
-            computer_rhs(real_x, True, sg, E_comp, err, om, dxr, omr)
-            for n in range(N_IDEAL):
-                ideal_x[n] += tau * dx[n]
-            for n in range(N_REAL):
-                real_x[n] += tau * dxr[n]
-        else:
+    left = decim - k0 % decim
+    kA = k0
+    while kA < k1:
+        ileg = leg_index(legs, kA * tau + 0.5 * tau, ileg)
+        kB, rest = macro_end(legs, ileg, kA, k1, tau)
+        truth_macro(kA, kB, tau, legs, ileg, rest, E_true, truth_u, tab, node, k1v, k2v, k3v, k4v, tmp)
+        if kA == k0:
+            newton_init(E_true, ideal_x[2], tab[0, 4], rq)
+            newton_init(E_comp, real_x[2], tab[0, 4], rqr)
+        sc = P_TRUTH / (kB - kA)
+        for k in range(kA, kB):
             for i in range(ns):
                 stage_state(ideal_x, K, ta, i, tau, xs)
                 stage_state(real_x, Kr, ta, i, tau, xrs)
-                sg = sub[tsub[i]]
-                computer_rhs(xs, False, sg, E_true, zero_err, zero_om, K[i], om)
-                computer_rhs(xrs, True, sg, E_comp, err, om, Kr[i], omr)
+                truth_interp(tab, (k - kA + cst[i]) * sc, 0, N_SIG, sig)
+                computer_rhs(xs, False, sig, E_true, zero_err, zero_om, K[i], om, rq)
+                computer_rhs(xrs, True, sig, E_comp, errg, om, Kr[i], omr, rqr)
             rk_combine(ideal_x, K, tb, tau)
             rk_combine(real_x, Kr, tb, tau)
-        left -= 1
-        if left == 0:
-            left = decim
-            r = (k + 1) // decim
-            tt = (k + 1) * tau
-            write_shared_row(out_shared, r, tt, truth_u, legs, leg_index(legs, tt, ileg), ideal_x)
-            for n in range(N_REAL):
-                out_real[r, n] = real_x[n]
+            left -= 1
+            if left == 0:
+                left = decim
+                r = (k + 1) // decim
+                tt = (k + 1) * tau
+                truth_row_u(tab, k + 1, kA, kB, sc, truth_u, N_SIG, urow)
+                write_shared_row(out_shared, r, tt, urow, legs, leg_index(legs, tt, ileg), ideal_x)
+                for n in range(N_REAL):
+                    out_real[r, n] = real_x[n]
+        kA = kB
+    ileg_arr[0] = ileg
+
+
+@njit(cache=True)
+def twin_chunk_rect(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, err, truth_u, ileg_arr,
+                    ideal_x, real_x, out_shared, out_real, decim):
+    """:func:`twin_chunk` for the rectangle scheme (the arguments of twin_chunk; ``ta``,
+    ``tb``, ``tsub``, ``m_sub`` are not read): the same equations and results bit for bit,
+    with both computers' states in scalar variables (registers) across the step loop.
+    """
+    k1v = np.empty(6)
+    k2v = np.empty(6)
+    k3v = np.empty(6)
+    k4v = np.empty(6)
+    tmp = np.empty(6)
+    tab = np.empty((P_TRUTH + 1, N_SIG + 6))
+    node = np.empty(N_SIG)
+    sig = np.empty(N_SIG)
+    urow = np.empty(6)
+    at, e2t, epst, Ut, cwt, cat, cbt, cct = earth_scalars(E_true)
+    ac, e2c, epsc, Uc, cwc, cac, cbc, ccc = earth_scalars(E_comp)
+    errg = gain_form(err)
+    x0, x1, x2, x3, x4, x5, x6, x7 = (ideal_x[0], ideal_x[1], ideal_x[2], ideal_x[3], ideal_x[4],
+                                      ideal_x[5], ideal_x[6], ideal_x[7])
+    y0, y1, y2, y3, y4, y5, y6, y7, y8, y9, y10 = (real_x[0], real_x[1], real_x[2], real_x[3],
+                                                   real_x[4], real_x[5], real_x[6], real_x[7],
+                                                   real_x[8], real_x[9], real_x[10])
+    rt = 0.0
+    qt = 0.0
+    rc = 0.0
+    qc = 0.0
+    ileg = ileg_arr[0]
+    left = decim - k0 % decim
+    kA = k0
+    while kA < k1:
+        ileg = leg_index(legs, kA * tau + 0.5 * tau, ileg)
+        kB, rest = macro_end(legs, ileg, kA, k1, tau)
+        truth_macro(kA, kB, tau, legs, ileg, rest, E_true, truth_u, tab, node, k1v, k2v, k3v, k4v, tmp)
+        if kA == k0:
+            rt, qt = earth_radius_newton_start(at, e2t, x2, tab[0, 4])
+            rc, qc = earth_radius_newton_start(ac, e2c, y2, tab[0, 4])
+        sc = P_TRUTH / (kB - kA)
+        ax = tab[0, 0]
+        ay = tab[0, 1]
+        az = tab[0, 2]
+        hd = tab[0, 3]
+        h = tab[0, 4]
+        for k in range(kA, kB):
+            if not rest:
+                truth_interp(tab, (k - kA + 0.0) * sc, 0, N_SIG, sig)
+                ax = sig[0]
+                ay = sig[1]
+                az = sig[2]
+                hd = sig[3]
+                h = sig[4]
+            re_t, rt, qt = earth_radius_newton(at, e2t, x2, h, rt, qt)
+            d = rhs_core(x0, x1, x2, x3, x4, x5, x6, x7, 0.0, 0.0, 0.0, ax, ay, az, hd, re_t, qt,
+                         epst, Ut, cwt, cat, cbt, cct, errg, 0, 1, 0.0, 0.0, 0.0, False)
+            re_c, rc, qc = earth_radius_newton(ac, e2c, y2, h, rc, qc)
+            e = rhs_core(y0, y1, y2, y3, y4, y5, y6, y7, y8, y9, y10, ax, ay, az, hd, re_c, qc,
+                         epsc, Uc, cwc, cac, cbc, ccc, errg, 0, 1, d[11], d[12], d[13], True)
+            x0 = fma(tau, d[0], x0)
+            x1 = fma(tau, d[1], x1)
+            x2 = fma(tau, d[2], x2)
+            x3 = fma(tau, d[3], x3)
+            x4 = fma(tau, d[4], x4)
+            x5 = fma(tau, d[5], x5)
+            x6 = fma(tau, d[6], x6)
+            x7 = fma(tau, d[7], x7)
+            y0 = fma(tau, e[0], y0)
+            y1 = fma(tau, e[1], y1)
+            y2 = fma(tau, e[2], y2)
+            y3 = fma(tau, e[3], y3)
+            y4 = fma(tau, e[4], y4)
+            y5 = fma(tau, e[5], y5)
+            y6 = fma(tau, e[6], y6)
+            y7 = fma(tau, e[7], y7)
+            y8 = fma(tau, e[8], y8)
+            y9 = fma(tau, e[9], y9)
+            y10 = fma(tau, e[10], y10)
+            left -= 1
+            if left == 0:
+                left = decim
+                r = (k + 1) // decim
+                tt = (k + 1) * tau
+                ideal_x[0] = x0
+                ideal_x[1] = x1
+                ideal_x[2] = x2
+                ideal_x[3] = x3
+                ideal_x[4] = x4
+                ideal_x[5] = x5
+                ideal_x[6] = x6
+                ideal_x[7] = x7
+                truth_row_u(tab, k + 1, kA, kB, sc, truth_u, N_SIG, urow)
+                write_shared_row(out_shared, r, tt, urow, legs, leg_index(legs, tt, ileg), ideal_x)
+                out_real[r, 0] = y0
+                out_real[r, 1] = y1
+                out_real[r, 2] = y2
+                out_real[r, 3] = y3
+                out_real[r, 4] = y4
+                out_real[r, 5] = y5
+                out_real[r, 6] = y6
+                out_real[r, 7] = y7
+                out_real[r, 8] = y8
+                out_real[r, 9] = y9
+                out_real[r, 10] = y10
+        kA = kB
+    ideal_x[0] = x0
+    ideal_x[1] = x1
+    ideal_x[2] = x2
+    ideal_x[3] = x3
+    ideal_x[4] = x4
+    ideal_x[5] = x5
+    ideal_x[6] = x6
+    ideal_x[7] = x7
+    real_x[0] = y0
+    real_x[1] = y1
+    real_x[2] = y2
+    real_x[3] = y3
+    real_x[4] = y4
+    real_x[5] = y5
+    real_x[6] = y6
+    real_x[7] = y7
+    real_x[8] = y8
+    real_x[9] = y9
+    real_x[10] = y10
     ileg_arr[0] = ileg
 
 
@@ -563,11 +840,10 @@ def _clone(func, name):
     return g
 
 
-# Both chunk kernels are compiled with parallel=True: besides running the members' prange
-# on all cores, numba's parallel pipeline makes this serial step loop 2.5-3x faster on one
-# core (measured: shared 64 -> 26 ns/step, member 77 -> 26 ns/step; bench/bench_kernels.py),
-# with bit-identical results (tests/test_kernel_vs_numpy.py, tests/test_batch.py).
-shared_chunk = njit(cache=True, parallel=True)(_clone(_shared_chunk, "shared_chunk"))
+# The member kernels run their prange on all cores (parallel=True). The single-member and
+# shared kernels are serial (no prange): compiled without the parallel pipeline, which costs
+# seconds of compilation (docs/performance.md).
+shared_chunk = njit(cache=True)(_clone(_shared_chunk, "shared_chunk"))
 members_chunk = njit(cache=True, parallel=True)(_clone(_members_chunk, "members_chunk"))
-twin_chunk = njit(cache=True, parallel=True)(_clone(_twin_chunk, "twin_chunk"))
+twin_chunk = njit(cache=True)(_clone(_twin_chunk, "twin_chunk"))
 members_chunk_rect = njit(cache=True, parallel=True)(_clone(_members_chunk_rect, "members_chunk_rect"))
