@@ -1,9 +1,13 @@
 """The benchmark suite: measures the figures of docs/performance.md and rewrites it.
 
-Run: python3 bench/run.py [--quick]
+Run: python3 bench/run.py [--quick] [--base REF]
 
-Every figure is the median of several runs; ratios are measured in the same process.
-Speed is measured here, never in the unit tests.
+Every figure is the median of several runs. Ratios are measured in one run of this script
+on one machine, from interleaved repetitions (A, B, A, B, ...), so that a load that comes
+and goes (the machine may be shared) affects both sides alike; the spread of the per-round
+ratios is reported as the noise. The comparison with an earlier version (``--base``, a git
+revision) runs that version's code from a ``git archive`` copy in a subprocess, with its own
+numba cache. Speed is measured here, never in the unit tests.
 """
 from __future__ import annotations
 
@@ -11,7 +15,6 @@ import argparse
 import json
 import os
 import platform
-import shutil
 import statistics
 import subprocess
 import sys
@@ -22,6 +25,9 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+#: the version the speed-ups are measured against (before the kernel rework of issue 14)
+DEFAULT_BASE = "946ad9d"
 
 
 def median_time(fn, repeat):
@@ -131,8 +137,7 @@ def bench_linear(repeat):
 
 
 def bench_cli(repeat):
-    exe = shutil.which("inslab")
-    cmd = [exe] if exe else [sys.executable, "-m", "inslab.cli"]
+    cmd = [sys.executable, "-m", "inslab.cli"]  # this tree's CLI (PYTHONPATH set by main)
     cfg = ROOT / "src" / "inslab" / "data" / "default.toml"
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / "numba-cache"), MPLBACKEND="Agg")
@@ -167,8 +172,145 @@ def bench_memory():
     p = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
     return {"peak_rss_mb": int(p.stdout.strip().splitlines()[-1]) / 1024.0}
 
+# -- interleaved A/B measurements in subprocesses --------------------------------------------
+PROBE = r"""
+import json, sys, time
+import numba
+from inslab.scenario import Leg, Motion, RunSettings, Scenario
+from inslab.simulation import run_direct
+what, reps = sys.argv[1], int(sys.argv[2])
+numba.set_num_threads(1)
+legs = (Leg(1800.0), Leg(600.0, turn=1.5708), Leg(1800.0), Leg(600.0, turn=-1.5708), Leg(2400.0))
+cruise = Scenario(run=RunSettings(7200.0, 0.01, 10.0), motion=Motion("legs", legs=legs, initial_speed=250.0))
+parked = Scenario(run=RunSettings(86400.0, 0.01, 10.0))
+if what == "batch":
+    from inslab.batch import monte_carlo_errors
+    from inslab.errors import ErrorFactors
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    sig = ErrorFactors(gyro_drift=(1e-8, 1e-8, 1e-8), accel_bias=(1e-3, 1e-3), tilt=(3e-4, 3e-4))
+    errs = monte_carlo_errors(sig, 1000, seed=1)
+    sc = Scenario(run=RunSettings(3600.0, 0.1, 10.0))
+    run_direct(Scenario(run=RunSettings(10.0, 0.1, 10.0)), errs[:16])
+    fn = lambda: run_direct(sc, errs)
+else:
+    sc = {"parked": parked, "cruise": cruise}[what]
+    run_direct(Scenario(run=RunSettings(10.0, 0.01, 10.0), motion=sc.motion), parallel=False)
+    fn = lambda: run_direct(sc, parallel=False)
+out = []
+for _ in range(reps):
+    t = time.perf_counter()
+    fn()
+    out.append(time.perf_counter() - t)
+print(json.dumps(out))
+"""
+
+
+def probe(src: Path, what: str, reps: int, cache: Path) -> list[float]:
+    """Times [s] of ``reps`` runs of figure ``what`` with the package in ``src`` (fresh process)."""
+    env = dict(os.environ, PYTHONPATH=str(src), NUMBA_CACHE_DIR=str(cache), MPLBACKEND="Agg")
+    p = subprocess.run([sys.executable, "-c", PROBE, what, str(reps)], env=env, check=True,
+                       capture_output=True, text=True)
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def spread(ratios):
+    """Noise of a set of per-round ratios: (max - min) / median."""
+    m = statistics.median(ratios)
+    return (max(ratios) - min(ratios)) / m if m else float("nan")
+
+
+def base_tree(ref: str, tmp: Path) -> Path:
+    """``src/`` of git revision ``ref`` extracted into ``tmp`` (git archive)."""
+    arch = subprocess.run(["git", "-C", str(ROOT), "archive", ref, "src"], check=True, capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(tmp)], input=arch, check=True)
+    return tmp / "src"
+
+
+def bench_against_base(ref: str, rounds: int):
+    """Single run (24 h parked at 0.01 s, one core) and batch, this tree vs ``ref``, interleaved."""
+    out = {"base": ref}
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        base = base_tree(ref, tmp)
+        cur = ROOT / "src"
+        for what in ("parked", "batch"):
+            for src, name in ((base, "b"), (cur, "c")):  # warm both numba caches
+                probe(src, what, 1, tmp / f"cache-{name}")
+            tb, tc = [], []
+            for _ in range(rounds):
+                tb.append(statistics.median(probe(base, what, 2, tmp / "cache-b")))
+                tc.append(statistics.median(probe(cur, what, 2, tmp / "cache-c")))
+            ratios = [b / c for b, c in zip(tb, tc)]
+            out[what] = {"base_s": statistics.median(tb), "this_s": statistics.median(tc),
+                         "speedup": statistics.median(tb) / statistics.median(tc),
+                         "round_speedups": ratios, "noise": spread(ratios)}
+    return out
+
+
+def bench_moving(rounds):
+    """Cruise with turns vs parked at tau = 0.01 s on one core: steps/s of each, interleaved."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cache = Path(tmp) / "cache"
+        src = ROOT / "src"
+        probe(src, "parked", 1, cache)
+        probe(src, "cruise", 1, cache)
+        tp, tc, ratios = [], [], []
+        for _ in range(rounds):
+            p = statistics.median(probe(src, "parked", 2, cache))
+            c = statistics.median(probe(src, "cruise", 3, cache))
+            tp.append(p)
+            tc.append(c)
+            ratios.append((7.2e5 / c) / (8.64e6 / p))
+    p, c = statistics.median(tp), statistics.median(tc)
+    return {"parked_steps_per_s": 8.64e6 / p, "cruise_steps_per_s": 7.2e5 / c,
+            "ratio": (7.2e5 / c) / (8.64e6 / p), "round_ratios": ratios, "noise": spread(ratios)}
+
+
+def bench_cold_start(rounds):
+    """`inslab demo` with an empty numba cache vs with a warm one, interleaved (cold, warm,
+    cold, warm, ...); with the ahead-of-time module (built here when missing) and without it."""
+    from inslab._kernels import aot
+
+    built_s = None
+    if aot.load() is None:
+        t = time.perf_counter()
+        aot.build()
+        built_s = time.perf_counter() - t
+    cmd = [sys.executable, "-m", "inslab.cli", "demo"]
+    res = {"aot_build_s": built_s}
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+
+        def once(cache, extra=None):
+            env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), NUMBA_CACHE_DIR=str(cache), MPLBACKEND="Agg",
+                       **(extra or {}))
+            t = time.perf_counter()
+            p = subprocess.run(cmd + ["--out", str(tmp / "o")], env=env, check=True, capture_output=True, text=True)
+            return time.perf_counter() - t, p.stderr
+
+        for label, extra in (("aot", None), ("jit", {"INSLAB_NO_AOT": "1"})):
+            warm_cache = tmp / f"warm-{label}"
+            once(warm_cache, extra)
+            cold, warm, notice = [], [], ""
+            for r in range(rounds):
+                c, err = once(tmp / f"cold-{label}-{r}", extra)
+                cold.append(c)
+                notice = notice or next((l for l in err.splitlines() if l.startswith("compiling")), "")
+                warm.append(once(warm_cache, extra)[0])
+            ratios = [c / w for c, w in zip(cold, warm)]
+            res[label] = {"cold_s": statistics.median(cold), "warm_s": statistics.median(warm),
+                          "ratio": statistics.median(cold) / statistics.median(warm),
+                          "round_ratios": ratios, "noise": spread(ratios), "notice": notice}
+    res["ratio"] = res["aot"]["ratio"]
+    return res
+
 
 TARGETS = [
+    ("cold `inslab demo` (empty numba cache) / warm `inslab demo`", "cold", "ratio", "<=", 2.0, "ratio"),
+    ("cruise with turns / parked, steps/s at tau = 0.01 s, one core", "moving", "ratio", ">=", 0.5, "ratio"),
+    ("24 h parked at tau = 0.01 s, one core: speed-up over the base version", "base_parked", "speedup", ">=", 1.5,
+     "ratio"),
+    ("batch 1000 members x 1 h: speed-up over the base version", "base_batch", "speedup", ">=", 1.0, "ratio"),
     ("twin direct, parked, one core", "twin", "parked_steps_per_s", ">=", 30e6, "steps/s"),
     ("24 h at tau = 0.01 s, one core", "twin", "parked_24h_tau0.01_s", "<=", 0.3, "s"),
     ("kernel / NumPy twin", "numpy", "ratio", ">=", 300.0, "x"),
@@ -186,32 +328,66 @@ def fmt(v, unit):
         return f"{v * 1e3:.1f} ms" if v < 1 else f"{v:.2f} s"
     if unit == "x":
         return f"{v:.0f}x"
+    if unit == "ratio":
+        return f"{v:.2f}"
     return f"{v:.0f} {unit}"
+
+
+def _noise(res, sec):
+    n = (res.get(sec) or {}).get("noise")
+    if n is None and sec == "cold":
+        n = ((res.get("cold") or {}).get("aot") or {}).get("noise")
+    return "" if n is None else f"±{50 * n:.0f} %"
 
 
 def write_doc(res, path):
     m = res["machine"]
     lines = ["# Performance", "",
-             "Measured by `python3 bench/run.py` (medians of several runs; ratios in one process).", "",
+             "Measured by `python3 bench/run.py` (medians of several runs; each ratio from interleaved "
+             "repetitions in one run of the script; noise = half the spread (max - min) of the "
+             "per-round ratios, relative to their median).", "",
              f"Machine: {m['cpu']}, {m['cores']} cores; Python {m['python']}, NumPy {m['numpy']}, "
-             f"numba {m['numba']}; {m['platform']}.", "",
-             "| figure | measured | target | met |", "|---|---:|---:|:---:|"]
+             f"numba {m['numba']}; {m['platform']}. Load while measuring (1-min load average): "
+             f"{m.get('load', 'n/a')}.", "",
+             "| figure | measured | noise | target | met |", "|---|---:|---:|---:|:---:|"]
     for label, sec, key, op, target, unit in TARGETS:
         v = (res.get(sec) or {}).get(key)
         if v is None:
-            lines.append(f"| {label} | not measured | {op} {fmt(target, unit)} | — |")
+            lines.append(f"| {label} | not measured | | {op} {fmt(target, unit)} | — |")
             continue
         ok = v >= target if op == ">=" else v <= target
-        lines.append(f"| {label} | {fmt(v, unit)} | {op} {fmt(target, unit)} | {'yes' if ok else 'no'} |")
-    t = res["twin"]
-    lines += ["", "Other figures:", "",
-              f"- cruise with turns, 2 h at 0.01 s, one core: {fmt(t['cruise_2h_tau0.01_s'], 's')} "
-              f"({fmt(t['cruise_steps_per_s'], 'steps/s')}): the truth's RK4 (four Poisson evaluations with a "
-              "square root each, plus the apparent accelerations) dominates when the vehicle moves; parked legs skip it.",
-              f"- NumPy twin: {fmt(res['numpy']['numpy_steps_per_s'], 'steps/s')}; kernel on the same scenario "
-              f"{fmt(res['numpy']['kernel_steps_per_s'], 'steps/s')}.",
-              f"- batch with the output columns computed: {fmt(res['batch']['with_output_columns_s'], 's')}.",
-              f"- `inslab run` with an empty numba cache (compilation included): {fmt(res['cli']['first_run_s'], 's')}."]
+        lines.append(f"| {label} | {fmt(v, unit)} | {_noise(res, sec)} | {op} {fmt(target, unit)} | "
+                     f"{'yes' if ok else 'no'} |")
+    lines += ["", "Other figures:", ""]
+    t = res.get("twin")
+    if t:
+        lines.append(f"- cruise with turns, 2 h at 0.01 s, one core: {fmt(t['cruise_2h_tau0.01_s'], 's')} "
+                     f"({fmt(t['cruise_steps_per_s'], 'steps/s')}).")
+    mv = res.get("moving")
+    if mv:
+        lines.append(f"- interleaved: parked {fmt(mv['parked_steps_per_s'], 'steps/s')}, cruise "
+                     f"{fmt(mv['cruise_steps_per_s'], 'steps/s')}.")
+    for what, label in (("base_parked", "24 h parked at 0.01 s, one core"), ("base_batch", "batch 1000 x 1 h")):
+        b = res.get(what)
+        if b:
+            lines.append(f"- {label}: {fmt(b['this_s'], 's')} here, {fmt(b['base_s'], 's')} with the base "
+                         f"version ({res['base_ref']}), run side by side.")
+    c = res.get("cold")
+    if c:
+        a, j = c["aot"], c["jit"]
+        lines.append(f"- `inslab demo`: warm {fmt(a['warm_s'], 's')}; empty numba cache "
+                     f"{fmt(a['cold_s'], 's')} with the ahead-of-time kernel module, {fmt(j['cold_s'], 's')} "
+                     f"without it (JIT only, ratio {j['ratio']:.2f}; its notice: \"{j['notice']}\")"
+                     + (f"; building the module took {fmt(c['aot_build_s'], 's')}" if c.get("aot_build_s") else "")
+                     + ".")
+    if res.get("numpy"):
+        lines.append(f"- NumPy twin: {fmt(res['numpy']['numpy_steps_per_s'], 'steps/s')}; kernel on the same "
+                     f"scenario {fmt(res['numpy']['kernel_steps_per_s'], 'steps/s')}.")
+    if res.get("batch"):
+        lines.append(f"- batch with the output columns computed: {fmt(res['batch']['with_output_columns_s'], 's')}.")
+    if res.get("cli"):
+        lines.append(f"- `inslab run` of the default scenario with an empty numba cache: "
+                     f"{fmt(res['cli']['first_run_s'], 's')}.")
     if res.get("linear"):
         lines.append(f"- linear error equations, 2 h cruise: {fmt(res['linear']['cruise_2h_s'], 's')}.")
     lines += ["", "## What bounds the figures", "", NOTES, ""]
@@ -221,38 +397,61 @@ def write_doc(res, path):
 
 
 NOTES = """\
-- The single-member step loop advances the truth (skipped at rest), the ideal computer and
-  the real computer with its platform in one loop (`twin_chunk`); the two computers'
-  dependency chains overlap. Each right-hand side costs one square root and one division
-  (R_E), which with the rest of the chain set the ~30 ns per step; it is latency-bound (one
-  member cannot be vectorised, each step needs the previous one).
-- Batches compute the truth and the ideal solution once per step and then advance the
-  members (`members_chunk_rect`) in blocks of 8, each block's states and factors in one flat
-  structure-of-arrays buffer: with a single base pointer LLVM proves the accesses
-  independent and vectorises the loop over the block's members (AVX2 `vsqrtpd`, 4 members
-  per instruction). Before that change (separate state and factor buffers) the same kernel
-  ran at ~100 M member-steps/s on 2 cores; the right-hand side is branch-free (the model
-  switches multiply their terms) for the same reason.
-- Schemes other than the rectangle use the generic per-member kernel (`members_chunk`,
-  ~40 M member-steps/s per core per stage).
-- When the vehicle moves, the truth's RK4 (four Poisson evaluations with a square root each,
-  plus the apparent accelerations) dominates the single run: ~4 M steps/s.
-- Both chunk kernels are compiled with `parallel=True`: numba's parallel pipeline made the
-  serial step loop 2.5-3x faster on one core, with bit-identical results."""
+- **Single run** (`twin_chunk_rect`, the rectangle scheme's one-member kernel; `twin_chunk`
+  for the other schemes): truth, ideal computer and real computer + platform advance in one
+  loop, both computers' states in registers. The step is latency-bound: each step needs the
+  previous one, and the chain u31 -> R_E -> rates -> Poisson -> u31 sets its length. R_E and
+  1/R_E are updated by one Newton step each from the previous step's values (no square root
+  or division on the chain; `geodesy.earth_radius_newton`), the rates are factored
+  (`geodesy.trihedron_rates`), -W + g' is expanded, rho_zeta = 0 is not computed, the gain
+  factors are held as 1 + k, and the chain's multiply-adds are explicit fused multiply-adds.
+  What is left is ~25 dependent floating-point operations per step plus the ~150 operations
+  of the two right-hand sides that the out-of-order core overlaps with them.
+- **Moving vehicle**: the truth is integrated by RK4 on its own grid (4 steps of <= 0.5 s
+  and <= 0.01 rad of turn per truth step) and its signals (apparent accelerations, h, hdot)
+  are interpolated to the computers' steps by the degree-4 polynomial through the 5 nodes
+  (`truth_macro`, `truth_interp`): per computer step the truth costs ~20 multiply-adds off
+  the computers' chain instead of a full RK4 with 4 square roots, 4 divisions and up to 4
+  sine/cosine pairs. The remaining gap to the parked rate is the interpolation and the
+  truth steps (one per 200 computer steps at 0.01 s).
+- **Cold start**: compiling the single-run kernel and its callees costs several seconds
+  with numba (LLVM optimisation of the whole step loop). `python -m inslab._kernels.aot`
+  compiles it ahead of time into an extension module (numba `pycc`, this CPU); with it a
+  first `inslab demo` compiles nothing. Without it the CLI says so on one line, with the
+  expected time. The remaining warm time is Python imports (pint with its optional-module
+  probes, matplotlib, numba) and writing the three plots.
+- **Batch**: the truth and the ideal solution once per step (`shared_chunk`), then the
+  members (`members_chunk_rect`) in blocks of 8, each block's states, factors and Newton
+  pairs in one flat structure-of-arrays buffer: LLVM vectorises the loop over the block's
+  members (4 members per AVX2 instruction). Throughput-bound; members equal single runs bit
+  for bit (the same operations, explicit fused multiply-adds in both).
+- Schemes other than the rectangle use the generic per-member kernel (`members_chunk`)."""
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="fewer repetitions")
+    ap.add_argument("--base", default=DEFAULT_BASE, help="git revision to compare the speed-ups with")
     ap.add_argument("--out", default=str(ROOT / "docs" / "performance.md"))
     a = ap.parse_args(argv)
     repeat = 2 if a.quick else 5
-    res = {"machine": machine()}
-    for name, fn in [("twin", bench_twin), ("numpy", bench_numpy_ratio), ("batch", bench_batch),
-                     ("linear", bench_linear), ("cli", bench_cli)]:
+    rounds = 3 if a.quick else 5
+    os.environ["PYTHONPATH"] = str(ROOT / "src")  # every subprocess runs this tree's code
+    res = {"machine": machine(), "base_ref": a.base}
+    try:
+        res["machine"]["load"] = " ".join(f"{x:.1f}" for x in os.getloadavg())
+    except OSError:
+        pass
+    steps = [("cold", lambda: bench_cold_start(rounds)), ("moving", lambda: bench_moving(rounds)),
+             ("base", lambda: bench_against_base(a.base, rounds)), ("twin", lambda: bench_twin(repeat)),
+             ("numpy", lambda: bench_numpy_ratio(repeat)), ("batch", lambda: bench_batch(repeat)),
+             ("linear", lambda: bench_linear(repeat)), ("cli", lambda: bench_cli(repeat))]
+    for name, fn in steps:
         print(f"measuring {name} ...", flush=True)
-        res[name] = fn(repeat)
-        print(json.dumps(res[name], indent=1))
+        res[name] = fn()
+        print(json.dumps(res[name], indent=1), flush=True)
+    res["base_parked"] = res["base"]["parked"]
+    res["base_batch"] = res["base"]["batch"]
     res["memory"] = bench_memory()
     print(res["memory"])
     write_doc(res, a.out)

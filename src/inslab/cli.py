@@ -292,8 +292,11 @@ def _batch_table(batch, title):
 
 def main(argv=None):
     """Entry point: run the app, turning input errors into one message and exit code 2."""
+    from inslab import _kernels
     from inslab._exceptions import ConfigError
 
+    # one line on the terminal when a numba kernel is about to be compiled (first run only)
+    _kernels.set_compile_notice(lambda msg: print(msg, file=sys.stderr, flush=True))
     try:
         app(args=argv, standalone_mode=False)
     except (ConfigError, UsageError) as exc:

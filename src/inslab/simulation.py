@@ -14,6 +14,8 @@ import numba
 import numpy as np
 
 from inslab import frames
+from inslab import _kernels
+from inslab._kernels import aot as _aot
 from inslab._kernels import geodesy as _g
 from inslab._kernels import twin as _k
 from inslab.earth import Ellipsoid, earth_model, sphere
@@ -124,6 +126,19 @@ def initial_velocity(plan: MotionPlan) -> tuple[float, float]:
     """Ground velocity v'_xi, v'_eta at t = 0 [m/s]."""
     s0, th0 = plan.legs[0, 1], plan.legs[0, 3]
     return s0 * math.cos(th0), -s0 * math.sin(th0)
+
+
+def write_first_row(shared: np.ndarray, truth: np.ndarray, plan: MotionPlan, ideal: np.ndarray) -> None:
+    """Row 0 (t = 0) of the shared output buffer, in the layout of the kernels'
+    ``write_shared_row``: t, truth u (6), h, v'_xi, v'_eta, the ideal state (any length).
+    Written here in NumPy, so that a run compiles no kernel but its step loop's."""
+    vx, vy = initial_velocity(plan)
+    shared[0, 0] = 0.0
+    shared[0, 1:7] = truth
+    shared[0, 7] = plan.legs[0, 5]
+    shared[0, 8] = vx
+    shared[0, 9] = vy
+    shared[0, 10:10 + ideal.shape[0]] = ideal
 
 
 def _earth_rotation_velocity(u6, h, E):
@@ -244,7 +259,7 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
     tau, decim, n_steps, n_out = g.tau, g.decim, g.n_steps, g.n_out
     shared = np.empty((n_out, _k.N_SHARED_OUT))
     members = np.empty((errs.shape[0], n_out, _k.N_REAL))
-    _k.write_shared_row(shared, 0, 0.0, truth, plan.legs, 0, ideal)
+    write_first_row(shared, truth, plan, ideal)
     members[:, 0, :] = real
     ta = np.ascontiguousarray(tab.a)
     tb = np.ascontiguousarray(tab.b)
@@ -256,6 +271,13 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
     ileg = np.zeros(1, dtype=np.int64)
     if parallel is None:
         parallel = errs.shape[0] > 1
+    # the rectangle scheme has its own (smaller, faster; ahead-of-time compiled when built)
+    # single-member kernel with the arguments of twin_chunk
+    if fused:
+        kernels = [_aot.kernel("twin_chunk_rect") if tab.stages == 1 else _k.twin_chunk]
+    else:
+        kernels = [_k.shared_chunk, _k.members_chunk_rect if tab.stages == 1 else _k.members_chunk]
+    _kernels.compile_notice(kernels)
     threads = numba.get_num_threads()
     numba.set_num_threads(threads if parallel else 1)
     try:
@@ -263,8 +285,7 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
         while k0 < n_steps:
             k1 = min(k0 + chunk, n_steps)
             if fused:
-                # the rectangle scheme has its own (smaller, faster) kernel with the same arguments
-                twin = _k.twin_chunk_rect if tab.stages == 1 else _k.twin_chunk
+                twin = kernels[0]
                 twin(k0, k1, tau, ta, tb, tsub, tab.substeps, plan.legs, E_true, E_comp, errs[0],
                      truth, ileg, ideal, real[0], shared, members[0], decim)
             else:

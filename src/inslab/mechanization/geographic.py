@@ -28,9 +28,9 @@ from typing import Callable
 import numpy as np
 
 from inslab import frames
+from inslab import _kernels
 from inslab._kernels import geodesy as _g
 from inslab._kernels import geographic as _kg
-from inslab._kernels import twin as _k
 from inslab.errors import ErrorFactors, flat_index
 from inslab.motion import MotionPlan
 from inslab.scenario import Scenario
@@ -45,6 +45,7 @@ from inslab.simulation import (
     initial_velocity,
     prepare_run,
     true_earth,
+    write_first_row,
 )
 
 __all__ = [
@@ -134,11 +135,12 @@ def run_geographic(scenario: Scenario, member_errors=None, *,
     tau, decim, n_steps, n_out = g.tau, g.decim, g.n_steps, g.n_out
     shared = np.empty((n_out, _kg.N_GSHARED_OUT))
     members = np.empty((errs.shape[0], n_out, _kg.N_GREAL))
-    _k.write_shared_row(shared, 0, 0.0, truth, plan.legs, 0, ideal)
+    write_first_row(shared, truth, plan, ideal)
     members[:, 0, :] = real
     ta = np.ascontiguousarray(tab.a)
     tb = np.ascontiguousarray(tab.b)
     ileg = np.zeros(1, dtype=np.int64)
+    _kernels.compile_notice([_kg.geo_chunk])
     k0 = 0
     while k0 < n_steps:
         k1 = min(k0 + CHUNK_STEPS, n_steps)
