@@ -64,19 +64,22 @@ def trihedron_inverse_radii(a, e2, eps, u11, u21, u31, h):
 
 
 def earth_radius_newton(a, e2, u31, h, r, q):
-    """R_E = a r + h and q = 1/R_E by one Newton step from the previous values [m, 1/m].
+    """R_E = a r + h and q = 1/R_E by Newton steps from the previous values [m, 1/m].
 
-    ``r`` approximates 1/sqrt(1 - e^2 u31^2) and ``q`` 1/R_E (e.g. from the previous step,
-    or exact). One Newton step for the inverse square root, r <- r (3 - z r^2)/2 with
+    ``r`` approximates 1/sqrt(1 - e^2 u31^2) and ``q`` 1/R_E (from the previous step, or
+    exact). One Newton step for the inverse square root, r <- r (3 - z r^2)/2 with
     z = 1 - e^2 u31^2, and one for the reciprocal, q <- q (2 - R_E q): only multiplications
-    and additions, no square root nor division. Both are written expanded so that the terms
-    made of the previous r and q are off the dependency chain of u31:
+    and additions, no square root nor division. The new altitude h is known before the new
+    u31 (it is the truth's), so q first takes a Newton step to a r_prev + h off the step's
+    dependency chain; the steps that depend on u31 are written expanded, so that the terms
+    made of the previous values are off the chain too:
     r <- A + B u31^2 with A = r (1.5 - 0.5 r^2), B = 0.5 e^2 r^3, and
     q <- C - D r with C = 2 q - q^2 h, D = a q^2.
-    A relative error d of the starting values leaves about 1.5 d^2 (r) and d^2 (q): with d
-    the relative change of R_E per step (< e^2 (|v|/R_E + U) tau, about 1e-8 at 300 m/s and
-    tau = 0.1 s) that is round-off. Returns (R_E, r, q).
+    A relative error d of a starting value leaves about 1.5 d^2 (r) and d^2 (q); d is the
+    relative change of R_E per step from u31 alone, < e^2 |du31/dt| tau (about 3e-8 at
+    300 m/s and tau = 0.1 s): round-off. Returns (R_E, r, q).
     """
+    q = q * (2.0 - fma(a, r, h) * q)  # to the new h, off the chain
     rr = r * r
     A = r * (1.5 - 0.5 * rr)
     B = 0.5 * e2 * rr * r
