@@ -32,8 +32,11 @@ SIGNATURE = ("void(i8, i8, f8, {a2}, {a1}, i8[::1], i8, {a2}, {a1}, {a1}, {a1}, 
 
 
 def source_stamp() -> str:
-    """sha256 of the kernels' source files (what the compiled module was built from)."""
-    h = hashlib.sha256()
+    """sha256 of the kernels' source files, the Python and the numba version (what the
+    compiled module was built from and with)."""
+    import numba
+
+    h = hashlib.sha256(f"{sys.version}|{numba.__version__}".encode())
     for name in SOURCES:
         h.update((HERE / name).read_bytes())
     return h.hexdigest()
