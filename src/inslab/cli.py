@@ -13,7 +13,7 @@ from typing import Optional
 import typer
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
-                  help="Simulate a platform INS with an orthodromic trihedron and study its errors.")
+                  help="Simulate a platform INS (orthodromic or geographic trihedron) and study its errors.")
 
 
 class UsageError(Exception):
@@ -84,7 +84,11 @@ def _run_and_write(scenario, out: Path, label: str):
         bar.close()
     paths = write_run(result, out)
     console.print(summary_table(result))
-    console.print(f"simulated {result.t_s[-1]:.0f} s in {elapsed:.2f} s; wrote {paths['timeseries'].parent}/"
+    from rich.markup import escape
+
+    for w in getattr(result, "warnings", ()):
+        console.print(f"[yellow]warning:[/yellow] {escape(w)}")
+    console.print(f"{result.scenario.system.kind} system: simulated {result.t_s[-1]:.0f} s in {elapsed:.2f} s; wrote {paths['timeseries'].parent}/"
                   f" (timeseries.csv, summary.json, plots/)")
     return result
 
@@ -218,7 +222,7 @@ def study(name: str = typer.Argument(..., help="study name: factors, requirement
           quick: bool = typer.Option(False, "--quick", help="reduced form (seconds)"),
           lang: str = typer.Option("en", "--lang", help="language of the figures and conclusions: en or ru"),
           spec: Optional[str] = typer.Option(None, "--spec", help="requirements only: accuracy spec TOML, or 802M (default)")):
-    """Run one laboratory study (SYSTEM.md section 7) and write its figures, tables and conclusions."""
+    """Run one laboratory study (docs/specification.md §7) and write its figures, tables and conclusions."""
     from inslab.studies import STUDIES
 
     if name not in STUDIES:

@@ -1,8 +1,8 @@
 """The laboratory report: every study run, then ``report.html`` and ``report.pdf``.
 
 :func:`build_report` runs the studies of :data:`inslab.studies.STUDIES` (each into
-``outdir/<study>/``) and writes a report structured as the manual asks (section 5 of
-``lab-manual-ru.txt``): the goal of the work, the system, for each task its figures, tables
+``outdir/<study>/``) and writes a report structured as the laboratory work asks
+(docs/specification.md §7): the goal of the work, the system, for each task its figures, tables
 and conclusions, the answers to the 12 control questions, and overall conclusions. Both
 languages come from one Jinja2 template (``templates/report.html.j2``) with the strings of
 :data:`STRINGS`. The HTML is self-contained (figures embedded as base64 PNG); the PDF is made
@@ -31,7 +31,7 @@ STRINGS = {
     "en": {
         "title": "Study of the algorithm and the errors of a platform INS with an orthodromic trihedron",
         "generated": "Generated", "quick_note": "reduced (quick) form of the studies",
-        "contents": "Contents", "factors_list": "The error factors studied (SYSTEM.md §5)",
+        "contents": "Contents", "factors_list": "The error factors studied",
         "task": "Task", "study": "study", "method": "What was done", "figure": "Figure", "table": "Table",
         "conclusions": "Conclusions", "unavailable": "Not available", "yes": "yes", "no": "no",
         "page": "page",
@@ -43,7 +43,7 @@ STRINGS = {
         "title": "Исследование алгоритма и погрешностей платформенной ИНС с ортодромическим сопровождающим "
                  "трёхгранником",
         "generated": "Сформирован", "quick_note": "сокращённый (быстрый) вариант исследований",
-        "contents": "Содержание", "factors_list": "Исследуемые возмущающие факторы (SYSTEM.md §5)",
+        "contents": "Содержание", "factors_list": "Исследуемые возмущающие факторы",
         "task": "Задание", "study": "исследование", "method": "Что сделано", "figure": "Рис.", "table": "Таблица",
         "conclusions": "Выводы", "unavailable": "Недоступно", "yes": "да", "no": "нет", "page": "стр.",
         "headings": {"goal": "1. Цель работы", "system": "2. Исследуемая система",
@@ -81,11 +81,11 @@ SYSTEM_TEXT = {
         "φ, λ, χ follow from the cosines; the ground velocity from the relative rates.",
         "Equations of real operation. The computer runs the same equations on its own values (with a tilde) "
         "from the measured signals; the platform is off the trihedron by small angles α_x, α_y, α_z, which obey "
-        "dα/dt = Δω + ω_др − ω × α, so the accelerometers sense ã_x = a_ξ + α_z a_η − α_y a_ζ + Δa_x, "
+        "dα/dt = Δω + ω_dr − ω × α, so the accelerometers sense ã_x = a_ξ + α_z a_η − α_y a_ζ + Δa_x, "
         "ã_y = −α_z a_ξ + a_η + α_x a_ζ + Δa_y. Direct modelling integrates the ideal and the real equations side "
         "by side on the same true motion; their differences are the errors of the system. The error equations "
         "are the linearisation of the real equations about the ideal ones (state δV, α and the rotation β of "
-        "the computed trihedron; ψ = α − β obeys dψ/dt = ω_др − ω × ψ); at rest on a sphere they give the Schuler "
+        "the computed trihedron; ψ = α − β obeys dψ/dt = ω_dr − ω × ψ); at rest on a sphere they give the Schuler "
         "oscillation (84.4 min), its Foucault rotation (2π/(U sin φ)) and the 24-hour terms.",
     ],
     "ru": [
@@ -329,16 +329,32 @@ def _fmt_cell(v, lang):
     return str(v), True
 
 
+def _cell_ru(v: str, own: dict | None = None) -> str:
+    """A text cell in Russian: the studies' tables hold identifiers (factor keys, case names,
+    units, the manual factors' English titles) as data; the study's own ``cells_ru``, then
+    :func:`inslab.lang.cell` render them."""
+    from inslab import lang as L
+    from inslab.studies._common import MANUAL_FACTORS
+
+    titles = {f.title_en: f.title_ru for f in MANUAL_FACTORS}
+    titles.update(own or {})
+    return titles.get(v.strip(), L.cell(v, "ru"))
+
+
 def _table_view(res, tname, lang):
+    from inslab import lang as L
+
     cols = res.tables[tname]
     names = list(cols)
-    header = [res.column_ru.get(c, c) if lang == "ru" else c for c in names]
+    header = [res.column_ru.get(c, L.cell(c, "ru")) if lang == "ru" else c for c in names]
     n = len(cols[names[0]]) if names else 0
     rows = []
     for i in range(n):
         row = []
         for c in names:
             v, text = _fmt_cell(cols[c][i], lang)
+            if text and lang == "ru":
+                v = _cell_ru(v, getattr(res, "cells_ru", None))
             row.append({"v": v, "text": text})
         rows.append(row)
     t_en, t_ru = res.table_titles.get(tname, (tname, tname))

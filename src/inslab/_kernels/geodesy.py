@@ -48,7 +48,7 @@ def plane_inverse_radii(eps, u11, u21, inv_re):
     """1/R_xi, 1/R_eta, 1/R_xieta of the trihedron planes from 1/R_E [1/m].
 
     1/R_xi = (1 + eps u11^2)/R_E, 1/R_eta = (1 + eps u21^2)/R_E, 1/R_xieta = eps u11 u21 / R_E,
-    with eps = e'^2 (exact at h = 0) or e^2 (the manual's first-order form). SYSTEM.md section 3.
+    with eps = e'^2 (exact at h = 0) or e^2 (the manual's first-order form). docs/specification.md §3.
     """
     return (1.0 + eps * u11 * u11) * inv_re, (1.0 + eps * u21 * u21) * inv_re, eps * u11 * u21 * inv_re
 
