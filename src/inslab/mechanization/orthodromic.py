@@ -18,7 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from inslab import frames
+from inslab import _kernels, frames
+from inslab._kernels import aot as _aot
 from inslab._kernels import exact_platform as _kx
 from inslab._kernels import geodesy as _g
 from inslab._kernels import twin as _k
@@ -174,10 +175,18 @@ def _small_angle_stepper(grid, truth, ideal, real, shared, members, parallel):
     ileg = np.zeros(1, dtype=np.int64)
     tau, decim, E_true, E_comp = grid.tau, grid.decim, grid.E_true, grid.E_comp
 
+    # the rectangle scheme has its own (smaller, faster; ahead-of-time compiled when built)
+    # single-member kernel with the arguments of twin_chunk
+    if fused:
+        kernels = [_aot.kernel("twin_chunk_rect") if tab.stages == 1 else _k.twin_chunk]
+    else:
+        kernels = [_k.shared_chunk, _k.members_chunk_rect if tab.stages == 1 else _k.members_chunk]
+    _kernels.compile_notice(kernels)
+
     def advance(k0, k1):
         if fused:
-            _k.twin_chunk(k0, k1, tau, ta, tb, tsub, tab.substeps, plan.legs, E_true, E_comp, errs[0],
-                          truth, ileg, ideal, real[0], shared, members[0], decim)
+            kernels[0](k0, k1, tau, ta, tb, tsub, tab.substeps, plan.legs, E_true, E_comp, errs[0],
+                       truth, ileg, ideal, real[0], shared, members[0], decim)
             return
         _k.shared_chunk(k0, k1, tau, ta, tb, tsub, tab.substeps, plan.legs, E_true, truth, ileg,
                         ideal, stage_buf, shared, decim)
@@ -200,6 +209,7 @@ def _exact_stepper(grid, truth, ideal, real, shared, members, parallel):
     stage_buf = np.empty((chunk, tab.stages, _k.N_STAGE))
     ileg = np.zeros(1, dtype=np.int64)
     tau, decim = grid.tau, grid.decim
+    _kernels.compile_notice([_k.shared_chunk, _kx.exact_members_chunk])
 
     def advance(k0, k1):
         _k.shared_chunk(k0, k1, tau, ta, tb, tsub, tab.substeps, plan.legs, grid.E_true, truth, ileg,
