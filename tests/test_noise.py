@@ -141,24 +141,40 @@ def test_kernel_with_noise_matches_numpy_twin(integrator):
     assert np.max(np.abs(r[:, 8:11] - quiet[:, 8:11])) > 1e-6
 
 
+def _assert_same_up_to_truth_chunking(x, y):
+    """States equal up to the round-off of where the truth's coarse steps end: a truth step
+    never spans a kernel chunk (inslab._kernels.twin), so another time chunking moves the
+    truth's interpolation by round-off, with or without noise (measured: 1e-16 in the
+    cosines, 2e-12 m/s, 4e-17 rad). The bounds are 100x that, and far below what a noise
+    term drawn at a wrong step index or a lost noise state would cause (the noise moves the
+    platform angles by > 1e-6 rad: test_kernel_with_noise_matches_numpy_twin)."""
+    np.testing.assert_allclose(x[..., :6], y[..., :6], atol=1e-14, rtol=0)
+    np.testing.assert_allclose(x[..., 6:8], y[..., 6:8], atol=2e-10, rtol=0)
+    np.testing.assert_allclose(x[..., 8:11], y[..., 8:11], atol=4e-15, rtol=0)
+
+
 def test_member_noise_independent_of_chunks_threads_and_order(monkeypatch):
     sc = _scenario("rectangle")
     errs = np.repeat(sc.errors.packed()[None, :], 11, axis=0)
     keys = nz.member_keys(9, 11)
     a = run_direct(sc, errs, noise_keys=keys).members
-    monkeypatch.setattr(simulation, "CHUNK_STEPS", 37)
+    # the members' order, the threads and the batch's other members: the same bits
     order = np.arange(11)[::-1]
     b = run_direct(sc, errs[order], noise_keys=keys[order], parallel=False).members[::-1]
     np.testing.assert_array_equal(a, b)
     c = run_direct(sc, errs[3:4], noise_keys=keys[3:4]).members[0]
     np.testing.assert_array_equal(a[3], c)
     assert np.max(np.abs(a[0, -1] - a[1, -1])) > 0  # members differ
+    # the time chunking (the noise state and step counter carried across kernel calls)
+    monkeypatch.setattr(simulation, "CHUNK_STEPS", 37)
+    _assert_same_up_to_truth_chunking(run_direct(sc, errs[order], noise_keys=keys[order],
+                                                 parallel=False).members[::-1], a)
     # heun (the generic member kernel) with small chunks equals one chunk
     sh = _scenario("heun")
     d = run_direct(sh, errs[:3], noise_keys=keys[:3]).members
     monkeypatch.setattr(simulation, "CHUNK_STEPS", 16384)
     e = run_direct(sh, errs[:3], noise_keys=keys[:3]).members
-    np.testing.assert_array_equal(d, e)
+    _assert_same_up_to_truth_chunking(d, e)
 
 
 def test_noise_off_is_the_noise_free_path():

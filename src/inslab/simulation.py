@@ -18,7 +18,6 @@ from typing import Callable
 import numba
 import numpy as np
 
-from inslab._kernels import twin as _k
 from inslab.mechanization.common import (  # noqa: F401  (re-exported: the public names of a run)
     CHUNK_STEPS,
     CORIOLIS_CODES,
@@ -49,6 +48,19 @@ from inslab.scenario import Scenario, SystemSettings
 SMALL_ANGLE_LIMIT_RAD = math.radians(1.0)
 
 
+def write_first_row(shared: np.ndarray, truth: np.ndarray, plan, ideal: np.ndarray) -> None:
+    """Row 0 (t = 0) of the shared output buffer, in the layout of the kernels'
+    ``write_shared_row``: t, truth u (6), h, v'_xi, v'_eta, the ideal state (any length).
+    Written here in NumPy, so that a run compiles no kernel but its step loop's."""
+    vx, vy = initial_velocity(plan)
+    shared[0, 0] = 0.0
+    shared[0, 1:7] = truth
+    shared[0, 7] = plan.legs[0, 5]
+    shared[0, 8] = vx
+    shared[0, 9] = vy
+    shared[0, 10:10 + ideal.shape[0]] = ideal
+
+
 def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[int, int], None] | None = None,
                parallel: bool | None = None, noise_keys=None) -> DirectStates:
     """Integrate truth, the ideal computer and one real computer per member, for the system
@@ -77,7 +89,7 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
     truth, ideal, real = system.initial_states(scenario, g)
     shared = np.empty((g.n_out, 10 + ideal.shape[0]))
     members = np.empty((g.errs.shape[0], g.n_out, real.shape[1]))
-    _k.write_shared_row(shared, 0, 0.0, truth, g.plan.legs, 0, ideal)
+    write_first_row(shared, truth, g.plan, ideal)
     members[:, 0, :] = real
     if parallel is None:
         parallel = g.errs.shape[0] > 1

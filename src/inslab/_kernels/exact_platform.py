@@ -25,7 +25,15 @@ The NumPy twin is :mod:`inslab.mechanization.exact_numpy`.
 import numpy as np
 from numba import njit, prange
 
-from inslab._kernels.twin import _clone, earth_scalars, rhs_core, rk_combine, stage_state
+from inslab._kernels.twin import (
+    _clone,
+    earth_radius_newton_start,
+    earth_scalars,
+    gain_form,
+    rhs_core,
+    rk_combine,
+    stage_state,
+)
 
 N_EXACT = 12
 Q0 = 8  # index of the quaternion's scalar part in the real state
@@ -47,14 +55,16 @@ def platform_from_trihedron(q0, q1, q2, q3):
 
 @njit(cache=True, inline="always")
 def exact_rhs(x, sig, E, err, om_ref, dx):
-    """Right-hand side of the real computer with the exact platform (state ``x`` (12))."""
+    """Right-hand side of the real computer with the exact platform (state ``x`` (12);
+    ``err`` in the gain form of :func:`inslab._kernels.twin.gain_form`)."""
     c = platform_from_trihedron(x[Q0], x[Q0 + 1], x[Q0 + 2], x[Q0 + 3])
     fx = c[0] * sig[0] + c[1] * sig[1] + c[2] * sig[2]
     fy = c[3] * sig[0] + c[4] * sig[1] + c[5] * sig[2]
     fz = c[6] * sig[0] + c[7] * sig[1] + c[8] * sig[2]
-    a, e2, eps, U, cw, ct, cg = earth_scalars(E)
+    a, e2, eps, U, cw, ca, cb, cc = earth_scalars(E)
+    r, q = earth_radius_newton_start(a, e2, x[2], sig[4])  # exact R_E and 1/R_E
     d = rhs_core(x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], 0.0, 0.0, 0.0,
-                 fx, fy, fz, sig[3], sig[4], a, e2, eps, U, cw, ct, cg, err, 0, 1,
+                 fx, fy, fz, sig[3], a * r + sig[4], q, eps, U, cw, ca, cb, cc, err, 0, 1,
                  om_ref[0], om_ref[1], om_ref[2], True)
     for n in range(8):
         dx[n] = d[n]
@@ -91,7 +101,7 @@ def _exact_members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, o
     ns = tb.shape[0]
     for mbr in prange(nm):
         x = real_x[mbr].copy()
-        err = errs[mbr]
+        err = gain_form(errs[mbr])
         K = np.empty((ns, N_EXACT))
         xs = np.empty(N_EXACT)
         for k in range(k0, k1):

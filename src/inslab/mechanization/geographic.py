@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import numpy as np
 
-from inslab import frames
+from inslab import _kernels, frames
 from inslab._kernels import geodesy as _g
 from inslab._kernels import geographic as _kg
 from inslab.errors import ErrorFactors, flat_index
@@ -242,6 +242,7 @@ class GeographicSystem(System):
         ta = np.ascontiguousarray(tab.a)
         tb = np.ascontiguousarray(tab.b)
         ileg = np.zeros(1, dtype=np.int64)
+        _kernels.compile_notice([_kg.geo_chunk])
 
         def advance(k0, k1):
             _kg.geo_chunk(k0, k1, grid.tau, ta, tb, tab.stage_substep, tab.substeps, plan.legs,
