@@ -199,15 +199,28 @@ def test_study_cli_quick_and_bad_names(tmp_path, capsys):
     assert code == 2 and "only the requirements study" in err
 
 
-def test_progress_bar_appears_only_for_long_work(capsys):
-    bar = cli.LazyProgress("work", delay=3600.0)
+def test_progress_bar_appears_only_for_long_work_on_a_terminal(capsys):
+    import io
+
+    from rich.console import Console
+
+    def term():
+        return Console(file=io.StringIO(), force_terminal=True)
+
+    bar = cli.LazyProgress("work", delay=3600.0, console=term())
     bar(1, 10)
     assert bar._progress is None  # a quick job shows no bar
-    bar = cli.LazyProgress("work", delay=0.0)
+    bar = cli.LazyProgress("work", delay=0.0, console=Console(file=io.StringIO(), force_terminal=False))
+    bar(1, 10)
+    assert bar._progress is None  # not a terminal (a pipe, a log file): no bar
+    console = term()
+    bar = cli.LazyProgress("work", delay=0.0, console=console)
     bar(1, 10)
     assert bar._progress is not None
-    bar(10, 10)
+    bar(5, 10)
     bar.close()
+    text = console.file.getvalue()
+    assert "work" in text and "50.0%" in text  # the bar with its percentage (and ETA column)
 
 
 def test_result_plot_api(tmp_path):

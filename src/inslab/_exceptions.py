@@ -1,7 +1,11 @@
-"""The configuration error, shared by :mod:`inslab.units` and :mod:`inslab.config`.
+"""The package's user-facing errors.
 
-It lives in its own module so that both can import it without a cycle; the public name is
-:class:`inslab.config.ConfigError`.
+:class:`ConfigError` (a scenario that cannot be used) is shared by :mod:`inslab.units` and
+:mod:`inslab.config`; it lives in its own module so that both can import it without a cycle
+(its public name is :class:`inslab.config.ConfigError`). :class:`BudgetError` (a run refused
+before any work because of a resource limit) and :class:`NumericalError` (a run whose state
+stopped being finite) are raised by :mod:`inslab.simulation`. Each carries the exit code the
+command line uses (``exit_code``; docs/robustness.md).
 """
 from __future__ import annotations
 
@@ -56,6 +60,8 @@ class ConfigError(ValueError):
     'errors.accel_bias[1] = "5 m": expected an acceleration (e.g. "100 ug"), got a length'
     """
 
+    exit_code = 2
+
     def __init__(self, key, value=MISSING, expected: str = "", *, got: str | None = None,
                  hint: str = "", message: str | None = None, path: str | None = None):
         self.key = key
@@ -90,3 +96,54 @@ class ConfigError(ValueError):
 
     def __str__(self) -> str:
         return self._render()
+
+
+class BudgetError(ValueError):
+    """A run refused before any work because it would exceed a resource limit.
+
+    The message gives the figures (steps, output rows, memory, the limit) and the keys or
+    options that change them. The command line reports it with exit code 2.
+
+    Attributes
+    ----------
+    figures : dict
+        The estimated budget (``n_steps``, ``n_out``, ``members``, ``bytes``, ``seconds``)
+        and the ``limit`` that was exceeded.
+    """
+
+    exit_code = 2
+
+    def __init__(self, message: str, figures: dict | None = None):
+        super().__init__(message)
+        self.figures = dict(figures or {})
+
+
+class NumericalError(ArithmeticError):
+    """A run whose state stopped being finite (or whose outputs are not finite).
+
+    Nothing computed after that point is a result; the command line reports it with exit
+    code 3 and writes nothing.
+
+    Attributes
+    ----------
+    t_s : float or None
+        Time of the first non-finite output sample, or the end of the chunk of steps in
+        which the state became non-finite [s].
+    quantity : str or None
+        The first non-finite quantity (a state component or an output column).
+    cause : str
+        The likely cause, in words.
+    """
+
+    exit_code = 3
+
+    def __init__(self, message: str, *, t_s: float | None = None, quantity: str | None = None,
+                 cause: str = ""):
+        super().__init__(message)
+        self.t_s = t_s
+        self.quantity = quantity
+        self.cause = cause
+
+
+#: exit code of each user-facing error class (the command line maps exceptions through it)
+EXIT_CODES = {ConfigError: 2, BudgetError: 2, NumericalError: 3}

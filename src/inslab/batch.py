@@ -14,7 +14,7 @@ import numpy as np
 
 from inslab.errors import FACTORS, N_ERROR_PARAMS, ErrorFactors, flat_index
 from inslab.scenario import Scenario
-from inslab.simulation import ERROR_COLUMNS, output_columns, run_direct
+from inslab.simulation import ERROR_COLUMNS, check_budget, check_columns, output_columns, run_direct, validity_warnings
 
 
 @dataclass
@@ -44,6 +44,12 @@ class BatchResult:
     @property
     def members(self) -> int:
         return self.member_errors.shape[0]
+
+    @property
+    def warnings(self) -> list[str]:
+        """Where any member leaves the range of the model's linearisations
+        (:func:`inslab.simulation.validity_warnings`)."""
+        return validity_warnings(self)
 
     def stats(self) -> dict[str, dict[str, np.ndarray]]:
         """Per error column over members, each (n_out,): ``mean``, ``std`` (ddof = 1 when
@@ -89,6 +95,7 @@ def run_batch(scenario: Scenario, member_errors, *, labels=None,
     states = run_direct(scenario, errs, progress=progress, parallel=parallel)
     cols = output_columns(scenario, states, member=None)
     columns = {name: np.atleast_2d(cols[name]) for name in ERROR_COLUMNS}
+    check_columns(columns, states.t, scenario, states.plan)
     if labels is None:
         labels = [str(i) for i in range(errs.shape[0])]
     return BatchResult(scenario, errs, states.t.copy(), columns, list(labels))
@@ -128,6 +135,7 @@ def sweep(scenario: Scenario, key: str, index: int | None, values_si, *, labels=
     base = scenario.errors.packed()
     j = flat_index(key, index)
     values_si = np.asarray(values_si, dtype=float)
+    check_budget(scenario, len(values_si))
     errs = np.repeat(base[None, :], len(values_si), axis=0)
     errs[:, j] = values_si
     return run_batch(scenario, errs, labels=labels, progress=progress)
@@ -138,6 +146,8 @@ def monte_carlo_errors(sigmas: ErrorFactors, members: int, seed: int | None = No
     :class:`numpy.random.Generator` (PCG64); a zero sigma gives zero."""
     if members < 1:
         raise ValueError(f"members must be >= 1, got {members}")
+    if members * N_ERROR_PARAMS * 8.0 > 2**62:
+        raise ValueError(f"members = {members}: too many to draw")
     rng = np.random.default_rng(seed)
     sig = sigmas.packed()
     return rng.standard_normal((members, N_ERROR_PARAMS)) * sig[None, :]
@@ -145,6 +155,10 @@ def monte_carlo_errors(sigmas: ErrorFactors, members: int, seed: int | None = No
 
 def monte_carlo(scenario: Scenario, sigmas: ErrorFactors, members: int, seed: int | None = None,
                 *, progress=None) -> BatchResult:
-    """A Monte Carlo set: the scenario's errors plus random constants of 1-sigma ``sigmas``."""
+    """A Monte Carlo set: the scenario's errors plus random constants of 1-sigma ``sigmas``.
+
+    The run's budget (:func:`inslab.simulation.check_budget`) is checked before the members'
+    errors are drawn."""
+    check_budget(scenario, members)
     errs = scenario.errors.packed()[None, :] + monte_carlo_errors(sigmas, members, seed)
     return run_batch(scenario, errs, progress=progress)

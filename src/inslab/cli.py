@@ -1,10 +1,22 @@
 """The ``inslab`` command line.
 
-Bad input (a config that cannot be used, a bad option) prints one clear message and exits
-with code 2; no traceback.
+Every failure a user can cause ends in one message on stderr and an exit code, never a
+traceback (docs/robustness.md): 2 for bad input (an unknown option, a bad value, a missing
+file, an impossible scenario, a resource limit), 3 when the simulation stops being finite,
+130 when interrupted (Ctrl-C), 1 for an internal error (a bug: set ``INSLAB_TRACEBACK=1`` to
+see its traceback). :func:`run_cli` is that wrapper around the typer :data:`app`; new commands
+get it for free. Outputs are staged in a temporary folder and moved into ``--out`` only when
+the command succeeded (:func:`inslab.io.staged_dir`).
+
+Common options (``--max-memory``, ``--max-steps``) belong to the ``inslab`` command itself but
+may be written anywhere on the line (``inslab run big.toml --max-memory 16GiB``).
 """
 from __future__ import annotations
 
+import contextlib
+import contextvars
+import os
+import re
 import sys
 import time
 from pathlib import Path
@@ -12,12 +24,26 @@ from typing import Optional
 
 import typer
 
+from inslab._exceptions import EXIT_CODES
+
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Simulate a platform INS with an orthodromic trihedron and study its errors.")
+
+#: exit codes (docs/robustness.md)
+EXIT_OK, EXIT_INTERNAL, EXIT_USAGE, EXIT_NUMERIC, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+#: a run expected to take longer than this [s] is announced (its figures on stderr)
+ANNOUNCE_SECONDS = 3.0
+
+#: the base class of typer's usage errors. typer >= 0.29 carries its own copy of click
+#: (``typer._click``) and no longer installs click; older ones re-export click's classes. Both
+#: are found from a class typer exports, so this never imports click by name.
+TYPER_CLICK_EXCEPTION = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
 
 
 class UsageError(Exception):
     """A bad command-line value (exit code 2)."""
+
+    exit_code = EXIT_USAGE
 
 
 def _console():
@@ -26,25 +52,39 @@ def _console():
     return Console(stderr=False, highlight=False)
 
 
-class LazyProgress:
-    """A rich progress bar that appears only when the work takes more than ``delay`` seconds."""
+def _err_console():
+    from rich.console import Console
 
-    def __init__(self, description: str, delay: float = 1.0):
+    return Console(stderr=True, highlight=False)
+
+
+def _say(text: str) -> None:
+    """One line on stderr (plain text, no markup)."""
+    print(text, file=sys.stderr, flush=True)
+
+
+class LazyProgress:
+    """A rich progress bar with an ETA, on stderr, only on a terminal, and only when the
+    work takes more than ``delay`` seconds."""
+
+    def __init__(self, description: str, delay: float = 1.0, console=None):
         self.description = description
         self.delay = delay
         self.start = time.perf_counter()
+        self.console = console if console is not None else _err_console()
         self._progress = None
         self._task = None
 
     def __call__(self, done: int, total: int):
         if self._progress is None:
-            if time.perf_counter() - self.start < self.delay or done >= total:
+            if (not self.console.is_terminal or time.perf_counter() - self.start < self.delay
+                    or done >= total):
                 return
             from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
             self._progress = Progress(TextColumn("{task.description}"), BarColumn(),
                                       TextColumn("{task.percentage:>5.1f}%"), TimeRemainingColumn(),
-                                      transient=True)
+                                      console=self.console, transient=True)
             self._progress.start()
             self._task = self._progress.add_task(self.description, total=total)
         self._progress.update(self._task, completed=done)
@@ -52,6 +92,104 @@ class LazyProgress:
     def close(self):
         if self._progress is not None:
             self._progress.stop()
+
+
+def announce(budget) -> None:
+    """Print the figures of a run expected to take more than :data:`ANNOUNCE_SECONDS`."""
+    if budget.seconds > ANNOUNCE_SECONDS:
+        _say(f"this run: {budget.describe()}; Ctrl-C stops it and writes nothing")
+
+
+def print_warnings(warnings) -> None:
+    """The validity warnings of a result, one ``warning:`` line each, on stderr."""
+    for w in warnings:
+        _say(f"warning: {w}")
+
+
+@contextlib.contextmanager
+def staged_output(out: Path):
+    """:func:`inslab.io.staged_dir` for ``--out``, with a usage error for a bad path."""
+    from inslab import io
+
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out}: expected a folder (new or existing), got an existing file")
+    with io.staged_dir(out) as stage:
+        yield stage
+
+
+# -- common options ------------------------------------------------------------------------
+_BYTE_UNITS = {"": 1, "b": 1, "k": 1e3, "kb": 1e3, "m": 1e6, "mb": 1e6, "g": 1e9, "gb": 1e9,
+               "t": 1e12, "tb": 1e12, "p": 1e15, "pb": 1e15, "kib": 2**10, "mib": 2**20,
+               "gib": 2**30, "tib": 2**40, "pib": 2**50}
+_BYTES_RE = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:[eE][+-]?[0-9]+)?)\s*([A-Za-z]*)\s*$")
+
+
+def parse_bytes(text: str) -> float:
+    """``"16GiB"``, ``"500 MB"``, ``"2e9"`` -> bytes; ValueError for anything else."""
+    m = _BYTES_RE.match(str(text))
+    unit = m.group(2).lower() if m else None
+    if m is None or unit not in _BYTE_UNITS:
+        raise ValueError(f"{text!r}: expected a size such as 16GiB, 500MB or 2e9 (bytes)")
+    value = float(m.group(1)) * _BYTE_UNITS[unit]
+    if not 0 < value < float("inf"):
+        raise ValueError(f"{text!r}: expected a positive size such as 16GiB")
+    return value
+
+
+def _bytes_option(value: Optional[str]) -> Optional[float]:
+    if value is None:
+        return None
+    try:
+        return parse_bytes(value)
+    except ValueError as exc:
+        raise typer.BadParameter(str(exc)) from None
+
+
+@app.callback()
+def _common(max_memory: Optional[str] = typer.Option(
+                None, "--max-memory", callback=_bytes_option, metavar="SIZE",
+                help="memory limit of a run's outputs, e.g. 16GiB (default: 4 GiB or half the "
+                     "physical memory); may be written after the command"),
+            max_steps: Optional[float] = typer.Option(
+                None, "--max-steps", min=1.0, metavar="N",
+                help="limit of integration steps x members of a run (default 1e10); may be "
+                     "written after the command")):
+    """Simulate a platform INS with an orthodromic trihedron and study its errors."""
+    from inslab.simulation import _LIMITS, current_limits
+
+    lim = current_limits()
+    from dataclasses import replace
+
+    _LIMITS.set(replace(lim, **{k: float(v) for k, v in (("max_memory", max_memory), ("max_steps", max_steps))
+                                if v is not None}))
+
+
+#: options of the ``inslab`` command itself that may be written anywhere on the line
+COMMON_OPTIONS = ("--max-memory", "--max-steps")
+
+
+def hoist_common_options(argv: list[str]) -> list[str]:
+    """Move :data:`COMMON_OPTIONS` (with their values) to the front of ``argv``, where typer
+    expects the options of the ``inslab`` command; nothing after ``--`` moves."""
+    front, rest = [], []
+    i = 0
+    while i < len(argv):
+        tok = argv[i]
+        if tok == "--":
+            rest.extend(argv[i:])
+            break
+        name = tok.split("=", 1)[0]
+        if name in COMMON_OPTIONS:
+            if "=" in tok or i + 1 >= len(argv):
+                front.append(tok)
+                i += 1
+            else:
+                front.extend(argv[i:i + 2])
+                i += 2
+            continue
+        rest.append(tok)
+        i += 1
+    return front + rest
 
 
 def summary_table(result):
@@ -72,19 +210,22 @@ def summary_table(result):
 
 def _run_and_write(scenario, out: Path, label: str):
     from inslab.outputs import write_run
-    from inslab.simulation import simulate
+    from inslab.simulation import check_budget, simulate
 
     console = _console()
-    bar = LazyProgress(label)
-    try:
-        t0 = time.perf_counter()
-        result = simulate(scenario, progress=bar)
-        elapsed = time.perf_counter() - t0
-    finally:
-        bar.close()
-    paths = write_run(result, out)
+    announce(check_budget(scenario))
+    with staged_output(out) as stage:
+        bar = LazyProgress(label)
+        try:
+            t0 = time.perf_counter()
+            result = simulate(scenario, progress=bar)
+            elapsed = time.perf_counter() - t0
+        finally:
+            bar.close()
+        write_run(result, stage)
     console.print(summary_table(result))
-    console.print(f"simulated {result.t_s[-1]:.0f} s in {elapsed:.2f} s; wrote {paths['timeseries'].parent}/"
+    print_warnings(result.warnings)
+    console.print(f"simulated {result.t_s[-1]:.0f} s in {elapsed:.2f} s; wrote {out}/"
                   f" (timeseries.csv, summary.json, plots/)")
     return result
 
@@ -128,8 +269,9 @@ def compare(config: Path = typer.Argument(..., help="scenario TOML file"),
     from inslab.errormodel.comparison import compare as run_compare
 
     scenario = load_scenario(config)
-    cmp = run_compare(scenario)
-    cmp.write(out)
+    with staged_output(out) as stage:
+        cmp = run_compare(scenario)
+        cmp.write(stage)
     from rich.table import Table
 
     table = Table(title="max |method - direct| / max |direct|")
@@ -175,15 +317,20 @@ def sweep(config: Path = typer.Argument(..., help="scenario TOML file"),
     from inslab.batch import sweep as run_sweep
     from inslab.config import load_scenario
 
+    from inslab.simulation import check_budget
+
     scenario = load_scenario(config)
     key, index, texts, vals = _factor_values(scenario, factor, values)
-    bar = LazyProgress(f"sweeping {factor}")
-    try:
-        batch = run_sweep(scenario, key, index, vals, labels=[f"{factor} = {t}" for t in texts], progress=bar)
-    finally:
-        bar.close()
-    _write_batch(batch, out, "family", f"sweep of {factor}")
+    announce(check_budget(scenario, len(vals)))
+    with staged_output(out) as stage:
+        bar = LazyProgress(f"sweeping {factor}")
+        try:
+            batch = run_sweep(scenario, key, index, vals, labels=[f"{factor} = {t}" for t in texts], progress=bar)
+        finally:
+            bar.close()
+        _write_batch(batch, stage, "family", f"sweep of {factor}")
     _batch_table(batch, f"sweep of {factor}")
+    print_warnings(batch.warnings)
     _console().print(f"wrote {out}/ (members.csv, stats.csv, plots/family.png)")
 
 
@@ -191,7 +338,7 @@ def sweep(config: Path = typer.Argument(..., help="scenario TOML file"),
 def montecarlo(config: Path = typer.Argument(..., help="scenario TOML file"),
                members: int = typer.Option(1000, "--members", min=1, help="number of members"),
                sigma_file: Path = typer.Option(..., "--sigma-file", help="TOML with an [errors] table of 1-sigma values"),
-               seed: Optional[int] = typer.Option(None, "--seed", help="seed of the random generator"),
+               seed: Optional[int] = typer.Option(None, "--seed", min=0, help="seed of the random generator (>= 0)"),
                out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder")):
     """Monte Carlo set of random constant errors N(0, sigma^2); writes members.csv, stats.csv, plots/envelope.png."""
     from inslab.batch import monte_carlo
@@ -201,13 +348,18 @@ def montecarlo(config: Path = typer.Argument(..., help="scenario TOML file"),
     sigmas = load_sigmas(sigma_file)
     if not sigmas.nonzero():
         raise UsageError(f"--sigma-file {sigma_file}: every sigma is zero; give at least one 1-sigma value")
-    bar = LazyProgress(f"Monte Carlo, {members} members")
-    try:
-        batch = monte_carlo(scenario, sigmas, members, seed, progress=bar)
-    finally:
-        bar.close()
-    _write_batch(batch, out, "envelope", f"Monte Carlo: {members} members, seed {seed}")
+    from inslab.simulation import check_budget
+
+    announce(check_budget(scenario, members))
+    with staged_output(out) as stage:
+        bar = LazyProgress(f"Monte Carlo, {members} members")
+        try:
+            batch = monte_carlo(scenario, sigmas, members, seed, progress=bar)
+        finally:
+            bar.close()
+        _write_batch(batch, stage, "envelope", f"Monte Carlo: {members} members, seed {seed}")
     _batch_table(batch, f"Monte Carlo, {members} members (2σ at the end and its maximum over time)")
+    print_warnings(batch.warnings)
     _console().print(f"wrote {out}/ (members.csv, stats.csv, plots/envelope.png)")
 
 
@@ -246,7 +398,8 @@ def study(name: str = typer.Argument(..., help="study name: factors, requirement
             options["spec"] = load_spec(spec)
         except (OSError, ValueError, KeyError, tomllib.TOMLDecodeError) as exc:
             raise UsageError(f"--spec {spec!r}: {exc}") from None
-    res = STUDIES[name].run(scenario, out, quick=quick, lang=lang, **options)
+    with staged_output(out) as stage:
+        res = STUDIES[name].run(scenario, stage, quick=quick, lang=lang, **options)
     console = _console()
     for line in (res.conclusions_ru if lang == "ru" else res.conclusions_en):
         console.print(f"• {line}")
@@ -268,8 +421,10 @@ def report(config: Optional[Path] = typer.Argument(None, help="scenario TOML (de
         from inslab.config import load_scenario
 
         scenario = load_scenario(config)
-    paths = build_report(scenario, out, lang=lang, quick=quick)
-    _console().print(f"wrote {paths.get('html')} and {paths.get('pdf')}")
+    with staged_output(out) as stage:
+        paths = build_report(scenario, stage, lang=lang, quick=quick)
+    names = [Path(paths[k]).name for k in ("html", "pdf") if paths.get(k)]
+    _console().print(f"wrote {' and '.join(str(out / n) for n in names)}")
 
 
 def _batch_table(batch, title):
@@ -290,28 +445,81 @@ def _batch_table(batch, title):
     _console().print(table)
 
 
-def main(argv=None):
-    """Entry point: run the app, turning input errors into one message and exit code 2."""
-    from inslab._exceptions import ConfigError
+# -- the wrapper: every exception a user can cause -> one message + an exit code -------------
+def _usage_message(exc) -> str:
+    """One line for a typer/click usage error: the message and where to find help."""
+    msg = exc.format_message()
+    ctx = getattr(exc, "ctx", None)
+    if ctx is not None:
+        with contextlib.suppress(Exception):
+            msg += f" (see '{ctx.command_path} --help')"
+    return msg
 
+
+def run_cli(argv=None) -> int:
+    """Run the ``inslab`` app on ``argv`` (default ``sys.argv[1:]``) and return its exit code.
+
+    Prints one ``error: ...`` message on stderr for every failure a user can cause, and
+    never lets an exception escape (docs/robustness.md):
+
+    ============================================================  ====
+    typer usage errors (unknown option, bad or missing value)      2
+    :class:`~inslab._exceptions.ConfigError`, :class:`UsageError`  2
+    :class:`~inslab._exceptions.BudgetError` (resource limits)     2
+    OSError (a file that cannot be read or written), MemoryError   2
+    :class:`~inslab._exceptions.NumericalError`                    3
+    KeyboardInterrupt (Ctrl-C, SIGINT)                             130
+    anything else: an internal error                               1
+    ============================================================  ====
+    """
+    args = hoist_common_options(list(sys.argv[1:] if argv is None else argv))
     try:
-        app(args=argv, standalone_mode=False)
-    except (ConfigError, UsageError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
-    except typer.Exit as exc:
-        sys.exit(exc.exit_code)
-    except typer.Abort:
-        print("aborted", file=sys.stderr)
-        sys.exit(1)
-    except Exception as exc:  # click usage errors
-        import click
+        # a copy of the context: the common options' limits do not leak past this call
+        rv = contextvars.copy_context().run(app, args=args, prog_name="inslab", standalone_mode=False)
+    except KeyboardInterrupt:
+        rv = EXIT_INTERRUPTED
+    except typer.Exit as exc:  # older typer raises it instead of returning the code
+        rv = exc.exit_code
+    except typer.Abort:  # older typer/click: Ctrl-C or end of input at a prompt
+        rv = EXIT_INTERRUPTED
+    except tuple(EXIT_CODES) + (UsageError,) as exc:
+        _say(f"error: {exc}")
+        return exc.exit_code
+    except TYPER_CLICK_EXCEPTION as exc:
+        if type(exc).__name__ == "NoArgsIsHelpError":  # `inslab` alone: the help is the answer
+            print(exc.format_message())
+            return EXIT_OK
+        _say(f"error: {_usage_message(exc)}")
+        return int(getattr(exc, "exit_code", EXIT_USAGE) or EXIT_USAGE)
+    except MemoryError:
+        _say("error: out of memory; shorten run.duration or lengthen run.output_interval "
+             "(or use fewer members), or lower --max-memory so that the run is refused before it starts")
+        return EXIT_USAGE
+    except OSError as exc:
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        _say(f"error: {where}{exc.strerror or exc}")
+        return EXIT_USAGE
+    except Exception as exc:  # a bug: say so, in one line unless asked for the traceback
+        if os.environ.get("INSLAB_TRACEBACK"):
+            import traceback
 
-        if isinstance(exc, click.ClickException):
-            exc.show()
-            sys.exit(exc.exit_code)
-        raise
-    sys.exit(0)
+            traceback.print_exc()
+        _say(f"error: internal error (a bug in inslab; please report it with the command line): "
+             f"{type(exc).__name__}: {exc} (INSLAB_TRACEBACK=1 shows the traceback)")
+        return EXIT_INTERNAL
+    code = rv if isinstance(rv, int) and not isinstance(rv, bool) else EXIT_OK
+    if code == EXIT_INTERRUPTED:
+        _say("interrupted: nothing was written (the previous contents of --out are unchanged)")
+    return code
+
+
+def main(argv=None):
+    """Entry point of the ``inslab`` console script: :func:`run_cli`, then exit with its code."""
+    try:
+        code = run_cli(argv)
+    except KeyboardInterrupt:  # a Ctrl-C between the wrapper's own lines
+        code = EXIT_INTERRUPTED
+    sys.exit(code)
 
 
 if __name__ == "__main__":  # pragma: no cover

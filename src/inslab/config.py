@@ -66,6 +66,16 @@ MIN_ROUTE_DISTANCE = 1.0
 MAX_ROUTE_FRACTION = 0.999
 #: relative tolerance of "output interval is a whole multiple of the step"
 MULTIPLE_RTOL = 1e-9
+#: physical bounds (docs/robustness.md): altitude of the vehicle [m] -- from below the
+#: deepest ocean floor (10.9 km, Challenger Deep) to the 100 km Karman line, above which
+#: nothing flies on wings and the near-surface gravity model (free-air term linear in h)
+#: is no longer the right one
+MIN_ALTITUDE = -12.0e3
+MAX_ALTITUDE = 100.0e3
+#: largest along-track or lateral (turn) acceleration of a leg [m/s^2]: 10 g_n, beyond the
+#: sustained load of any crewed vehicle (about 9 g) and the range of navigation-grade
+#: accelerometers
+MAX_ACCELERATION = 10.0 * 9.80665
 #: latitudes up to this much past +-90 deg (rounding of the unit conversion) are clamped [rad]
 _LAT_SLACK = 1e-12
 
@@ -289,6 +299,36 @@ def _latitude(value, key: str) -> float:
     return max(-math.pi / 2, min(math.pi / 2, lat))
 
 
+def _orbital_velocity(earth: EarthSettings) -> float:
+    """sqrt(GM / a) of the true Earth [m/s] (7.9 km/s for WGS-84)."""
+    ell = earth_model(earth.model, earth.radius)
+    return math.sqrt(ell.gm / ell.a)
+
+
+def _speed(value, key: str, earth: EarthSettings, *, allow_zero: bool = False) -> float:
+    """A non-negative (or positive) speed below the orbital velocity [m/s]."""
+    x = _positive(value, "speed", key, allow_zero=allow_zero)
+    v_orb = _orbital_velocity(earth)
+    if x >= v_orb:
+        raise ConfigError(key, value, f"a speed below the orbital velocity sqrt(GM/a) = "
+                                      f"{v_orb:.1f} m/s (above it no vehicle follows the Earth's "
+                                      f"surface)", got=f"{x:.6g} m/s")
+    return x
+
+
+def _altitude(value, key: str) -> float:
+    h = parse_quantity(value, "length", key)
+    _check_altitude(h, key, value)
+    return h
+
+
+def _check_altitude(h: float, key: str, value, what: str = "") -> None:
+    if not MIN_ALTITUDE <= h <= MAX_ALTITUDE:
+        raise ConfigError(key, value, f"an altitude between {MIN_ALTITUDE / 1e3:g} km (below the "
+                                      f"deepest ocean floor) and {MAX_ALTITUDE / 1e3:g} km (the "
+                                      f"Karman line){what}", got=f"{h:.6g} m")
+
+
 def _unused(value, key: str, reason: str):
     if value is not None:
         raise ConfigError(key, value, f"no {key} {reason}", message=(
@@ -361,7 +401,7 @@ def _build_start(s: _StartIn) -> StartPoint:
     if s.track is not None:
         kw["track"] = _wrap_pi(parse_quantity(s.track, "angle", "start.track"))
     if s.altitude is not None:
-        kw["altitude"] = parse_quantity(s.altitude, "length", "start.altitude")
+        kw["altitude"] = _altitude(s.altitude, "start.altitude")
     return StartPoint(**kw)
 
 
@@ -401,7 +441,7 @@ def _build_motion(m: _MotionIn, start: StartPoint, earth: EarthSettings) -> Moti
             raise ConfigError("motion.speed", expected="a positive speed", message=(
                 f'missing required key "motion.speed": {needs} a positive speed '
                 f'(e.g. "250 m/s", "900 km/h")'))
-        kw["speed"] = _positive(m.speed, "speed", "motion.speed")
+        kw["speed"] = _speed(m.speed, "motion.speed", earth)
     else:
         _unused(m.speed, "motion.speed", why + ' (only with "cruise" and "route")')
     if kind == "route":
@@ -430,20 +470,45 @@ def _build_motion(m: _MotionIn, start: StartPoint, earth: EarthSettings) -> Moti
             legs.append(Leg(
                 duration=_positive(leg.duration, "time", f"{p}.duration"),
                 speed=(None if leg.speed is None
-                       else _positive(leg.speed, "speed", f"{p}.speed", allow_zero=True)),
+                       else _speed(leg.speed, f"{p}.speed", earth, allow_zero=True)),
                 turn=0.0 if leg.turn is None else parse_quantity(leg.turn, "angle", f"{p}.turn"),
                 climb_rate=(0.0 if leg.climb_rate is None
                             else parse_quantity(leg.climb_rate, "speed", f"{p}.climb_rate")),
             ))
         kw["legs"] = tuple(legs)
         if m.initial_speed is not None:
-            kw["initial_speed"] = _positive(m.initial_speed, "speed", "motion.initial_speed",
-                                            allow_zero=True)
+            kw["initial_speed"] = _speed(m.initial_speed, "motion.initial_speed", earth,
+                                         allow_zero=True)
+        _check_legs(m.legs, kw["legs"], kw.get("initial_speed", 0.0), start.altitude)
     else:
         _unused([leg.model_dump() for leg in m.legs] if m.legs is not None else None,
                 "motion.legs", why + ' (only with "legs")')
         _unused(m.initial_speed, "motion.initial_speed", why + ' (only with "legs")')
     return Motion(**kw)
+
+
+def _check_legs(raw_legs, legs, initial_speed: float, altitude: float) -> None:
+    """Physical bounds of a leg table: along-track and turn accelerations up to
+    :data:`MAX_ACCELERATION`, altitude within [:data:`MIN_ALTITUDE`, :data:`MAX_ALTITUDE`]."""
+    s, h = initial_speed, altitude
+    for i, (raw, leg) in enumerate(zip(raw_legs, legs)):
+        p = f"motion.legs[{i}]"
+        d = leg.duration
+        s1 = s if leg.speed is None else leg.speed
+        along = abs(s1 - s) / d
+        if along > MAX_ACCELERATION:
+            raise ConfigError(f"{p}.speed", raw.speed, f"a speed change of at most "
+                              f"{MAX_ACCELERATION:.4g} m/s^2 (10 g) x the leg's duration ({d:g} s)",
+                              got=f"{along:.4g} m/s^2 from {s:.6g} m/s to {s1:.6g} m/s")
+        lateral = max(s, s1) * abs(leg.turn) / d
+        if lateral > MAX_ACCELERATION:
+            raise ConfigError(f"{p}.turn", raw.turn, f"a turn whose lateral acceleration "
+                              f"(speed x turn rate) is at most {MAX_ACCELERATION:.4g} m/s^2 (10 g)",
+                              got=f"{lateral:.4g} m/s^2 at {max(s, s1):.6g} m/s over {d:g} s")
+        h1 = h + leg.climb_rate * d
+        _check_altitude(h1, f"{p}.climb_rate", raw.climb_rate,
+                        what=f" at the end of the leg (it starts at {h:.6g} m)")
+        s, h = s1, h1
 
 
 def _position_component(value, key: str, index: int, start: StartPoint,

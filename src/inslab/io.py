@@ -1,17 +1,22 @@
 """Atomic output writers: nothing already written is lost or left half-written.
 
 Every file is written to a temporary file in the same folder and then renamed over the
-target with :func:`os.replace` (atomic on POSIX and Windows).
+target with :func:`os.replace` (atomic on POSIX and Windows). A whole output folder is
+staged with :func:`staged_dir`: the command writes into a temporary sibling of ``--out``,
+which is moved into place only when everything succeeded, so a failure or Ctrl-C leaves the
+previous contents of ``--out`` as they were (docs/robustness.md).
 """
 from __future__ import annotations
 
 import contextlib
 import csv
-import io
 import json
 import math
 import os
+import shutil
+import signal
 import tempfile
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +43,69 @@ def atomic_open(path, mode="w", **kw):
         raise
 
 
+#: suffix of the staging folders of :func:`staged_dir` (hidden: their names start with ".")
+STAGING_SUFFIX = ".inslab-tmp"
+
+
+@contextlib.contextmanager
+def _signals_deferred():
+    """Hold SIGINT and SIGTERM back (delivered on exit) in the main thread on POSIX."""
+    can = (hasattr(signal, "pthread_sigmask") and threading.current_thread() is threading.main_thread())
+    if not can:  # pragma: no cover - Windows or a worker thread
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _commit(stage: Path, out: Path) -> None:
+    """Move the staged files into ``out``: one rename when ``out`` does not exist, else
+    each file over its target (each atomic), with Ctrl-C held back until all are moved."""
+    with _signals_deferred():
+        if not out.exists():
+            os.rename(stage, out)
+            return
+        for root, dirs, files in os.walk(stage):
+            rel = Path(root).relative_to(stage)
+            target_dir = out / rel
+            target_dir.mkdir(parents=True, exist_ok=True)
+            for name in files:
+                os.replace(Path(root) / name, target_dir / name)
+
+
+@contextlib.contextmanager
+def staged_dir(out):
+    """Stage the contents of output folder ``out``; yields the staging folder.
+
+    Write everything into the yielded folder (a hidden temporary sibling of ``out``). When
+    the block ends normally its files are moved into ``out`` (created if needed; other
+    files already in ``out`` are kept, files of the same name replaced). When it raises,
+    including KeyboardInterrupt, the staging folder is deleted and ``out`` is untouched.
+
+    Raises
+    ------
+    NotADirectoryError
+        ``out`` exists and is not a folder.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise NotADirectoryError(20, "exists and is not a folder", str(out))
+    parent = out.absolute().parent
+    parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{out.absolute().name}.", suffix=STAGING_SUFFIX, dir=parent))
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(stage, 0o777 & ~umask)  # mkdtemp makes 0700; give the folder ordinary permissions
+        yield stage
+        _commit(stage, out)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
 def write_text(path, text: str) -> Path:
     """Write ``text`` to ``path`` atomically (UTF-8)."""
     with atomic_open(path, "w", encoding="utf-8", newline="") as fh:
@@ -48,16 +116,23 @@ def write_text(path, text: str) -> Path:
 def write_csv(path, columns: dict, fmt: str = "%.10g") -> Path:
     """Write a dict of equal-length 1-D arrays as a CSV with a header row, atomically.
 
-    NaN is written as an empty field (loads as missing in spreadsheets and pandas).
+    NaN is written as an empty field (loads as missing in spreadsheets and pandas). The
+    text is streamed to the file in blocks of rows, so memory does not grow with its size.
     """
     names = list(columns)
-    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names]) + 0.0  # no "-0"
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(names)
-    for row in data:
-        w.writerow(["" if math.isnan(v) else fmt % v for v in row])
-    return write_text(path, buf.getvalue())
+    arrays = [np.asarray(columns[n], dtype=float) for n in names]
+    n = arrays[0].shape[0] if arrays else 0
+    with atomic_open(path, "w", encoding="utf-8", newline="") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(names)
+        for r0 in range(0, n, CSV_BLOCK_ROWS):
+            block = np.column_stack([a[r0:r0 + CSV_BLOCK_ROWS] for a in arrays]) + 0.0  # no "-0"
+            w.writerows(["" if math.isnan(v) else fmt % v for v in row] for row in block)
+    return Path(path)
+
+
+#: rows formatted at a time by :func:`write_csv`
+CSV_BLOCK_ROWS = 4096
 
 
 def _jsonable(obj):

@@ -7,8 +7,11 @@ from inslab import io
 
 
 def summary_document(result) -> dict:
-    """The content of ``summary.json``: final and max |.| of every error column + scenario (SI)."""
+    """The content of ``summary.json``: final and max |.| of every error column, the validity
+    ``warnings`` (:func:`inslab.simulation.validity_warnings`) and the scenario (SI)."""
     doc = result.summary()
+    # where the run leaves the range of the model's linearisations (docs/robustness.md)
+    doc["warnings"] = list(result.warnings)
     doc["scenario"] = result.scenario.to_dict()
     doc["units"] = "columns: units in their names; scenario: SI (m, s, rad, m/s, m/s^2, rad/s)"
     return doc

@@ -6,14 +6,18 @@ and runs many error members at once on the same truth (sweeps, Monte Carlo).
 """
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
-from dataclasses import dataclass
+import os
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numba
 import numpy as np
 
 from inslab import frames
+from inslab._exceptions import BudgetError, NumericalError
 from inslab._kernels import geodesy as _g
 from inslab._kernels import twin as _k
 from inslab.earth import Ellipsoid, earth_model, sphere
@@ -161,6 +165,342 @@ def initial_states(scenario: Scenario, plan: MotionPlan, errors: np.ndarray, E_t
     return truth, ideal, real
 
 
+# -- budget: what a run will cost, before any work ------------------------------------------
+def _physical_memory() -> float | None:
+    """Physical memory of the machine [bytes], or None where it cannot be read."""
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE")) * float(os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, OSError, ValueError):  # pragma: no cover - non-POSIX
+        return None
+
+
+#: default memory limit of a run's outputs [bytes]: 4 GiB, or half the physical memory if
+#: that is less (docs/robustness.md); the command line's ``--max-memory`` overrides it
+DEFAULT_MAX_MEMORY = min(4.0 * 2**30, 0.5 * (_physical_memory() or 8.0 * 2**30))
+#: default limit of member-steps (steps x members) of one run: about an hour of one core at
+#: the slowest scheme (docs/performance.md); ``--max-steps`` overrides it
+DEFAULT_MAX_STEPS = 1e10
+#: memory per output row [bytes] = 8 x (ROW_SHARED_FLOATS + ROW_MEMBER_FLOATS x members):
+#: the shared (18) and member (11) state rows plus the output columns and their
+#: temporaries, measured with tracemalloc (peak 528 B/row for one member, 26.6 kB/row for
+#: 100; the figures here round up)
+ROW_SHARED_FLOATS = 32
+ROW_MEMBER_FLOATS = 34
+#: throughput used for the time estimate [stage-steps/s]: the truth and the ideal computer
+#: (once per run) and each member's real computer; conservative figures of this machine
+#: class (a busy 2-core box: 2.4 M steps/s for one rectangle run, 66 M member-steps/s for a
+#: batch of 100); the estimate only decides whether to announce the run and show a bar
+SHARED_STAGE_RATE = 3e6
+MEMBER_STAGE_RATE = 3e7
+#: output rows per second when turning states into columns (one member)
+OUTPUT_ROW_RATE = 1e6
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Resource limits checked before a run: ``max_memory`` [bytes] of its outputs and
+    ``max_steps``, the number of member-steps (steps x members)."""
+
+    max_memory: float = DEFAULT_MAX_MEMORY
+    max_steps: float = DEFAULT_MAX_STEPS
+
+
+_LIMITS: contextvars.ContextVar[Limits] = contextvars.ContextVar("inslab_limits", default=Limits())
+
+
+def current_limits() -> Limits:
+    """The limits in force (:func:`limits` sets them; defaults otherwise)."""
+    return _LIMITS.get()
+
+
+@contextlib.contextmanager
+def limits(max_memory: float | None = None, max_steps: float | None = None):
+    """Run the enclosed code with other resource limits (None keeps the current one).
+
+    >>> with limits(max_memory=16 * 2**30):
+    ...     pass  # simulate(...) may now use up to 16 GiB for its outputs
+    """
+    cur = _LIMITS.get()
+    new = replace(cur, **{k: float(v) for k, v in (("max_memory", max_memory), ("max_steps", max_steps))
+                           if v is not None})
+    token = _LIMITS.set(new)
+    try:
+        yield new
+    finally:
+        _LIMITS.reset(token)
+
+
+def format_bytes(n: float) -> str:
+    """``47.6 TiB``-style text of a byte count (binary prefixes)."""
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"):
+        if abs(n) < 1024.0 or unit == "EiB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.3g} {unit}"
+        n /= 1024.0
+    return f"{n:.3g} EiB"  # pragma: no cover
+
+
+def format_seconds(s: float) -> str:
+    """``2.5 s``, ``3.1 min``, ``4.2 h``, ``12 days`` text of a duration [s]."""
+    if s < 120:
+        return f"{s:.2g} s"
+    if s < 7200:
+        return f"{s / 60:.2g} min"
+    if s < 172800:
+        return f"{s / 3600:.2g} h"
+    return f"{s / 86400:.3g} days"
+
+
+@dataclass(frozen=True)
+class RunBudget:
+    """What a direct run will cost, computed from the scenario alone (nothing allocated).
+
+    Attributes
+    ----------
+    members : int
+    n_steps : int
+        Integration steps of the truth and of every computer.
+    n_out : int
+        Output rows (samples) of each member.
+    bytes : float
+        Estimated peak memory of the states and output columns [bytes].
+    seconds : float
+        Rough run time on this machine class [s] (announcement and progress bar only).
+    step, output_interval, duration : float
+        The grid [s].
+    """
+
+    members: int
+    n_steps: int
+    n_out: int
+    bytes: float
+    seconds: float
+    step: float
+    output_interval: float
+    duration: float
+
+    @property
+    def member_steps(self) -> int:
+        return self.n_steps * self.members
+
+    def describe(self) -> str:
+        """One line: steps, rows, memory and expected time."""
+        who = f" x {self.members} members" if self.members > 1 else ""
+        return (f"{self.n_steps:.4g} steps{who}, {self.n_out:.4g} output rows, "
+                f"about {format_bytes(self.bytes)} of outputs, expected to take about "
+                f"{format_seconds(self.seconds)}")
+
+    def as_dict(self) -> dict:
+        return {"members": self.members, "n_steps": self.n_steps, "n_out": self.n_out,
+                "bytes": self.bytes, "seconds": self.seconds}
+
+
+def run_budget(scenario: Scenario, members: int = 1, *, plan: MotionPlan | None = None,
+               stages: int | None = None) -> RunBudget:
+    """Steps, output rows, memory and expected time of a run of ``members`` members.
+
+    Computed from the scenario's grid (duration / step, step x decimation) without
+    allocating anything; :func:`check_budget` compares it with the limits.
+    """
+    run = scenario.run
+    if plan is None:
+        plan = plan_motion(scenario)
+    if stages is None:
+        stages = get_method(run.integrator).stages
+    members = int(members)
+    ratio = plan.duration / run.step
+    n_steps = int(round(ratio)) if math.isfinite(ratio) else 2**63
+    decim = max(run.decimation, 1)
+    n_out = n_steps // decim + 1
+    nbytes = 8.0 * n_out * (ROW_SHARED_FLOATS + ROW_MEMBER_FLOATS * members)
+    seconds = (n_steps * stages / SHARED_STAGE_RATE + n_steps * members * stages / MEMBER_STAGE_RATE
+               + n_out * members / OUTPUT_ROW_RATE)
+    return RunBudget(members, n_steps, n_out, nbytes, seconds, run.step, run.output_interval, plan.duration)
+
+
+def check_budget(scenario: Scenario, members: int = 1, *, plan: MotionPlan | None = None,
+                 stages: int | None = None) -> RunBudget:
+    """The :func:`run_budget` of a run, or :class:`~inslab._exceptions.BudgetError` when it
+    exceeds :func:`current_limits` (the message names the figures and what to change)."""
+    b = run_budget(scenario, members, plan=plan, stages=stages)
+    lim = current_limits()
+    grid = (f"run.duration = {b.duration:.6g} s, run.step = {b.step:.6g} s, "
+            f"run.output_interval = {b.output_interval:.6g} s")
+    who = f" for {b.members} members" if b.members > 1 else ""
+    if b.bytes > lim.max_memory:
+        raise BudgetError(
+            f"this run needs about {format_bytes(b.bytes)} of memory for its outputs{who} "
+            f"({b.n_out:.4g} output rows, {b.n_steps:.4g} steps; {grid}), more than the limit of "
+            f"{format_bytes(lim.max_memory)}. Shorten run.duration or lengthen run.output_interval"
+            f"{' or use fewer members' if b.members > 1 else ''}, or raise the limit with "
+            f"--max-memory (e.g. --max-memory {_suggest_bytes(b.bytes)}).",
+            dict(b.as_dict(), limit=lim.max_memory))
+    if b.member_steps > lim.max_steps:
+        raise BudgetError(
+            f"this run needs {b.member_steps:.4g} integration steps{' (steps x members)' if b.members > 1 else ''}"
+            f"{who} ({grid}), more than the limit of {lim.max_steps:.4g}; it would take about "
+            f"{format_seconds(b.seconds)}. Shorten run.duration or lengthen run.step"
+            f"{' or use fewer members' if b.members > 1 else ''}, or raise the limit with "
+            f"--max-steps (e.g. --max-steps {10 ** math.ceil(math.log10(max(b.member_steps, 1))):.0e}).",
+            dict(b.as_dict(), limit=lim.max_steps))
+    return b
+
+
+def _suggest_bytes(n: float) -> str:
+    """A round ``--max-memory`` value above ``n`` bytes, e.g. ``"12GiB"``."""
+    for unit, size in (("GiB", 2**30), ("TiB", 2**40), ("PiB", 2**50)):
+        if n * 1.1 < 1000 * size or unit == "PiB":
+            return f"{math.ceil(n * 1.1 / size)}{unit}"
+    return f"{n:.3g}"  # pragma: no cover
+
+
+# -- numeric health ------------------------------------------------------------------------
+#: names of the shared output row (t, truth, ideal) and of a member's real state
+SHARED_NAMES = (("t_s",) + tuple(f"truth.u{ij}" for ij in ("11", "21", "31", "12", "22", "32"))
+                + ("truth.h_m", "truth.v_xi_mps", "truth.v_eta_mps")
+                + tuple(f"ideal.u{ij}" for ij in ("11", "21", "31", "12", "22", "32"))
+                + ("ideal.V_xi_mps", "ideal.V_eta_mps"))
+MEMBER_NAMES = (tuple(f"real.u{ij}" for ij in ("11", "21", "31", "12", "22", "32"))
+                + ("real.V_xi_mps", "real.V_eta_mps", "real.alpha_x_rad", "real.alpha_y_rad", "real.alpha_z_rad"))
+#: a trihedron turning by more than this per step [rad] (transport rate x step, Schuler
+#: rate x step, leg turn rate x step) is "a step too large for the motion"
+MAX_ROTATION_PER_STEP = 0.01
+
+
+def orbital_velocity(ell: Ellipsoid) -> float:
+    """sqrt(GM / a) [m/s]: the circular orbital speed at the surface (7.9 km/s for WGS-84)."""
+    return math.sqrt(ell.gm / ell.a)
+
+
+def likely_cause(scenario: Scenario, plan: MotionPlan) -> str:
+    """In words, why a run of this scenario may have stopped being finite."""
+    ell = true_earth(scenario)
+    legs = plan.legs
+    tau = scenario.run.step
+    t_end = plan.duration
+    seg = np.append(legs[1:, 0], t_end)
+    dur = np.clip(seg - legs[:, 0], 0.0, None)
+    speeds = np.abs(np.concatenate([legs[:, 1], legs[:, 1] + legs[:, 2] * dur]))
+    vmax = float(np.max(speeds)) if speeds.size else 0.0
+    v_orb = orbital_velocity(ell)
+    causes = []
+    if vmax > v_orb:
+        causes.append(f"the speed ({vmax:.4g} m/s) is above the orbital velocity sqrt(GM/a) = "
+                      f"{v_orb / 1e3:.2f} km/s, where no vehicle follows the Earth's surface")
+    schuler = math.sqrt(ell.gm / ell.a**3)
+    rot = max(vmax / ell.a, schuler, float(np.max(np.abs(legs[:, 4]))) if legs.size else 0.0) * tau
+    if rot > MAX_ROTATION_PER_STEP:
+        causes.append(f"the step run.step = {tau:.4g} s is too large for the motion: the trihedron "
+                      f"turns by {rot:.3g} rad per step (keep it below {MAX_ROTATION_PER_STEP:g} rad)")
+    if not causes:
+        causes.append("a step too large for the motion or a scenario outside the model "
+                      "(try a smaller run.step)")
+    return "; ".join(causes)
+
+
+def _first_nonfinite(block: np.ndarray, names) -> tuple[int, str] | None:
+    """(row, name) of the first non-finite entry of a (rows, len(names)) block, else None."""
+    bad = ~np.isfinite(block)
+    if not bad.any():
+        return None
+    row = int(np.argmax(bad.any(axis=1)))
+    return row, names[int(np.argmax(bad[row]))]
+
+
+def check_chunk(scenario: Scenario, plan: MotionPlan, shared: np.ndarray, members: np.ndarray,
+                rows: slice, state_parts, t_end: float) -> None:
+    """Raise :class:`NumericalError` if the output rows ``rows`` just written, or the
+    carried states ``state_parts`` ((name, array) pairs) at ``t_end`` [s], are not finite."""
+    states_ok = all(np.isfinite(a).all() for _, a in state_parts)
+    block_sh = shared[rows]
+    block_m = members[:, rows]
+    if states_ok and np.isfinite(block_sh).all() and np.isfinite(block_m).all():
+        return
+    hits = []
+    hit = _first_nonfinite(block_sh, SHARED_NAMES)
+    if hit is not None:
+        hits.append((hit[0], hit[1]))
+    for m in range(block_m.shape[0]):
+        hit = _first_nonfinite(block_m[m], MEMBER_NAMES)
+        if hit is not None:
+            name = hit[1] if block_m.shape[0] == 1 else f"{hit[1]} of member {m}"
+            hits.append((hit[0], name))
+            break
+    if hits:
+        row, quantity = min(hits)
+        t = float(shared[rows.start + row, 0]) if np.isfinite(shared[rows.start + row, 0]) else t_end
+        where = f"at t = {t:.6g} s (output sample {rows.start + row})"
+    else:
+        quantity = next(name for name, a in state_parts if not np.isfinite(a).all())
+        t = t_end
+        where = f"between the last output sample and t = {t:.6g} s"
+    cause = likely_cause(scenario, plan)
+    raise NumericalError(f"the simulation stopped being finite {where}: {quantity} is not a finite "
+                         f"number. Likely cause: {cause}. Nothing was written.",
+                         t_s=t, quantity=quantity, cause=cause)
+
+
+def check_columns(columns: dict, t_s: np.ndarray, scenario: Scenario, plan: MotionPlan) -> None:
+    """Raise :class:`NumericalError` if an output column holds a non-finite value."""
+    for name, col in columns.items():
+        arr = np.asarray(col)
+        if arr.size and not np.isfinite(arr).all():
+            bad = ~np.isfinite(arr)
+            idx = np.argwhere(bad)[0]
+            row = int(idx[-1])
+            t = float(t_s[row])
+            cause = likely_cause(scenario, plan)
+            raise NumericalError(f"output column {name} is not finite at t = {t:.6g} s (output sample "
+                                 f"{row}). Likely cause: {cause}. Nothing was written.",
+                                 t_s=t, quantity=name, cause=cause)
+
+
+# -- validity of the model's linearisations -----------------------------------------------
+#: largest platform angle |alpha| [rad] for which the small-angle platform equations hold
+#: to 1 %: the platform-to-trihedron matrix is I + [alpha x] + [alpha x]^2 / 2 + ..., and
+#: the accelerometer projections a_x = a_xi + alpha_z a_eta - alpha_y a_zeta keep only the
+#: first-order term; the dropped second-order term is |alpha| / 2 of the kept one, which
+#: reaches 1 % at |alpha| = 0.02 rad (1.15 deg, 68.8 arcmin) (docs/robustness.md)
+MAX_PLATFORM_ANGLE = 0.02
+
+
+def validity_warnings(result) -> list[str]:
+    """Where a run's first-order quantities leave the range of the model's linearisations.
+
+    Parameters
+    ----------
+    result : Result, BatchResult or dict
+        Anything with the columns ``alpha_x_arcmin``, ``alpha_y_arcmin``, ``alpha_z_arcmin``
+        (a :class:`Result`, a :class:`~inslab.batch.BatchResult` or their ``columns``), and
+        ``t_s``.
+
+    Returns
+    -------
+    list of str
+        One sentence per quantity beyond its threshold (empty when the run is inside the
+        model's range): the platform angles beyond :data:`MAX_PLATFORM_ANGLE`.
+    """
+    columns = result if isinstance(result, dict) else result.columns
+    t_s = columns.get("t_s") if isinstance(result, dict) else getattr(result, "t_s", None)
+    out = []
+    for axis in ("x", "y", "z"):
+        name = f"alpha_{axis}_arcmin"
+        if name not in columns:
+            continue
+        a = np.abs(np.asarray(columns[name], dtype=float)) / RAD2ARCMIN
+        if not a.size or not np.isfinite(a).any():
+            continue
+        peak = float(np.nanmax(a))
+        if peak > MAX_PLATFORM_ANGLE:
+            over = np.nonzero(np.atleast_2d(a).max(axis=0) > MAX_PLATFORM_ANGLE)[0]
+            when = (f" from t = {float(np.asarray(t_s)[over[0]]):.6g} s"
+                    if t_s is not None and over.size else "")
+            out.append(f"platform angle alpha_{axis} reaches {peak:.3g} rad ({peak * RAD2DEG:.3g} deg){when}, "
+                       f"beyond {MAX_PLATFORM_ANGLE:g} rad ({MAX_PLATFORM_ANGLE * RAD2ARCMIN:.3g} arcmin) "
+                       f"where the small-angle platform equations hold to 1 %; the errors are not "
+                       f"meaningful there")
+    return out
+
+
 # -- the run -------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class RunGrid:
@@ -192,9 +532,9 @@ def prepare_run(scenario: Scenario, member_errors=None) -> RunGrid:
     decim = run.decimation
     if decim < 1:
         raise ValueError("run.output_interval must be a whole multiple >= 1 of run.step")
+    b = check_budget(scenario, errs.shape[0], plan=plan, stages=tab.stages)
     E_true, E_comp = earth_vectors(scenario)
-    n_steps = int(round(plan.duration / run.step))
-    return RunGrid(tab, plan, errs, E_true, E_comp, run.step, decim, n_steps, n_steps // decim + 1)
+    return RunGrid(tab, plan, errs, E_true, E_comp, run.step, decim, b.n_steps, b.n_out)
 
 
 @dataclass
@@ -246,6 +586,7 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
     members = np.empty((errs.shape[0], n_out, _k.N_REAL))
     _k.write_shared_row(shared, 0, 0.0, truth, plan.legs, 0, ideal)
     members[:, 0, :] = real
+    check_chunk(scenario, plan, shared, members, slice(0, 1), (("truth", truth), ("ideal", ideal), ("real", real)), 0.0)
     ta = np.ascontiguousarray(tab.a)
     tb = np.ascontiguousarray(tab.b)
     tsub = tab.stage_substep
@@ -272,6 +613,9 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
                     _k.members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real, members, decim)
                 else:
                     _k.members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real, members, decim)
+            # numeric health: the rows this chunk wrote and the states it carries on
+            check_chunk(scenario, plan, shared, members, slice(k0 // decim + 1, k1 // decim + 1),
+                        (("truth", truth), ("ideal", ideal), ("real", real)), k1 * tau)
             k0 = k1
             if progress is not None:
                 progress(k0, n_steps)
@@ -389,6 +733,12 @@ class Result:
             "max_abs": {n: float(np.max(np.abs(self.columns[n]))) for n in names},
         }
 
+    @property
+    def warnings(self) -> list[str]:
+        """Where the run leaves the range of the model's linearisations
+        (:func:`validity_warnings`); empty when it stays inside."""
+        return validity_warnings(self)
+
     def to_pandas(self):
         """The time series as a :class:`pandas.DataFrame` (pandas must be installed)."""
         try:
@@ -420,6 +770,14 @@ def simulate(scenario, *, progress: Callable[[int, int], None] | None = None) ->
     Returns
     -------
     Result
+
+    Raises
+    ------
+    BudgetError
+        The run would exceed :func:`current_limits` (checked before any work).
+    NumericalError
+        A state or an output stopped being finite (the time, the quantity and the likely
+        cause are in the message and the attributes).
     """
     if not isinstance(scenario, Scenario):
         from inslab.config import load_scenario
@@ -428,7 +786,9 @@ def simulate(scenario, *, progress: Callable[[int, int], None] | None = None) ->
     states = run_direct(scenario, progress=progress)
     if scenario.run.duration is None:
         scenario = scenario.replace(run=_with_duration(scenario, states.plan.duration))
-    return Result(scenario, output_columns(scenario, states), states)
+    columns = output_columns(scenario, states)
+    check_columns(columns, columns["t_s"], scenario, states.plan)
+    return Result(scenario, columns, states)
 
 
 def _with_duration(scenario, duration):
