@@ -519,6 +519,15 @@ def main(argv=None):
         code = run_cli(argv)
     except KeyboardInterrupt:  # a Ctrl-C between the wrapper's own lines
         code = EXIT_INTERRUPTED
+    if code == EXIT_INTERRUPTED and argv is None:
+        # CPython remembers a KeyboardInterrupt that left code run by exec() (dataclasses,
+        # numba and typer build code that way) even when it was caught, and then ends the
+        # process with SIGINT instead of the exit code; the staged outputs are already
+        # removed, so leave at once with the documented code
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        os._exit(code)
     sys.exit(code)
 
 

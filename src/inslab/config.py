@@ -76,6 +76,12 @@ MAX_ALTITUDE = 100.0e3
 #: sustained load of any crewed vehicle (about 9 g) and the range of navigation-grade
 #: accelerometers
 MAX_ACCELERATION = 10.0 * 9.80665
+#: a sphere standing for the Earth (earth.radius, model.sphere_radius) and a constant
+#: gravity (earth.gravity) must be within 10 % of the Earth's: mean radius 6371.0 km (IUGG),
+#: normal gravity 9.780-9.832 m/s^2 (WGS-84 equator-pole) -- the model's Schuler tuning and
+#: error equations assume an Earth-sized body
+EARTH_RADIUS_RANGE = (0.9 * 6371.0e3, 1.1 * 6371.0e3)
+GRAVITY_RANGE = (0.9 * 9.780, 1.1 * 9.832)
 #: latitudes up to this much past +-90 deg (rounding of the unit conversion) are clamped [rad]
 _LAT_SLACK = 1e-12
 
@@ -316,6 +322,14 @@ def _speed(value, key: str, earth: EarthSettings, *, allow_zero: bool = False) -
     return x
 
 
+def _in_range(x: float, key: str, value, bounds, unit: str, what: str) -> float:
+    lo, hi = bounds
+    if not lo <= x <= hi:
+        raise ConfigError(key, value, f"{what} between {lo:.6g} {unit} and {hi:.6g} {unit} "
+                                      f"(within 10 % of the Earth's)", got=f"{x:.6g} {unit}")
+    return x
+
+
 def _altitude(value, key: str) -> float:
     h = parse_quantity(value, "length", key)
     _check_altitude(h, key, value)
@@ -376,14 +390,19 @@ def _build_earth(e: _EarthIn) -> EarthSettings:
     if e.radius is not None:
         if model != "sphere":
             _unused(e.radius, "earth.radius", f'with earth.model = "{model}" (only with "sphere")')
-        kw["radius"] = _positive(e.radius, "length", "earth.radius")
+        kw["radius"] = _in_range(_positive(e.radius, "length", "earth.radius") / 1e3, "earth.radius",
+                                 e.radius, [b / 1e3 for b in EARTH_RADIUS_RANGE], "km", "a radius") * 1e3
     if e.gravity is not None:
         if isinstance(e.gravity, str) and e.gravity.strip().lower() == "normal":
             kw["gravity"] = None
         else:
             try:
                 kw["gravity"] = _positive(e.gravity, "acceleration", "earth.gravity")
+                _in_range(kw["gravity"], "earth.gravity", e.gravity, GRAVITY_RANGE, "m/s^2",
+                          "a gravity")
             except ConfigError as err:
+                if "within 10 %" in err.expected:
+                    raise
                 raise ConfigError("earth.gravity", e.gravity,
                                   '"normal" or ' + err.expected.replace("an acceleration",
                                                                         "a positive acceleration",
@@ -574,7 +593,11 @@ def _build_model(m: _ModelIn) -> ComputerModel:
         else:
             try:
                 kw["sphere_radius"] = _positive(m.sphere_radius, "length", "model.sphere_radius")
+                _in_range(kw["sphere_radius"] / 1e3, "model.sphere_radius", m.sphere_radius,
+                          [b / 1e3 for b in EARTH_RADIUS_RANGE], "km", "a radius")
             except ConfigError as err:
+                if "within 10 %" in err.expected:
+                    raise
                 raise ConfigError("model.sphere_radius", m.sphere_radius,
                                   '"mean" or a positive ' + err.expected.split(" ", 1)[1],
                                   got=err.got) from None
