@@ -1,0 +1,312 @@
+"""Property-based fuzzing (hypothesis) of scenario dicts, scenario files and CLI argument lists.
+
+The properties (docs/robustness.md):
+
+- a scenario dict either loads or raises :class:`ConfigError` (nothing else); one that loads
+  either simulates to finite results (with warnings where due) or raises
+  :class:`BudgetError` / :class:`NumericalError`, within the small limits set here;
+- any bytes in a scenario file: a Scenario or a ConfigError;
+- any argument list: exit 0, or exit 2/3 with an ``error:`` message; never a traceback, never
+  exit 1 (an internal error), never a hang (every run is bounded by ``--max-steps``).
+
+Examples and deadlines are bounded so that CI stays fast; INSLAB_FUZZ=N multiplies the
+numbers of examples by N for a longer session.
+"""
+import contextlib
+import io as _io
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+hypothesis = pytest.importorskip("hypothesis")
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from inslab import cli  # noqa: E402
+from inslab._exceptions import BudgetError, ConfigError, NumericalError  # noqa: E402
+from inslab.config import load_scenario  # noqa: E402
+from inslab.errors import FACTORS  # noqa: E402
+from inslab.simulation import limits, simulate  # noqa: E402
+
+SCALE = max(1, int(os.environ.get("INSLAB_FUZZ", "1")))
+#: the bounds every fuzzed run works within: at most 2e5 steps (well under a second)
+FUZZ_MAX_STEPS = 2e5
+FUZZ_MAX_MEMORY = 64 * 2**20
+
+
+def _settings(n):
+    return settings(max_examples=n * SCALE, deadline=None, derandomize=False,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
+                                           HealthCheck.function_scoped_fixture])
+
+
+# -- values ------------------------------------------------------------------------------------
+UNITS = ["s", "min", "h", "ms", "m", "km", "ft", "m/s", "km/h", "kn", "deg", "rad", "arcmin", "arcsec",
+         "deg/h", "rad/s", "ug", "mg", "g", "m/s^2", "ppm", "%", "Hz", "kg", "", "furlong", "°", "µg",
+         "deg/s", "mrad", "nmi", "J", "1/s", "m**2"]
+NUMBERS = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True, width=64),
+    st.sampled_from([0.0, -0.0, 1e-300, 1e300, 1e9, -1, 0.1, 1, 10, 100, 3600, 1e-9, 7.9e3, 91, 360]),
+    st.integers(min_value=-10**30, max_value=10**30),
+)
+
+
+def _qty(x, unit):
+    return f"{x} {unit}".strip()
+
+
+QUANTITY = st.builds(_qty, NUMBERS, st.sampled_from(UNITS))
+GARBAGE = st.one_of(
+    st.text(max_size=12),                                       # unicode, empty, control characters
+    st.sampled_from(["nan s", "inf m/s", "-inf deg", "1e999 h", "--1 s", "1 s s", "1/0 s", "(", "1 +",
+                     "0x10 m", "1_000 m", "١ s", "1\u2212 m", "\u22121 m", "1e-400 s", "2**1000 m"]),
+    st.booleans(), NUMBERS, st.none(),
+)
+LEAF = st.one_of(QUANTITY, QUANTITY, GARBAGE)
+VALUE = st.recursive(LEAF, lambda inner: st.one_of(st.lists(inner, max_size=4),
+                                                   st.dictionaries(st.text(max_size=8), inner, max_size=3)),
+                     max_leaves=8)
+
+SECTIONS = {
+    "run": {"duration": LEAF, "step": LEAF, "output_interval": LEAF,
+            "integrator": st.sampled_from(["rectangle", "heun", "rk4", "RK4", "euler", 4, ""])},
+    "earth": {"model": st.sampled_from(["WGS84", "PZ90", "Krasovsky", "sphere", "mars", 1]),
+              "radius": LEAF, "gravity": st.one_of(LEAF, st.just("normal"))},
+    "start": {"latitude": LEAF, "longitude": LEAF, "track": LEAF, "altitude": LEAF},
+    "motion": {"kind": st.sampled_from(["parked", "cruise", "route", "legs", "orbit", None]),
+               "speed": LEAF, "initial_speed": LEAF,
+               "to": st.one_of(st.fixed_dictionaries({"latitude": LEAF, "longitude": LEAF}), VALUE),
+               "legs": st.one_of(st.lists(st.fixed_dictionaries(
+                   {"duration": LEAF}, optional={"speed": LEAF, "turn": LEAF, "climb_rate": LEAF}),
+                   max_size=3), VALUE)},
+    "errors": {key: st.one_of(LEAF, st.lists(LEAF, min_size=info.size, max_size=info.size),
+                              st.lists(LEAF, max_size=4))
+               for key, info in FACTORS.items()},
+    "model": {"earth": st.sampled_from(["same", "sphere", "flat", True]), "sphere_radius": LEAF,
+              "coriolis": st.sampled_from([True, False, "transport_only", "none", 0]),
+              "gravity_projection": st.sampled_from([True, False, "yes"]),
+              "inverse_radii": st.sampled_from(["exact", "first_order", "second"])},
+}
+
+
+@st.composite
+def scenario_dicts(draw):
+    """A dict shaped like a scenario: known sections and keys with values from anywhere
+    (quantities in every unit, wrong types, NaN/inf, huge and tiny numbers, unicode,
+    nested garbage), now and then an unknown section or key."""
+    out = {}
+    for name in draw(st.lists(st.sampled_from(list(SECTIONS)), unique=True, max_size=len(SECTIONS))):
+        keys = SECTIONS[name]
+        chosen = draw(st.lists(st.sampled_from(list(keys)), unique=True, max_size=4))
+        out[name] = {k: draw(keys[k]) for k in chosen}
+        if draw(st.integers(0, 9)) == 0:
+            out[name][draw(st.text(min_size=1, max_size=6))] = draw(LEAF)
+        if draw(st.integers(0, 19)) == 0:
+            out[name] = draw(VALUE)  # a section that is not a table
+    if draw(st.integers(0, 14)) == 0:
+        out[draw(st.text(min_size=1, max_size=6))] = draw(VALUE)
+    return out
+
+
+#: a short grid, so that most loadable scenarios actually run
+SMALL_RUN = {"duration": "10 min", "step": "1 s", "output_interval": "60 s"}
+
+
+@st.composite
+def runnable_dicts(draw):
+    """Scenario dicts that often load: a small grid, plausible motions, any errors."""
+    d = {"run": dict(SMALL_RUN)}
+    kind = draw(st.sampled_from(["parked", "cruise", "route", "legs"]))
+    speeds = st.sampled_from(["250 m/s", "0.1 m/s", "7.8 km/s", "3 km/s", "1e7 m/s", "900 km/h"])
+    speed = draw(st.one_of(speeds, speeds, speeds, QUANTITY))
+    if kind == "cruise":
+        d["motion"] = {"kind": kind, "speed": speed}
+    elif kind == "route":
+        d["motion"] = {"kind": kind, "speed": speed,
+                       "to": {"latitude": draw(st.sampled_from(["55 deg", "-10 deg", "89.9 deg"])),
+                              "longitude": draw(st.sampled_from(["82 deg", "0 deg", "-170 deg"]))}}
+    elif kind == "legs":
+        legs = draw(st.lists(st.fixed_dictionaries(
+            {"duration": st.sampled_from(["1 min", "5 min", "1 s", "10 min"])},
+            optional={"speed": st.one_of(st.just(speed), QUANTITY), "turn": st.one_of(st.just("90 deg"), QUANTITY),
+                      "climb_rate": st.one_of(st.just("5 m/s"), QUANTITY)}), min_size=1, max_size=3))
+        d["motion"] = {"kind": kind, "legs": legs, "initial_speed": speed}
+    angles = st.sampled_from(["90 deg", "-90 deg", "0 deg", "45 deg", "179.999 deg", "-1e-12 rad", "1 rad"])
+    start = {k: draw(st.one_of(angles, angles, angles, QUANTITY))
+             for k in draw(st.lists(st.sampled_from(["latitude", "longitude", "track"]), unique=True, max_size=3))}
+    if draw(st.booleans()):
+        start["altitude"] = draw(st.one_of(st.sampled_from(["10 km", "-5 km", "0 m", "99 km"]), QUANTITY))
+    if start:
+        d["start"] = start
+    errs = {}
+    for key in draw(st.lists(st.sampled_from(list(FACTORS)), unique=True, max_size=5)):
+        info = FACTORS[key]
+        unit = {"angle": "arcmin", "angle_or_length": "m", "angular_rate": "deg/h", "acceleration": "ug",
+                "speed": "m/s", "ratio": "ppm"}.get(info.dimension, "")
+        mags = st.sampled_from([0, 1, 100, -5, 1e4, 1e6, 3000, 1e-3])
+        vals = [f"{draw(mags)} {unit}".strip() for _ in range(info.size)]
+        errs[key] = vals[0] if info.size == 1 else vals
+    if errs:
+        d["errors"] = errs
+    if draw(st.booleans()):
+        d["run"]["integrator"] = draw(st.sampled_from(["rectangle", "heun", "rk4"]))
+    if draw(st.integers(0, 4)) == 0:
+        d["earth"] = {"model": "sphere", "gravity": "9.81 m/s^2"}
+    return d
+
+
+def _check_run(data):
+    try:
+        sc = load_scenario(data)
+    except ConfigError as exc:
+        assert str(exc)  # one message
+        return "config"
+    with limits(max_steps=FUZZ_MAX_STEPS, max_memory=FUZZ_MAX_MEMORY):
+        try:
+            r = simulate(sc)
+        except (BudgetError, NumericalError) as exc:
+            assert str(exc)
+            return type(exc).__name__
+    for name, col in r.columns.items():
+        assert np.isfinite(col).all(), name
+    assert isinstance(r.warnings, list)
+    return "ok"
+
+
+OUTCOMES = {"load": {}, "run": {}}
+
+
+@_settings(400)
+@given(scenario_dicts())
+def test_fuzz_scenario_dicts_load_or_config_error(data):
+    """Any scenario-shaped dict: a Scenario or one ConfigError, nothing else."""
+    try:
+        load_scenario(data)
+        kind = "ok"
+    except ConfigError as exc:
+        assert str(exc) and "Traceback" not in str(exc)
+        kind = "config"
+    OUTCOMES["load"][kind] = OUTCOMES["load"].get(kind, 0) + 1
+
+
+@_settings(120)
+@given(runnable_dicts())
+def test_fuzz_scenarios_run_finite_or_fail_cleanly(data):
+    """Scenarios that load run to finite results or fail with BudgetError/NumericalError."""
+    kind = _check_run(data)
+    OUTCOMES["run"][kind] = OUTCOMES["run"].get(kind, 0) + 1
+
+
+@_settings(60)
+@given(st.one_of(st.binary(max_size=200), st.text(max_size=200).map(lambda t: t.encode("utf-8", "surrogatepass")),
+                 st.sampled_from([b"[run]\nstep = \"1 s\"\n", b"\xff\xfe[run]", b"[[run]]\n", b"run = 5\n",
+                                  b"[run]\nstep = 1e999\n", b"[errors]\ntilt = [\"1 deg\"]\n"])))
+def test_fuzz_scenario_files(tmp_path_factory, content):
+    path = tmp_path_factory.mktemp("f") / "sc.toml"
+    path.write_bytes(content)
+    try:
+        load_scenario(path)
+    except ConfigError as exc:
+        assert str(path) in str(exc)
+
+
+# -- the command line, in process --------------------------------------------------------------
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cli")
+    (d / "ok.toml").write_text('[run]\nduration = "5 min"\nstep = "1 s"\noutput_interval = "60 s"\n'
+                               '[errors]\naccel_bias = ["100 ug", "0 ug"]\n', encoding="utf-8")
+    (d / "sig.toml").write_text('[errors]\naccel_bias = ["100 ug", "100 ug"]\n', encoding="utf-8")
+    (d / "bad.toml").write_text("[run\n", encoding="utf-8")
+    (d / "tilt.toml").write_text('[run]\nduration = "5 min"\nstep = "1 s"\noutput_interval = "60 s"\n'
+                                 '[errors]\ntilt = ["30 deg", "30 deg"]\n', encoding="utf-8")
+    (d / "dir").mkdir()
+    (d / "afile").write_text("x")
+    return d
+
+
+def _cli_tokens(files):
+    paths = [str(files / n) for n in ("ok.toml", "sig.toml", "bad.toml", "tilt.toml", "dir", "afile", "nope.toml")]
+    options = ["--out", "-o", "--members", "--factor", "--values", "--seed", "--sigma-file", "--max-memory",
+               "--max-steps", "--lang", "--quick", "--spec", "--bogus", "--help", "--", "-x", "--out="]
+    values = ["0", "-5", "1", "3", "1e3", "nan", "inf", "-inf", "99999999999999999999999", "0.5", "ru", "en", "xx",
+              "gyro_drift[1]", "gyro_drift", "gyro_drift[9]", "azimuth", "tilt[0]", "position[1]",
+              "0 deg/h,0.01 deg/h", "1 m", "", ",", "nan deg/h", "1e999 deg/h", "802M", "☃", "\x00", "8GiB", "1kB",
+              "10 km"]
+    return st.one_of(st.sampled_from(paths), st.sampled_from(options), st.sampled_from(values),
+                     st.text(max_size=6))
+
+
+COMMANDS = ["run", "sweep", "montecarlo", "compare", "demo", "study", "nope", ""]
+
+
+@st.composite
+def argv_lists(draw, files):
+    cmd = draw(st.sampled_from(COMMANDS))
+    rest = draw(st.lists(_cli_tokens(files), max_size=8))
+    argv = ([cmd] if cmd else []) + rest
+    if cmd == "study":  # only names that are not studies (a real study takes minutes)
+        argv.insert(1, draw(st.sampled_from(["nope", "factorz", "", "☃", "--quick"])))
+    if draw(st.booleans()) and cmd in ("run", "sweep", "montecarlo", "compare"):
+        argv.insert(1, str(files / "ok.toml"))
+    # every run bounded: at most FUZZ_MAX_STEPS steps, outputs into a scratch folder
+    return ["--max-steps", str(int(FUZZ_MAX_STEPS))] + argv + ["--out", str(files / "out")]
+
+
+def run_in_process(argv):
+    out, err = _io.StringIO(), _io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = cli.run_cli(argv)
+    return code, out.getvalue(), err.getvalue()
+
+
+CLI_CODES = {}
+
+
+@_settings(80)
+@given(st.data())
+def test_fuzz_cli_argument_lists(files, data):
+    argv = data.draw(argv_lists(files))
+    if "study" in argv and any(a in ("factors", "requirements", "sphere", "day", "coriolis", "gravity", "i21", "refined")
+                               for a in argv):
+        return
+    code, out, err = run_in_process(argv)
+    CLI_CODES[code] = CLI_CODES.get(code, 0) + 1
+    assert code in (0, 2, 3), (argv, err)
+    assert "Traceback" not in err and "Traceback" not in out
+    if code:
+        assert "error:" in err, (argv, err)
+
+
+def test_fuzz_counts_are_reported(capsys):
+    """Print what the fuzzers saw (run with -s to read it; docs/robustness.md)."""
+    with capsys.disabled():
+        print(f"\nfuzz outcomes: scenario dicts {OUTCOMES['load']}, runs {OUTCOMES['run']}, "
+              f"CLI exit codes {CLI_CODES}")
+
+
+# -- a few in real processes --------------------------------------------------------------------
+@pytest.mark.parametrize("args", [
+    ["run", "☃.toml"],
+    ["montecarlo", "{ok}", "--members", "1e3", "--sigma-file", "{sig}"],
+    ["sweep", "{ok}", "--factor", "gyro_drift[9]", "--values", "nan deg/h"],
+    ["run", "{ok}", "--max-memory", "-1GB"],
+    ["run", "{tilt}", "--out", "{dir}/o"],
+])
+def test_fuzz_cases_in_a_fresh_process(files, args):
+    args = [a.format(ok=files / "ok.toml", sig=files / "sig.toml", tilt=files / "tilt.toml", dir=files / "dir")
+            for a in args]
+    src = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "src")
+    env = dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=src + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    p = subprocess.run([sys.executable, "-m", "inslab.cli", *args], capture_output=True, text=True,
+                       env=env, timeout=300, cwd=files)
+    assert p.returncode in (0, 2, 3), p.stderr
+    assert "Traceback" not in p.stderr
+    if p.returncode:
+        assert p.stderr.startswith("error:")
+    else:
+        assert "warning: platform angle" in p.stderr
