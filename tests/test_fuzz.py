@@ -14,7 +14,6 @@ numbers of examples by N for a longer session.
 """
 import contextlib
 import io as _io
-import math
 import os
 import subprocess
 import sys
@@ -300,8 +299,7 @@ def test_fuzz_counts_are_reported(capsys):
 def test_fuzz_cases_in_a_fresh_process(files, args):
     args = [a.format(ok=files / "ok.toml", sig=files / "sig.toml", tilt=files / "tilt.toml", dir=files / "dir")
             for a in args]
-    src = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "src")
-    env = dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=src + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = dict(os.environ, MPLBACKEND="Agg")
     p = subprocess.run([sys.executable, "-m", "inslab.cli", *args], capture_output=True, text=True,
                        env=env, timeout=300, cwd=files)
     assert p.returncode in (0, 2, 3), p.stderr

@@ -6,6 +6,7 @@ The four ``test_finding_*`` tests failed on the code before the fix (checked wit
 ``git stash``) and pass now.
 """
 import json
+import re
 import math
 import os
 import subprocess
@@ -64,9 +65,9 @@ def sigint_default():
 
 
 def _env():
-    src = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "src")
-    path = os.environ.get("PYTHONPATH", "")
-    return dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=src + (os.pathsep + path if path else ""))
+    """The child's environment: this one (inslab as the tests import it: installed, or
+    PYTHONPATH=src in a development tree)."""
+    return dict(os.environ, MPLBACKEND="Agg")
 
 
 # -- finding 1: usage errors without click ---------------------------------------------------
@@ -426,3 +427,68 @@ def test_parse_bytes(text, value):
 def test_parse_bytes_rejects(text):
     with pytest.raises(ValueError):
         cli.parse_bytes(text)
+
+
+# -- a fresh machine ------------------------------------------------------------------------------
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def test_readme_quick_start_is_two_venv_commands_and_ci_runs_the_second():
+    text = open(os.path.join(ROOT, "README.md"), encoding="utf-8").read()
+    quick = text.split("## Quick start", 1)[1].split("\n## ", 1)[0]
+    blocks = [b.split("```", 1)[0].strip() for b in quick.split("```sh\n")[1:]]
+    assert len(blocks) == 2 and all("\n" not in b for b in blocks)
+    demo, tests = blocks
+    for cmd in blocks:
+        assert cmd.startswith("python3 -m venv .venv && . .venv/bin/activate && pip install ")
+    assert demo.endswith("inslab demo") and "pytest" in tests and "[test]" in tests
+    ci = open(os.path.join(ROOT, ".ci", "run"), encoding="utf-8").read()
+    assert "grep -m1 -E '^python3 -m venv .*pytest' README.md" in ci and "system packages" in ci
+
+
+def _third_party_imports():
+    """Top-level names of the modules src/inslab imports outside ``try: ... except ImportError``."""
+    import ast
+
+    names = set()
+    for dirpath, _, files in os.walk(os.path.join(ROOT, "src", "inslab")):
+        for f in files:
+            if not f.endswith(".py"):
+                continue
+            tree = ast.parse(open(os.path.join(dirpath, f), encoding="utf-8").read())
+            guarded = set()
+            for node in ast.walk(tree):
+                if isinstance(node, ast.Try) and any(
+                        isinstance(h.type, ast.Name) and h.type.id in ("ImportError", "ModuleNotFoundError")
+                        for h in node.handlers):
+                    guarded.update(id(n) for b in node.body for n in ast.walk(b))
+            for node in ast.walk(tree):
+                if id(node) in guarded:
+                    continue
+                if isinstance(node, ast.Import):
+                    names.update(a.name.split(".")[0] for a in node.names)
+                elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                    names.add(node.module.split(".")[0])
+    return {n for n in names if n not in sys.stdlib_module_names and n != "inslab"}
+
+
+def test_every_import_is_a_declared_dependency():
+    """What a fresh `pip install .` provides: every module the package imports comes from a
+    distribution named in pyproject.toml's dependencies (or from the standard library)."""
+    import importlib.metadata as md
+    import tomllib
+
+    with open(os.path.join(ROOT, "pyproject.toml"), "rb") as fh:
+        project = tomllib.load(fh)["project"]
+
+    def norm(req):
+        return re.split(r"[<>=!~\[; ]", req, maxsplit=1)[0].lower().replace("_", "-")
+
+    declared = {norm(r) for r in project["dependencies"]}
+    dists = md.packages_distributions()
+    missing = {}
+    for mod in sorted(_third_party_imports()):
+        provided_by = {d.lower().replace("_", "-") for d in dists.get(mod, [mod])}
+        if not provided_by & declared:
+            missing[mod] = sorted(provided_by)
+    assert not missing, f"imported but not declared in pyproject.toml: {missing}"

@@ -32,9 +32,9 @@ def _sigint_default():
 
 
 def _env():
-    src = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "src")
-    path = os.environ.get("PYTHONPATH", "")
-    return dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=src + (os.pathsep + path if path else ""))
+    """The child's environment: this one (inslab as the tests import it: installed, or
+    PYTHONPATH=src in a development tree)."""
+    return dict(os.environ, MPLBACKEND="Agg")
 
 
 def _previous(out):
