@@ -32,9 +32,13 @@ def _sigint_default():
 
 
 def _env():
-    """The child's environment: this one (inslab as the tests import it: installed, or
-    PYTHONPATH=src in a development tree)."""
-    return dict(os.environ, MPLBACKEND="Agg")
+    """The child's environment: this one, with PYTHONPATH made absolute (the child runs in
+    another folder); inslab as the tests import it: installed, or PYTHONPATH=src."""
+    path = os.environ.get("PYTHONPATH", "")
+    env = dict(os.environ, MPLBACKEND="Agg")
+    if path:
+        env["PYTHONPATH"] = os.pathsep.join(os.path.abspath(p) for p in path.split(os.pathsep) if p)
+    return env
 
 
 def _previous(out):
