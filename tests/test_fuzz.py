@@ -317,4 +317,4 @@ def test_fuzz_cases_in_a_fresh_process(files, args):
     if p.returncode:
         assert p.stderr.startswith("error:")
     else:
-        assert "warning: platform angle" in p.stderr
+        assert "warning: platform angles" in " ".join(p.stdout.split())

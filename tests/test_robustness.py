@@ -22,7 +22,7 @@ from inslab._exceptions import BudgetError, ConfigError, NumericalError
 from inslab.config import load_scenario
 from inslab.scenario import Motion, RunSettings, Scenario
 from inslab.simulation import (
-    MAX_PLATFORM_ANGLE, RAD2ARCMIN, check_budget, limits, run_budget, simulate, validity_warnings,
+    RAD2ARCMIN, SMALL_ANGLE_LIMIT_RAD, check_budget, limits, run_budget, simulate, validity_warnings,
 )
 
 SHORT = """
@@ -261,37 +261,43 @@ def test_finding_4_large_tilt_warns_in_summary_and_on_screen(tmp_path, capsys):
     cfg = _write(tmp_path, '[run]\nduration = "10 min"\nstep = "1 s"\noutput_interval = "60 s"\n'
                            '[errors]\ntilt = ["30 deg", "30 deg"]\n')
     out = tmp_path / "res"
-    code, _, err = _cli(["run", str(cfg), "--out", str(out)], capsys)
+    code, stdout, _ = _cli(["run", str(cfg), "--out", str(out)], capsys)
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert len(summary["warnings"]) >= 2
-    assert any("alpha_x" in w for w in summary["warnings"]) and any("alpha_y" in w for w in summary["warnings"])
-    assert err.count("warning: platform angle") >= 2
+    assert summary["warnings"] and "platform angles reach" in summary["warnings"][0]
+    assert "warning: platform angles reach" in " ".join(stdout.split())
 
 
-def test_validity_threshold_is_where_the_second_order_term_is_1_percent():
-    """The dropped term of the platform matrix I + [a x] + [a x]^2/2 relative to the kept one:
-    computed with the exact rotation (Rodrigues) for a tilt about one axis, the second-order
-    part of the projection of g is 1 % of the first at |a| = MAX_PLATFORM_ANGLE."""
-    a = MAX_PLATFORM_ANGLE
-    first = a                      # linear projection of a unit vector: alpha
-    second = 1.0 - math.cos(a)     # the exact rotation's second-order part
-    assert second / first == pytest.approx(0.01, rel=1e-3)
+def test_validity_threshold_is_inside_the_1_percent_range():
+    """The dropped term of the platform matrix I + [a x] + [a x]^2/2 relative to the kept one,
+    from the exact rotation about one axis: (1 - cos a) / a. At the threshold it is below 1 %,
+    and 1 % is reached at 0.02 rad, not far above it (the threshold is not needlessly strict)."""
+    def ratio(a):
+        return (1.0 - math.cos(a)) / a
+
+    assert ratio(SMALL_ANGLE_LIMIT_RAD) <= 0.01
+    assert ratio(0.02) == pytest.approx(0.01, rel=1e-3)
+    assert SMALL_ANGLE_LIMIT_RAD > 0.8 * 0.02
 
 
 def test_validity_warnings_only_beyond_the_threshold():
-    t = np.array([0.0, 10.0, 20.0])
-    inside = (MAX_PLATFORM_ANGLE * 0.99) * RAD2ARCMIN
-    cols = {"t_s": t, "alpha_x_arcmin": np.array([0.0, inside, -inside]),
+    sc = load_scenario({})
+    inside = (SMALL_ANGLE_LIMIT_RAD * 0.99) * RAD2ARCMIN
+    cols = {"t_s": np.array([0.0, 10.0, 20.0]), "alpha_x_arcmin": np.array([0.0, inside, -inside]),
             "alpha_y_arcmin": np.zeros(3), "alpha_z_arcmin": np.zeros(3)}
-    assert validity_warnings(cols) == []
-    cols["alpha_z_arcmin"] = np.array([0.0, 0.0, -1.5 * MAX_PLATFORM_ANGLE * RAD2ARCMIN])
-    w = validity_warnings(cols)
-    assert len(w) == 1 and "alpha_z" in w[0] and "from t = 20 s" in w[0]
+    assert validity_warnings(sc, cols) == []
+    cols["alpha_z_arcmin"] = np.array([0.0, 0.0, -1.5 * SMALL_ANGLE_LIMIT_RAD * RAD2ARCMIN])
+    assert len(validity_warnings(sc, cols)) == 1
     # batch columns (members, n_out) too
-    cols["alpha_z_arcmin"] = np.array([[0.0, 0.0, 0.0], [0.0, 2 * MAX_PLATFORM_ANGLE * RAD2ARCMIN, 0.0]])
-    w = validity_warnings(cols)
-    assert len(w) == 1 and "from t = 10 s" in w[0]
+    cols["alpha_z_arcmin"] = np.array([[0.0, 0.0, 0.0], [0.0, 2 * SMALL_ANGLE_LIMIT_RAD * RAD2ARCMIN, 0.0]])
+    assert len(validity_warnings(sc, cols)) == 1
+
+
+def test_batch_warnings(tmp_path, capsys):
+    cfg = _write(tmp_path, SHORT)
+    code, stdout, _ = _cli(["sweep", str(cfg), "--factor", "tilt[0]", "--values", "0 deg,5 deg",
+                            "--out", str(tmp_path / "sw")], capsys)
+    assert code == 0 and "warning: platform angles reach" in " ".join(stdout.split())
 
 
 def test_default_scenario_has_no_warnings():

@@ -49,7 +49,7 @@ class BatchResult:
     def warnings(self) -> list[str]:
         """Where any member leaves the range of the model's linearisations
         (:func:`inslab.simulation.validity_warnings`)."""
-        return validity_warnings(self)
+        return validity_warnings(self.scenario, self.columns)
 
     def stats(self) -> dict[str, dict[str, np.ndarray]]:
         """Per error column over members, each (n_out,): ``mean``, ``std`` (ddof = 1 when

@@ -27,7 +27,7 @@ import typer
 from inslab._exceptions import EXIT_CODES
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
-                  help="Simulate a platform INS with an orthodromic trihedron and study its errors.")
+                  help="Simulate a platform INS (orthodromic or geographic trihedron) and study its errors.")
 
 #: exit codes (docs/robustness.md)
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE, EXIT_NUMERIC, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
@@ -100,10 +100,14 @@ def announce(budget) -> None:
         _say(f"this run: {budget.describe()}; Ctrl-C stops it and writes nothing")
 
 
-def print_warnings(warnings) -> None:
-    """The validity warnings of a result, one ``warning:`` line each, on stderr."""
+def print_warnings(warnings, console=None) -> None:
+    """The validity warnings of a result, one ``warning:`` line each, with the results on
+    stdout (the text verbatim: rich markup such as ``[model]`` escaped)."""
+    from rich.markup import escape
+
+    console = console if console is not None else _console()
     for w in warnings:
-        _say(f"warning: {w}")
+        console.print(f"[yellow]warning:[/yellow] {escape(w)}")
 
 
 @contextlib.contextmanager
@@ -224,8 +228,8 @@ def _run_and_write(scenario, out: Path, label: str):
             bar.close()
         write_run(result, stage)
     console.print(summary_table(result))
-    print_warnings(result.warnings)
-    console.print(f"simulated {result.t_s[-1]:.0f} s in {elapsed:.2f} s; wrote {out}/"
+    print_warnings(result.warnings, console)
+    console.print(f"{result.scenario.system.kind} system: simulated {result.t_s[-1]:.0f} s in {elapsed:.2f} s; wrote {out}/"
                   f" (timeseries.csv, summary.json, plots/)")
     return result
 
@@ -370,7 +374,7 @@ def study(name: str = typer.Argument(..., help="study name: factors, requirement
           quick: bool = typer.Option(False, "--quick", help="reduced form (seconds)"),
           lang: str = typer.Option("en", "--lang", help="language of the figures and conclusions: en or ru"),
           spec: Optional[str] = typer.Option(None, "--spec", help="requirements only: accuracy spec TOML, or 802M (default)")):
-    """Run one laboratory study (SYSTEM.md section 7) and write its figures, tables and conclusions."""
+    """Run one laboratory study (docs/specification.md §7) and write its figures, tables and conclusions."""
     from inslab.studies import STUDIES
 
     if name not in STUDIES:
