@@ -31,6 +31,9 @@ CHROMIUM_ARGS = ["--no-sandbox", "--headless", "--disable-gpu", "--disable-backg
                  "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-dev-shm-usage"]
 WAIT_MS = 60_000  # every wait in the page is bounded by this
 
+if os.environ.get("INSLAB_REQUIRE_BROWSER") == "1" and not Path(CHROMIUM).exists():
+    # CI installs Chromium (.ci/run): there a missing browser is a failure, not a skip
+    raise RuntimeError(f"INSLAB_REQUIRE_BROWSER=1 but there is no Chromium at {CHROMIUM}")
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason=f"no Chromium at {CHROMIUM}")
 
 
