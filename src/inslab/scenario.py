@@ -95,6 +95,34 @@ class ComputerModel:
 
 
 @dataclass(frozen=True)
+class AlignmentSettings:
+    """``[alignment]``: the parked platform's preparation before navigation (docs/alignment.md).
+
+    mode: a name of :data:`inslab.alignment.MODES`; model: "exact" (rotation of the platform as
+    a quaternion: any initial angles) or "small_angle"; step [s]; output_interval [s];
+    initial_tilt [rad] (2) and initial_azimuth [rad]: the platform's misalignment before
+    alignment; turn_error [rad]: error of the measured 180 deg turn (double gyrocompassing);
+    drift_change [rad/s] (3): change of the gyro drifts after the turn; sway_amplitude [rad],
+    sway_period [s], sway_lever [m]: base sway (horizontal accelerations of amplitude
+    lever * amplitude * (2 pi / period)^2); stages: overrides ``((stage, ((parameter, value),
+    ...)), ...)`` of the mode's stages (SI).
+    """
+
+    mode: str = "normal_15"
+    model: str = "exact"
+    step: float = 0.1
+    output_interval: float = 1.0
+    initial_tilt: tuple[float, float] = (0.0, 0.0)
+    initial_azimuth: float = 0.0
+    turn_error: float = 0.0
+    drift_change: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    sway_amplitude: float = 0.0
+    sway_period: float = 5.0
+    sway_lever: float = 1.0
+    stages: tuple = ()
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A complete run description (SI)."""
 
@@ -104,6 +132,8 @@ class Scenario:
     motion: Motion = field(default_factory=Motion)
     errors: ErrorFactors = field(default_factory=ErrorFactors)
     model: ComputerModel = field(default_factory=ComputerModel)
+    #: ``[alignment]``: align the parked platform first (None: navigation starts from ``errors``)
+    alignment: AlignmentSettings | None = None
 
     def to_dict(self) -> dict:
         """The scenario as plain data (SI units, radians), for ``summary.json``."""
