@@ -83,6 +83,8 @@ def _run_and_write(scenario, out: Path, label: str):
     finally:
         bar.close()
     paths = write_run(result, out)
+    if result.alignment is not None:
+        console.print(alignment_table(result.alignment))
     console.print(summary_table(result))
     console.print(f"simulated {result.t_s[-1]:.0f} s in {elapsed:.2f} s; wrote {paths['timeseries'].parent}/"
                   f" (timeseries.csv, summary.json, plots/)")
@@ -97,6 +99,63 @@ def run(config: Path = typer.Argument(..., help="scenario TOML file"),
 
     scenario = load_scenario(config)
     _run_and_write(scenario, out, f"simulating {config.name}")
+
+
+def alignment_table(res):
+    """A rich table of the platform angles at the end of each alignment stage."""
+    from rich.table import Table
+
+    table = Table(title=f"alignment: {res.mode.title_en} ({res.settings.model} model), platform angles [arcmin]")
+    for c in ("stage", "end [s]", "alpha_x", "alpha_y", "alpha_z"):
+        table.add_column(c, justify="left" if c == "stage" else "right")
+    for rec in res.run.stages:
+        e = res.stage_ends[rec.name]
+        table.add_row(rec.name, f"{rec.t1:g}", *(f"{e[k] + 0.0:+.4f}" for k in ("alpha_x_arcmin", "alpha_y_arcmin",
+                                                                             "alpha_z_arcmin")))
+    if res.double is not None:
+        table.add_row("correction", f"{res.mode.duration:g}",
+                      *(f"{res.final[k] + 0.0:+.4f}" for k in ("alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin")))
+    return table
+
+
+@app.command()
+def align(config: Path = typer.Argument(..., help="scenario TOML file (its [alignment] table, start point, Earth, errors)"),
+          out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder"),
+          mode: Optional[str] = typer.Option(None, "--mode", help="alignment mode (overrides [alignment] mode): "
+                                             "emergency, accelerated, normal_10, normal_15, double_gyrocompassing")):
+    """Align the parked platform (levelling, gyrocompassing); write alignment.csv, summary.json, plots/alignment.png."""
+    from dataclasses import replace
+
+    from inslab.alignment import MODES
+    from inslab.alignment.run import align as run_align
+    from inslab.config import load_scenario
+    from inslab.scenario import AlignmentSettings
+
+    scenario = load_scenario(config)
+    st = scenario.alignment
+    if mode is not None:
+        if mode not in MODES:
+            import difflib
+
+            near = difflib.get_close_matches(mode, list(MODES), n=1)
+            hint = f"; did you mean {near[0]!r}?" if near else ""
+            raise UsageError(f"--mode {mode!r}: unknown alignment mode{hint} (expected one of {', '.join(MODES)})")
+        if st is not None and st.stages and mode != st.mode:
+            raise UsageError(f"--mode {mode!r}: the [alignment] table overrides stages of mode {st.mode!r}; "
+                             "remove --mode or the stage overrides")
+        st = replace(st or AlignmentSettings(), mode=mode)
+    if st is None:
+        raise UsageError(f"{config}: no [alignment] table; add one (e.g. [alignment] mode = \"normal_15\") "
+                         "or give --mode")
+    scenario = scenario.replace(alignment=st)
+    try:
+        res = run_align(scenario)
+    except ValueError as exc:
+        raise UsageError(f"{config}: {exc}") from None
+    res.write(out)
+    console = _console()
+    console.print(alignment_table(res))
+    console.print(f"wrote {out}/ (alignment.csv, summary.json, plots/alignment.png)")
 
 
 @app.command()

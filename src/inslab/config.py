@@ -26,6 +26,7 @@ from inslab._exceptions import MISSING, ConfigError, show_value
 from inslab.earth import ELLIPSOIDS, earth_model
 from inslab.errors import FACTORS, ErrorFactors
 from inslab.scenario import (
+    AlignmentSettings,
     ComputerModel,
     EarthSettings,
     Leg,
@@ -152,6 +153,25 @@ class _ModelIn(_Section):
     inverse_radii: Optional[StrictStr] = None
 
 
+class _SwayIn(_Section):
+    amplitude: Any = None
+    period: Any = None
+    lever: Any = None
+
+
+class _AlignmentIn(_Section):
+    mode: Optional[StrictStr] = None
+    model: Optional[StrictStr] = None
+    step: Any = None
+    output_interval: Any = None
+    initial_tilt: Any = None
+    initial_azimuth: Any = None
+    turn_error: Any = None
+    drift_change: Any = None
+    sway: Optional[_SwayIn] = None
+    stages: Optional[dict[str, Any]] = None
+
+
 class _ScenarioIn(_Section):
     run: _RunIn = _RunIn()
     earth: _EarthIn = _EarthIn()
@@ -159,6 +179,7 @@ class _ScenarioIn(_Section):
     motion: _MotionIn = _MotionIn()
     errors: _ErrorsIn = _ErrorsIn()
     model: _ModelIn = _ModelIn()
+    alignment: Optional[_AlignmentIn] = None
 
 
 # --------------------------------------------------------------------------------------------
@@ -528,6 +549,112 @@ def _build_model(m: _ModelIn) -> ComputerModel:
     return ComputerModel(**kw)
 
 
+def _quantity_list(raw, key: str, n: int, dimension: str) -> tuple:
+    if not isinstance(raw, (list, tuple)) or len(raw) != n:
+        raise ConfigError(key, raw, f"a list of exactly {n} values ({expected_text(dimension)})",
+                          got=(f"{len(raw)} values" if isinstance(raw, (list, tuple)) else None))
+    return tuple(parse_quantity(v, dimension, f"{key}[{i}]") for i, v in enumerate(raw))
+
+
+def _build_alignment(a: _AlignmentIn, start: StartPoint, errors_in) -> AlignmentSettings:
+    """``[alignment]`` (docs/config.md): the mode, its stage overrides and the misalignment
+    before alignment."""
+    from inslab.alignment.modes import MODES, STAGE_PARAMETERS, resolve_mode
+    from inslab.alignment.run import MAX_GYROCOMPASS_LATITUDE, MODELS
+
+    for key in ("tilt", "azimuth"):
+        if getattr(errors_in, key) is not None:
+            raise ConfigError(f"errors.{key}", getattr(errors_in, key), "no initial platform angle with [alignment]",
+                              message=(f"errors.{key} = {show_value(getattr(errors_in, key))}: with an [alignment] "
+                                       "table the navigation starts from the alignment's end state; give the "
+                                       f"misalignment before alignment as alignment.initial_{key}"))
+    kw: dict[str, Any] = {}
+    d = AlignmentSettings()
+    mode = _name(a.mode, "alignment.mode", tuple(MODES)) if a.mode is not None else d.mode
+    kw["mode"] = mode
+    if a.model is not None:
+        kw["model"] = _name(a.model, "alignment.model", MODELS)
+    if a.step is not None:
+        kw["step"] = _positive(a.step, "time", "alignment.step")
+    if a.output_interval is not None:
+        kw["output_interval"] = _positive(a.output_interval, "time", "alignment.output_interval")
+    step = kw.get("step", d.step)
+    out = kw.get("output_interval", d.output_interval)
+    n = round(out / step)
+    if n < 1 or abs(out - n * step) > MULTIPLE_RTOL * out:
+        key, value = (("alignment.output_interval", a.output_interval) if a.output_interval is not None
+                      else ("alignment.step", a.step))
+        raise ConfigError(key, value, "an output interval that is a whole multiple of the step", message=(
+            f"{key} = {show_value(value)}: expected the alignment's output interval ({out:g} s) to be a whole "
+            f"multiple of its step ({step:g} s)"))
+    if a.initial_tilt is not None:
+        kw["initial_tilt"] = _quantity_list(a.initial_tilt, "alignment.initial_tilt", 2, "angle")
+    if a.initial_azimuth is not None:
+        kw["initial_azimuth"] = parse_quantity(a.initial_azimuth, "angle", "alignment.initial_azimuth")
+    if a.turn_error is not None:
+        kw["turn_error"] = parse_quantity(a.turn_error, "angle", "alignment.turn_error")
+    if a.drift_change is not None:
+        kw["drift_change"] = _quantity_list(a.drift_change, "alignment.drift_change", 3, "angular_rate")
+    if a.sway is not None:
+        if a.sway.amplitude is not None:
+            kw["sway_amplitude"] = _positive(a.sway.amplitude, "angle", "alignment.sway.amplitude", allow_zero=True)
+        if a.sway.period is not None:
+            kw["sway_period"] = _positive(a.sway.period, "time", "alignment.sway.period")
+        if a.sway.lever is not None:
+            kw["sway_lever"] = _positive(a.sway.lever, "length", "alignment.sway.lever", allow_zero=True)
+    stage_names = [s.name for s in MODES[mode].stages]
+    overrides = []
+    for sname, params in (a.stages or {}).items():
+        key = f"alignment.stages.{sname}"
+        if sname not in stage_names:
+            best = _suggest(sname, stage_names)
+            raise ConfigError(key, expected="a stage of the mode", message=(
+                f'unknown stage "{key}": mode "{mode}" has the stages {", ".join(stage_names)}'
+                + (f'; did you mean "{best}"?' if best else "")))
+        if not isinstance(params, dict):
+            raise ConfigError(key, params, "a table of stage parameters", got=_type_noun(params))
+        vals = []
+        for pname, raw in params.items():
+            pkey = f"{key}.{pname}"
+            if pname not in STAGE_PARAMETERS:
+                best = _suggest(pname, STAGE_PARAMETERS)
+                raise ConfigError(pkey, raw, "a stage parameter", message=(
+                    f'unknown key "{pkey}"' + (f'; did you mean "{key}.{best}"?' if best else
+                                               "; valid keys: " + ", ".join(STAGE_PARAMETERS))))
+            kind = STAGE_PARAMETERS[pname]
+            if pname == "level_order":
+                if isinstance(raw, bool) or raw not in (2, 3):
+                    raise ConfigError(pkey, raw, "2 or 3 (the order of the levelling loops)")
+                v = int(raw)
+            elif kind == "number":
+                if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not 0 < raw < 1:
+                    raise ConfigError(pkey, raw, "a damping ratio between 0 and 1 (e.g. 0.707)")
+                v = float(raw)
+            else:
+                v = _positive(raw, kind, pkey)
+                if pname == "duration":
+                    m = round(v / out)
+                    if m < 1 or abs(v - m * out) > MULTIPLE_RTOL * v:
+                        raise ConfigError(pkey, raw, f"a whole multiple of the alignment's output interval ({out:g} s)")
+            vals.append((pname, v))
+        overrides.append((sname, tuple(vals)))
+    kw["stages"] = tuple(overrides)
+    settings = AlignmentSettings(**kw)
+    resolved = resolve_mode(mode, settings.stages)
+    for s in resolved.stages:
+        m = round(s.duration / out)
+        if abs(s.duration - m * out) > MULTIPLE_RTOL * s.duration:
+            raise ConfigError("alignment.output_interval", a.output_interval, message=(
+                f"alignment.output_interval = {show_value(a.output_interval)}: expected a divisor of every stage "
+                f"duration of mode \"{mode}\" (stage {s.name}: {s.duration:g} s)"))
+    if resolved.aligns_azimuth and abs(start.latitude) > MAX_GYROCOMPASS_LATITUDE:
+        raise ConfigError("start.latitude", f"{math.degrees(start.latitude):g} deg", message=(
+            f"start.latitude = {math.degrees(start.latitude):g} deg: alignment mode \"{mode}\" gyrocompasses, "
+            f"which needs |latitude| <= {math.degrees(MAX_GYROCOMPASS_LATITUDE):g} deg (the horizontal Earth rate "
+            "vanishes at the poles)"))
+    return settings
+
+
 def _build(data) -> Scenario:
     try:
         raw = _ScenarioIn.model_validate(data)
@@ -541,8 +668,10 @@ def _build(data) -> Scenario:
     motion = _build_motion(raw.motion, start, earth)
     errors = _build_errors(raw.errors, start, earth)
     model = _build_model(raw.model)
+    alignment = (None if raw.alignment is None
+                 else _build_alignment(raw.alignment, start, raw.errors))
     return Scenario(run=run, earth=earth, start=start, motion=motion, errors=errors,
-                    model=model)
+                    model=model, alignment=alignment)
 
 
 def _read_toml(path: Path) -> dict:
@@ -574,7 +703,7 @@ def load_scenario(source) -> Scenario:
     ----------
     source : str, os.PathLike, dict or Scenario
         A path to a TOML file; a dict with the same structure (sections ``run``, ``earth``,
-        ``start``, ``motion``, ``errors``, ``model``; quantities as strings with units); or a
+        ``start``, ``motion``, ``errors``, ``model``, ``alignment``; quantities as strings with units); or a
         ready :class:`Scenario`, returned as is. Every section and key is optional; missing
         ones take the defaults of :mod:`inslab.scenario` (``docs/config.md``).
 

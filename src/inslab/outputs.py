@@ -11,6 +11,8 @@ def summary_document(result) -> dict:
     doc = result.summary()
     doc["scenario"] = result.scenario.to_dict()
     doc["units"] = "columns: units in their names; scenario: SI (m, s, rad, m/s, m/s^2, rad/s)"
+    if getattr(result, "alignment", None) is not None:
+        doc["alignment"] = result.alignment.summary()
     return doc
 
 
@@ -24,6 +26,12 @@ def write_run(result, outdir, plots: bool = True) -> dict[str, Path]:
         "timeseries": io.write_csv(outdir / "timeseries.csv", result.columns),
         "summary": io.write_json(outdir / "summary.json", summary_document(result)),
     }
+    if getattr(result, "alignment", None) is not None:
+        paths["alignment"] = io.write_csv(outdir / "alignment.csv", result.alignment.columns)
+        if plots:
+            from inslab.alignment.run import plot_alignment
+
+            paths["plot_alignment"] = plot_alignment(result.alignment, outdir / "plots" / "alignment.png")
     if plots:
         from inslab.plot import plot_errors
 

@@ -372,6 +372,8 @@ class Result:
     scenario: Scenario
     columns: dict
     states: DirectStates
+    #: the alignment run before navigation (``[alignment]``), else None
+    alignment: object = None
 
     @property
     def t_s(self) -> np.ndarray:
@@ -420,15 +422,23 @@ def simulate(scenario, *, progress: Callable[[int, int], None] | None = None) ->
     Returns
     -------
     Result
+        With an ``[alignment]`` in the scenario, the platform is aligned first
+        (:mod:`inslab.alignment`) and ``Result.alignment`` holds that run; the navigation's
+        initial tilt and azimuth are the alignment's final platform angles.
     """
     if not isinstance(scenario, Scenario):
         from inslab.config import load_scenario
 
         scenario = load_scenario(scenario)
+    alignment = None
+    if scenario.alignment is not None:  # align first; navigation starts from its end state
+        from inslab.alignment.handoff import align_for_navigation
+
+        scenario, alignment = align_for_navigation(scenario)
     states = run_direct(scenario, progress=progress)
     if scenario.run.duration is None:
         scenario = scenario.replace(run=_with_duration(scenario, states.plan.duration))
-    return Result(scenario, output_columns(scenario, states), states)
+    return Result(scenario, output_columns(scenario, states), states, alignment)
 
 
 def _with_duration(scenario, duration):

@@ -80,7 +80,8 @@ def rhs(exact, x, t, P, err, dx):
     dx[6] = x[4]
     dx[7] = x[5]
     cx, cy, cz, se = loop_signals(x, P)
-    dx[8] = se
+    # the azimuth integrator runs only while the azimuth loop is closed
+    dx[8] = se if (P[P_K + 3] != 0.0 or P[P_K + 4] != 0.0) else 0.0
     px = (1.0 + err[ER_CORR_GAIN]) * (P[P_WC] + cx) + err[ER_DRIFT]
     py = (1.0 + err[ER_CORR_GAIN + 1]) * (P[P_WC + 1] + cy) + err[ER_DRIFT + 1]
     pz = (1.0 + err[ER_CORR_GAIN + 2]) * (P[P_WC + 2] + cz) + err[ER_DRIFT + 2]

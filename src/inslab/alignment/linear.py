@@ -54,7 +54,8 @@ def system(P, err) -> tuple[np.ndarray, np.ndarray]:
     b[4] = (1.0 + k1[1]) * (da[1] + b1[1])
     A[5, 3] = 1.0
     A[6, 4] = 1.0
-    A[7] = sE
+    if K4 != 0.0 or K5 != 0.0:  # the azimuth integrator runs only with the azimuth loop closed
+        A[7] = sE
     return A, b
 
 

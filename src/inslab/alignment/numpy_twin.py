@@ -54,7 +54,8 @@ def _deriv(exact, att, loops, t, P, F):
     K1 = P[:, 9:10]
     dv = (1.0 + F["k1"]) * (meas + F["b1"]) - K1 * loops[:, 0:2]
     c, s_e = corrections(loops, P)
-    d_loops = np.column_stack([dv, loops[:, 0:2], s_e])
+    az_on = (P[:, 12] != 0.0) | (P[:, 13] != 0.0)
+    d_loops = np.column_stack([dv, loops[:, 0:2], np.where(az_on, s_e, 0.0)])
     w_p = (1.0 + F["kc"]) * (P[:, 4:7] + c) + F["drift"]
     om = P[:, 1:4]
     if exact:
