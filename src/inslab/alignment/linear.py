@@ -88,6 +88,36 @@ def propagate(P, err, x0, dt: float, n: int) -> np.ndarray:
     return out
 
 
+def corrections_matrix(P) -> np.ndarray:
+    """C (4, 8): the corrections c_x, c_y, c_z and the east signal s_E as rows, c = C x."""
+    K1, K2, K3, K4, K5 = P[K.P_K:K.P_K + 5]
+    C = np.zeros((4, N))
+    C[0, 4], C[0, 6] = -K2, -K3
+    C[1, 3], C[1, 5] = K2, K3
+    C[3] = P[K.P_SE] * C[0] - P[K.P_CE] * C[1]
+    C[2] = -K4 * C[3]
+    C[2, 7] -= K5
+    return C
+
+
+def bumpless_map(x, P_old, P_new) -> np.ndarray:
+    """The state after a stage change with the horizontal corrections kept and a newly engaged
+    azimuth loop starting from c_z = 0 (the linear form of :func:`inslab.alignment._kernel.bumpless`)."""
+    x = np.array(x, dtype=float)
+    c_old = corrections_matrix(P_old) @ x
+    K2, K3, K4, K5 = P_new[K.P_K + 1:K.P_K + 5]
+    if K3 != 0.0:
+        x[5] = (c_old[1] - K2 * x[3]) / K3
+        x[6] = (-c_old[0] - K2 * x[4]) / K3
+    else:
+        x[3] = c_old[1] / K2
+        x[4] = -c_old[0] / K2
+    if P_old[K.P_K + 3] == 0.0 and P_old[K.P_K + 4] == 0.0 and K5 != 0.0:
+        x[7] = 0.0
+        x[7] = -K4 * (corrections_matrix(P_new) @ x)[3] / K5
+    return x
+
+
 def linear_run(run, errs, initial, turn_error=0.0, member: int = 0):
     """The linear model of a whole mode for one member of a :class:`~inslab.alignment.run.MemberRun`
     (same stages, parameters, output grid, turn and double-gyrocompassing correction).
@@ -101,7 +131,11 @@ def linear_run(run, errs, initial, turn_error=0.0, member: int = 0):
     rows.append(x.copy())
     turned = False
     az1 = None
+    prev = None
     for rec in run.stages:
+        if prev is not None:
+            x = bumpless_map(x, prev.P[member], rec.P[member])
+        prev = rec
         a, b_ = rec.rows
         m = b_ - a
         dt = (rec.t1 - rec.t0) / m

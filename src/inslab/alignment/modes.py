@@ -96,8 +96,9 @@ MODES: dict[str, Mode] = {m.name: m for m in (
     _mode("double_gyrocompassing", "double gyrocompassing, 25 min",
           "двойное гирокомпасирование (ГК), 25 мин", [
         Stage("level", "level", 60.0, 2, 8.0, 0.707, turned=True),
-        Stage("gyrocompass_1", "gyrocompass", 690.0, 3, 10.0, 0.707, 60.0, 0.707, turned=True, turn_after=True),
-        Stage("gyrocompass_2", "gyrocompass", 750.0, 3, 10.0, 0.707, 60.0, 0.707)], double=True),
+        Stage("gyrocompass_1", "gyrocompass", 660.0, 3, 10.0, 0.707, 60.0, 0.707, turned=True, turn_after=True),
+        Stage("level_2", "level", 60.0, 2, 8.0, 0.707),
+        Stage("gyrocompass_2", "gyrocompass", 720.0, 3, 10.0, 0.707, 60.0, 0.707)], double=True),
 )}
 
 
