@@ -145,6 +145,23 @@ def test_gyrocompass_azimuth_closed_form(model, track_deg):
         assert r.alpha[0, -1, 1] == pytest.approx(ay, abs=1e-4 * ARCMIN)
 
 
+def test_gyrocompass_finds_the_meridian_whatever_track_the_computer_is_given():
+    """An error dchi of the stored track: the platform settles at alpha_z = -dchi + the sensor
+    terms, so the heading error H = dchi + alpha_z is that of a correct track."""
+    drift = (0.01 * DEG_H, -0.015 * DEG_H, 0.0)
+    bias = (100 * UG, -80 * UG)
+    st = AlignmentSettings(mode="normal_15", model="exact", output_interval=60.0,
+                           stages=(("gyrocompass", (("duration", 1800.0),)),))
+    lat, track, dchi = 45.0, 0.3, 1 * DEG
+    r = run_members(st, _errs(gyro_drift=drift, accel_bias=bias, track_input=dchi), math.radians(lat), track=track)
+    want = gyrocompass_azimuth(math.radians(lat), track, drift, bias, _g(lat), track_input=dchi)
+    # first order in dchi = 0.017: the neglected products dchi * (sensor terms ~ 2') are < 0.04';
+    # the track alone (-60') is reproduced to 1e-3'
+    assert r.alpha[0, -1, 2] == pytest.approx(want, abs=0.01 * ARCMIN)
+    r0 = run_members(st, _errs(track_input=dchi), math.radians(lat), track=track)
+    assert r0.alpha[0, -1, 2] == pytest.approx(-dchi, abs=1e-3 * ARCMIN)
+
+
 def test_linear_steady_state_equals_closed_form():
     drift = (0.02 * DEG_H, 0.01 * DEG_H, 0.03 * DEG_H)
     bias = (-50 * UG, 120 * UG)

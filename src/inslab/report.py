@@ -281,7 +281,8 @@ QUESTIONS = {
 
 #: (study, conclusion index) pairs that make the overall conclusions, in task order
 OVERALL = (("factors", 0), ("factors", 2), ("requirements", 4), ("sphere", 0), ("sphere", 2), ("day", 0),
-           ("day", 3), ("coriolis", 0), ("gravity", 1), ("i21", -1), ("refined", 1), ("refined", 2))
+           ("day", 3), ("coriolis", 0), ("gravity", 1), ("i21", -1), ("refined", 1), ("refined", 2),
+           ("alignment", 0))
 
 
 def section_headings(lang: str = "en", studies=None) -> list[str]:
@@ -307,6 +308,8 @@ def control_questions(lang: str = "en") -> list[str]:
 
 def _task_heading(lang, num, st):
     title = st.title_ru if lang == "ru" else st.title_en
+    if not st.task:  # a study beyond the manual's tasks (e.g. alignment)
+        return f"{num}. {title}"
     task = ", ".join(str(t) for t in st.task)
     return STRINGS[lang]["task_heading"].format(num=num, task=task, title=title)
 
@@ -374,10 +377,14 @@ def _overall(results, lang):
         i = idx if -len(cs) <= idx < len(cs) else len(cs) - 1
         task = ", ".join(str(t) for t in st.task)
         prefix = f"Задание {task}: " if lang == "ru" else f"Task {task}: "
+        if not st.task:
+            prefix = f"{st.title_ru}: " if lang == "ru" else f"{st.title_en}: "
         out.append(prefix + cs[i])
     for name, (st, res, err) in results.items():
         if res is None:
             task = ", ".join(str(t) for t in st.task)
+            if not st.task:
+                task = st.title_ru if lang == "ru" else st.title_en
             out.append((f"Задание {task}: не выполнено — {err}." if lang == "ru"
                         else f"Task {task}: not done — {err}."))
     return out

@@ -32,7 +32,8 @@ def level_tilt(bias, g: float, offset=(0.0, 0.0), scale=(0.0, 0.0)) -> tuple[flo
     return (-(bias[1] + offset[1]) / ((1.0 + scale[1]) * g), (bias[0] + offset[0]) / ((1.0 + scale[0]) * g))
 
 
-def gyrocompass_azimuth(lat: float, track: float, drift, bias, g: float, U: float = EARTH_RATE) -> float:
+def gyrocompass_azimuth(lat: float, track: float, drift, bias, g: float, U: float = EARTH_RATE,
+                        track_input: float = 0.0) -> float:
     """Steady azimuth alpha_z [rad] of gyrocompassing (third-order levelling, azimuth loop with an
     integral path): the east torquing signal vanishes, so
     U cos(phi) alpha_z = d_E + U sin(phi) alpha_N, alpha_N = da_E / g:
@@ -41,10 +42,16 @@ def gyrocompass_azimuth(lat: float, track: float, drift, bias, g: float, U: floa
 
     d_E = sin chi d_x - cos chi d_y the east component of the horizontal drift [rad/s], da_E that
     of the accelerometer biases [m/s^2]. The azimuth drift d_z leaves no steady azimuth error.
+
+    With an error ``track_input`` = dchi of the computer's track the gyrocompass still finds the
+    meridian: the platform settles at heading chi + dchi, alpha_z = -dchi + (the above with the
+    east components at chi + dchi), so the system's heading error H = dchi + alpha_z is the
+    above (to first order).
     """
-    d_e = east(track, drift[0], drift[1])
-    a_e = east(track, bias[0], bias[1])
-    return d_e / (U * math.cos(lat)) + math.tan(lat) * a_e / g
+    chi = track + track_input
+    d_e = east(chi, drift[0], drift[1])
+    a_e = east(chi, bias[0], bias[1])
+    return -track_input + d_e / (U * math.cos(lat)) + math.tan(lat) * a_e / g
 
 
 def double_gyrocompass_residual(lat: float, track: float, turn_error: float, drift_change,

@@ -339,8 +339,9 @@ class AlignmentResult:
     columns : dict
         Time series (:data:`COLUMNS`, units in the names).
     final : dict
-        The three platform angles at the end [arcmin] (``alpha_x_arcmin`` ...) and [rad]
-        (``alpha_rad``).
+        The three platform angles at the end [arcmin] (``alpha_x_arcmin`` ...) and the system's
+        heading error ``heading_arcmin`` = track_input + alpha_z (as the requirements study's
+        parking-heading figure).
     stage_ends : dict
         Platform angles [arcmin] at the end of every stage, by stage name.
     double : dict or None
@@ -425,6 +426,8 @@ def align(scenario, *, backend: str = "kernel") -> AlignmentResult:
         "c_z_deg_h": lc["c"][:, 2] * RAD2DEG_H, "s_east_deg_h": lc["s_east"] * RAD2DEG_H,
     }
     final = {k: float(cols[k][-1]) for k in ("alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin")}
+    # the system's heading error H = dchi + alpha_z (the computer's track error plus the platform azimuth)
+    final["heading_arcmin"] = final["alpha_z_arcmin"] + scenario.errors.track_input * RAD2ARCMIN
     ends = {rec.name: {k: float(al[rec.rows[1], i] * RAD2ARCMIN) for i, k in
                        enumerate(("alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin"))} for rec in run.stages}
     double = None

@@ -16,6 +16,7 @@ coriolis        5       the computer omits the transport/Coriolis correction W
 gravity         6       the horizontal projections g' of gravitation and omitting them
 i21             7       comparison with an INS of the I-21 type (geographic trihedron)
 refined         8, 9    refined error equations / where linearisation breaks down
+alignment       —       the 802M preparation modes: levelling, gyrocompassing, double gyrocompassing
 ==============  ======  =====================================================================
 
 Use::
@@ -37,5 +38,6 @@ from inslab.studies import coriolis as _coriolis  # noqa: E402,F401
 from inslab.studies import gravity as _gravity  # noqa: E402,F401
 from inslab.studies import i21 as _i21  # noqa: E402,F401
 from inslab.studies import refined as _refined  # noqa: E402,F401
+from inslab.studies import alignment as _alignment  # noqa: E402,F401
 
 __all__ = ["STUDIES", "Study", "StudyResult", "register"]

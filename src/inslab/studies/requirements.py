@@ -324,6 +324,21 @@ def find_allowable(sc, spec: Spec, keys=None):
     return comps
 
 
+def equal_share_sigma(allowable: float, spec: Spec, n: int) -> float:
+    """1-sigma of a component in the equal-share budget: spec.sigma * sigma_i = A_i / sqrt(n)."""
+    return allowable / (spec.sigma * math.sqrt(n))
+
+
+def budget(sc, spec: Spec) -> tuple[ErrorFactors, list]:
+    """The equal-share error budget of ``spec`` on scenario ``sc``: (1-sigma values as
+    :class:`ErrorFactors`, the searched components)."""
+    comps = find_allowable(sc, spec)
+    sig = np.zeros(N_ERROR_PARAMS)
+    for c in comps:
+        sig[c.j] = equal_share_sigma(c.x, spec, len(comps))
+    return ErrorFactors.from_packed(sig), comps
+
+
 def run(base, ctx: Context) -> StudyResult:
     spec = load_spec(ctx.options.get("spec"))
     res = StudyResult("requirements")
@@ -384,7 +399,7 @@ def run(base, ctx: Context) -> StudyResult:
     sig_vec = np.zeros(N_ERROR_PARAMS)
     budget, brows = {}, {k: [] for k in ("factor", "unit", "sigma", "two_sigma", "allowable", "share_of_variance")}
     for c in comps:
-        s = c.x / (spec.sigma * math.sqrt(n))
+        s = equal_share_sigma(c.x, spec, n)
         sig_vec[c.j] = s
         name = C.component_name(c.key, c.index)
         unit = FACTORS[c.key].display_unit

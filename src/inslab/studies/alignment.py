@@ -1,0 +1,432 @@
+"""The alignment study: the 802M preparation modes simulated on the parked platform.
+
+For every named mode of :data:`inslab.alignment.MODES` (emergency, accelerated, normal 10 and
+15 min, double gyrocompassing) and latitudes 0-80 deg, the platform is aligned by the direct
+(exact) model from a coarse misalignment, with the sensor factors of the 802M error budget. The
+heading figure is the system's heading error H = dchi + alpha_z (the computer's track error plus
+the platform azimuth), as in the requirements study's parking-heading figure.
+
+- *deterministic*: every input at 2 sigma of the budget (the misalignment before alignment,
+  the turn error and the drift change between the positions too) with the sign that adds up
+  at 70 deg (worst signs);
+- *2 sigma*: a seeded Monte Carlo over the same budget (2 x RMS of the members);
+- *which factor limits each mode*: every factor alone at +2 sigma, at 70 deg (the sheet's
+  latitude limit);
+- *what the 0.25 deg figure allows*: the residual east drift, the east accelerometer bias, the
+  error of the 180 deg turn and the drift change between the positions that alone give 0.25 deg
+  at 70 deg, from the simulated (linear) response, next to the closed forms.
+
+The budget is that of the requirements study (``inslab.studies.requirements.budget``: each
+component's allowable value for the 802M navigation figures, equal shares of variance), found on
+its quick scenario; ``sigmas=`` (an ErrorFactors of 1-sigma values) replaces it.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from inslab.alignment import MODES
+from inslab.alignment.closed_forms import double_gyrocompass_residual
+from inslab.alignment.run import run_members
+from inslab.earth import earth_model
+from inslab.errors import FACTORS, N_ERROR_PARAMS, ErrorFactors, flat_index
+from inslab.scenario import AlignmentSettings
+from inslab.studies import _common as C
+from inslab.studies._base import Context, Study, StudyResult, register
+
+LIMIT = math.radians(0.25)          # parking heading by double gyrocompassing, 2 sigma
+LIMIT_LAT = 70.0                    # ... at latitudes up to +-70 deg
+LATS_FULL = tuple(float(x) for x in range(0, 81, 10))
+LATS_QUICK = (0.0, 20.0, 40.0, 60.0, 70.0, 80.0)
+#: the factor components that act in alignment (the others are silent on a parked platform
+#: whose computer does not integrate position: velocity, Poisson integrators)
+ALIGN_COMPONENTS = (("gyro_drift", 0), ("gyro_drift", 1), ("gyro_drift", 2), ("accel_bias", 0), ("accel_bias", 1),
+                    ("integrator1_offset", 0), ("integrator1_offset", 1), ("accel_scale", 0), ("accel_scale", 1),
+                    ("integrator1_gain", 0), ("integrator1_gain", 1), ("correction_gain", 0),
+                    ("correction_gain", 1), ("correction_gain", 2), ("position", 0), ("position", 1),
+                    ("track_input", None))
+#: 2 sigma of what the budget does not hold: misalignment before alignment, the turn's error,
+#: the change of the gyro drifts between the two positions (a fraction of their 2 sigma)
+PRE_TILT_2S = math.radians(1.0)
+PRE_AZIMUTH_2S = math.radians(2.0)
+TURN_2S = math.radians(1.0 / 60.0)
+DRIFT_CHANGE_FRACTION = 0.2
+SEED = 802
+MODE_RU = {"emergency": "ЭП", "accelerated": "УП", "normal_10": "НП 10", "normal_15": "НП 15",
+           "double_gyrocompassing": "ГК"}
+
+
+def default_scenario(quick: bool):
+    """Parked at Moscow (55.75 N, 37.62 E), the trihedron's xi to the north-east (track 45 deg),
+    WGS-84; the study sets the latitude. Alignment: exact model, step 0.1 s (quick: 0.2 s)."""
+    sc = C.parked(55.75, 37.62, 45.0, hours=1.0)
+    return sc.replace(alignment=AlignmentSettings(step=0.2 if quick else 0.1, output_interval=10.0))
+
+
+def _budget(ctx: Context):
+    sig = ctx.options.get("sigmas")
+    if sig is not None:
+        return sig, "given"
+    from inslab.studies import requirements as R
+
+    rsc = C.with_duration(R.default_scenario(True).replace(errors=ErrorFactors()), R.SPEC_802M.duration)
+    sig, _ = R.budget(rsc, R.SPEC_802M)
+    return sig, "requirements"
+
+
+def _component_sigmas(sig: ErrorFactors) -> np.ndarray:
+    """1-sigma [SI] of the components that act in alignment, in the packed layout (others 0)."""
+    full = sig.packed()
+    out = np.zeros(N_ERROR_PARAMS)
+    for key, idx in ALIGN_COMPONENTS:
+        j = flat_index(key, idx)
+        out[j] = full[j]
+    return out
+
+
+def _settings(base, mode: str) -> AlignmentSettings:
+    st = base.alignment or AlignmentSettings()
+    keep = st.stages if st.mode == mode else ()
+    return AlignmentSettings(mode=mode, model=st.model, step=st.step, output_interval=st.output_interval,
+                             sway_amplitude=st.sway_amplitude, sway_period=st.sway_period, sway_lever=st.sway_lever,
+                             stages=keep)
+
+
+TRACK_J = flat_index("track_input", None)
+
+
+def _final(run, errs):
+    """The system's heading error H = dchi + alpha_z [rad] (the requirements study's
+    parking-heading quantity) and the tilt max(|alpha_x|, |alpha_y|) [rad] at the end."""
+    a = run.alpha[:, -1, :]
+    return a[:, 2] + errs[:, TRACK_J], np.maximum(np.abs(a[:, 0]), np.abs(a[:, 1]))
+
+
+def run(base, ctx: Context) -> StudyResult:
+    res = StudyResult("alignment")
+    quick = ctx.quick
+    lats = LATS_QUICK if quick else LATS_FULL
+    members = 200 if quick else 1000
+    ell = earth_model(base.earth.model, base.earth.radius)
+    lon, track = base.start.longitude, base.start.track
+    sig, source = _budget(ctx)
+    s1 = _component_sigmas(sig)
+    st0 = base.alignment or AlignmentSettings()
+    res.method(
+        f"Parked platform at latitudes {', '.join(C.en(x) for x in lats)}°, longitude {C.en(math.degrees(lon))}°, "
+        f"trihedron track {C.en(math.degrees(track))}°, Earth {base.earth.model}; {st0.model} platform model, RK4 step "
+        f"{C.en(st0.step)} s. Each mode of the 802M sheet as its preset of stages (docs/alignment.md).",
+        f"Платформа на стоянке на широтах {', '.join(C.ru(x) for x in lats)}°, долгота "
+        f"{C.ru(math.degrees(lon))}°, путевой угол трёхгранника {C.ru(math.degrees(track))}°, Земля {base.earth.model}; "
+        f"модель платформы {st0.model}, шаг РК4 {C.ru(st0.step)} с. Каждый режим 802М — набор этапов (docs/alignment.md).")
+    src_en = ("the equal-share budget of the requirements study for the 802M navigation figures (its quick scenario)"
+              if source == "requirements" else "the given 1σ values")
+    src_ru = ("бюджет погрешностей исследования requirements для навигационных характеристик 802М (равные доли "
+              "дисперсии, сокращённый сценарий)" if source == "requirements" else "заданные значения 1σ")
+    lst = "; ".join(f"{C.component_name(k, i)} 2σ = {C.en(2 * s1[flat_index(k, i)] / _unit(k))} "
+                    f"{FACTORS[k].display_unit}" for k, i in ALIGN_COMPONENTS)
+    lst_ru = lst.replace(".", ",")
+    res.method(f"Factors: {src_en}: {lst}. Before alignment: tilts 2σ = {C.en(math.degrees(PRE_TILT_2S))}°, azimuth "
+               f"2σ = {C.en(math.degrees(PRE_AZIMUTH_2S))}° (the emergency mode keeps it: its heading is the stored one); "
+               f"turn error 2σ = {C.en(TURN_2S / C.ARCMIN)}′; drift change between the positions 2σ = "
+               f"{C.en(DRIFT_CHANGE_FRACTION)} × the drift's 2σ. Deterministic: every input at 2σ with the sign that adds "
+               f"up at 70° (worst signs); 2σ: Monte Carlo, "
+               f"{members} members per latitude, seed {SEED}, 2 × RMS.",
+               f"Факторы: {src_ru}: {lst_ru}. До выставки: наклоны 2σ = {C.ru(math.degrees(PRE_TILT_2S))}°, азимут "
+               f"2σ = {C.ru(math.degrees(PRE_AZIMUTH_2S))}° (в экстренном режиме он сохраняется: курс берётся из памяти); "
+               f"ошибка разворота 2σ = {C.ru(TURN_2S / C.ARCMIN)}′; изменение дрейфа между положениями 2σ = "
+               f"{C.ru(DRIFT_CHANGE_FRACTION)} × 2σ дрейфа. Детерминированный расчёт: все факторы на уровне 2σ со знаками, "
+               f"складывающимися на 70° (наихудшие знаки); 2σ: Монте-Карло, "
+               f"{members} реализаций на широту, seed {SEED}, 2 × СКЗ.")
+    lat_r = np.radians(lats)
+    o = flat_index("gyro_drift", 0)
+    rng = np.random.default_rng(SEED)
+    names, inputs = _single_inputs(s1)
+    contrib = _contributions(base, names, inputs, ell, lon, track, res)
+    det, mc = {}, {}
+    for name in MODES:
+        st = _settings(base, name)
+        # deterministic: every input at 2 sigma with the sign that adds up at 70 deg
+        sg = np.sign([contrib[name][k] for k in names])[:, None]
+        sg[sg == 0] = 1.0
+        errs = np.tile((sg * inputs[0]).sum(0), (len(lats), 1))
+        r = run_members(st, errs, lat_r, lon=lon, track=track, earth=ell, gravity=base.earth.gravity,
+                        initial=(sg * inputs[1]).sum(0), turn_error=float((sg[:, 0] * inputs[2]).sum()),
+                        drift_change=(sg * inputs[3]).sum(0), decimation="stages")
+        det[name] = _final(r, errs)
+        # Monte Carlo over the budget
+        n = members * len(lats)
+        errs = rng.standard_normal((n, N_ERROR_PARAMS)) * s1[None, :]
+        init = rng.standard_normal((n, 3)) * np.array([PRE_TILT_2S, PRE_TILT_2S, PRE_AZIMUTH_2S]) / 2.0
+        eps = rng.standard_normal(n) * TURN_2S / 2.0
+        dd = rng.standard_normal((n, 3)) * DRIFT_CHANGE_FRACTION * s1[o:o + 3]
+        r = run_members(st, errs, np.repeat(lat_r, members), lon=lon, track=track, earth=ell,
+                        gravity=base.earth.gravity, initial=init, turn_error=eps, drift_change=dd,
+                        decimation="stages")
+        az, tilt = _final(r, errs)
+        az = az.reshape(len(lats), members)
+        ax = r.alpha[:, -1, 0].reshape(len(lats), members)
+        ay = r.alpha[:, -1, 1].reshape(len(lats), members)
+        mc[name] = (2.0 * np.sqrt(np.mean(az * az, axis=1)),
+                    np.maximum(2.0 * np.sqrt(np.mean(ax * ax, axis=1)), 2.0 * np.sqrt(np.mean(ay * ay, axis=1))))
+    rows = {"mode": [], "duration_min": [], "latitude_deg": [], "heading_det_deg": [], "heading_2sigma_deg": [],
+            "tilt_det_arcmin": [], "tilt_2sigma_arcmin": [], "within_0.25deg": []}
+    for name, mode in MODES.items():
+        for i, lat in enumerate(lats):
+            rows["mode"].append(name)
+            rows["duration_min"].append(mode.duration / 60.0)
+            rows["latitude_deg"].append(lat)
+            rows["heading_det_deg"].append(math.degrees(det[name][0][i]))
+            rows["heading_2sigma_deg"].append(math.degrees(mc[name][0][i]))
+            rows["tilt_det_arcmin"].append(det[name][1][i] / C.ARCMIN)
+            rows["tilt_2sigma_arcmin"].append(mc[name][1][i] / C.ARCMIN)
+            rows["within_0.25deg"].append(bool(mc[name][0][i] <= LIMIT))
+    res.add_table("alignment_modes", rows, "Heading error H = δχ + α_z and tilt at the end of each mode against latitude: deterministic "
+                  "(all inputs at 2σ, worst signs) and Monte Carlo 2σ",
+                  "Ошибка курса H = δχ + α_z и наклоны в конце каждого режима в зависимости от широты: детерминированно (все факторы "
+                  "на уровне 2σ, наихудшие знаки) и 2σ по Монте-Карло",
+                  {"mode": "режим", "duration_min": "длительность, мин", "latitude_deg": "широта, °",
+                   "heading_det_deg": "курс (детерм.), °", "heading_2sigma_deg": "курс 2σ, °",
+                   "tilt_det_arcmin": "наклон (детерм.), ′", "tilt_2sigma_arcmin": "наклон 2σ, ′",
+                   "within_0.25deg": "≤ 0,25°"})
+    allow = _allowables(base, ell, lon, track, res)
+    _figures(res, ctx, lats, det, mc)
+    _conclude(res, lats, det, mc, contrib, allow)
+    res.data = {"latitudes_deg": list(lats), "budget_source": source,
+                "sigma_1": {C.component_name(k, i): float(s1[flat_index(k, i)]) for k, i in ALIGN_COMPONENTS},
+                "deterministic": {n: {"azimuth_rad": det[n][0].tolist(), "tilt_rad": det[n][1].tolist()} for n in MODES},
+                "two_sigma": {n: {"azimuth_rad": mc[n][0].tolist(), "tilt_rad": mc[n][1].tolist()} for n in MODES},
+                "contributions_at_70deg_arcmin": contrib, "allowable_at_70deg": allow,
+                "members_per_latitude": members, "seed": SEED}
+    return res
+
+
+def _unit(key):
+    from inslab.units import from_si
+
+    return 1.0 / from_si(1.0, FACTORS[key].display_unit)
+
+
+#: the inputs of the contribution table beyond the factor components
+EXTRA_INPUTS = ("initial_tilt", "initial_azimuth", "turn_error", "drift_change[0]", "drift_change[1]")
+
+
+def _single_inputs(s1):
+    """Names and rows (factors (n, n_err), initial angles (n, 3), turn error (n,), drift change
+    (n, 3)) of every input alone at +2 sigma."""
+    names = [C.component_name(k, i) for k, i in ALIGN_COMPONENTS] + list(EXTRA_INPUTS)
+    n = len(names)
+    o = flat_index("gyro_drift", 0)
+    errs = np.zeros((n, N_ERROR_PARAMS))
+    init = np.zeros((n, 3))
+    eps = np.zeros(n)
+    dd = np.zeros((n, 3))
+    for m, (k, i) in enumerate(ALIGN_COMPONENTS):
+        j = flat_index(k, i)
+        errs[m, j] = 2.0 * s1[j]
+    b = len(ALIGN_COMPONENTS)
+    init[b] = (PRE_TILT_2S, PRE_TILT_2S, 0.0)
+    init[b + 1] = (0.0, 0.0, PRE_AZIMUTH_2S)
+    eps[b + 2] = TURN_2S
+    dd[b + 3, 0] = DRIFT_CHANGE_FRACTION * 2.0 * s1[o]
+    dd[b + 4, 1] = DRIFT_CHANGE_FRACTION * 2.0 * s1[o + 1]
+    return names, (errs, init, eps, dd)
+
+
+def _contributions(base, names, inputs, ell, lon, track, res):
+    """Heading error at the end of each mode [arcmin] from every input alone at +2 sigma, at 70 deg."""
+    errs, init, eps, dd = inputs
+    out = {}
+    cols = {"input": names}
+    for name in MODES:
+        r = run_members(_settings(base, name), errs, math.radians(LIMIT_LAT), lon=lon, track=track, earth=ell,
+                        gravity=base.earth.gravity, initial=init, turn_error=eps, drift_change=dd,
+                        decimation="stages")
+        az = _final(r, errs)[0] / C.ARCMIN
+        out[name] = {nm: float(v) for nm, v in zip(names, az)}
+        cols[name + "_arcmin"] = az
+    cols["input"] = cols["input"] + ["RSS"]
+    for name in MODES:
+        v = cols[name + "_arcmin"]
+        cols[name + "_arcmin"] = list(v) + [float(np.sqrt(np.sum(np.square(v))))]
+        out[name]["RSS"] = cols[name + "_arcmin"][-1]
+    res.add_table("alignment_contributions", cols,
+                  f"Heading error at the end of each mode from each input alone at +2σ, and their root sum of "
+                  f"squares, latitude {C.en(LIMIT_LAT)}° [arcmin]",
+                  f"Ошибка курса в конце каждого режима от каждого фактора в отдельности (+2σ) и их "
+                  f"среднеквадратичная сумма, широта {C.ru(LIMIT_LAT)}° [′]",
+                  {"input": "фактор", **{m + "_arcmin": MODE_RU[m] + ", ′" for m in MODES}})
+    return out
+
+
+def _allowables(base, ell, lon, track, res):
+    """What alone gives 0.25 deg at 70 deg: simulated response (linear in the input) and closed form."""
+    phi = math.radians(LIMIT_LAT)
+    U = ell.omega
+    g = float(ell.normal_gravity(phi)) if base.earth.gravity is None else base.earth.gravity
+    unit_rate = 0.001 * C.DEG_H
+    unit_acc = 10 * C.UG
+    unit_ang = C.ARCMIN
+    se, ce = math.sin(track), math.cos(track)
+    rows = {"mode": [], "quantity": [], "unit": [], "allowable_simulated": [], "allowable_closed_form": []}
+    out = {}
+
+    def add(mode, qty, unit, scale, response, closed):
+        allowable = LIMIT / abs(response) if response != 0 else math.inf
+        rows["mode"].append(mode)
+        rows["quantity"].append(qty)
+        rows["unit"].append(unit)
+        rows["allowable_simulated"].append(allowable * scale)
+        rows["allowable_closed_form"].append(closed * scale if math.isfinite(closed) else float("inf"))
+        out.setdefault(mode, {})[qty] = {"simulated": allowable * scale, "closed_form": closed * scale, "unit": unit}
+
+    for mode in ("normal_15", "double_gyrocompassing"):
+        st = _settings(base, mode)
+        errs = np.zeros((4, N_ERROR_PARAMS))
+        j = flat_index("gyro_drift", 0)
+        errs[0, j], errs[0, j + 1] = se * unit_rate, -ce * unit_rate       # east drift
+        j = flat_index("accel_bias", 0)
+        errs[1, j], errs[1, j + 1] = se * unit_acc, -ce * unit_acc         # east bias
+        eps = np.array([0.0, 0.0, unit_ang, 0.0])
+        dd = np.zeros((4, 3))
+        dd[3, 0], dd[3, 1] = se * unit_rate, -ce * unit_rate               # east drift change
+        base_r = run_members(st, np.zeros((1, N_ERROR_PARAMS)), phi, lon=lon, track=track, earth=ell,
+                             gravity=base.earth.gravity, decimation="stages")
+        r = run_members(st, errs, phi, lon=lon, track=track, earth=ell, gravity=base.earth.gravity,
+                        turn_error=eps, drift_change=dd, decimation="stages")
+        resp = r.alpha[:, -1, 2] - base_r.alpha[0, -1, 2]
+        double = MODES[mode].double
+        uc = U * math.cos(phi)
+        add(mode, "residual east drift", "deg/h", 1.0 / C.DEG_H, resp[0] / unit_rate,
+            math.inf if double else LIMIT * uc)
+        add(mode, "east accelerometer bias", "ug", 1.0 / C.UG, resp[1] / unit_acc,
+            math.inf if double else LIMIT * g / math.tan(phi))
+        if double:
+            add(mode, "turn error", "deg", 1.0 / C.DEG, resp[2] / unit_ang,
+                LIMIT / abs(double_gyrocompass_residual(phi, track, 1.0, (0, 0, 0))))
+            add(mode, "east drift change between positions", "deg/h", 1.0 / C.DEG_H, resp[3] / unit_rate,
+                LIMIT / abs(double_gyrocompass_residual(phi, track, 0.0, (se, -ce, 0.0))))
+    res.add_table("alignment_allowable", rows,
+                  f"What alone gives 0.25° of heading error at {C.en(LIMIT_LAT)}°: simulated (linear response) and closed form "
+                  "(inf: cancelled by the mode)",
+                  f"Что в отдельности даёт 0,25° по курсу на широте {C.ru(LIMIT_LAT)}°: моделирование (линейный отклик) "
+                  "и формула (inf: компенсируется режимом)",
+                  {"mode": "режим", "quantity": "величина", "unit": "ед.", "allowable_simulated": "допустимо (модель)",
+                   "allowable_closed_form": "допустимо (формула)"})
+    return out
+
+
+def _figures(res, ctx, lats, det, mc):
+    plt = C.plt()
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.6), layout="constrained")
+    for k, name in enumerate(MODES):
+        label = ctx.t(name, MODE_RU[name])
+        a1.semilogy(lats, np.degrees(mc[name][0]), "-o", color=f"C{k}", ms=3, label=label + " 2σ")
+        a1.semilogy(lats, np.abs(np.degrees(det[name][0])), "--", color=f"C{k}", lw=0.9,
+                    label=label + ctx.t(" worst signs", " наихудш."))
+        a2.plot(lats, mc[name][1] / C.ARCMIN, "-o", color=f"C{k}", ms=3, label=label + " 2σ")
+        a2.plot(lats, det[name][1] / C.ARCMIN, "--", color=f"C{k}", lw=0.9)
+    a1.axhline(0.25, color="k", lw=1.2, label=ctx.t("0.25° (802M, 2σ)", "0,25° (802М, 2σ)"))
+    for ax in (a1, a2):
+        ax.axvline(LIMIT_LAT, color="0.4", ls=":", lw=1.2)
+        ax.set_xlabel(ctx.t("latitude [deg]", "широта [°]"))
+        ax.grid(True, alpha=0.3, which="both")
+    a1.text(LIMIT_LAT + 0.5, 0.3, "±70°", fontsize=8)
+    a1.set_ylabel(ctx.t("|H| = |δχ + α_z| at the end [deg]", "|H| = |δχ + α_z| в конце [°]"))
+    a2.set_ylabel(ctx.t("tilt at the end [arcmin]", "наклон в конце [′]"))
+    a1.set_title(ctx.t("Heading error after alignment", "Ошибка курса после выставки"))
+    a2.set_title(ctx.t("Tilt after alignment", "Наклон после выставки"))
+    a1.legend(fontsize=6, ncol=2, loc="upper left")
+    p = C.save(fig, ctx.outdir, "alignment_latitude.png")
+    res.add_figure(p, "Heading error H = δχ + α_z (log scale) and tilt at the end of each 802M preparation mode against latitude: Monte "
+                      "Carlo 2σ (solid) and all inputs at 2σ with the worst signs (dashed); the 0.25° line of the parking-heading figure "
+                      "and the ±70° latitude limit.",
+                   "Ошибка курса H = δχ + α_z (лог. шкала) и наклон в конце каждого режима подготовки 802М в зависимости от широты: 2σ по "
+                   "Монте-Карло (сплошные) и все факторы на уровне 2σ с наихудшими знаками (пунктир); линия 0,25° стояночного курса и граница "
+                   "широт ±70°.")
+
+
+def _conclude(res, lats, det, mc, contrib, allow):
+    i70 = lats.index(LIMIT_LAT)
+    upto = [i for i, x in enumerate(lats) if x <= LIMIT_LAT]
+    dg = "double_gyrocompassing"
+    worst = max(mc[dg][0][i] for i in upto)
+    ok = worst <= LIMIT
+    res.conclude(
+        f"Double gyrocompassing (25 min): heading error 2σ at most {C.en(math.degrees(worst))}° over 0–70° "
+        f"({C.en(math.degrees(mc[dg][0][i70]))}° at 70°, {C.en(math.degrees(mc[dg][0][-1]))}° at {C.en(lats[-1])}°): "
+        + ("the 0.25° figure is met." if ok else "the 0.25° figure is NOT met."),
+        f"Двойное гирокомпасирование (25 мин): ошибка курса 2σ не более {C.ru(math.degrees(worst))}° на широтах 0–70° "
+        f"({C.ru(math.degrees(mc[dg][0][i70]))}° на 70°, {C.ru(math.degrees(mc[dg][0][-1]))}° на {C.ru(lats[-1])}°): "
+        + ("характеристика 0,25° выполнена." if ok else "характеристика 0,25° НЕ выполнена."))
+    parts_en, parts_ru = [], []
+    for name in MODES:
+        c = {k: v for k, v in contrib[name].items() if k != "RSS"}
+        top = max(c, key=lambda k: abs(c[k]))
+        parts_en.append(f"{name}: {C.en(math.degrees(mc[name][0][i70]))}° 2σ, limited by {top} "
+                        f"({C.en(c[top])}′ at +2σ)")
+        parts_ru.append(f"{MODE_RU[name]}: {C.ru(math.degrees(mc[name][0][i70]))}° 2σ, определяется {top} "
+                        f"({C.ru(c[top])}′ при +2σ)")
+    res.conclude("At 70°: " + "; ".join(parts_en) + ".", "На широте 70°: " + "; ".join(parts_ru) + ".")
+    ratio = {n: math.degrees(mc[n][0][i70]) * 60.0 / contrib[n]["RSS"] for n in MODES}
+    res.conclude(
+        "Monte Carlo 2σ against the root sum of squares of the single-input responses at 70°: "
+        + ", ".join(f"{n} {C.en(ratio[n])}" for n in MODES) + " (1 for a linear response; above 1 where the "
+        "coarse start has not settled and the large-angle terms of the exact model act together).",
+        "2σ по Монте-Карло в сравнении со среднеквадратичной суммой откликов на отдельные факторы на 70°: "
+        + ", ".join(f"{MODE_RU[n]} {C.ru(ratio[n])}" for n in MODES) + " (1 для линейного отклика; больше 1, где "
+        "грубая начальная выставка не отработана и совместно действуют члены точной модели при больших углах).")
+    a = allow.get(dg, {})
+    s = allow.get("normal_15", {})
+    if a and s:
+        res.conclude(
+            f"What alone gives 0.25° at 70°: for single gyrocompassing (normal 15 min) a residual east drift of "
+            f"{C.en(s['residual east drift']['simulated'])} °/h (closed form U cos φ · 0.25° = "
+            f"{C.en(s['residual east drift']['closed_form'])}) or an east bias of "
+            f"{C.en(s['east accelerometer bias']['simulated'])} µg (g · 0.25°/tg φ = "
+            f"{C.en(s['east accelerometer bias']['closed_form'])}); double gyrocompassing cancels both (a constant "
+            f"drift alone would need {C.en(a['residual east drift']['simulated'])} °/h) and allows a turn error of "
+            f"{C.en(a['turn error']['simulated'])}° (2 × 0.25° = {C.en(a['turn error']['closed_form'])}) and a drift "
+            f"change between the positions of {C.en(a['east drift change between positions']['simulated'])} °/h "
+            f"(2 U cos φ · 0.25° = {C.en(a['east drift change between positions']['closed_form'])}).",
+            f"Что в отдельности даёт 0,25° на широте 70°: при однократном гирокомпасировании (НП 15) остаточный "
+            f"восточный дрейф {C.ru(s['residual east drift']['simulated'])} °/ч (формула U cos φ · 0,25° = "
+            f"{C.ru(s['residual east drift']['closed_form'])}) или восточное смещение нуля "
+            f"{C.ru(s['east accelerometer bias']['simulated'])} мкg (g · 0,25°/tg φ = "
+            f"{C.ru(s['east accelerometer bias']['closed_form'])}); двойное гирокомпасирование компенсирует оба "
+            f"(постоянный дрейф дал бы 0,25° лишь при {C.ru(a['residual east drift']['simulated'])} °/ч) и допускает "
+            f"ошибку разворота {C.ru(a['turn error']['simulated'])}° (2 × 0,25° = {C.ru(a['turn error']['closed_form'])})"
+            f" и изменение дрейфа между положениями {C.ru(a['east drift change between positions']['simulated'])} °/ч "
+            f"(2 U cos φ · 0,25° = {C.ru(a['east drift change between positions']['closed_form'])}).")
+    tilt = max(mc[n][1].max() for n in MODES if n != "emergency")
+    res.conclude(
+        f"Levelling: the tilt 2σ after every gyrocompassing mode is at most {C.en(tilt / C.ARCMIN)}′ (the accelerometer "
+        f"bias over g), {C.en(tilt / math.radians(0.1) * 100)}% of the 0.1° vertical figure; the emergency mode "
+        f"(1.5 min) leaves {C.en(mc['emergency'][1].max() / C.ARCMIN)}′ and keeps the stored heading "
+        f"({C.en(math.degrees(mc['emergency'][0].max()))}° 2σ).",
+        f"Горизонтирование: наклон 2σ после каждого режима с гирокомпасированием не более {C.ru(tilt / C.ARCMIN)}′ "
+        f"(смещение нуля акселерометра, делённое на g), {C.ru(tilt / math.radians(0.1) * 100)} % нормы 0,1° "
+        f"выдерживания вертикали; экстренная подготовка (1,5 мин) оставляет {C.ru(mc['emergency'][1].max() / C.ARCMIN)}′ "
+        f"и сохраняет курс из памяти ({C.ru(math.degrees(mc['emergency'][0].max()))}° 2σ).")
+    n15 = mc["normal_15"][0]
+    res.conclude(
+        f"Single gyrocompassing grows as 1/cos φ: normal 15 min gives {C.en(math.degrees(n15[0]))}° 2σ at the equator and "
+        f"{C.en(math.degrees(n15[i70]))}° at 70°; accelerated (3 min) {C.en(math.degrees(mc['accelerated'][0][i70]))}° at "
+        "70°, where the 2° coarse start has not yet settled.",
+        f"Однократное гирокомпасирование ухудшается как 1/cos φ: НП 15 даёт {C.ru(math.degrees(n15[0]))}° 2σ на экваторе "
+        f"и {C.ru(math.degrees(n15[i70]))}° на 70°; УП (3 мин) — {C.ru(math.degrees(mc['accelerated'][0][i70]))}° на 70°, "
+        "где начальная ошибка 2° ещё не отработана.")
+
+
+STUDY = register(Study(
+    name="alignment", task=(),
+    title_en="Alignment: levelling, gyrocompassing and double gyrocompassing (802M preparation modes)",
+    title_ru="Выставка: горизонтирование, гирокомпасирование и двойное гирокомпасирование (режимы подготовки 802М)",
+    summary_en="The parked platform aligned by each 802M preparation mode, with the sensor factors of the error budget: "
+               "azimuth and tilt at the end against latitude (deterministic and Monte Carlo 2σ), against the 0.25° "
+               "parking-heading figure; which factor limits each mode; what the figure allows.",
+    summary_ru="Выставка платформы на стоянке в каждом режиме подготовки 802М при погрешностях элементов из бюджета: "
+               "азимут и наклоны в конце в зависимости от широты (детерминированно и 2σ по Монте-Карло) в сравнении "
+               "с нормой 0,25° стояночного курса; какой фактор ограничивает каждый режим; что допускает норма.",
+    make_default=default_scenario, runner=run))
