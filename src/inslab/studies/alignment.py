@@ -430,3 +430,31 @@ STUDY = register(Study(
                "азимут и наклоны в конце в зависимости от широты (детерминированно и 2σ по Монте-Карло) в сравнении "
                "с нормой 0,25° стояночного курса; какой фактор ограничивает каждый режим; что допускает норма.",
     make_default=default_scenario, runner=run))
+
+
+def with_alignment(sc, errs, seed: int, mode: str = "double_gyrocompassing"):
+    """Member error vectors whose initial tilt and azimuth are what a simulated alignment leaves.
+
+    Each member (row of ``errs``, packed SI factors) is aligned at the scenario's start point by
+    ``mode`` with its own sensor factors, a coarse start (tilts 2σ = 1°, azimuth 2σ = 2°), a turn
+    error (2σ = 1′) and a drift change (2σ = 0.2 × its own drift), drawn with ``seed``; the rows'
+    ``tilt`` and ``azimuth`` are replaced by the alignment's final platform angles.
+    Returns (new errs, the alignment's final heading errors H = dchi + alpha_z [rad]).
+    """
+    errs = np.array(errs, dtype=float)
+    n = errs.shape[0]
+    rng = np.random.default_rng(seed)
+    init = rng.standard_normal((n, 3)) * np.array([PRE_TILT_2S, PRE_TILT_2S, PRE_AZIMUTH_2S]) / 2.0
+    eps = rng.standard_normal(n) * TURN_2S / 2.0
+    o = flat_index("gyro_drift", 0)
+    dd = rng.standard_normal((n, 3)) * DRIFT_CHANGE_FRACTION * np.abs(errs[:, o:o + 3])
+    st = sc.alignment or AlignmentSettings()
+    st = AlignmentSettings(mode=mode, model=st.model, step=st.step, output_interval=st.output_interval)
+    ell = earth_model(sc.earth.model, sc.earth.radius)
+    r = run_members(st, errs, sc.start.latitude, lon=sc.start.longitude, track=sc.start.track, earth=ell,
+                    gravity=sc.earth.gravity, initial=init, turn_error=eps, drift_change=dd, decimation="stages")
+    fin = r.alpha[:, -1, :]
+    errs[:, flat_index("tilt", 0)] = fin[:, 0]
+    errs[:, flat_index("tilt", 1)] = fin[:, 1]
+    errs[:, flat_index("azimuth", None)] = fin[:, 2]
+    return errs, fin[:, 2] + errs[:, TRACK_J]

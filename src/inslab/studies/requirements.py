@@ -15,7 +15,7 @@ heading_drift       change of the heading error H(t) - H(0) <= 0.1 deg * max(t, 
                     H = d_chi + alpha_z is the system's heading error (computed track error plus the
                     platform azimuth angle)
 parking_heading     |H(0)| <= 0.25 deg (the result of alignment: limits the initial azimuth and
-                    track-angle errors; gyrocompassing itself is not modelled)
+                    track-angle errors; a second Monte Carlo puts the simulated double gyrocompassing in front)
 attitude_output     max(|alpha_x|, |alpha_y|, |H|) <= 0.5 deg over the run (roll, pitch, heading output)
 ==================  ================================================================================
 
@@ -156,9 +156,11 @@ SPEC_802M = Spec(
                mapping_ru="max(|α_x|, |α_y|, |H|) ≤ 0,5° на всём интервале"),
     ),
     notes_en=("all figures 2σ; continuous operation 8 h: the figures are checked over 8 h",
-              "gyrocompassing (alignment) is not modelled: its figure limits the initial heading error"),
+              "the budget's initial heading error stands for the alignment; the study then repeats the Monte Carlo "
+              "with the simulated double gyrocompassing in front of the navigation"),
     notes_ru=("все характеристики соответствуют 2σ; время непрерывной работы 8 ч: проверка на интервале 8 ч",
-              "гирокомпасирование (выставка) не моделируется: его характеристика ограничивает начальную ошибку курса"),
+              "начальная ошибка курса бюджета заменяет выставку; затем расчёт Монте-Карло повторяется с моделируемым "
+              "двойным гирокомпасированием перед навигацией"),
 )
 
 
@@ -478,7 +480,43 @@ def run(base, ctx: Context) -> StudyResult:
             "not constrain.",
             f"Характеристика {f.key} задана только до {C.ru(f.t_to / C.HOUR)} ч; далее её 2σ достигает "
             f"{C.ru(r_out * f.limit * u)} {f.unit} ({C.ru(100 * r_out)} % нормы) — требованиями это не ограничено.")
+    _verify_with_alignment(res, sc, spec, sigmas, members, seed, verification)
     return res
+
+
+def _verify_with_alignment(res, sc, spec, sigmas, members, seed, verification):
+    """The Monte Carlo again, the initial tilt and azimuth of every member now what a simulated
+    double gyrocompassing leaves with that member's own sensor factors (inslab.studies.alignment)."""
+    from inslab.batch import monte_carlo_errors
+    from inslab.studies.alignment import with_alignment
+
+    errs = sc.errors.packed()[None, :] + monte_carlo_errors(sigmas, members, seed)
+    errs, heading = with_alignment(sc, errs, seed + 1)
+    b = run_batch(sc, errs)
+    ratio = {f.key: float(np.nanmax(mc_ratio_series(f, b.t_s, b.columns)[1])) for f in spec.figures}
+    verification["monte_carlo_with_alignment"] = {
+        "members": members, "seed": seed, "alignment": "double_gyrocompassing (simulated, inslab.alignment)",
+        "ratio_to_limit": ratio, "within_spec": all(v <= 1.0 for v in ratio.values()),
+        "alignment_heading_two_sigma_deg": float(np.degrees(2.0 * np.sqrt(np.mean(heading ** 2))))}
+    res.add_table("verification_aligned", {"figure": list(ratio), "mc_two_sigma_ratio": list(ratio.values()),
+                                           "within_spec": [bool(v <= 1.0) for v in ratio.values()]},
+                  "Verification with the simulated alignment in front of the navigation (double gyrocompassing "
+                  "with each member's own factors instead of the budget's initial tilt and azimuth)",
+                  "Проверка с моделируемой выставкой перед навигацией (двойное гирокомпасирование с собственными "
+                  "погрешностями каждой реализации вместо начальных наклонов и азимута из бюджета)",
+                  {"figure": "характеристика", "mc_two_sigma_ratio": "2σ Монте-Карло / норма", "within_spec": "в норме"})
+    h2 = verification["monte_carlo_with_alignment"]["alignment_heading_two_sigma_deg"]
+    ok = all(v <= 1.0 for v in ratio.values())
+    worst = max(ratio, key=ratio.get)
+    res.conclude(
+        f"With the simulated double gyrocompassing in front of the navigation (each member aligned with its own "
+        f"factors: heading error 2σ {C.en(h2)}° after alignment) the Monte Carlo gives "
+        + ", ".join(f"{k} {C.en(100 * v)}%" for k, v in ratio.items()) + " of the limits: "
+        + ("the specification is met." if ok else f"figure {worst} is exceeded."),
+        f"С моделируемым двойным гирокомпасированием перед навигацией (каждая реализация выставляется со своими "
+        f"погрешностями: ошибка курса 2σ после выставки {C.ru(h2)}°) метод Монте-Карло даёт "
+        + ", ".join(f"{k} {C.ru(100 * v)} %" for k, v in ratio.items()) + " норм: "
+        + ("требования выполнены." if ok else f"характеристика {worst} превышена."))
 
 
 def _worst_sign(sc, spec, comps, bver, sig_vec, mc_series, t):
