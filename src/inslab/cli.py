@@ -271,7 +271,7 @@ def montecarlo(config: Path = typer.Argument(..., help="scenario TOML file"),
 
 
 @app.command()
-def study(name: str = typer.Argument(..., help="study name: factors, requirements, sphere, day, coriolis, gravity, i21, refined"),
+def study(name: str = typer.Argument(..., help="study name: factors, requirements, sphere, day, coriolis, gravity, i21, refined, alignment"),
           config: Optional[Path] = typer.Argument(None, help="scenario TOML (default: the study's built-in scenario)"),
           out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder"),
           quick: bool = typer.Option(False, "--quick", help="reduced form (seconds)"),

@@ -87,6 +87,13 @@ SYSTEM_TEXT = {
         "are the linearisation of the real equations about the ideal ones (state δV, α and the rotation β of "
         "the computed trihedron; ψ = α − β obeys dψ/dt = ω_др − ω × ψ); at rest on a sphere they give the Schuler "
         "oscillation (84.4 min), its Foucault rotation (2π/(U sin φ)) and the 24-hour terms.",
+        "Alignment before navigation. Parked, the platform is levelled by closing the horizontal loops "
+        "(accelerometer → integrators → gyro torquing, second or third order, gains from a time constant and a "
+        "damping ratio) and gyrocompassed: the east channel's torquing signal, U cos φ α_z at equilibrium, drives the "
+        "azimuth loop until the platform stands in the meridian plus the stored track. Double gyrocompassing repeats it "
+        "with the platform turned by 180° and removes the east-drift term from the difference. The preparation modes of "
+        "the 802M sheet (emergency 1.5 min, accelerated 3, normal 10 or 15, double gyrocompassing 25 min) are simulated "
+        "with the same factors; navigation starts from what the alignment leaves (the alignment chapter).",
     ],
     "ru": [
         "Система выдаёт информацию об ориентации объекта относительно ортодромии, его координатах и скорости. На "
@@ -114,6 +121,13 @@ SYSTEM_TEXT = {
         "работы относительно идеальной (переменные δV, α и поворот β вычисленного трёхгранника; ψ = α − β "
         "удовлетворяет dψ/dt = ω_др − ω × ψ); в покое на сфере они дают колебания Шулера (84,4 мин), их поворот "
         "Фуко (2π/(U sin φ)) и суточные составляющие.",
+        "Выставка перед навигацией. На стоянке платформа горизонтируется замкнутыми горизонтальными контурами "
+        "(акселерометр → интеграторы → датчики моментов гироскопов, второго или третьего порядка, коэффициенты по "
+        "заданным постоянной времени и затуханию) и гирокомпасируется: сигнал коррекции восточного канала, в равновесии "
+        "U cos φ α_z, управляет азимутальным контуром, пока платформа не установится в плоскость меридиана с учётом "
+        "заданного путевого угла. Двойное гирокомпасирование повторяет это при развороте платформы на 180° и исключает "
+        "по разности составляющую восточного дрейфа. Режимы подготовки 802М (ЭП 1,5 мин, УП 3, НП 10 или 15, ГК 25 мин) "
+        "моделируются с теми же погрешностями; навигация начинается с того, что оставляет выставка (раздел о выставке).",
     ],
 }
 
