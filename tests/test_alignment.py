@@ -325,3 +325,32 @@ def test_gyrocompass_refuses_the_pole():
     with pytest.raises(ValueError, match="latitude"):
         run_members(st, _errs(), math.radians(89.5))
     run_members(AlignmentSettings(mode="emergency"), _errs(), math.radians(89.5), decimation="stages")
+
+
+# -- base sway ---------------------------------------------------------------------------------
+def test_sway_response_is_the_loops_frequency_response():
+    """Sway accelerations A sin(w t) along xi enter the x channel like a time-varying bias: after
+    the transient the tilt alpha_y oscillates with amplitude |G(jw)| A, G the transfer function
+    of the linear model from the velocity-integrator input to alpha_y."""
+    amp, period, lever = 2 * ARCMIN, 4.0, 2.0
+    st = AlignmentSettings(mode="emergency", model="small_angle", step=0.02, output_interval=0.1,
+                           sway_amplitude=amp, sway_period=period, sway_lever=lever,
+                           stages=(("level", (("duration", 300.0), ("level_order", 3))),))
+    lat = 45.0
+    r = run_members(st, _errs(), math.radians(lat))
+    w = 2 * math.pi / period
+    A = lever * amp * w * w
+    sel = r.t_s > 200.0  # 25 time constants: the transient is gone
+    t, y = r.t_s[sel], r.alpha[0, sel, 1]
+    # least squares on the known frequency (linear: no guess involved)
+    M = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)])
+    c, *_ = np.linalg.lstsq(M, y, rcond=None)
+    got = math.hypot(c[0], c[1])
+    Amat, _ = linear.system(r.stages[0].P[0], _errs()[0])
+    B = np.zeros(linear.N)
+    B[3] = 1.0
+    G = np.linalg.solve(1j * w * np.eye(linear.N) - Amat, B)
+    # RK4 at w tau = 0.03: amplitude error ~ (w tau)^4 / 120 ~ 1e-8; the alpha_z a_eta term of the
+    # sensed acceleration is second order (alpha_z ~ 1e-8 rad here): 1e-4 relative
+    assert got == pytest.approx(abs(G[1]) * A, rel=1e-4)
+    assert got > 1e-3 * ARCMIN  # the check is not vacuous

@@ -169,3 +169,17 @@ def CFG_NAV(fin):
                        "accel_bias": ["100 ug", "50 ug"],
                        "tilt": [f"{fin['alpha_x_arcmin']:.10g} arcmin", f"{fin['alpha_y_arcmin']:.10g} arcmin"],
                        "azimuth": f"{fin['alpha_z_arcmin']:.10g} arcmin"}}
+
+
+@pytest.mark.parametrize("mode", ["emergency", "accelerated", "normal_10", "normal_15", "double_gyrocompassing"])
+def test_every_mode_runs_from_the_cli(tmp_path, capsys, mode):
+    plain = _write(tmp_path, CFG.split("[alignment]")[0], "plain.toml")
+    out = tmp_path / mode
+    code, stdout, _ = _cli(["align", str(plain), "--mode", mode, "--out", str(out)], capsys)
+    assert code == 0
+    summ = json.loads((out / "summary.json").read_text())["alignment"]
+    assert summ["mode"] == mode and summ["duration_s"] == pytest.approx(
+        {"emergency": 90, "accelerated": 180, "normal_10": 600, "normal_15": 900, "double_gyrocompassing": 1500}[mode])
+    data = np.genfromtxt(out / "alignment.csv", delimiter=",", names=True)
+    assert data["t_s"][-1] == pytest.approx(summ["duration_s"])
+    assert summ["final"]["alpha_z_arcmin"] == pytest.approx(data["alpha_z_arcmin"][-1], rel=1e-9)
