@@ -54,8 +54,11 @@ def rhs(exact, x, t, P, err, dx):
     """Derivative of one member's state at time t [s] (alignment time)."""
     g = P[P_G]
     ws = P[P_SWW]
-    asx = P[P_SWX] * np.sin(ws * t)
-    asy = P[P_SWY] * np.cos(ws * t)
+    asx = 0.0
+    asy = 0.0
+    if ws != 0.0:  # base sway
+        asx = P[P_SWX] * np.sin(ws * t)
+        asy = P[P_SWY] * np.cos(ws * t)
     if exact:
         qw = x[0]
         qx = x[1]
@@ -125,34 +128,59 @@ def rk4_step(exact, x, t, tau, P, err, k1, k2, k3, k4, tmp):
             x[n] /= nq
 
 
+@njit(cache=True)
+def advance_member(exact, x, m, P, err, t0, tau, n_steps, decim, out, o0):
+    """Advance member ``m`` of ``x`` by ``n_steps`` steps; every ``decim`` steps its state is
+    written to ``out[m, o0 + j]`` (j = 1, 2, ...)."""
+    xm = x[m].copy()
+    k1 = np.empty(N_X)
+    k2 = np.empty(N_X)
+    k3 = np.empty(N_X)
+    k4 = np.empty(N_X)
+    tmp = np.empty(N_X)
+    Pm = P[m]
+    em = err[m]
+    cnt = decim
+    j = o0
+    for k in range(n_steps):
+        rk4_step(exact, xm, t0 + k * tau, tau, Pm, em, k1, k2, k3, k4, tmp)
+        cnt -= 1
+        if cnt == 0:
+            j += 1
+            for n in range(N_X):
+                out[m, j, n] = xm[n]
+            cnt = decim
+    for n in range(N_X):
+        x[m, n] = xm[n]
+
+
 @njit(cache=True, parallel=True)
+def run_stage_parallel(exact, x, P, err, t0, tau, n_steps, decim, out, o0):
+    """:func:`run_stage` with the members on all cores (numba ``prange``)."""
+    for m in prange(x.shape[0]):
+        advance_member(exact, x, m, P, err, t0, tau, n_steps, decim, out, o0)
+
+
+@njit(cache=True)
+def run_stage_serial(exact, x, P, err, t0, tau, n_steps, decim, out, o0):
+    """:func:`run_stage` on one thread (no thread start-up: for a few members)."""
+    for m in range(x.shape[0]):
+        advance_member(exact, x, m, P, err, t0, tau, n_steps, decim, out, o0)
+
+
+#: below this many members a stage runs on one thread
+PARALLEL_MIN_MEMBERS = 16
+
+
 def run_stage(exact, x, P, err, t0, tau, n_steps, decim, out, o0):
     """Advance every member ``n_steps`` steps of ``tau`` [s] from alignment time ``t0``.
 
     ``x`` (members, 9) in place; ``P`` (members, N_P); ``err`` (members, n_err). Every
-    ``decim`` steps the state is written to ``out[m, o0 + j]`` (j = 1, 2, ...).
+    ``decim`` steps the state is written to ``out[m, o0 + j]`` (j = 1, 2, ...). Many members run
+    in parallel, a few on one thread.
     """
-    for m in prange(x.shape[0]):
-        xm = x[m].copy()
-        k1 = np.empty(N_X)
-        k2 = np.empty(N_X)
-        k3 = np.empty(N_X)
-        k4 = np.empty(N_X)
-        tmp = np.empty(N_X)
-        Pm = P[m]
-        em = err[m]
-        cnt = decim
-        j = o0
-        for k in range(n_steps):
-            rk4_step(exact, xm, t0 + k * tau, tau, Pm, em, k1, k2, k3, k4, tmp)
-            cnt -= 1
-            if cnt == 0:
-                j += 1
-                for n in range(N_X):
-                    out[m, j, n] = xm[n]
-                cnt = decim
-        for n in range(N_X):
-            x[m, n] = xm[n]
+    f = run_stage_parallel if x.shape[0] >= PARALLEL_MIN_MEMBERS else run_stage_serial
+    f(exact, x, P, err, t0, tau, n_steps, decim, out, o0)
 
 
 @njit(cache=True)
