@@ -584,8 +584,7 @@ def _quantity_list(raw, key: str, n: int, dimension: str) -> tuple:
 def _build_alignment(a: _AlignmentIn, start: StartPoint, errors_in) -> AlignmentSettings:
     """``[alignment]`` (docs/config.md): the mode, its stage overrides and the misalignment
     before alignment."""
-    from inslab.alignment.modes import MODES, STAGE_PARAMETERS, resolve_mode
-    from inslab.alignment.run import MAX_GYROCOMPASS_LATITUDE, MODELS
+    from inslab.alignment.modes import MAX_GYROCOMPASS_LATITUDE, MODELS, MODES, STAGE_PARAMETERS, resolve_mode
 
     for key in ("tilt", "azimuth"):
         if getattr(errors_in, key) is not None:

@@ -16,8 +16,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
 
+import math
+
 #: stage kinds
 STAGE_KINDS = ("level", "gyrocompass")
+#: models of the platform in alignment mode (``[alignment] model``)
+MODELS = ("exact", "small_angle")
+#: gyrocompassing needs |latitude| below this [rad] (the azimuth gains grow as 1/cos(phi))
+MAX_GYROCOMPASS_LATITUDE = math.radians(89.0)
 
 
 @dataclass(frozen=True)

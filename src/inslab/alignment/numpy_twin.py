@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from inslab.alignment.rotations import euler_zyx, matrix_zyx  # noqa: F401  (shared output/initial conversions)
 from inslab.errors import FACTOR_OFFSET
 
 

@@ -15,7 +15,7 @@ import numpy as np
 from inslab import frames
 from inslab.alignment import _kernel as K
 from inslab.alignment import design
-from inslab.alignment.modes import Mode, resolve_mode
+from inslab.alignment.modes import MAX_GYROCOMPASS_LATITUDE, MODELS, Mode, resolve_mode  # noqa: F401
 from inslab.alignment.rotations import euler_zyx, quat_axis, quat_from_zyx, quat_mul, quat_to_matrix
 from inslab.earth import earth_model
 from inslab.errors import FACTOR_OFFSET, N_ERROR_PARAMS
@@ -23,10 +23,6 @@ from inslab.scenario import AlignmentSettings, Scenario
 
 RAD2ARCMIN = 180.0 * 60.0 / math.pi
 RAD2DEG_H = 180.0 / math.pi * 3600.0
-#: models of the platform
-MODELS = ("exact", "small_angle")
-#: gyrocompassing needs |latitude| below this [rad] (the azimuth gains grow as 1/cos(phi))
-MAX_GYROCOMPASS_LATITUDE = math.radians(89.0)
 
 #: CSV columns of alignment.csv
 COLUMNS = ("t_s", "stage", "alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin", "v_x_mps", "v_y_mps",
