@@ -105,3 +105,33 @@ def test_emergency_keeps_the_stored_heading(study):
     # the heading 2 sigma is the 2 deg of the stored heading, within the sampling error
     tol = 5.0 / math.sqrt(2 * res.data["members_per_latitude"])
     assert np.all(np.abs(two / A.PRE_AZIMUTH_2S - 1.0) < tol)
+
+
+def test_with_alignment_puts_the_alignment_end_state_into_the_members():
+    """requirements' second Monte Carlo: each member's tilt and azimuth are what its own
+    alignment leaves (compared here with a direct run_members of the same draws)."""
+    from inslab.alignment.run import run_members
+    from inslab.errors import N_ERROR_PARAMS, flat_index
+    from inslab.scenario import AlignmentSettings
+
+    sc = A.default_scenario(True)
+    rng = np.random.default_rng(5)
+    errs = rng.standard_normal((4, N_ERROR_PARAMS)) * 1e-6
+    new, heading = A.with_alignment(sc, errs, seed=11)
+    rng2 = np.random.default_rng(11)
+    init = rng2.standard_normal((4, 3)) * np.array([A.PRE_TILT_2S, A.PRE_TILT_2S, A.PRE_AZIMUTH_2S]) / 2.0
+    eps = rng2.standard_normal(4) * A.TURN_2S / 2.0
+    o = flat_index("gyro_drift", 0)
+    dd = rng2.standard_normal((4, 3)) * A.DRIFT_CHANGE_FRACTION * np.abs(errs[:, o:o + 3])
+    st = AlignmentSettings(mode="double_gyrocompassing", step=sc.alignment.step,
+                           output_interval=sc.alignment.output_interval)
+    r = run_members(st, errs, sc.start.latitude, lon=sc.start.longitude, track=sc.start.track, initial=init,
+                    turn_error=eps, drift_change=dd, decimation="stages")
+    fin = r.alpha[:, -1]
+    assert np.array_equal(new[:, flat_index("tilt", 0)], fin[:, 0])
+    assert np.array_equal(new[:, flat_index("azimuth", None)], fin[:, 2])
+    assert np.allclose(heading, fin[:, 2] + errs[:, flat_index("track_input", None)], rtol=0, atol=1e-15)
+    # everything else untouched
+    keep = [j for j in range(N_ERROR_PARAMS) if j not in (flat_index("tilt", 0), flat_index("tilt", 1),
+                                                           flat_index("azimuth", None))]
+    assert np.array_equal(new[:, keep], errs[:, keep])

@@ -361,7 +361,10 @@ class AlignmentResult:
 
     def summary(self) -> dict:
         """The content of the alignment's ``summary.json``."""
+        from dataclasses import asdict
+
         return {"mode": self.mode.name, "model": self.settings.model, "duration_s": self.mode.duration,
+                "settings": asdict(self.settings),
                 "final": dict(self.final), "stage_ends": self.stage_ends, "double_gyrocompassing": self.double,
                 "stages": [{"name": s.name, "kind": s.kind, "duration_s": s.duration, "level_order":
                             3 if s.kind == "gyrocompass" else s.level_order,
