@@ -36,6 +36,14 @@ TERMS_RU = {
     "sqrt(MN)": "√(MN)", "rectangle": "прямоугольников", "heun": "Хойна", "rk4": "Рунге–Кутты 4-го порядка",
     "direct": "прямое", "linear": "линейное", "refined": "уточнённое", "closed": "аналитическое",
     "yes": "да", "no": "нет", "True": "да", "False": "нет",
+    # the alignment study (modes, inputs, quantities)
+    "emergency": "ЭП (экстренная)", "accelerated": "УП (ускоренная)", "normal_10": "НП 10", "normal_15": "НП 15",
+    "double_gyrocompassing": "ГК (двойное гирокомпасирование)", "initial_tilt": "наклоны до выставки",
+    "initial_azimuth": "азимут до выставки", "turn_error": "ошибка разворота на 180°", "turn error": "ошибка разворота на 180°",
+    "drift_change[0]": "изменение дрейфа x между положениями", "drift_change[1]": "изменение дрейфа y между положениями",
+    "RSS": "среднеквадратичная сумма", "exact": "точная", "small_angle": "малых углов", "residual east drift": "остаточный восточный дрейф",
+    "east accelerometer bias": "восточное смещение нуля акселерометра",
+    "east drift change between positions": "изменение восточного дрейфа между положениями",
 }
 
 _COMPONENT = re.compile(r"^([a-z0-9_]+)(?:\[(\d+)\])?$")

@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 
+from inslab import lang as L
 from inslab.alignment import MODES
 from inslab.alignment.closed_forms import double_gyrocompass_residual
 from inslab.alignment.run import run_members
@@ -119,14 +120,16 @@ def run(base, ctx: Context) -> StudyResult:
         f"{C.en(st0.step)} s. Each mode of the 802M sheet as its preset of stages (docs/alignment.md).",
         f"Платформа на стоянке на широтах {', '.join(C.ru(x) for x in lats)}°, долгота "
         f"{C.ru(math.degrees(lon))}°, путевой угол трёхгранника {C.ru(math.degrees(track))}°, Земля {base.earth.model}; "
-        f"модель платформы {st0.model}, шаг РК4 {C.ru(st0.step)} с. Каждый режим 802М — набор этапов (docs/alignment.md).")
+        f"модель платформы {L.cell(st0.model, 'ru')}, шаг РК4 {C.ru(st0.step)} с. Каждый режим 802М — набор этапов "
+        "(описание — в документации пакета).")
     src_en = ("the equal-share budget of the requirements study for the 802M navigation figures (its quick scenario)"
               if source == "requirements" else "the given 1σ values")
     src_ru = ("бюджет погрешностей исследования requirements для навигационных характеристик 802М (равные доли "
               "дисперсии, сокращённый сценарий)" if source == "requirements" else "заданные значения 1σ")
     lst = "; ".join(f"{C.component_name(k, i)} 2σ = {C.en(2 * s1[flat_index(k, i)] / _unit(k))} "
                     f"{FACTORS[k].display_unit}" for k, i in ALIGN_COMPONENTS)
-    lst_ru = lst.replace(".", ",")
+    lst_ru = "; ".join(f"{L.cell(C.component_name(k, i), 'ru')} 2σ = {C.ru(2 * s1[flat_index(k, i)] / _unit(k))} "
+                       f"{L.unit(FACTORS[k].display_unit, 'ru')}" for k, i in ALIGN_COMPONENTS)
     res.method(f"Factors: {src_en}: {lst}. Before alignment: tilts 2σ = {C.en(math.degrees(PRE_TILT_2S))}°, azimuth "
                f"2σ = {C.en(math.degrees(PRE_AZIMUTH_2S))}° (the emergency mode keeps it: its heading is the stored one); "
                f"turn error 2σ = {C.en(TURN_2S / C.ARCMIN)}′; drift change between the positions 2σ = "
@@ -366,7 +369,8 @@ def _conclude(res, lats, det, mc, contrib, allow):
         top = max(c, key=lambda k: abs(c[k]))
         parts_en.append(f"{name}: {C.en(math.degrees(mc[name][0][i70]))}° 2σ, limited by {top} "
                         f"({C.en(c[top])}′ at +2σ)")
-        parts_ru.append(f"{MODE_RU[name]}: {C.ru(math.degrees(mc[name][0][i70]))}° 2σ, определяется {top} "
+        parts_ru.append(f"{MODE_RU[name]}: {C.ru(math.degrees(mc[name][0][i70]))}° 2σ, определяется "
+                        f"«{L.cell(top, 'ru')}» "
                         f"({C.ru(c[top])}′ при +2σ)")
     res.conclude("At 70°: " + "; ".join(parts_en) + ".", "На широте 70°: " + "; ".join(parts_ru) + ".")
     ratio = {n: math.degrees(mc[n][0][i70]) * 60.0 / contrib[n]["RSS"] for n in MODES}

@@ -516,8 +516,8 @@ def _verify_with_alignment(res, sc, spec, sigmas, members, seed, verification):
         + ("the specification is met." if ok else f"figure {worst} is exceeded."),
         f"С моделируемым двойным гирокомпасированием перед навигацией (каждая реализация выставляется со своими "
         f"погрешностями: ошибка курса 2σ после выставки {C.ru(h2)}°) метод Монте-Карло даёт "
-        + ", ".join(f"{k} {C.ru(100 * v)} %" for k, v in ratio.items()) + " норм: "
-        + ("требования выполнены." if ok else f"характеристика {worst} превышена."))
+        + ", ".join(f"{L.cell(k, 'ru')} {C.ru(100 * v)} %" for k, v in ratio.items()) + " норм: "
+        + ("требования выполнены." if ok else f"характеристика {L.cell(worst, 'ru')} превышена."))
 
 
 def _worst_sign(sc, spec, comps, bver, sig_vec, mc_series, t):
