@@ -691,7 +691,11 @@ def render_pdf(ctx: dict, path: Path) -> Path:
         for st in ctx["studies"]:
             w.new_page()
             w.heading(st["heading"], 1)
-            w.para(f"{s['task']} {st['task']} · {s['study']} {st['name']} · {st['summary']}", 8.5, color="0.35")
+            if st["task"]:
+                meta = f"{s['task']} {st['task']} · {s['study']} {st['name']} · "
+            else:  # a study beyond the manual's tasks: its identifier only in the English report
+                meta = "" if ctx["lang"] == "ru" else f"{s['study']} {st['name']} · "
+            w.para(meta + st["summary"], 8.5, color="0.35")
             if st["error"]:
                 w.para(f"{s['unavailable']}: {st['error']}", 9.5, color="C1")
                 continue
