@@ -134,6 +134,22 @@ GUIDES = {g.study: g for g in (
           ("The relative difference of the linear model from the direct one grows with the factor's size.",),
           ("Относительное отличие линейной модели от прямого моделирования растёт с величиной фактора.",),
           (0, 1), compare=True),
+    Guide("alignment",
+          ("Run the study (the page's own run is a navigation run): every 802M preparation mode is simulated on the "
+           "parked platform at latitudes 0–80° with the factors of the error budget.",
+           "To align a scenario of your own, add an [alignment] table (mode = \"double_gyrocompassing\", "
+           "initial_azimuth, turn_error) and run it: navigation then starts from what the alignment leaves."),
+          ("Запустите исследование (собственный расчёт страницы — навигационный): каждый режим подготовки 802М "
+           "моделируется на стоянке на широтах 0–80° с погрешностями из бюджета.",
+           "Чтобы выставить свой сценарий, добавьте таблицу [alignment] (mode = \"double_gyrocompassing\", "
+           "initial_azimuth, turn_error) и запустите его: навигация начнётся с того, что оставит выставка."),
+          ("The heading error after each mode against latitude and the 0.25° line: single gyrocompassing grows as "
+           "1/cos φ, double gyrocompassing removes the east-drift term.",
+           "Which factor limits each mode, and what drift, bias and turn error the 0.25° figure allows."),
+          ("Ошибку курса после каждого режима в зависимости от широты и линию 0,25°: однократное "
+           "гирокомпасирование ухудшается как 1/cos φ, двойное исключает составляющую восточного дрейфа.",
+           "Какой фактор ограничивает каждый режим и какие дрейф, смещение нуля и ошибку разворота допускает норма 0,25°."),
+          (2, 3, 6), live=False)
 )}
 
 
