@@ -86,6 +86,13 @@ SYSTEM_TEXT = {
         "are the linearisation of the real equations about the ideal ones (state δV, α and the rotation β of "
         "the computed trihedron; ψ = α − β obeys dψ/dt = ω_dr − ω × ψ); at rest on a sphere they give the Schuler "
         "oscillation (84.4 min), its Foucault rotation (2π/(U sin φ)) and the 24-hour terms.",
+        "Alignment before navigation. Parked, the platform is levelled by closing the horizontal loops "
+        "(accelerometer → integrators → gyro torquing, second or third order, gains from a time constant and a "
+        "damping ratio) and gyrocompassed: the east channel's torquing signal, U cos φ α_z at equilibrium, drives the "
+        "azimuth loop until the platform stands in the meridian plus the stored track. Double gyrocompassing repeats it "
+        "with the platform turned by 180° and removes the east-drift term from the difference. The preparation modes of "
+        "the 802M sheet (emergency 1.5 min, accelerated 3, normal 10 or 15, double gyrocompassing 25 min) are simulated "
+        "with the same factors; navigation starts from what the alignment leaves (the alignment chapter).",
     ],
     "ru": [
         "Система выдаёт информацию об ориентации объекта относительно ортодромии, его координатах и скорости. На "
@@ -113,6 +120,13 @@ SYSTEM_TEXT = {
         "работы относительно идеальной (переменные δV, α и поворот β вычисленного трёхгранника; ψ = α − β "
         "удовлетворяет dψ/dt = ω_др − ω × ψ); в покое на сфере они дают колебания Шулера (84,4 мин), их поворот "
         "Фуко (2π/(U sin φ)) и суточные составляющие.",
+        "Выставка перед навигацией. На стоянке платформа горизонтируется замкнутыми горизонтальными контурами "
+        "(акселерометр → интеграторы → датчики моментов гироскопов, второго или третьего порядка, коэффициенты по "
+        "заданным постоянной времени и затуханию) и гирокомпасируется: сигнал коррекции восточного канала, в равновесии "
+        "U cos φ α_z, управляет азимутальным контуром, пока платформа не установится в плоскость меридиана с учётом "
+        "заданного путевого угла. Двойное гирокомпасирование повторяет это при развороте платформы на 180° и исключает "
+        "по разности составляющую восточного дрейфа. Режимы подготовки 802М (ЭП 1,5 мин, УП 3, НП 10 или 15, ГК 25 мин) "
+        "моделируются с теми же погрешностями; навигация начинается с того, что оставляет выставка (раздел о выставке).",
     ],
 }
 
@@ -280,7 +294,8 @@ QUESTIONS = {
 
 #: (study, conclusion index) pairs that make the overall conclusions, in task order
 OVERALL = (("factors", 0), ("factors", 2), ("requirements", 4), ("sphere", 0), ("sphere", 2), ("day", 0),
-           ("day", 3), ("coriolis", 0), ("gravity", 1), ("i21", -1), ("refined", 1), ("refined", 2))
+           ("day", 3), ("coriolis", 0), ("gravity", 1), ("i21", -1), ("refined", 1), ("refined", 2),
+           ("alignment", 0))
 
 
 def section_headings(lang: str = "en", studies=None) -> list[str]:
@@ -306,6 +321,8 @@ def control_questions(lang: str = "en") -> list[str]:
 
 def _task_heading(lang, num, st):
     title = st.title_ru if lang == "ru" else st.title_en
+    if not st.task:  # a study beyond the manual's tasks (e.g. alignment)
+        return f"{num}. {title}"
     task = ", ".join(str(t) for t in st.task)
     return STRINGS[lang]["task_heading"].format(num=num, task=task, title=title)
 
@@ -386,10 +403,14 @@ def _overall(results, lang):
         i = idx if -len(cs) <= idx < len(cs) else len(cs) - 1
         task = ", ".join(str(t) for t in st.task)
         prefix = f"Задание {task}: " if lang == "ru" else f"Task {task}: "
+        if not st.task:
+            prefix = f"{st.title_ru}: " if lang == "ru" else f"{st.title_en}: "
         out.append(prefix + cs[i])
     for name, (st, res, err) in results.items():
         if res is None:
             task = ", ".join(str(t) for t in st.task)
+            if not st.task:
+                task = st.title_ru if lang == "ru" else st.title_en
             out.append((f"Задание {task}: не выполнено — {err}." if lang == "ru"
                         else f"Task {task}: not done — {err}."))
     return out
@@ -666,7 +687,11 @@ def render_pdf(ctx: dict, path: Path) -> Path:
         for st in ctx["studies"]:
             w.new_page()
             w.heading(st["heading"], 1)
-            w.para(f"{s['task']} {st['task']} · {s['study']} {st['name']} · {st['summary']}", 8.5, color="0.35")
+            if st["task"]:
+                meta = f"{s['task']} {st['task']} · {s['study']} {st['name']} · "
+            else:  # a study beyond the manual's tasks: its identifier only in the English report
+                meta = "" if ctx["lang"] == "ru" else f"{s['study']} {st['name']} · "
+            w.para(meta + st["summary"], 8.5, color="0.35")
             if st["error"]:
                 w.para(f"{s['unavailable']}: {st['error']}", 9.5, color="C1")
                 continue

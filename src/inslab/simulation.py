@@ -480,6 +480,8 @@ class Result:
     columns: dict
     states: DirectStates
     warnings: list = field(default_factory=list)
+    #: the alignment run before navigation (``[alignment]``), else None
+    alignment: object = None
 
     @property
     def t_s(self) -> np.ndarray:
@@ -531,17 +533,25 @@ def simulate(scenario, *, progress: Callable[[int, int], None] | None = None) ->
     Returns
     -------
     Result
+        With an ``[alignment]`` in the scenario, the platform is aligned first
+        (:mod:`inslab.alignment`) and ``Result.alignment`` holds that run; the navigation's
+        initial tilt and azimuth are the alignment's final platform angles.
     """
     if not isinstance(scenario, Scenario):
         from inslab.config import load_scenario
 
         scenario = load_scenario(scenario)
+    alignment = None
+    if scenario.alignment is not None:  # align first; navigation starts from its end state
+        from inslab.alignment.handoff import align_for_navigation
+
+        scenario, alignment = align_for_navigation(scenario)
     states = run_direct(scenario, progress=progress)
     if scenario.run.duration is None:
         scenario = scenario.replace(run=_with_duration(scenario, states.plan.duration))
     cols = output_columns(scenario, states)
     check_columns(cols, cols["t_s"], scenario, states.plan)
-    return Result(scenario, cols, states, validity_warnings(scenario, cols))
+    return Result(scenario, cols, states, validity_warnings(scenario, cols), alignment)
 
 
 def on_system(scenario: Scenario, kind: str) -> Scenario:
