@@ -41,8 +41,10 @@ from inslab._kernels import twin as _k
 from inslab.errors import FACTORS, N_ERROR_PARAMS, ErrorFactors, flat_index
 from inslab.scenario import Scenario
 from inslab.simulation import CHUNK_STEPS as _SIM_CHUNK
-from inslab.simulation import (ERROR_COLUMNS, DirectStates, initial_states, output_columns, prepare_run, run_direct,
-                               system_of)
+from inslab._exceptions import NumericalError
+from inslab.motion import plan_motion
+from inslab.simulation import (ERROR_COLUMNS, DirectStates, check_budget, check_columns, initial_states, likely_cause,
+                               output_columns, prepare_run, run_direct, system_of, validity_warnings)
 
 
 @dataclass
@@ -72,6 +74,12 @@ class BatchResult:
     @property
     def members(self) -> int:
         return self.member_errors.shape[0]
+
+    @property
+    def warnings(self) -> list[str]:
+        """Where any member leaves the range of the model's linearisations
+        (:func:`inslab.simulation.validity_warnings`)."""
+        return validity_warnings(self.scenario, self.columns)
 
     def stats(self, quantile: str = "auto") -> dict[str, dict[str, np.ndarray]]:
         """Per error column over members, each (n_out,): ``mean``, ``std`` (ddof = 1 when
@@ -109,6 +117,7 @@ def run_batch(scenario: Scenario, member_errors, *, labels=None,
     states = run_direct(scenario, errs, progress=progress, parallel=parallel, noise_keys=noise_keys)
     cols = output_columns(scenario, states, member=None)
     columns = {name: np.atleast_2d(cols[name]) for name in ERROR_COLUMNS}
+    check_columns(columns, states.t, scenario, states.plan)
     if labels is None:
         labels = [str(i) for i in range(errs.shape[0])]
     return BatchResult(scenario, errs, states.t.copy(), columns, list(labels))
@@ -148,6 +157,7 @@ def sweep(scenario: Scenario, key: str, index: int | None, values_si, *, labels=
     base = scenario.errors.packed()
     j = flat_index(key, index)
     values_si = np.asarray(values_si, dtype=float)
+    check_budget(scenario, len(values_si))
     errs = np.repeat(base[None, :], len(values_si), axis=0)
     errs[:, j] = values_si
     return run_batch(scenario, errs, labels=labels, progress=progress)
@@ -189,6 +199,8 @@ def monte_carlo_errors(sigmas: ErrorFactors, members: int, seed: int | None = No
     ``monte_carlo_errors(sigmas, 1, seed, start + i)``."""
     if members < 1:
         raise ValueError(f"members must be >= 1, got {members}")
+    if members * N_ERROR_PARAMS * 8.0 > 2**62:
+        raise ValueError(f"members = {members}: too many to draw")
     seed = resolve_seed(seed)
     sig = np.asarray(sigmas.packed() if isinstance(sigmas, ErrorFactors) else sigmas, dtype=float)
     out = np.empty((members, N_ERROR_PARAMS))
@@ -201,7 +213,11 @@ def monte_carlo(scenario: Scenario, sigmas: ErrorFactors, members: int, seed: in
                 *, progress=None) -> BatchResult:
     """A Monte Carlo set: the scenario's errors plus random constants of 1-sigma ``sigmas``;
     with ``scenario.noise`` on, each member also draws its own sensor noise, from ``seed`` and
-    its index (:func:`inslab.noise.member_keys`: a child of :func:`member_seed_sequence`)."""
+    its index (:func:`inslab.noise.member_keys`: a child of :func:`member_seed_sequence`).
+
+    The run's budget (:func:`inslab.simulation.check_budget`) is checked before the members'
+    errors are drawn."""
+    check_budget(scenario, members)
     seed = resolve_seed(seed)  # one seed for the constants and the noise (None: fresh, once)
     errs = scenario.errors.packed()[None, :] + monte_carlo_errors(sigmas, members, seed)
     keys = None
@@ -706,6 +722,8 @@ class MemberRun:
         Wall time of the run [s].
     client_seconds : float
         Time the client spent merging results and writing the table [s] (the serial part).
+    peak_abs : dict
+        Per error column, the largest |value| over all members and times (its units).
     """
 
     scenario: Scenario
@@ -722,9 +740,18 @@ class MemberRun:
     tasks: list
     seconds: float
     client_seconds: float = 0.0
+    peak_abs: dict = field(default_factory=dict)
 
     def stats(self) -> dict:
         return self.stats_by_column
+
+    @property
+    def warnings(self) -> list[str]:
+        """Where any member leaves the range of the model's linearisations
+        (:func:`inslab.simulation.validity_warnings`, on the members' peak |.|)."""
+        if not self.peak_abs:
+            return []
+        return validity_warnings(self.scenario, {c: np.array([v]) for c, v in self.peak_abs.items()})
 
     def stats_columns(self) -> dict[str, np.ndarray]:
         return stats_columns(self.t_s, self.stats_by_column)
@@ -798,6 +825,7 @@ def run_members(scenario: Scenario, source, *, executor=None, chunk: int | None 
     mem_table = []
     pending, nxt, done, infos, t_s = {}, 0, 0, [], None
     kept = {c: [] for c in ERROR_COLUMNS}
+    peak = {c: 0.0 for c in ERROR_COLUMNS}
     client_s = 0.0
     try:
         for res in executor.map_unordered(run_chunk, tasks):
@@ -823,6 +851,8 @@ def run_members(scenario: Scenario, source, *, executor=None, chunk: int | None 
                 if r.traj is not None:
                     for c in ERROR_COLUMNS:
                         kept[c].append(r.traj[c])
+                for c in ERROR_COLUMNS:  # NaN propagates: a member that blew up is seen below
+                    peak[c] = float(np.max(np.append(r.table[f"{c}.max_abs"], peak[c])))
                 nxt = r.i1
             done += res.i1 - res.i0
             client_s += time.perf_counter() - tc
@@ -830,6 +860,11 @@ def run_members(scenario: Scenario, source, *, executor=None, chunk: int | None 
                 progress(done, n)
         if nxt != n:  # pragma: no cover - an executor that lost a task
             raise RuntimeError(f"members {nxt}.. of {n} never came back from the executor")
+        bad = [c for c in ERROR_COLUMNS if not math.isfinite(peak[c])]
+        if bad:
+            raise NumericalError(f"output column {bad[0]} is not finite in at least one member. Likely cause: "
+                                 f"{likely_cause(scenario, plan_motion(scenario))}. Nothing was written.",
+                                 quantity=bad[0])
         q = acc.quantile()
         path = writer.close() if writer is not None else None
     except BaseException:
@@ -842,4 +877,4 @@ def run_members(scenario: Scenario, source, *, executor=None, chunk: int | None 
         labels = [str(i) for i in range(keep)]
     return MemberRun(scenario, n, t_s, _stats_dict(moments.mean, moments.std(), q, n_out), mode, columns,
                      list(labels)[:keep], tab, path, getattr(source, "seed", None), chunk,
-                     sorted(infos, key=lambda d: d["i0"]), time.perf_counter() - t0, client_s)
+                     sorted(infos, key=lambda d: d["i0"]), time.perf_counter() - t0, client_s, peak)

@@ -26,6 +26,7 @@ from inslab._exceptions import MISSING, ConfigError, show_value
 from inslab.earth import ELLIPSOIDS, earth_model
 from inslab.errors import FACTORS, ErrorFactors
 from inslab.scenario import (
+    AlignmentSettings,
     ComputerModel,
     EarthSettings,
     Leg,
@@ -72,6 +73,22 @@ MIN_ROUTE_DISTANCE = 1.0
 MAX_ROUTE_FRACTION = 0.999
 #: relative tolerance of "output interval is a whole multiple of the step"
 MULTIPLE_RTOL = 1e-9
+#: physical bounds (docs/robustness.md): altitude of the vehicle [m] -- from below the
+#: deepest ocean floor (10.9 km, Challenger Deep) to the 100 km Karman line, above which
+#: nothing flies on wings and the near-surface gravity model (free-air term linear in h)
+#: is no longer the right one
+MIN_ALTITUDE = -12.0e3
+MAX_ALTITUDE = 100.0e3
+#: largest along-track or lateral (turn) acceleration of a leg [m/s^2]: 10 g_n, beyond the
+#: sustained load of any crewed vehicle (about 9 g) and the range of navigation-grade
+#: accelerometers
+MAX_ACCELERATION = 10.0 * 9.80665
+#: a sphere standing for the Earth (earth.radius, model.sphere_radius) and a constant
+#: gravity (earth.gravity) must be within 10 % of the Earth's: mean radius 6371.0 km (IUGG),
+#: normal gravity 9.780-9.832 m/s^2 (WGS-84 equator-pole) -- the model's Schuler tuning and
+#: error equations assume an Earth-sized body
+EARTH_RADIUS_RANGE = (0.9 * 6371.0e3, 1.1 * 6371.0e3)
+GRAVITY_RANGE = (0.9 * 9.780, 1.1 * 9.832)
 #: latitudes up to this much past +-90 deg (rounding of the unit conversion) are clamped [rad]
 _LAT_SLACK = 1e-12
 
@@ -186,6 +203,25 @@ class _NoiseIn(_Section):
     seed: Optional[int] = None
 
 
+class _SwayIn(_Section):
+    amplitude: Any = None
+    period: Any = None
+    lever: Any = None
+
+
+class _AlignmentIn(_Section):
+    mode: Optional[StrictStr] = None
+    model: Optional[StrictStr] = None
+    step: Any = None
+    output_interval: Any = None
+    initial_tilt: Any = None
+    initial_azimuth: Any = None
+    turn_error: Any = None
+    drift_change: Any = None
+    sway: Optional[_SwayIn] = None
+    stages: Optional[dict[str, Any]] = None
+
+
 class _ScenarioIn(_Section):
     run: _RunIn = _RunIn()
     earth: _EarthIn = _EarthIn()
@@ -195,6 +231,7 @@ class _ScenarioIn(_Section):
     model: _ModelIn = _ModelIn()
     noise: _NoiseIn = _NoiseIn()
     system: _SystemIn = _SystemIn()
+    alignment: Optional[_AlignmentIn] = None
 
 
 # --------------------------------------------------------------------------------------------
@@ -325,6 +362,44 @@ def _latitude(value, key: str) -> float:
     return max(-math.pi / 2, min(math.pi / 2, lat))
 
 
+def _orbital_velocity(earth: EarthSettings) -> float:
+    """sqrt(GM / a) of the true Earth [m/s] (7.9 km/s for WGS-84)."""
+    ell = earth_model(earth.model, earth.radius)
+    return math.sqrt(ell.gm / ell.a)
+
+
+def _speed(value, key: str, earth: EarthSettings, *, allow_zero: bool = False) -> float:
+    """A non-negative (or positive) speed below the orbital velocity [m/s]."""
+    x = _positive(value, "speed", key, allow_zero=allow_zero)
+    v_orb = _orbital_velocity(earth)
+    if x >= v_orb:
+        raise ConfigError(key, value, f"a speed below the orbital velocity sqrt(GM/a) = "
+                                      f"{v_orb:.1f} m/s (above it no vehicle follows the Earth's "
+                                      f"surface)", got=f"{x:.6g} m/s")
+    return x
+
+
+def _in_range(x: float, key: str, value, bounds, unit: str, what: str) -> float:
+    lo, hi = bounds
+    if not lo <= x <= hi:
+        raise ConfigError(key, value, f"{what} between {lo:.6g} {unit} and {hi:.6g} {unit} "
+                                      f"(within 10 % of the Earth's)", got=f"{x:.6g} {unit}")
+    return x
+
+
+def _altitude(value, key: str) -> float:
+    h = parse_quantity(value, "length", key)
+    _check_altitude(h, key, value)
+    return h
+
+
+def _check_altitude(h: float, key: str, value, what: str = "") -> None:
+    if not MIN_ALTITUDE <= h <= MAX_ALTITUDE:
+        raise ConfigError(key, value, f"an altitude between {MIN_ALTITUDE / 1e3:g} km (below the "
+                                      f"deepest ocean floor) and {MAX_ALTITUDE / 1e3:g} km (the "
+                                      f"Karman line){what}", got=f"{h:.6g} m")
+
+
 def _unused(value, key: str, reason: str):
     if value is not None:
         raise ConfigError(key, value, f"no {key} {reason}", message=(
@@ -372,14 +447,19 @@ def _build_earth(e: _EarthIn) -> EarthSettings:
     if e.radius is not None:
         if model != "sphere":
             _unused(e.radius, "earth.radius", f'with earth.model = "{model}" (only with "sphere")')
-        kw["radius"] = _positive(e.radius, "length", "earth.radius")
+        kw["radius"] = _in_range(_positive(e.radius, "length", "earth.radius") / 1e3, "earth.radius",
+                                 e.radius, [b / 1e3 for b in EARTH_RADIUS_RANGE], "km", "a radius") * 1e3
     if e.gravity is not None:
         if isinstance(e.gravity, str) and e.gravity.strip().lower() == "normal":
             kw["gravity"] = None
         else:
             try:
                 kw["gravity"] = _positive(e.gravity, "acceleration", "earth.gravity")
+                _in_range(kw["gravity"], "earth.gravity", e.gravity, GRAVITY_RANGE, "m/s^2",
+                          "a gravity")
             except ConfigError as err:
+                if "within 10 %" in err.expected:
+                    raise
                 raise ConfigError("earth.gravity", e.gravity,
                                   '"normal" or ' + err.expected.replace("an acceleration",
                                                                         "a positive acceleration",
@@ -397,7 +477,7 @@ def _build_start(s: _StartIn) -> StartPoint:
     if s.track is not None:
         kw["track"] = _wrap_pi(parse_quantity(s.track, "angle", "start.track"))
     if s.altitude is not None:
-        kw["altitude"] = parse_quantity(s.altitude, "length", "start.altitude")
+        kw["altitude"] = _altitude(s.altitude, "start.altitude")
     return StartPoint(**kw)
 
 
@@ -437,7 +517,7 @@ def _build_motion(m: _MotionIn, start: StartPoint, earth: EarthSettings) -> Moti
             raise ConfigError("motion.speed", expected="a positive speed", message=(
                 f'missing required key "motion.speed": {needs} a positive speed '
                 f'(e.g. "250 m/s", "900 km/h")'))
-        kw["speed"] = _positive(m.speed, "speed", "motion.speed")
+        kw["speed"] = _speed(m.speed, "motion.speed", earth)
     else:
         _unused(m.speed, "motion.speed", why + ' (only with "cruise" and "route")')
     if kind == "route":
@@ -466,20 +546,45 @@ def _build_motion(m: _MotionIn, start: StartPoint, earth: EarthSettings) -> Moti
             legs.append(Leg(
                 duration=_positive(leg.duration, "time", f"{p}.duration"),
                 speed=(None if leg.speed is None
-                       else _positive(leg.speed, "speed", f"{p}.speed", allow_zero=True)),
+                       else _speed(leg.speed, f"{p}.speed", earth, allow_zero=True)),
                 turn=0.0 if leg.turn is None else parse_quantity(leg.turn, "angle", f"{p}.turn"),
                 climb_rate=(0.0 if leg.climb_rate is None
                             else parse_quantity(leg.climb_rate, "speed", f"{p}.climb_rate")),
             ))
         kw["legs"] = tuple(legs)
         if m.initial_speed is not None:
-            kw["initial_speed"] = _positive(m.initial_speed, "speed", "motion.initial_speed",
-                                            allow_zero=True)
+            kw["initial_speed"] = _speed(m.initial_speed, "motion.initial_speed", earth,
+                                         allow_zero=True)
+        _check_legs(m.legs, kw["legs"], kw.get("initial_speed", 0.0), start.altitude)
     else:
         _unused([leg.model_dump() for leg in m.legs] if m.legs is not None else None,
                 "motion.legs", why + ' (only with "legs")')
         _unused(m.initial_speed, "motion.initial_speed", why + ' (only with "legs")')
     return Motion(**kw)
+
+
+def _check_legs(raw_legs, legs, initial_speed: float, altitude: float) -> None:
+    """Physical bounds of a leg table: along-track and turn accelerations up to
+    :data:`MAX_ACCELERATION`, altitude within [:data:`MIN_ALTITUDE`, :data:`MAX_ALTITUDE`]."""
+    s, h = initial_speed, altitude
+    for i, (raw, leg) in enumerate(zip(raw_legs, legs)):
+        p = f"motion.legs[{i}]"
+        d = leg.duration
+        s1 = s if leg.speed is None else leg.speed
+        along = abs(s1 - s) / d
+        if along > MAX_ACCELERATION:
+            raise ConfigError(f"{p}.speed", raw.speed, f"a speed change of at most "
+                              f"{MAX_ACCELERATION:.4g} m/s^2 (10 g) x the leg's duration ({d:g} s)",
+                              got=f"{along:.4g} m/s^2 from {s:.6g} m/s to {s1:.6g} m/s")
+        lateral = max(s, s1) * abs(leg.turn) / d
+        if lateral > MAX_ACCELERATION:
+            raise ConfigError(f"{p}.turn", raw.turn, f"a turn whose lateral acceleration "
+                              f"(speed x turn rate) is at most {MAX_ACCELERATION:.4g} m/s^2 (10 g)",
+                              got=f"{lateral:.4g} m/s^2 at {max(s, s1):.6g} m/s over {d:g} s")
+        h1 = h + leg.climb_rate * d
+        _check_altitude(h1, f"{p}.climb_rate", raw.climb_rate,
+                        what=f" at the end of the leg (it starts at {h:.6g} m)")
+        s, h = s1, h1
 
 
 def _position_component(value, key: str, index: int, start: StartPoint,
@@ -545,7 +650,11 @@ def _build_model(m: _ModelIn) -> ComputerModel:
         else:
             try:
                 kw["sphere_radius"] = _positive(m.sphere_radius, "length", "model.sphere_radius")
+                _in_range(kw["sphere_radius"] / 1e3, "model.sphere_radius", m.sphere_radius,
+                          [b / 1e3 for b in EARTH_RADIUS_RANGE], "km", "a radius")
             except ConfigError as err:
+                if "within 10 %" in err.expected:
+                    raise
                 raise ConfigError("model.sphere_radius", m.sphere_radius,
                                   '"mean" or a positive ' + err.expected.split(" ", 1)[1],
                                   got=err.got) from None
@@ -639,6 +748,111 @@ def _build_noise(n: _NoiseIn) -> NoiseSettings:
     return NoiseSettings(**kw)
 
 
+def _quantity_list(raw, key: str, n: int, dimension: str) -> tuple:
+    if not isinstance(raw, (list, tuple)) or len(raw) != n:
+        raise ConfigError(key, raw, f"a list of exactly {n} values ({expected_text(dimension)})",
+                          got=(f"{len(raw)} values" if isinstance(raw, (list, tuple)) else None))
+    return tuple(parse_quantity(v, dimension, f"{key}[{i}]") for i, v in enumerate(raw))
+
+
+def _build_alignment(a: _AlignmentIn, start: StartPoint, errors_in) -> AlignmentSettings:
+    """``[alignment]`` (docs/config.md): the mode, its stage overrides and the misalignment
+    before alignment."""
+    from inslab.alignment.modes import MAX_GYROCOMPASS_LATITUDE, MODELS, MODES, STAGE_PARAMETERS, resolve_mode
+
+    for key in ("tilt", "azimuth"):
+        if getattr(errors_in, key) is not None:
+            raise ConfigError(f"errors.{key}", getattr(errors_in, key), "no initial platform angle with [alignment]",
+                              message=(f"errors.{key} = {show_value(getattr(errors_in, key))}: with an [alignment] "
+                                       "table the navigation starts from the alignment's end state; give the "
+                                       f"misalignment before alignment as alignment.initial_{key}"))
+    kw: dict[str, Any] = {}
+    d = AlignmentSettings()
+    mode = _name(a.mode, "alignment.mode", tuple(MODES)) if a.mode is not None else d.mode
+    kw["mode"] = mode
+    if a.model is not None:
+        kw["model"] = _name(a.model, "alignment.model", MODELS)
+    if a.step is not None:
+        kw["step"] = _positive(a.step, "time", "alignment.step")
+    if a.output_interval is not None:
+        kw["output_interval"] = _positive(a.output_interval, "time", "alignment.output_interval")
+    step = kw.get("step", d.step)
+    out = kw.get("output_interval", d.output_interval)
+    n = round(out / step)
+    if n < 1 or abs(out - n * step) > MULTIPLE_RTOL * out:
+        key, value = (("alignment.output_interval", a.output_interval) if a.output_interval is not None
+                      else ("alignment.step", a.step))
+        raise ConfigError(key, value, "an output interval that is a whole multiple of the step", message=(
+            f"{key} = {show_value(value)}: expected the alignment's output interval ({out:g} s) to be a whole "
+            f"multiple of its step ({step:g} s)"))
+    if a.initial_tilt is not None:
+        kw["initial_tilt"] = _quantity_list(a.initial_tilt, "alignment.initial_tilt", 2, "angle")
+    if a.initial_azimuth is not None:
+        kw["initial_azimuth"] = parse_quantity(a.initial_azimuth, "angle", "alignment.initial_azimuth")
+    if a.turn_error is not None:
+        kw["turn_error"] = parse_quantity(a.turn_error, "angle", "alignment.turn_error")
+    if a.drift_change is not None:
+        kw["drift_change"] = _quantity_list(a.drift_change, "alignment.drift_change", 3, "angular_rate")
+    if a.sway is not None:
+        if a.sway.amplitude is not None:
+            kw["sway_amplitude"] = _positive(a.sway.amplitude, "angle", "alignment.sway.amplitude", allow_zero=True)
+        if a.sway.period is not None:
+            kw["sway_period"] = _positive(a.sway.period, "time", "alignment.sway.period")
+        if a.sway.lever is not None:
+            kw["sway_lever"] = _positive(a.sway.lever, "length", "alignment.sway.lever", allow_zero=True)
+    stage_names = [s.name for s in MODES[mode].stages]
+    overrides = []
+    for sname, params in (a.stages or {}).items():
+        key = f"alignment.stages.{sname}"
+        if sname not in stage_names:
+            best = _suggest(sname, stage_names)
+            raise ConfigError(key, expected="a stage of the mode", message=(
+                f'unknown stage "{key}": mode "{mode}" has the stages {", ".join(stage_names)}'
+                + (f'; did you mean "{best}"?' if best else "")))
+        if not isinstance(params, dict):
+            raise ConfigError(key, params, "a table of stage parameters", got=_type_noun(params))
+        vals = []
+        for pname, raw in params.items():
+            pkey = f"{key}.{pname}"
+            if pname not in STAGE_PARAMETERS:
+                best = _suggest(pname, STAGE_PARAMETERS)
+                raise ConfigError(pkey, raw, "a stage parameter", message=(
+                    f'unknown key "{pkey}"' + (f'; did you mean "{key}.{best}"?' if best else
+                                               "; valid keys: " + ", ".join(STAGE_PARAMETERS))))
+            kind = STAGE_PARAMETERS[pname]
+            if pname == "level_order":
+                if isinstance(raw, bool) or raw not in (2, 3):
+                    raise ConfigError(pkey, raw, "2 or 3 (the order of the levelling loops)")
+                v = int(raw)
+            elif kind == "number":
+                if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not 0 < raw < 1:
+                    raise ConfigError(pkey, raw, "a damping ratio between 0 and 1 (e.g. 0.707)")
+                v = float(raw)
+            else:
+                v = _positive(raw, kind, pkey)
+                if pname == "duration":
+                    m = round(v / out)
+                    if m < 1 or abs(v - m * out) > MULTIPLE_RTOL * v:
+                        raise ConfigError(pkey, raw, f"a whole multiple of the alignment's output interval ({out:g} s)")
+            vals.append((pname, v))
+        overrides.append((sname, tuple(vals)))
+    kw["stages"] = tuple(overrides)
+    settings = AlignmentSettings(**kw)
+    resolved = resolve_mode(mode, settings.stages)
+    for s in resolved.stages:
+        m = round(s.duration / out)
+        if abs(s.duration - m * out) > MULTIPLE_RTOL * s.duration:
+            raise ConfigError("alignment.output_interval", a.output_interval, message=(
+                f"alignment.output_interval = {show_value(a.output_interval)}: expected a divisor of every stage "
+                f"duration of mode \"{mode}\" (stage {s.name}: {s.duration:g} s)"))
+    if resolved.aligns_azimuth and abs(start.latitude) > MAX_GYROCOMPASS_LATITUDE:
+        raise ConfigError("start.latitude", f"{math.degrees(start.latitude):g} deg", message=(
+            f"start.latitude = {math.degrees(start.latitude):g} deg: alignment mode \"{mode}\" gyrocompasses, "
+            f"which needs |latitude| <= {math.degrees(MAX_GYROCOMPASS_LATITUDE):g} deg (the horizontal Earth rate "
+            "vanishes at the poles)"))
+    return settings
+
+
 def _build_system(s: _SystemIn, model: ComputerModel) -> SystemSettings:
     kind = _name(s.kind, "system.kind", system_names()) if s.kind is not None else "orthodromic"
     if kind != "orthodromic" and model.platform != "small_angle":
@@ -666,8 +880,10 @@ def _build(data) -> Scenario:
     if noise.enabled and model.platform != "small_angle":
         raise ConfigError("model.platform", model.platform, '"small_angle" with a [noise] table (the exact '
                           'platform kernel has no noise terms)')
+    alignment = (None if raw.alignment is None
+                 else _build_alignment(raw.alignment, start, raw.errors))
     return Scenario(run=run, earth=earth, start=start, motion=motion, errors=errors,
-                    model=model, noise=noise, system=system)
+                    model=model, noise=noise, system=system, alignment=alignment)
 
 
 def _read_toml(path: Path) -> dict:
@@ -699,7 +915,7 @@ def load_scenario(source) -> Scenario:
     ----------
     source : str, os.PathLike, dict or Scenario
         A path to a TOML file; a dict with the same structure (sections ``run``, ``earth``,
-        ``start``, ``motion``, ``errors``, ``model``; quantities as strings with units); or a
+        ``start``, ``motion``, ``errors``, ``model``, ``alignment``; quantities as strings with units); or a
         ready :class:`Scenario`, returned as is. Every section and key is optional; missing
         ones take the defaults of :mod:`inslab.scenario` (``docs/config.md``).
 

@@ -11,13 +11,17 @@ below this module imports it (docs/architecture.md).
 """
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
-from dataclasses import dataclass, field
+import os
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numba
 import numpy as np
 
+from inslab._exceptions import BudgetError, NumericalError
 from inslab.mechanization.common import (  # noqa: F401  (re-exported: the public names of a run)
     CHUNK_STEPS,
     CORIOLIS_CODES,
@@ -41,6 +45,9 @@ from inslab.mechanization.contract import (  # noqa: F401
 )
 from inslab.mechanization.orthodromic import initial_states, navigation_outputs  # noqa: F401
 from inslab.mechanization.systems import SYSTEMS, get_system, system_of  # noqa: F401
+from inslab.earth import Ellipsoid
+from inslab.mechanization.schemes import get_method
+from inslab.motion import MotionPlan, plan_motion
 from inslab.scenario import Scenario, SystemSettings
 
 #: above this platform angle the small-angle platform model's neglected second-order terms
@@ -61,6 +68,321 @@ def write_first_row(shared: np.ndarray, truth: np.ndarray, plan, ideal: np.ndarr
     shared[0, 10:10 + ideal.shape[0]] = ideal
 
 
+
+# -- budget: what a run will cost, before any work ------------------------------------------
+def _physical_memory() -> float | None:
+    """Physical memory of the machine [bytes], or None where it cannot be read."""
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE")) * float(os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, OSError, ValueError):  # pragma: no cover - non-POSIX
+        return None
+
+
+#: default memory limit of a run's outputs [bytes]: 4 GiB, or half the physical memory if
+#: that is less (docs/robustness.md); the command line's ``--max-memory`` overrides it
+DEFAULT_MAX_MEMORY = min(4.0 * 2**30, 0.5 * (_physical_memory() or 8.0 * 2**30))
+#: default limit of member-steps (steps x members) of one run: about an hour of one core at
+#: the slowest scheme (docs/performance.md); ``--max-steps`` overrides it
+DEFAULT_MAX_STEPS = 1e10
+#: memory per output row [bytes] = 8 x (ROW_SHARED_FLOATS + ROW_MEMBER_FLOATS x members):
+#: the shared (18) and member (11) state rows plus the output columns and their
+#: temporaries, measured with tracemalloc (peak 528 B/row for one member, 26.6 kB/row for
+#: 100; the figures here round up)
+ROW_SHARED_FLOATS = 32
+ROW_MEMBER_FLOATS = 34
+#: throughput used for the time estimate [stage-steps/s]: the truth and the ideal computer
+#: (once per run) and each member's real computer; conservative figures of this machine
+#: class (a busy 2-core box: 2.4 M steps/s for one rectangle run, 66 M member-steps/s for a
+#: batch of 100); the estimate only decides whether to announce the run and show a bar
+SHARED_STAGE_RATE = 3e6
+MEMBER_STAGE_RATE = 3e7
+#: output rows per second when turning states into columns (one member)
+OUTPUT_ROW_RATE = 1e6
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Resource limits checked before a run: ``max_memory`` [bytes] of its outputs and
+    ``max_steps``, the number of member-steps (steps x members)."""
+
+    max_memory: float = DEFAULT_MAX_MEMORY
+    max_steps: float = DEFAULT_MAX_STEPS
+
+
+_LIMITS: contextvars.ContextVar[Limits] = contextvars.ContextVar("inslab_limits", default=Limits())
+
+
+def current_limits() -> Limits:
+    """The limits in force (:func:`limits` sets them; defaults otherwise)."""
+    return _LIMITS.get()
+
+
+@contextlib.contextmanager
+def limits(max_memory: float | None = None, max_steps: float | None = None):
+    """Run the enclosed code with other resource limits (None keeps the current one).
+
+    >>> with limits(max_memory=16 * 2**30):
+    ...     pass  # simulate(...) may now use up to 16 GiB for its outputs
+    """
+    cur = _LIMITS.get()
+    new = replace(cur, **{k: float(v) for k, v in (("max_memory", max_memory), ("max_steps", max_steps))
+                           if v is not None})
+    token = _LIMITS.set(new)
+    try:
+        yield new
+    finally:
+        _LIMITS.reset(token)
+
+
+def format_bytes(n: float) -> str:
+    """``47.6 TiB``-style text of a byte count (binary prefixes)."""
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"):
+        if abs(n) < 1024.0 or unit == "EiB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.3g} {unit}"
+        n /= 1024.0
+    return f"{n:.3g} EiB"  # pragma: no cover
+
+
+def format_seconds(s: float) -> str:
+    """``2.5 s``, ``3.1 min``, ``4.2 h``, ``12 days`` text of a duration [s]."""
+    if s < 120:
+        return f"{s:.2g} s"
+    if s < 7200:
+        return f"{s / 60:.2g} min"
+    if s < 172800:
+        return f"{s / 3600:.2g} h"
+    return f"{s / 86400:.3g} days"
+
+
+@dataclass(frozen=True)
+class RunBudget:
+    """What a direct run will cost, computed from the scenario alone (nothing allocated).
+
+    Attributes
+    ----------
+    members : int
+    n_steps : int
+        Integration steps of the truth and of every computer.
+    n_out : int
+        Output rows (samples) of each member.
+    bytes : float
+        Estimated peak memory of the states and output columns [bytes].
+    seconds : float
+        Rough run time on this machine class [s] (announcement and progress bar only).
+    step, output_interval, duration : float
+        The grid [s].
+    """
+
+    members: int
+    n_steps: int
+    n_out: int
+    bytes: float
+    seconds: float
+    step: float
+    output_interval: float
+    duration: float
+
+    @property
+    def member_steps(self) -> int:
+        return self.n_steps * self.members
+
+    def describe(self) -> str:
+        """One line: steps, rows, memory and expected time."""
+        who = f" x {self.members} members" if self.members > 1 else ""
+        return (f"{self.n_steps:.4g} steps{who}, {self.n_out:.4g} output rows, "
+                f"about {format_bytes(self.bytes)} of outputs, expected to take about "
+                f"{format_seconds(self.seconds)}")
+
+    def as_dict(self) -> dict:
+        return {"members": self.members, "n_steps": self.n_steps, "n_out": self.n_out,
+                "bytes": self.bytes, "seconds": self.seconds}
+
+
+def run_budget(scenario: Scenario, members: int = 1, *, plan: MotionPlan | None = None,
+               stages: int | None = None) -> RunBudget:
+    """Steps, output rows, memory and expected time of a run of ``members`` members.
+
+    Computed from the scenario's grid (duration / step, step x decimation) without
+    allocating anything; :func:`check_budget` compares it with the limits.
+    """
+    run = scenario.run
+    if plan is None:
+        plan = plan_motion(scenario)
+    if stages is None:
+        stages = get_method(run.integrator).stages
+    members = int(members)
+    ratio = plan.duration / run.step
+    n_steps = int(round(ratio)) if math.isfinite(ratio) else 2**63
+    decim = max(run.decimation, 1)
+    n_out = n_steps // decim + 1
+    nbytes = 8.0 * n_out * (ROW_SHARED_FLOATS + ROW_MEMBER_FLOATS * members)
+    seconds = (n_steps * stages / SHARED_STAGE_RATE + n_steps * members * stages / MEMBER_STAGE_RATE
+               + n_out * members / OUTPUT_ROW_RATE)
+    return RunBudget(members, n_steps, n_out, nbytes, seconds, run.step, run.output_interval, plan.duration)
+
+
+def check_budget(scenario: Scenario, members: int = 1, *, plan: MotionPlan | None = None,
+                 stages: int | None = None) -> RunBudget:
+    """The :func:`run_budget` of a run, or :class:`~inslab._exceptions.BudgetError` when it
+    exceeds :func:`current_limits` (the message names the figures and what to change)."""
+    b = run_budget(scenario, members, plan=plan, stages=stages)
+    lim = current_limits()
+    grid = (f"run.duration = {b.duration:.6g} s, run.step = {b.step:.6g} s, "
+            f"run.output_interval = {b.output_interval:.6g} s")
+    who = f" for {b.members} members" if b.members > 1 else ""
+    if b.bytes > lim.max_memory:
+        raise BudgetError(
+            f"this run needs about {format_bytes(b.bytes)} of memory for its outputs{who} "
+            f"({b.n_out:.4g} output rows, {b.n_steps:.4g} steps; {grid}), more than the limit of "
+            f"{format_bytes(lim.max_memory)}. Shorten run.duration or lengthen run.output_interval"
+            f"{' or use fewer members' if b.members > 1 else ''}, or raise the limit with "
+            f"--max-memory (e.g. --max-memory {_suggest_bytes(b.bytes)}).",
+            dict(b.as_dict(), limit=lim.max_memory))
+    if b.member_steps > lim.max_steps:
+        raise BudgetError(
+            f"this run needs {b.member_steps:.4g} integration steps{' (steps x members)' if b.members > 1 else ''}"
+            f"{who} ({grid}), more than the limit of {lim.max_steps:.4g}; it would take about "
+            f"{format_seconds(b.seconds)}. Shorten run.duration or lengthen run.step"
+            f"{' or use fewer members' if b.members > 1 else ''}, or raise the limit with "
+            f"--max-steps (e.g. --max-steps {10 ** math.ceil(math.log10(max(b.member_steps, 1))):.0e}).",
+            dict(b.as_dict(), limit=lim.max_steps))
+    return b
+
+
+def check_member_steps(scenario: Scenario, members: int) -> RunBudget:
+    """The budget of a *streamed* member run (:func:`inslab.batch.run_members`): its members
+    are integrated in batches of bounded memory and reduced to statistics as they come, so
+    the memory limit applies to one member's outputs and the step limit to all members'
+    steps. Raises :class:`~inslab._exceptions.BudgetError` like :func:`check_budget`."""
+    one = check_budget(scenario, 1)
+    lim = current_limits()
+    total = one.n_steps * int(members)
+    if total > lim.max_steps:
+        raise BudgetError(
+            f"this run needs {total:.4g} integration steps (steps x members) for {members} members "
+            f"(run.duration = {one.duration:.6g} s, run.step = {one.step:.6g} s), more than the limit of "
+            f"{lim.max_steps:.4g}. Shorten run.duration, lengthen run.step or use fewer members, or raise "
+            f"the limit with --max-steps (e.g. --max-steps {10 ** math.ceil(math.log10(max(total, 1))):.0e}).",
+            dict(one.as_dict(), members=int(members), limit=lim.max_steps))
+    return replace(one, members=int(members),
+                   seconds=one.seconds + one.n_steps * (int(members) - 1) / MEMBER_STAGE_RATE)
+
+
+def _suggest_bytes(n: float) -> str:
+    """A round ``--max-memory`` value above ``n`` bytes, e.g. ``"12GiB"``."""
+    for unit, size in (("GiB", 2**30), ("TiB", 2**40), ("PiB", 2**50)):
+        if n * 1.1 < 1000 * size or unit == "PiB":
+            return f"{math.ceil(n * 1.1 / size)}{unit}"
+    return f"{n:.3g}"  # pragma: no cover
+
+
+# -- numeric health ------------------------------------------------------------------------
+#: names of the shared output row (t, truth, ideal) and of a member's real state
+SHARED_NAMES = (("t_s",) + tuple(f"truth.u{ij}" for ij in ("11", "21", "31", "12", "22", "32"))
+                + ("truth.h_m", "truth.v_xi_mps", "truth.v_eta_mps")
+                + tuple(f"ideal.u{ij}" for ij in ("11", "21", "31", "12", "22", "32"))
+                + ("ideal.V_xi_mps", "ideal.V_eta_mps"))
+MEMBER_NAMES = (tuple(f"real.u{ij}" for ij in ("11", "21", "31", "12", "22", "32"))
+                + ("real.V_xi_mps", "real.V_eta_mps", "real.alpha_x_rad", "real.alpha_y_rad", "real.alpha_z_rad"))
+#: a trihedron turning by more than this per step [rad] (transport rate x step, Schuler
+#: rate x step, leg turn rate x step) is "a step too large for the motion"
+MAX_ROTATION_PER_STEP = 0.01
+
+
+def orbital_velocity(ell: Ellipsoid) -> float:
+    """sqrt(GM / a) [m/s]: the circular orbital speed at the surface (7.9 km/s for WGS-84)."""
+    return math.sqrt(ell.gm / ell.a)
+
+
+def likely_cause(scenario: Scenario, plan: MotionPlan) -> str:
+    """In words, why a run of this scenario may have stopped being finite."""
+    ell = true_earth(scenario)
+    legs = plan.legs
+    tau = scenario.run.step
+    t_end = plan.duration
+    seg = np.append(legs[1:, 0], t_end)
+    dur = np.clip(seg - legs[:, 0], 0.0, None)
+    speeds = np.abs(np.concatenate([legs[:, 1], legs[:, 1] + legs[:, 2] * dur]))
+    vmax = float(np.max(speeds)) if speeds.size else 0.0
+    v_orb = orbital_velocity(ell)
+    causes = []
+    if vmax > v_orb:
+        causes.append(f"the speed ({vmax:.4g} m/s) is above the orbital velocity sqrt(GM/a) = "
+                      f"{v_orb / 1e3:.2f} km/s, where no vehicle follows the Earth's surface")
+    schuler = math.sqrt(ell.gm / ell.a**3)
+    rot = max(vmax / ell.a, schuler, float(np.max(np.abs(legs[:, 4]))) if legs.size else 0.0) * tau
+    if rot > MAX_ROTATION_PER_STEP:
+        causes.append(f"the step run.step = {tau:.4g} s is too large for the motion: the trihedron "
+                      f"turns by {rot:.3g} rad per step (keep it below {MAX_ROTATION_PER_STEP:g} rad)")
+    if not causes:
+        causes.append("a step too large for the motion or a scenario outside the model "
+                      "(try a smaller run.step)")
+    return "; ".join(causes)
+
+
+def _first_nonfinite(block: np.ndarray, names) -> tuple[int, str] | None:
+    """(row, name) of the first non-finite entry of a (rows, len(names)) block, else None."""
+    bad = ~np.isfinite(block)
+    if not bad.any():
+        return None
+    row = int(np.argmax(bad.any(axis=1)))
+    j = int(np.argmax(bad[row]))
+    # the names are the orthodromic layout; another system's wider or narrower rows get numbers
+    return row, names[j] if block.shape[1] == len(names) else f"state column {j}"
+
+
+def check_chunk(scenario: Scenario, plan: MotionPlan, shared: np.ndarray, members: np.ndarray,
+                rows: slice, state_parts, t_end: float) -> None:
+    """Raise :class:`NumericalError` if the output rows ``rows`` just written, or the
+    carried states ``state_parts`` ((name, array) pairs) at ``t_end`` [s], are not finite."""
+    states_ok = all(np.isfinite(a).all() for _, a in state_parts)
+    block_sh = shared[rows]
+    block_m = members[:, rows]
+    if states_ok and np.isfinite(block_sh).all() and np.isfinite(block_m).all():
+        return
+    hits = []
+    hit = _first_nonfinite(block_sh, SHARED_NAMES)
+    if hit is not None:
+        hits.append((hit[0], hit[1]))
+    for m in range(block_m.shape[0]):
+        hit = _first_nonfinite(block_m[m], MEMBER_NAMES)
+        if hit is not None:
+            name = hit[1] if block_m.shape[0] == 1 else f"{hit[1]} of member {m}"
+            hits.append((hit[0], name))
+            break
+    if hits:
+        row, quantity = min(hits)
+        t = float(shared[rows.start + row, 0]) if np.isfinite(shared[rows.start + row, 0]) else t_end
+        where = f"at t = {t:.6g} s (output sample {rows.start + row})"
+    else:
+        quantity = next(name for name, a in state_parts if not np.isfinite(a).all())
+        t = t_end
+        where = f"between the last output sample and t = {t:.6g} s"
+    cause = likely_cause(scenario, plan)
+    raise NumericalError(f"the simulation stopped being finite {where}: {quantity} is not a finite "
+                         f"number. Likely cause: {cause}. Nothing was written.",
+                         t_s=t, quantity=quantity, cause=cause)
+
+
+def check_columns(columns: dict, t_s: np.ndarray, scenario: Scenario, plan: MotionPlan) -> None:
+    """Raise :class:`NumericalError` if an error or method column holds a non-finite value
+    (navigation columns may be undefined by design, e.g. the course when parked)."""
+    for name in ERROR_COLUMNS + METHOD_COLUMNS:
+        if name not in columns:
+            continue
+        arr = np.asarray(columns[name])
+        if arr.size and not np.isfinite(arr).all():
+            bad = ~np.isfinite(arr)
+            idx = np.argwhere(bad)[0]
+            row = int(idx[-1])
+            t = float(t_s[row])
+            cause = likely_cause(scenario, plan)
+            raise NumericalError(f"output column {name} is not finite at t = {t:.6g} s (output sample "
+                                 f"{row}). Likely cause: {cause}. Nothing was written.",
+                                 t_s=t, quantity=name, cause=cause)
+
+
+# -- the run -------------------------------------------------------------------------------
 def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[int, int], None] | None = None,
                parallel: bool | None = None, noise_keys=None) -> DirectStates:
     """Integrate truth, the ideal computer and one real computer per member, for the system
@@ -86,11 +408,15 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
     """
     system = system_of(scenario)
     g = prepare_run(scenario, member_errors)
+    # budget before work: nothing large is allocated until the figures pass the limits
+    check_budget(scenario, g.errs.shape[0], plan=g.plan, stages=g.tab.stages)
     truth, ideal, real = system.initial_states(scenario, g)
     shared = np.empty((g.n_out, 10 + ideal.shape[0]))
     members = np.empty((g.errs.shape[0], g.n_out, real.shape[1]))
     write_first_row(shared, truth, g.plan, ideal)
     members[:, 0, :] = real
+    parts = (("truth", truth), ("ideal", ideal), ("real", real))
+    check_chunk(scenario, g.plan, shared, members, slice(0, 1), parts, 0.0)
     if parallel is None:
         parallel = g.errs.shape[0] > 1
     from inslab.noise import run_noise
@@ -105,6 +431,9 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
         while k0 < g.n_steps:
             k1 = min(k0 + chunk, g.n_steps)
             advance(k0, k1)
+            # numeric health: the rows this chunk wrote and the states it carries on
+            check_chunk(scenario, g.plan, shared, members, slice(k0 // g.decim + 1, k1 // g.decim + 1),
+                        parts, k1 * g.tau)
             k0 = k1
             if progress is not None:
                 progress(k0, g.n_steps)
@@ -157,6 +486,8 @@ class Result:
     columns: dict
     states: DirectStates
     warnings: list = field(default_factory=list)
+    #: the alignment run before navigation (``[alignment]``), else None
+    alignment: object = None
 
     @property
     def t_s(self) -> np.ndarray:
@@ -208,16 +539,25 @@ def simulate(scenario, *, progress: Callable[[int, int], None] | None = None) ->
     Returns
     -------
     Result
+        With an ``[alignment]`` in the scenario, the platform is aligned first
+        (:mod:`inslab.alignment`) and ``Result.alignment`` holds that run; the navigation's
+        initial tilt and azimuth are the alignment's final platform angles.
     """
     if not isinstance(scenario, Scenario):
         from inslab.config import load_scenario
 
         scenario = load_scenario(scenario)
+    alignment = None
+    if scenario.alignment is not None:  # align first; navigation starts from its end state
+        from inslab.alignment.handoff import align_for_navigation
+
+        scenario, alignment = align_for_navigation(scenario)
     states = run_direct(scenario, progress=progress)
     if scenario.run.duration is None:
         scenario = scenario.replace(run=_with_duration(scenario, states.plan.duration))
     cols = output_columns(scenario, states)
-    return Result(scenario, cols, states, validity_warnings(scenario, cols))
+    check_columns(cols, cols["t_s"], scenario, states.plan)
+    return Result(scenario, cols, states, validity_warnings(scenario, cols), alignment)
 
 
 def on_system(scenario: Scenario, kind: str) -> Scenario:
