@@ -15,6 +15,7 @@ from dataclasses import dataclass
 TWIN_K = "inslab/_kernels/twin.py"
 GEO_K = "inslab/_kernels/geographic.py"
 GEO_NP = "inslab/mechanization/geographic_numpy.py"
+ORTHO = "inslab/mechanization/orthodromic.py"
 
 KVN = "tests/test_kernel_vs_numpy.py::test_kernel_matches_numpy_twin_all_factors_manoeuvre"
 KVN_SWITCH = "tests/test_kernel_vs_numpy.py::test_kernel_matches_numpy_twin_model_switches"
@@ -42,16 +43,17 @@ MUTANTS = (
                                       "du[o + 2] = wy * u[o] + wx * u[o + 1]"),), (KVN,)),
     M("truth_signals_W_sign", "sign", ((TWIN_K, "truth_signals", "out[0] = Vdx + Wx - gx",
                                         "out[0] = Vdx - Wx - gx"),), (KVN,)),
-    M("rhs_poisson_sign", "sign", ((TWIN_K, "rhs_core", "return (rz * u21 - ry * u31,",
-                                    "return (rz * u21 + ry * u31,"),), (KVN,)),
-    M("rhs_velocity_W_sign", "sign", ((TWIN_K, "rhs_core", "* (mx - Wx + gx + err[",
-                                       "* (mx + Wx + gx + err["),), (KVN,)),
+    M("rhs_poisson_sign", "sign", ((TWIN_K, "rhs_core", "return (-ry * u31, rx * u31,",
+                                    "return (-ry * u31, -rx * u31,"),), (KVN,)),
+    # -W_x = U u31 V_eta - w_eta hdot (+ the Coriolis part): the sign of its hdot term
+    M("rhs_velocity_W_sign", "sign", ((TWIN_K, "rhs_core", "- hd * (cw * wy - cc * u21)",
+                                       "+ hd * (cw * wy - cc * u21)"),), (KVN,)),
     M("rhs_accelerometer_tilt_sign", "sign", ((TWIN_K, "rhs_core", "(ax + alz * ay - aly * az)",
                                                "(ax + alz * ay + aly * az)"),), (KVN,)),
     M("rhs_platform_sign", "sign", ((TWIN_K, "rhs_core", "- (oy * alz - oz * aly)",
                                      "+ (oy * alz - oz * aly)"),), (KVN,)),
-    M("rhs_gravity_projection_sign", "sign", ((TWIN_K, "rhs_core", "gx = cg * (U * U * re * u11 * u31)",
-                                               "gx = -cg * (U * U * re * u11 * u31)"),), (KVN,)),
+    M("rhs_gravity_projection_sign", "sign", ((TWIN_K, "rhs_core", "fx = u31 * (ca * Vy + cbre * u11)",
+                                               "fx = u31 * (ca * Vy - cbre * u11)"),), (KVN,)),
     M("gravity_somigliana_sign", "sign",
       (("inslab/_kernels/geodesy.py", "somigliana_gravity", "g0 = gamma_e * (1.0 + k * s2)",
         "g0 = gamma_e * (1.0 - k * s2)"),),
@@ -101,7 +103,7 @@ MUTANTS = (
       ("tests/test_studies.py::test_sphere",), finding="3"),
     # -- a missing cos(phi) ---------------------------------------------------------------------
     M("east_error_missing_cos_phi", "missing cos phi",
-      (("inslab/simulation.py", "output_columns", "n_r = (_g.prime_vertical_radius(ell.a, ell.e2, sl) + h) * np.cos(lat)",
+      ((ORTHO, "output_columns", "n_r = (_g.prime_vertical_radius(ell.a, ell.e2, sl) + h) * np.cos(lat)",
         "n_r = (_g.prime_vertical_radius(ell.a, ell.e2, sl) + h)"),),
       ("tests/test_factors.py::test_longitude_error_stays_constant_at_rest",), fast=True),
     M("classical_azimuth_missing_cos_phi", "missing cos phi",
@@ -115,7 +117,10 @@ MUTANTS = (
     M("truth_rk4_weight", "factor of 2", ((TWIN_K, "truth_rk4_step", "(k1[n] + 2.0 * k2[n] + 2.0 * k3[n] + k4[n])",
                                            "(k1[n] + k2[n] + 2.0 * k3[n] + k4[n])"),), (KVN,)),
     M("coriolis_part_factor_2", "factor of 2",
-      ((TWIN_K, "rhs_core", "ct * (2.0 * U * (u21 * hd - u31 * vpy))", "ct * (U * (u21 * hd - u31 * vpy))"),),
+      # the Coriolis part 2 U x v' (removed by coriolis="transport_only") doubled: it enters the
+      # computers only through earth_scalars' coefficients ca, cb, cc
+      ((TWIN_K, "earth_scalars", "(cw - 2.0 * ct) * U, (cg - 2.0 * ct) * U * U, 2.0 * ct * U",
+        "(cw - 4.0 * ct) * U, (cg - 4.0 * ct) * U * U, 4.0 * ct * U"),),
       (KVN_SWITCH,)),
     M("classical_schuler_factor_2", "factor of 2",
       (("inslab/errormodel/closed_forms.py", "classical.channel", "nu = math.sqrt(g / radius)",
@@ -123,8 +128,9 @@ MUTANTS = (
       ("tests/test_closed_forms_independent.py::test_classical_forms_match_the_direct_model_on_the_ellipsoid",),
       finding="4"),
     # -- a swapped axis -------------------------------------------------------------------------
-    M("accel_scale_axis_swap", "swapped axis", ((TWIN_K, "rhs_core", "mx = (1.0 + err[j0 + ER_SCALE * js])",
-                                                  "mx = (1.0 + err[j0 + (ER_SCALE + 1) * js])"),), (KVN,)),
+    M("accel_scale_axis_swap", "swapped axis",
+      ((TWIN_K, "rhs_core", "mx = err[j0 + ER_SCALE * js]", "mx = err[j0 + (ER_SCALE + 1) * js]"),
+       (TWIN_K, "rhs_core", "my = err[j0 + (ER_SCALE + 1) * js]", "my = err[j0 + ER_SCALE * js]")), (KVN,)),
     M("linear_initial_tilt_axis_swap", "swapped axis",
       (("inslab/errormodel/linear.py", "initial_matrix",
         'G[..., 2, o["tilt"]] = 1.0\n    G[..., 3, o["tilt"] + 1] = 1.0',
@@ -152,10 +158,18 @@ MUTANTS = (
       ((TWIN_K, "_members_chunk", "sg = stage_buf[row, i]", "sg = stage_buf[row, max(i - 1, 0)]"),),
       ("tests/test_batch_schemes.py",), finding="6"),
     M("shared_stage_substep_off_by_one", "off-by-one stage",
-      ((TWIN_K, "_shared_chunk", "sg = sub[tsub[i]]", "sg = sub[tsub[max(i - 1, 0)]]"),),
+      # the truth signals of the previous stage's time (the stage buffer of every member)
+      ((TWIN_K, "_shared_chunk", "truth_interp(tab, (k - kA + cst[i]) * sc",
+        "truth_interp(tab, (k - kA + cst[max(i - 1, 0)]) * sc"),),
       ("tests/test_batch_schemes.py",), finding="6"),
     M("twin_chunk_stage_off_by_one", "off-by-one stage",
-      ((TWIN_K, "_twin_chunk", "sg = sub[tsub[i]]", "sg = sub[tsub[max(i - 1, 0)]]"),), (KVN,)),
+      ((TWIN_K, "_twin_chunk", "truth_interp(tab, (k - kA + cst[i]) * sc",
+        "truth_interp(tab, (k - kA + cst[max(i - 1, 0)]) * sc"),), (KVN,)),
+    # the one-stage fused kernel has no stage index: its step index off by one instead (the
+    # signals of the step's end, t_(k+1), where the rectangle scheme takes those of t_k)
+    M("twin_chunk_rect_step_off_by_one", "off-by-one stage",
+      ((TWIN_K, "twin_chunk_rect", "truth_interp(tab, (k - kA + 0.0) * sc",
+        "truth_interp(tab, (k - kA + 1.0) * sc"),), (KVN,)),
     # -- a unit in the report ---------------------------------------------------------------------
     M("report_coriolis_note_km", "unit in the report",
       (("inslab/report.py", "_coriolis_note", 'km = d["radial_max_m"][i] / 1e3', 'km = d["radial_max_m"][i]'),),
@@ -183,7 +197,11 @@ MUTANTS = (
         "E = I - np.sin(ut) * C - (1.0 - np.cos(ut)) * C2"),),
       ("tests/test_closed_forms_independent.py::test_psi_solution_equals_the_matrix_exponential",), finding="4"),
     M("latitude_effect_sign", "finding",
-      (("inslab/simulation.py", "initial_states", "ex, ey = _earth_rotation_velocity(u6, h0, E_comp)",
+      ((ORTHO, "initial_states", "ex, ey = _earth_rotation_velocity(u6, h0, E_comp)",
         "ex, ey = _earth_rotation_velocity(truth, h0, E_comp)"),),
       ("tests/test_factors.py::test_latitude_error_starts_at_r_dphi",), finding="7"),
+    M("latitude_error_sign", "sign",
+      ((ORTHO, "initial_states", "u6 = _columns12(st.latitude + err[o[\"position\"]]",
+        "u6 = _columns12(st.latitude - err[o[\"position\"]]"),),
+      ("tests/test_factors.py::test_latitude_error_starts_at_r_dphi",), fast=True, finding="7"),
 )
