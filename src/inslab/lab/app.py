@@ -42,6 +42,7 @@ from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from inslab import __version__
+from inslab._exceptions import BudgetError, NumericalError
 from inslab.lab import models as M
 from inslab.lab import service as S
 from inslab.lab.jobs import Compute, Jobs
@@ -197,6 +198,13 @@ def create_app(*, limits: Limits = DEFAULT_LIMITS, token: str | None = None, lan
     @app.exception_handler(S.LabError)
     async def _lab_error(request, exc: S.LabError):
         return _err(exc.status, exc.message, exc.key)
+
+    @app.exception_handler(NumericalError)
+    @app.exception_handler(BudgetError)
+    async def _run_refused(request, exc):
+        # a run that stopped being finite or is over the resource limits: the CLI's message
+        # (its exit codes 3 and 2), as data
+        return _err(422, str(exc))
 
     @app.exception_handler(RequestValidationError)
     async def _bad_request(request, exc: RequestValidationError):

@@ -149,7 +149,24 @@ GUIDES = {g.study: g for g in (
           ("Ошибку курса после каждого режима в зависимости от широты и линию 0,25°: однократное "
            "гирокомпасирование ухудшается как 1/cos φ, двойное исключает составляющую восточного дрейфа.",
            "Какой фактор ограничивает каждый режим и какие дрейф, смещение нуля и ошибку разворота допускает норма 0,25°."),
-          (2, 3, 6), live=False)
+          (2, 3, 6), live=False),
+    Guide("noise_budget",
+          ("Run the study (the page's own run has no sensor noise): the covariance of the linear error model gives the "
+           "2σ of every output under gyro angle random walk and bias instability, along the requirements' cruise.",
+           "To see one realisation of your own, add a [noise] table (gyro_arw = \"0.002 deg/h**0.5\", "
+           "gyro_bias_instability, gyro_correlation_time) to a scenario and run it with inslab run."),
+          ("Запустите исследование (собственный расчёт страницы — без шумов датчиков): ковариация линейной модели "
+           "ошибок даёт 2σ каждого выхода при случайном блуждании угла гироскопа и нестабильности его дрейфа на "
+           "маршруте исследования требований.",
+           "Чтобы увидеть одну реализацию, добавьте в сценарий таблицу [noise] (gyro_arw = \"0.002 deg/h**0.5\", "
+           "gyro_bias_instability, gyro_correlation_time) и запустите его командой inslab run."),
+          ("The allowable angle random walk and bias instability, each alone and in the equal-share budget, and which "
+           "802M figure limits them.",
+           "The Monte Carlo check of the covariance 2σ."),
+          ("Допустимые случайное блуждание угла и нестабильность дрейфа, каждую отдельно и в бюджете равных долей, и "
+           "какая характеристика 802М их ограничивает.",
+           "Проверку 2σ ковариационного анализа методом Монте-Карло."),
+          (2, 10), live=False),
 )}
 
 
