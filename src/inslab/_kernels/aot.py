@@ -32,11 +32,19 @@ SIGNATURE = ("void(i8, i8, f8, {a2}, {a1}, i8[::1], i8, {a2}, {a1}, {a1}, {a1}, 
 
 
 def source_stamp() -> str:
-    """sha256 of the kernels' source files, the Python and the numba version (what the
-    compiled module was built from and with)."""
-    import numba
+    """sha256 of the kernels' source files, the Python, numba and NumPy versions and the
+    host CPU (what the compiled module was built from, with and for).
 
-    h = hashlib.sha256(f"{sys.version}|{numba.__version__}".encode())
+    :func:`load` computes it with the versions found at run time, so a module built by
+    ``pip install .`` in pip's isolated build environment (setup.py) is used only when that
+    environment's numba and NumPy are the installed ones and the CPU is the build machine's
+    (``target_cpu="host"``); otherwise the JIT kernel runs."""
+    import numba
+    import numpy
+    from llvmlite import binding as llvm
+
+    host = f"{llvm.get_host_cpu_name()}|{llvm.get_host_cpu_features().flatten()}"
+    h = hashlib.sha256(f"{sys.version}|{numba.__version__}|{numpy.__version__}|{host}".encode())
     for name in SOURCES:
         h.update((HERE / name).read_bytes())
     return h.hexdigest()
