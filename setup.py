@@ -8,24 +8,16 @@ The metadata lives in pyproject.toml; this file only adds two commands:
   an unsupported platform) the build goes on with a one-line warning and the installed
   package uses the JIT kernel. ``INSLAB_NO_AOT_BUILD=1`` skips the step; editable installs
   skip it too (the module is built by hand there: ``python -m inslab._kernels.aot``).
-- ``bdist_wheel`` marks the wheel platform-specific (it may hold a CPython extension module
-  compiled for the build machine's CPU), so it is never taken for a pure wheel.
+- ``has_ext_modules`` makes the wheel platform-specific (it may hold a CPython extension
+  module compiled for the build machine's CPU), so it is never taken for a pure wheel.
 """
 import os
 import subprocess
 import sys
 from pathlib import Path
 
-from setuptools import setup
+from setuptools import Distribution, setup
 from setuptools.command.build_py import build_py as _build_py
-
-try:  # setuptools >= 70.1 ships bdist_wheel itself
-    from setuptools.command.bdist_wheel import bdist_wheel as _bdist_wheel
-except ImportError:  # pragma: no cover - older setuptools with the wheel package
-    try:
-        from wheel.bdist_wheel import bdist_wheel as _bdist_wheel
-    except ImportError:
-        _bdist_wheel = None
 
 #: wall-clock bound of the compilation [s] (it takes 10-60 s; a hung compiler must not hang pip)
 AOT_TIMEOUT_S = 900
@@ -33,6 +25,13 @@ AOT_TIMEOUT_S = 900
 
 def _skip_aot() -> bool:
     return os.environ.get("INSLAB_NO_AOT_BUILD", "") not in ("", "0")
+
+
+def _reason(stderr: str) -> str:
+    """The line of a failed compilation's output that says why (the last error line)."""
+    lines = [ln.strip() for ln in stderr.splitlines() if ln.strip()]
+    errors = [ln for ln in lines if "Error" in ln or "error" in ln]
+    return (errors or lines or ["no stamp written"])[-1][:200]
 
 
 class build_py(_build_py):
@@ -46,12 +45,12 @@ class build_py(_build_py):
         kernels = build_lib / "inslab" / "_kernels"
         # prepend: pip's isolated build environment reaches its packages through PYTHONPATH
         path = os.pathsep.join(filter(None, [str(build_lib), os.environ.get("PYTHONPATH")]))
-        env = dict(os.environ, PYTHONPATH=path, INSLAB_NO_AOT="")
+        env = dict(os.environ, PYTHONPATH=path, INSLAB_NO_AOT="", PYTHONDONTWRITEBYTECODE="1")
         try:
             proc = subprocess.run([sys.executable, "-m", "inslab._kernels.aot"], cwd=str(build_lib),
                                   env=env, capture_output=True, text=True, timeout=AOT_TIMEOUT_S)
             ok = proc.returncode == 0 and (kernels / "_aot_stamp.txt").exists()
-            why = (proc.stderr.strip().splitlines() or ["no stamp written"])[-1] if not ok else ""
+            why = "" if ok else _reason(proc.stderr)
         except (OSError, subprocess.SubprocessError) as exc:
             ok, why = False, str(exc)
         if ok:
@@ -64,15 +63,12 @@ class build_py(_build_py):
                          "the first run will compile it with numba\n")
 
 
-cmdclass = {"build_py": build_py}
+class BinaryDistribution(Distribution):
+    """Platform-specific (the wheel may hold an extension module compiled for this CPU), so
+    that the wheel is tagged cpXY-cpXY-<platform> and installed into platlib."""
 
-if _bdist_wheel is not None:
-    class bdist_wheel(_bdist_wheel):
-        def finalize_options(self):
-            super().finalize_options()
-            if not _skip_aot():
-                self.root_is_pure = False  # the wheel may hold an extension module
+    def has_ext_modules(self):
+        return not _skip_aot()
 
-    cmdclass["bdist_wheel"] = bdist_wheel
 
-setup(cmdclass=cmdclass)
+setup(cmdclass={"build_py": build_py}, distclass=BinaryDistribution)
