@@ -62,6 +62,7 @@ def test_package_build_compiles_the_module_into_the_build_tree(tmp_path):
     computes at run time from the copied sources (same Python, numba, NumPy, CPU)."""
     if not (ROOT / "setup.py").exists():
         pytest.skip("not a source checkout")
+    pytest.importorskip("setuptools")  # the build hook runs under setuptools
     src_kernels = ROOT / "src" / "inslab" / "_kernels"
     before = sorted(p.name for p in src_kernels.iterdir())
     env = dict(os.environ)
