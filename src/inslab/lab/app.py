@@ -13,6 +13,7 @@ Routes (the OpenAPI schema at ``/docs`` documents every body):
 ``POST /api/simulate/csv``               the same run as ``timeseries.csv``
 ``POST /api/compare``                    direct vs linear error equations vs closed form
 ``POST /api/montecarlo``                 Monte Carlo set (bounded members)
+``POST /api/align``                      alignment of the parked platform (``?mode=``) -> columns, final angles
 ``POST /api/scenario/toml``              the scenario as a TOML file; ``/api/scenario/parse``: TOML -> JSON
 ``POST /api/jobs``                       background job (progress); ``GET /api/jobs/{id}``, files, cancel
 =======================================  =================================================================
@@ -59,6 +60,12 @@ _SCENARIO_BODY = Body(..., description="the scenario in the TOML's structure (qu
                       examples=[{"run": {"duration": "1 h", "step": "0.1 s", "output_interval": "10 s"},
                                  "start": {"latitude": "55.75 deg", "longitude": "37.62 deg"},
                                  "errors": {"gyro_drift": ["0.01 deg/h", "0.01 deg/h", "0.05 deg/h"]}}])
+
+_ALIGN_BODY = Body(..., description="the scenario in the TOML's structure, with an [alignment] table",
+                   examples=[{"start": {"latitude": "55.75 deg", "longitude": "37.62 deg"},
+                              "alignment": {"mode": "normal_15", "initial_tilt": ["30 arcmin", "-20 arcmin"],
+                                            "initial_azimuth": "2 deg"},
+                              "errors": {"gyro_drift": ["0.01 deg/h", "0.01 deg/h", "0.05 deg/h"]}}])
 
 
 def plotly_js() -> Path:
@@ -311,6 +318,16 @@ def create_app(*, limits: Limits = DEFAULT_LIMITS, token: str | None = None, lan
         """Direct modelling vs the linear error equations vs the closed form (``inslab compare``)."""
         return _json(await compute.run(S.compare, scenario, limits, kind))
 
+    @app.post("/api/align", response_model=M.AlignResponse, responses=_ERR)
+    async def align(scenario: M.Scenario = _ALIGN_BODY,
+                    mode: Optional[str] = Query(None, max_length=64, description="alignment mode (overrides "
+                                                "[alignment] mode, like inslab align --mode): "
+                                                "emergency, accelerated, normal_10, normal_15, "
+                                                "double_gyrocompassing")):
+        """The alignment of the parked platform (``inslab align``): levelling, gyrocompassing, double
+        gyrocompassing of the scenario's ``[alignment]`` table."""
+        return _json(await compute.run(S.align, scenario, limits, mode))
+
     @app.post("/api/montecarlo", response_model=M.MonteCarloResponse, responses=_ERR)
     async def montecarlo(req: M.MonteCarloRequest):
         """A Monte Carlo set of random constant errors (``inslab montecarlo``)."""
@@ -399,6 +416,7 @@ def _start(jobs: Jobs, limits: Limits, req: M.JobRequest):
 
 
 def _meta(limits: Limits, lang: str) -> dict:
+    from inslab.alignment.modes import MODELS as ALIGN_MODELS, MODES as ALIGN_MODES
     from inslab.config import (COMPUTER_EARTHS, EARTH_MODELS, INVERSE_RADII, MOTION_KINDS, PLATFORM_MODELS,
                                integrator_names, system_names)
     from inslab.errors import FACTOR_TITLES_RU, FACTORS
@@ -416,7 +434,8 @@ def _meta(limits: Limits, lang: str) -> dict:
         "choices": {"motion.kind": list(MOTION_KINDS), "earth.model": list(EARTH_MODELS),
                     "run.integrator": list(integrator_names()), "model.earth": list(COMPUTER_EARTHS),
                     "model.inverse_radii": list(INVERSE_RADII), "model.coriolis": [True, False, "transport_only"],
-                    "model.platform": list(PLATFORM_MODELS), "system.kind": list(system_names())},
+                    "model.platform": list(PLATFORM_MODELS), "system.kind": list(system_names()),
+                    "alignment.mode": list(ALIGN_MODES), "alignment.model": list(ALIGN_MODELS)},
         "columns": list(COLUMNS), "error_columns": list(ERROR_COLUMNS), "method_columns": list(METHOD_COLUMNS),
         "spec": {"name": SPEC_802M.name, "duration_s": SPEC_802M.duration,
                  "figures": [{"key": f.key, "title_en": f.title_en, "title_ru": f.title_ru} for f in SPEC_802M.figures]},

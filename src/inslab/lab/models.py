@@ -110,6 +110,64 @@ class MonteCarloResponse(BaseModel):
     warnings: list[str]
 
 
+class AlignFinal(BaseModel):
+    """The platform angles at the end of the alignment [arcmin] and the system's heading error
+    H = track_input + alpha_z [arcmin]."""
+
+    alpha_x_arcmin: float
+    alpha_y_arcmin: float
+    alpha_z_arcmin: float
+    heading_arcmin: float
+
+
+class AlignStage(BaseModel):
+    name: str
+    kind: Literal["level", "gyrocompass"]
+    duration_s: float
+    level_order: int
+    level_time_constant_s: float
+    level_damping: float
+    azimuth_time_constant_s: Optional[float]
+    azimuth_damping: Optional[float]
+    turned: bool
+    turn_after: bool
+
+
+class AlignSummary(BaseModel):
+    """``AlignmentResult.summary()`` (the alignment's ``summary.json``)."""
+
+    mode: str
+    model: str
+    duration_s: float
+    settings: dict[str, Any]
+    final: AlignFinal
+    stage_ends: dict[str, dict[str, float]] = Field(description="platform angles [arcmin] at the end of each stage")
+    double_gyrocompassing: Optional[dict[str, float]] = Field(
+        description="the two positions' azimuths, their difference, the east-drift estimate (double mode only)")
+    stages: list[AlignStage]
+
+
+class AlignMode(BaseModel):
+    name: str
+    title_en: str
+    title_ru: str
+    duration_s: float
+
+
+class AlignResponse(BaseModel):
+    """The alignment of the parked platform (``inslab align``): the columns of
+    ``alignment.csv`` (t_s, stage, alpha_x/y/z_arcmin, the loop states v, w, i_z and the loop
+    signals c_x/y/z, s_east [deg/h]), the final angles, the summary and warnings."""
+
+    columns: dict[str, Series]
+    final: AlignFinal
+    summary: AlignSummary
+    warnings: list[str]
+    mode: AlignMode
+    steps: int
+    rows: int
+
+
 class ValidateResponse(BaseModel):
     ok: bool
     steps: int

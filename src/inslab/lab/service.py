@@ -122,6 +122,8 @@ def check_size(scenario, limits: Limits, members: int = 1) -> tuple[int, int]:
             raise LabError(f"Monte Carlo run too large: {members} members x {rows:,} output rows = {members * rows:,}; "
                            f"the lab keeps at most {limits.max_member_rows:,}: fewer members or a longer "
                            f"run.output_interval")
+    if getattr(scenario, "alignment", None) is not None:  # the alignment run before navigation, bounded too
+        check_align_size(scenario, limits)
     return steps, rows
 
 
@@ -468,3 +470,100 @@ def default_raw() -> dict:
 
     with open(DEFAULT_SCENARIO_PATH, "rb") as fh:
         return tomllib.load(fh)
+
+
+# --------------------------------------------------------------------------------------------
+# alignment
+# --------------------------------------------------------------------------------------------
+def align_size(scenario) -> tuple[int, int]:
+    """(integration steps, output rows) of a scenario's ``[alignment]`` run, without running it
+    (the stage plan of :func:`inslab.alignment.run.run_members`)."""
+    from inslab.alignment.run import mode_of
+
+    st = scenario.alignment
+    mode = mode_of(st)
+    steps = sum(int(round(s.duration / st.step)) for s in mode.stages)
+    per = max(1, int(round(st.output_interval / st.step)))
+    rows = 1 + sum(int(round(s.duration / st.step)) // per for s in mode.stages) + (1 if mode.double else 0)
+    return steps, rows
+
+
+def check_align_size(scenario, limits: Limits) -> tuple[int, int]:
+    """Refuse (LabError 422) an alignment run above the lab's step and row bounds
+    (``limits.max_steps``, ``limits.max_rows``, the same as a navigation run's); (steps, rows)."""
+    steps, rows = align_size(scenario)
+    st = scenario.alignment
+    dur = steps * st.step
+    if steps > limits.max_steps:
+        raise LabError(f"alignment too large: {steps:,} integration steps ({dur:g} s at alignment.step = "
+                       f"{st.step:g} s); the lab runs at most {limits.max_steps:,} steps: shorten the stages "
+                       f"(alignment.stages.<stage>.duration) or lengthen alignment.step")
+    if rows > limits.max_rows:
+        raise LabError(f"alignment too large: {rows:,} output rows (alignment.output_interval = "
+                       f"{st.output_interval:g} s over {dur:g} s); the lab returns at most {limits.max_rows:,} "
+                       f"rows: lengthen alignment.output_interval or shorten the stages")
+    return steps, rows
+
+
+def _with_mode(raw: Any, mode: str | None) -> Any:
+    """The scenario with ``mode`` as its ``[alignment] mode`` (what ``inslab align --mode`` does;
+    the same refusals, naming the request's ``mode``)."""
+    if mode is None or not isinstance(raw, dict):
+        return raw
+    from inslab.alignment import MODES
+
+    if mode not in MODES:
+        import difflib
+
+        near = difflib.get_close_matches(mode, list(MODES), n=1)
+        hint = f"; did you mean {near[0]!r}?" if near else ""
+        raise LabError(f"mode {mode!r}: unknown alignment mode{hint} (expected one of {', '.join(MODES)})",
+                       key="mode")
+    table = raw.get("alignment")
+    if table is None:
+        table = {}
+    if not isinstance(table, dict):
+        return raw  # the config's own message for a wrong type
+    current = table.get("mode", "normal_15")
+    if table.get("stages") and mode != current:
+        raise LabError(f"mode {mode!r}: the [alignment] table overrides stages of mode {current!r}; "
+                       "remove mode or the stage overrides", key="mode")
+    out = dict(raw)
+    out["alignment"] = {**table, "mode": mode}
+    return out
+
+
+def align(raw: Any, limits: Limits = DEFAULT_LIMITS, mode: str | None = None) -> dict:
+    """``POST /api/align``: the scenario's ``[alignment]`` (:func:`inslab.alignment.run.align`,
+    what ``inslab align`` runs); ``mode`` overrides its mode like ``inslab align --mode``.
+
+    Returns
+    -------
+    dict
+        ``columns`` (the columns of ``alignment.csv``: t_s, stage, the platform angles
+        alpha_x/y/z [arcmin], the loop states and signals; units in the names), ``final`` (the
+        three angles at the end and the heading error [arcmin]), ``summary``
+        (:meth:`~inslab.alignment.run.AlignmentResult.summary`), ``warnings``, ``mode``
+        (name and titles), ``steps`` and ``rows``.
+    """
+    from inslab.alignment.run import align as run
+
+    sc = load(_with_mode(raw, mode))
+    if sc.alignment is None:
+        raise LabError('no [alignment] table; add one (e.g. "alignment": {"mode": "normal_15"}) or give mode',
+                       key="alignment")
+    steps, rows = check_align_size(sc, limits)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            res = run(sc)
+        except ValueError as exc:  # what `inslab align` reports as a usage error
+            raise LabError(str(exc)) from None
+    _check_finite(res.columns["t_s"], res.columns, ("alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin"))
+    summary = json.loads(json.dumps(res.summary(), default=_jsonable))
+    return {"columns": {n: series(v) for n, v in res.columns.items()},
+            "final": {k: float(v) for k, v in res.final.items()}, "summary": summary,
+            "warnings": _run_warnings(caught),
+            "mode": {"name": res.mode.name, "title_en": res.mode.title_en, "title_ru": res.mode.title_ru,
+                     "duration_s": float(res.mode.duration)},
+            "steps": steps, "rows": rows}
