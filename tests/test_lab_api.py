@@ -207,7 +207,8 @@ BAD_SCENARIOS = [
 @pytest.mark.parametrize("raw", BAD_SCENARIOS, ids=range(len(BAD_SCENARIOS)))
 def test_bad_scenario_gets_the_cli_message(client, raw):
     message, key = cli_message(raw)
-    for path in ("/api/simulate", "/api/validate", "/api/compare", "/api/scenario/toml", "/api/simulate/csv"):
+    for path in ("/api/simulate", "/api/validate", "/api/compare", "/api/scenario/toml", "/api/simulate/csv",
+                 "/api/align"):
         r = client.post(path, json=raw)
         assert r.status_code == 422, (path, r.text)
         assert r.json()["error"] == message
@@ -244,7 +245,7 @@ RAW_BODIES = [b"", b"{", b"nul", b"[1, 2]", b'"text"', b"42", b"null", b"true", 
               "{\"start\": {\"latitude\": \"55° 45′\"}}".encode(),
               json.dumps({"a" * 1000: {"b": [[[[]]]]}}).encode()]
 POST_PATHS = ["/api/simulate", "/api/compare", "/api/validate", "/api/montecarlo", "/api/scenario/toml",
-              "/api/scenario/parse", "/api/jobs", "/api/simulate/csv"]
+              "/api/scenario/parse", "/api/jobs", "/api/simulate/csv", "/api/align"]
 
 
 @pytest.mark.parametrize("body", RAW_BODIES, ids=range(len(RAW_BODIES)))
@@ -635,3 +636,134 @@ def test_cli_lab_off_loopback_prints_a_token(monkeypatch, capsys):
     with pytest.raises(SystemExit):
         main(["lab", "--no-browser"])
     assert seen["host"] == "127.0.0.1" and seen["app"].state.token is None
+
+
+# -- alignment (POST /api/align) --------------------------------------------------------------
+def aligned_raw(mode="normal_15"):
+    raw = default()
+    raw["errors"].pop("tilt", None)
+    raw["errors"].pop("azimuth", None)
+    raw["errors"]["gyro_drift"] = ["0.01 deg/h", "-0.02 deg/h", "0.05 deg/h"]
+    raw["errors"]["accel_bias"] = ["50 ug", "-30 ug"]
+    raw["alignment"] = {"mode": mode, "initial_tilt": ["30 arcmin", "-20 arcmin"], "initial_azimuth": "2 deg"}
+    return raw
+
+
+@pytest.mark.parametrize("mode", ["normal_15", "double_gyrocompassing"])
+def test_align_returns_the_library_numbers(client, mode):
+    """Same numbers as inslab.alignment.run.align (what `inslab align` runs), to the last bit."""
+    from inslab.alignment.run import COLUMNS, align
+
+    raw = aligned_raw(mode)
+    r = client.post("/api/align", json=raw)
+    assert r.status_code == 200, r.text
+    doc = r.json()
+    res = align(load_scenario(raw))
+    assert list(doc["columns"]) == list(COLUMNS) == list(res.columns)
+    for name, col in res.columns.items():
+        np.testing.assert_array_equal(as_array(doc["columns"][name]), col, err_msg=name)
+    assert doc["final"] == res.final
+    # the final angles are the last row of the angle columns (not a separate computation)
+    for k in ("alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin"):
+        assert doc["final"][k] == doc["columns"][k][-1]
+    assert doc["summary"] == json.loads(json.dumps(res.summary()))
+    assert doc["summary"]["mode"] == mode and (doc["summary"]["double_gyrocompassing"] is not None) == res.mode.double
+    assert doc["mode"]["name"] == mode and doc["mode"]["duration_s"] == res.mode.duration
+    assert doc["warnings"] == []
+    assert doc["rows"] == len(res.columns["t_s"]) and doc["steps"] == round(res.mode.duration / 0.1)
+
+
+def test_align_mode_parameter_is_the_cli_mode_option(client):
+    """?mode= overrides [alignment] mode like `inslab align --mode` (same numbers as the library
+    run of the scenario with that mode written in its table); without a table it makes one."""
+    from inslab.alignment.run import align
+
+    raw = aligned_raw("normal_15")
+    doc = client.post("/api/align?mode=emergency", json=raw).json()
+    res = align(load_scenario(aligned_raw("emergency")))
+    assert doc["summary"]["mode"] == "emergency"
+    np.testing.assert_array_equal(as_array(doc["columns"]["alpha_y_arcmin"]), res.columns["alpha_y_arcmin"])
+    bare = default()
+    bare["errors"].pop("tilt", None)
+    bare["errors"].pop("azimuth", None)
+    r = client.post("/api/align?mode=accelerated", json=bare)
+    assert r.status_code == 200, r.text
+    assert r.json()["final"] == align(load_scenario({**bare, "alignment": {"mode": "accelerated"}})).final
+
+
+def _cli_align_error(tmp_path, raw, *args):
+    from inslab.cli import main
+
+    path = tmp_path / "align.toml"
+    path.write_text(S.to_toml(raw), encoding="utf-8")
+    with pytest.raises(SystemExit) as ex:
+        main(["align", str(path), "--out", str(tmp_path / "o"), *args])
+    assert ex.value.code == 2
+    return path
+
+
+def test_align_bad_input_gets_the_cli_message(client, tmp_path, capsys):
+    # an [alignment] table and an initial platform angle in [errors]
+    raw = aligned_raw()
+    raw["errors"]["tilt"] = ["1 arcmin", "1 arcmin"]
+    # latitude above 89 deg for a gyrocompassing mode
+    polar = aligned_raw()
+    polar["start"]["latitude"] = "89.5 deg"
+    # an unknown mode in the table
+    named = aligned_raw("nomral_15")
+    for bad in (raw, polar, named):
+        message, key = cli_message(bad)
+        r = client.post("/api/align", json=bad)
+        assert r.status_code == 422 and r.json() == {"error": message, "key": key}
+        path = _cli_align_error(tmp_path, bad)
+        assert capsys.readouterr().err.strip() == f"error: {path}: {message}"
+    assert "errors.tilt" in cli_message(raw)[0] and "89 deg" in cli_message(polar)[0]
+    # the mode parameter: the message of `inslab align --mode`, naming the request's `mode` (no "--")
+    good = aligned_raw()
+    r = client.post("/api/align?mode=nomral_15", json=good)
+    assert r.status_code == 422 and r.json()["key"] == "mode"
+    _cli_align_error(tmp_path, good, "--mode", "nomral_15")
+    assert capsys.readouterr().err.strip().replace("--mode", "mode") == "error: " + r.json()["error"]
+    good["alignment"]["stages"] = {"level": {"duration": "60 s"}}
+    r = client.post("/api/align?mode=emergency", json=good)
+    assert r.status_code == 422 and "overrides stages" in r.json()["error"]
+    _cli_align_error(tmp_path, good, "--mode", "emergency")
+    assert capsys.readouterr().err.strip().replace("--mode", "mode") == "error: " + r.json()["error"]
+    # the mode override to a gyrocompassing mode at 89.5 deg is refused too (a 422, not a 500)
+    calm = aligned_raw("emergency")
+    calm["start"]["latitude"] = "89.5 deg"
+    assert client.post("/api/align", json=calm).status_code == 200
+    r = client.post("/api/align?mode=normal_10", json=calm)
+    assert r.status_code == 422 and "89 deg" in r.json()["error"]
+    # no [alignment] table and no mode
+    bare = default()
+    bare["errors"].pop("tilt", None)
+    bare["errors"].pop("azimuth", None)
+    r = client.post("/api/align", json=bare)
+    assert r.status_code == 422 and "no [alignment] table" in r.json()["error"]
+
+
+def test_align_run_size_is_bounded_before_running(client):
+    # 10^6 s of levelling at 0.01 s: 10^8 steps (the lab's bound is 10^7)
+    raw = aligned_raw("emergency")
+    raw["alignment"].update({"step": "0.01 s", "output_interval": "1000 s",
+                             "stages": {"level": {"duration": "1000000 s"}}})
+    t0 = time.monotonic()
+    r = client.post("/api/align", json=raw)
+    assert r.status_code == 422 and r.json()["error"].startswith("alignment too large: 100,000,000 integration steps")
+    assert time.monotonic() - t0 < 5.0  # refused before running (the run would take minutes)
+    # the same alignment before navigation is bounded in /api/simulate and /api/validate too
+    for path in ("/api/simulate", "/api/validate"):
+        r = client.post(path, json=raw)
+        assert r.status_code == 422 and "alignment too large" in r.json()["error"], path
+    # 15 min output every step: 9001 rows at 0.1 s; at 0.02 s, 45 001 > 20 000
+    raw = aligned_raw()
+    raw["alignment"].update({"step": "0.02 s", "output_interval": "0.02 s"})
+    r = client.post("/api/align", json=raw)
+    assert r.status_code == 422 and "45,001 output rows" in r.json()["error"]
+
+
+def test_meta_lists_the_alignment_modes(client):
+    from inslab.alignment import MODES
+
+    assert client.get("/api/meta").json()["choices"]["alignment.mode"] == list(MODES)

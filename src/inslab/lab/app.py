@@ -43,6 +43,7 @@ from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from inslab import __version__
+from inslab._exceptions import NumericalError
 from inslab.lab import models as M
 from inslab.lab import service as S
 from inslab.lab.jobs import Compute, Jobs
@@ -204,6 +205,10 @@ def create_app(*, limits: Limits = DEFAULT_LIMITS, token: str | None = None, lan
     @app.exception_handler(S.LabError)
     async def _lab_error(request, exc: S.LabError):
         return _err(exc.status, exc.message, exc.key)
+
+    @app.exception_handler(NumericalError)
+    async def _numerical(request, exc: NumericalError):  # the run stopped being finite: the user's scenario
+        return _err(422, str(exc))
 
     @app.exception_handler(RequestValidationError)
     async def _bad_request(request, exc: RequestValidationError):

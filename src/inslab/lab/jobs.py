@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
+from inslab._exceptions import NumericalError
 from inslab.lab.limits import Limits
 from inslab.lab.service import LabError
 
@@ -177,6 +178,8 @@ class Jobs:
                 job.result, job.state, job.progress = f.result(), "done", 1.0
             elif isinstance(exc, LabError):
                 job.state, job.error, job.key = "failed", exc.message, exc.key
+            elif isinstance(exc, NumericalError):
+                job.state, job.error = "failed", str(exc)
             else:
                 job.state, job.error = "failed", f"internal error: {type(exc).__name__}: {exc}"
 
