@@ -323,3 +323,41 @@ def test_with_a_token_the_printed_address_opens_the_page(browser):
         other.close()
     finally:
         stop_lab(proc)
+
+
+def test_alignment_view_plots_the_api_numbers(page, server):
+    """The Alignment tab: choose a mode, align; the three plotted angles are /api/align's numbers
+    for the same scenario; a bad initial angle shows the CLI's message."""
+    open_lab(page, server)
+    page.click('[data-view="align"]')
+    page.select_option("#align-mode", "double_gyrocompassing")
+    page.click('[data-action="align"]')
+    page.wait_for_function("document.getElementById('view-align').dataset.state === 'done'")
+    raw = copy.deepcopy(S.default_raw())
+    raw["errors"].pop("tilt", None)
+    raw["errors"].pop("azimuth", None)
+    sent = page.evaluate("window.inslabLab.lastAlign")
+    assert sent["alignment"] == {"mode": "double_gyrocompassing", "initial_tilt": ["30 arcmin", "-20 arcmin"],
+                                 "initial_azimuth": "2 deg"}
+    assert "tilt" not in sent["errors"] and "azimuth" not in sent["errors"]
+    doc = api(server, "/api/align", sent).json()
+    # the page's scenario is the default one with its alignment (same factors, start point)
+    assert load_scenario(sent).errors == load_scenario({**raw, "alignment": sent["alignment"]}).errors
+    tr = traces(page, "plot-align")
+    for n in ("alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin"):
+        np.testing.assert_array_equal(as_array(tr[n]["y"]), as_array(doc["columns"][n]), err_msg=n)
+        np.testing.assert_allclose(as_array(tr[n]["x"]) * 60.0, as_array(doc["columns"]["t_s"]), rtol=1e-12, atol=1e-9)
+    final = page.get_attribute('#align-final tr[data-column="alpha_z_arcmin"] td', "data-value")
+    assert float(final) == doc["final"]["alpha_z_arcmin"]
+    shot(page, "lab-alignment.png")
+    page.fill('[data-akey="initial_azimuth"]', "2 m")
+    page.click('[data-action="align"]')
+    page.wait_for_function("document.getElementById('view-align').dataset.state === 'error'")
+    bad = dict(sent, alignment={**sent["alignment"], "initial_azimuth": "2 m"})
+    try:
+        load_scenario(bad)
+    except ConfigError as exc:
+        message = str(exc)
+    else:
+        raise AssertionError("scenario unexpectedly valid")
+    assert page.inner_text("#align-error") == message

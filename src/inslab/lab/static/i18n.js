@@ -3,6 +3,11 @@ window.INSLAB_I18N = {
   en: {
     title: "inslab lab: platform INS with an orthodromic trihedron",
     tab_lab: "Lab", tab_tasks: "Tasks", tab_api: "API",
+    tab_align: "Alignment", align_heading: "Alignment of the parked platform",
+    align_intro: "Levelling and gyrocompassing before navigation, at the start point and with the error factors of the Lab tab.",
+    align_mode: "mode", align_tilt_x: "initial α_x", align_tilt_y: "initial α_y", align_azimuth: "initial α_z",
+    align_run: "Align", align_title: "Platform angles during the alignment", align_x: "alignment time [min]",
+    align_y: "[arcmin]",
     tasks_heading: "The tasks of the laboratory work",
     tasks_intro: "Choose a task: its page says what to set, what to look for, and asks the control questions.",
     run: "Run", live: "live", overlay: "linear & closed form", reset: "Default scenario",
@@ -54,6 +59,11 @@ window.INSLAB_I18N = {
   ru: {
     title: "inslab: платформенная ИНС с ортодромическим сопровождающим трёхгранником",
     tab_lab: "Лаборатория", tab_tasks: "Задания", tab_api: "API",
+    tab_align: "Выставка", align_heading: "Начальная выставка платформы на стоянке",
+    align_intro: "Горизонтирование и гирокомпасирование перед навигацией, в начальной точке и с факторами погрешностей вкладки «Лаборатория».",
+    align_mode: "режим", align_tilt_x: "начальный α_x", align_tilt_y: "начальный α_y", align_azimuth: "начальный α_z",
+    align_run: "Выставить", align_title: "Углы платформы во время выставки", align_x: "время выставки [мин]",
+    align_y: "[угл. мин]",
     tasks_heading: "Задания лабораторной работы",
     tasks_intro: "Выберите задание: на его странице сказано, что задать, на что обратить внимание, и приведены контрольные вопросы.",
     run: "Расчёт", live: "сразу", overlay: "линейная модель и аналит. решение", reset: "Сценарий по умолчанию",

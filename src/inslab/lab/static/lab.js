@@ -575,6 +575,59 @@
     } catch (err) { box.textContent = err.message; box.dataset.state = "error"; }
   }
 
+  // -- alignment (POST /api/align) -------------------------------------------------------------
+  function buildAlignModes() {
+    const sel = $("#align-mode");
+    (state.meta.choices["alignment.mode"] || []).forEach((m) => {
+      const o = document.createElement("option");
+      o.value = m; o.textContent = m;
+      sel.appendChild(o);
+    });
+    sel.value = "normal_15";
+  }
+
+  function alignScenario() {
+    const raw = scenario();
+    if (raw.errors) { delete raw.errors.tilt; delete raw.errors.azimuth; }  // replaced by the initial misalignment
+    const al = { mode: $("#align-mode").value };
+    $$("[data-akey]").forEach((el) => {
+      const v = el.value.trim() || "0 arcmin";
+      const m = el.dataset.akey.match(/^(\w+)\[(\d)\]$/);
+      if (m) { (al[m[1]] = al[m[1]] || [])[+m[2]] = v; } else al[el.dataset.akey] = v;
+    });
+    raw.alignment = al;
+    return raw;
+  }
+
+  async function align() {
+    const box = $("#align-error"), view = $("#view-align");
+    const raw = alignScenario();
+    view.dataset.state = "running";
+    box.hidden = true;
+    try {
+      const res = await api("POST", "api/align", raw);
+      const c = res.columns, x = c.t_s.map((t) => t / 60);
+      const names = ["alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin"], labels = ["α_x", "α_y", "α_z"];
+      const data = names.map((n, i) => ({ x, y: c[n], name: labels[i], meta: n, mode: "lines", type: "scatter" }));
+      Plotly.react("plot-align", data, layout(`${T.align_title}: ${LANG === "ru" ? res.mode.title_ru : res.mode.title_en}`,
+        T.align_x, T.align_y), CONFIG);
+      const body = $("#align-final tbody");
+      body.innerHTML = "";
+      Object.entries(res.final).forEach(([k, v]) => {
+        const tr = document.createElement("tr");
+        tr.dataset.column = k;
+        tr.innerHTML = `<th>${k}</th><td data-value="${v}">${g5(v)}</td>`;
+        body.appendChild(tr);
+      });
+      state.lastAlign = raw;
+      view.dataset.state = "done";
+    } catch (err) {
+      box.textContent = err.message;
+      box.hidden = false;
+      view.dataset.state = "error";
+    }
+  }
+
   function showView(name) {
     $$(".view").forEach((v) => { v.hidden = v.id !== `view-${name}`; });
     $$("[data-view]").forEach((b) => b.classList.toggle("active", b.dataset.view === name));
@@ -609,6 +662,7 @@
       else if (a === "load-preset") loadPreset(null);
       else if (a === "set-factor") loadPreset($('[data-role="task-factor"]').value);
       else if (a === "run-study") runStudy();
+      else if (a === "align") align();
     });
   }
 
@@ -621,6 +675,7 @@
       buildChoices();
       buildFactors();
       renderTaskList();
+      buildAlignModes();
       setScenario(meta.default_scenario);
       wire();
       document.body.dataset.ready = "1";
