@@ -4,6 +4,7 @@ not results, the truth once per worker, bounded memory, clear errors for a bad s
 One LocalCluster (2 single-threaded worker processes, everything on 127.0.0.1, dashboard
 off) is shared by the module; every wait is bounded.
 """
+import dataclasses
 import os
 import signal
 import socket
@@ -298,3 +299,28 @@ def test_a_failed_run_leaves_no_partial_table(tmp_path):
             B.run_members(sc, B.monte_carlo_members(sc, SIG, 600, 1), chunk=256, executor=Failing(),
                           table=tmp_path / "members", table_fmt=fmt)
         assert list(tmp_path.iterdir()) == []
+
+
+def test_streamed_members_keep_their_noise_whatever_the_chunk_and_worker(client):
+    """With a [noise] table the streamed Monte Carlo (run_members: the CLI's path, in-process
+    and on Dask) gives each member the noise stream of its seed and index: the statistics
+    equal, bit for bit, those of the in-memory batch (monte_carlo, keys from
+    inslab.noise.member_keys) for two chunkings and on the cluster; and the noise is there
+    (the statistics differ from the noise-free set's). Also on the generic member kernel
+    (heun, run per kernel batch through its own truth)."""
+    from test_noise import NOISE
+
+    from inslab.distributed import DaskExecutor
+
+    for integrator in ("rectangle", "heun"):
+        sc = _scenario()
+        sc = sc.replace(run=dataclasses.replace(sc.run, integrator=integrator), noise=NOISE)
+        src = B.monte_carlo_members(sc, SIG, 300, 13)
+        ref = B.monte_carlo(sc, SIG, 300, seed=13).stats()
+        quiet = B.monte_carlo(sc.replace(noise=type(NOISE)()), SIG, 300, seed=13).stats()
+        assert np.max(np.abs(ref["alpha_x_arcmin"]["std"] - quiet["alpha_x_arcmin"]["std"])) > 0
+        for kw in (dict(chunk=256), dict(chunk=512), dict(chunk=256, executor=DaskExecutor(client))):
+            r = B.run_members(sc, src, **kw).stats()
+            for col, s in r.items():
+                for k in ("mean", "std"):
+                    np.testing.assert_array_equal(s[k], ref[col][k])

@@ -108,10 +108,13 @@ class BatchResult:
 
 
 def run_batch(scenario: Scenario, member_errors, *, labels=None,
-              progress: Callable[[int, int], None] | None = None, parallel: bool | None = None) -> BatchResult:
-    """Run one direct simulation per row of ``member_errors`` (members, n_err) [SI]."""
+              progress: Callable[[int, int], None] | None = None, parallel: bool | None = None,
+              noise_keys=None) -> BatchResult:
+    """Run one direct simulation per row of ``member_errors`` (members, n_err) [SI]; with
+    ``scenario.noise`` on, member i's noise stream has key ``noise_keys[i]``
+    (:func:`inslab.noise.member_keys`; default: members 0.. of ``scenario.noise.seed``)."""
     errs = np.atleast_2d(np.asarray(member_errors, dtype=float))
-    states = run_direct(scenario, errs, progress=progress, parallel=parallel)
+    states = run_direct(scenario, errs, progress=progress, parallel=parallel, noise_keys=noise_keys)
     cols = output_columns(scenario, states, member=None)
     columns = {name: np.atleast_2d(cols[name]) for name in ERROR_COLUMNS}
     check_columns(columns, states.t, scenario, states.plan)
@@ -208,13 +211,21 @@ def monte_carlo_errors(sigmas: ErrorFactors, members: int, seed: int | None = No
 
 def monte_carlo(scenario: Scenario, sigmas: ErrorFactors, members: int, seed: int | None = None,
                 *, progress=None) -> BatchResult:
-    """A Monte Carlo set: the scenario's errors plus random constants of 1-sigma ``sigmas``.
+    """A Monte Carlo set: the scenario's errors plus random constants of 1-sigma ``sigmas``;
+    with ``scenario.noise`` on, each member also draws its own sensor noise, from ``seed`` and
+    its index (:func:`inslab.noise.member_keys`: a child of :func:`member_seed_sequence`).
 
     The run's budget (:func:`inslab.simulation.check_budget`) is checked before the members'
     errors are drawn."""
     check_budget(scenario, members)
+    seed = resolve_seed(seed)  # one seed for the constants and the noise (None: fresh, once)
     errs = scenario.errors.packed()[None, :] + monte_carlo_errors(sigmas, members, seed)
-    return run_batch(scenario, errs, progress=progress)
+    keys = None
+    if scenario.noise.enabled:
+        from inslab.noise import member_keys
+
+        keys = member_keys(seed, members)
+    return run_batch(scenario, errs, progress=progress, noise_keys=keys)
 
 
 # -- shared pieces of both forms -----------------------------------------------------------
@@ -290,6 +301,14 @@ class MonteCarloMembers:
     def part(self, i0: int, i1: int) -> "MonteCarloMembers":
         return self
 
+    def noise_keys(self, scenario: Scenario, i0: int, i1: int) -> np.ndarray:
+        """Noise-stream keys (i1 - i0, 2) of members i0 .. i1 - 1 (:func:`inslab.noise.member_keys`
+        of the Monte Carlo seed: children of :func:`member_seed_sequence` (seed, i)), as in
+        :func:`monte_carlo`."""
+        from inslab.noise import member_keys
+
+        return member_keys(self.seed, i1 - i0, i0)
+
     def factor_columns(self):
         return factor_columns(np.asarray(self.sigma) != 0.0)
 
@@ -312,6 +331,13 @@ class ListedMembers:
     def part(self, i0: int, i1: int) -> "ListedMembers":
         return ListedMembers(np.ascontiguousarray(self.errs[i0 - self.offset:i1 - self.offset]), i0,
                              self.varying)
+
+    def noise_keys(self, scenario: Scenario, i0: int, i1: int) -> np.ndarray:
+        """Noise-stream keys of members i0 .. i1 - 1: members i0.. of ``scenario.noise.seed``
+        (as :func:`run_batch` gives members 0.. by default)."""
+        from inslab.noise import member_keys
+
+        return member_keys(scenario.noise.seed, i1 - i0, i0)
 
     def factor_columns(self):
         v = np.ptp(self.errs, axis=0) > 0 if self.varying is None else np.asarray(self.varying)
@@ -417,15 +443,20 @@ def shared_truth(scenario: Scenario) -> tuple[SharedTruth, bool]:
     return truth, True
 
 
-def integrate_members(scenario: Scenario, truth: SharedTruth, errs) -> np.ndarray:
+def integrate_members(scenario: Scenario, truth: SharedTruth, errs, noise_keys=None) -> np.ndarray:
     """Real computers of members ``errs`` (m, n_err) on a shared truth -> (m, n_out, 11).
 
     Same kernels and choice of kernel as :func:`inslab.simulation.run_direct`, so a member's
-    states are the same bits as in any other batch (members do not interact).
+    states are the same bits as in any other batch (members do not interact). With
+    ``scenario.noise`` on, member j's noise stream has key ``noise_keys[j]`` (as in
+    :func:`inslab.simulation.run_direct`).
     """
+    from inslab.noise import run_noise
+
     g = truth.grid
     errs = np.ascontiguousarray(np.atleast_2d(errs), dtype=float)
     _, _, real = initial_states(scenario, g.plan, errs, g.E_true, g.E_comp)
+    noise_p, keys, noise_state = run_noise(scenario, g.tau, errs.shape[0], noise_keys)
     members = np.empty((errs.shape[0], g.n_out, _k.N_REAL))
     members[:, 0, :] = real
     tab = g.tab
@@ -433,9 +464,11 @@ def integrate_members(scenario: Scenario, truth: SharedTruth, errs) -> np.ndarra
 
     def advance(k0, k1, buf):
         if tab.stages == 1:
-            _k.members_chunk_rect(k0, k1, g.tau, buf, g.E_comp, errs, real, members, g.decim)
+            _k.members_chunk_rect(k0, k1, g.tau, buf, g.E_comp, errs, real, members, g.decim,
+                                  noise_p, keys, noise_state)
         else:
-            _k.members_chunk(k0, k1, g.tau, ta, tb, buf, g.E_comp, errs, real, members, g.decim)
+            _k.members_chunk(k0, k1, g.tau, ta, tb, buf, g.E_comp, errs, real, members, g.decim,
+                             noise_p, keys, noise_state)
 
     if truth.stage_buf is not None:
         if g.n_steps > 0:
@@ -524,11 +557,13 @@ def run_chunk(scenario: Scenario, source, i0: int, i1: int, plan: ReducePlan) ->
         for j0 in range(i0, i1, plan.batch):
             j1 = min(j0 + plan.batch, i1)
             errs = source.errors(j0, j1)
+            # each member's own noise stream, from the seed and its index only
+            keys = source.noise_keys(scenario, j0, j1) if scenario.noise.enabled else None
             if truth is None:
-                states = run_direct(scenario, errs, parallel=True)
+                states = run_direct(scenario, errs, parallel=True, noise_keys=keys)
             else:
-                states = DirectStates(truth.shared, integrate_members(scenario, truth, errs), truth.grid.plan,
-                                      "orthodromic")
+                states = DirectStates(truth.shared, integrate_members(scenario, truth, errs, keys),
+                                      truth.grid.plan, "orthodromic")
             cols = output_columns(scenario, states, member=None)
             x = np.concatenate([np.atleast_2d(cols[n]) for n in ERROR_COLUMNS], axis=1)
             c, mu, q = _st.block_moments(x)

@@ -452,9 +452,10 @@ def montecarlo(config: Path = typer.Argument(..., help="scenario TOML file"),
                scheduler: Optional[str] = typer.Option(None, "--scheduler", help=_SCHEDULER_HELP),
                chunk: Optional[int] = typer.Option(None, "--chunk", help=_CHUNK_HELP),
                table: str = typer.Option("auto", "--table", help=_TABLE_HELP)):
-    """Monte Carlo set of random constant errors N(0, sigma^2); writes members.csv, stats.csv, plots/envelope.png.
+    """Monte Carlo set of random constant errors N(0, sigma^2) and, with a [noise] table, sensor noise; writes members.csv, stats.csv, plots/envelope.png.
 
-    Member i draws from SeedSequence(seed, spawn_key=(i,)): the results do not depend on
+    Member i draws its constants from SeedSequence(seed, spawn_key=(i,)) and its noise stream's
+    key from SeedSequence(seed, spawn_key=(i, 0x6E6F6973)): the results do not depend on
     where or in which chunks the members ran.
     """
     from inslab.batch import monte_carlo_members
@@ -462,8 +463,9 @@ def montecarlo(config: Path = typer.Argument(..., help="scenario TOML file"),
 
     scenario = load_scenario(config)
     sigmas = load_sigmas(sigma_file)
-    if not sigmas.nonzero():
-        raise UsageError(f"--sigma-file {sigma_file}: every sigma is zero; give at least one 1-sigma value")
+    if not sigmas.nonzero() and not scenario.noise.enabled:
+        raise UsageError(f"--sigma-file {sigma_file}: every sigma is zero (and {config.name} has no [noise]); "
+                         "give at least one 1-sigma value")
     source = monte_carlo_members(scenario, sigmas, members, seed)
     run = _run_members_cli(scenario, source, out, kind="envelope",
                            title=f"Monte Carlo: {members} members, seed {source.seed}",
@@ -476,7 +478,42 @@ def montecarlo(config: Path = typer.Argument(..., help="scenario TOML file"),
 
 
 @app.command()
-def study(name: str = typer.Argument(..., help="study name: factors, requirements, sphere, day, coriolis, gravity, i21, refined, alignment"),
+def covariance(config: Path = typer.Argument(..., help="scenario TOML file (its [noise] table gives the sensor noise)"),
+               sigma_file: Optional[Path] = typer.Option(None, "--sigma-file", help="TOML with an [errors] table of 1-sigma values"),
+               out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder")):
+    """Covariance analysis: 2σ of every error column and each source's share; writes covariance.csv, budget.csv, plots/."""
+    import numpy as np
+    from rich.table import Table
+
+    from inslab.config import load_scenario, load_sigmas
+    from inslab.errormodel.covariance import COLUMNS
+    from inslab.errormodel.covariance import covariance as run_covariance
+
+    scenario = load_scenario(config)
+    sigmas = load_sigmas(sigma_file) if sigma_file is not None else None
+    if (sigmas is None or not sigmas.nonzero()) and not scenario.noise.enabled:
+        raise UsageError(f"nothing random: {config.name} has no [noise] table and no --sigma-file sigma is "
+                         "non-zero; give one of them")
+    t0 = time.perf_counter()
+    res = run_covariance(scenario, sigmas)
+    elapsed = time.perf_counter() - t0
+    res.write(out)
+    table = Table(title=f"covariance analysis ({res.method}, {elapsed * 1e3:.0f} ms): 2σ and the largest source at the end")
+    table.add_column("quantity")
+    table.add_column("2σ (final)", justify="right")
+    table.add_column("max 2σ", justify="right")
+    table.add_column("largest source (final share)")
+    for c in COLUMNS:
+        s2 = res.two_sigma(c)
+        shares = {src: float(res.share(src, c)[-1]) for src in res.sources}
+        top = max(shares, key=shares.get) if shares else "—"
+        table.add_row(c, f"{s2[-1]:.5g}", f"{np.max(s2):.5g}", f"{top} ({shares.get(top, 0.0):.0%})" if shares else "—")
+    _console().print(table)
+    _console().print(f"wrote {out}/ (covariance.csv, budget.csv, plots/envelopes.png, plots/budget.png)")
+
+
+@app.command()
+def study(name: str = typer.Argument(..., help="study name: factors, requirements, sphere, day, coriolis, gravity, i21, refined, noise_budget, alignment"),
           config: Optional[Path] = typer.Argument(None, help="scenario TOML (default: the study's built-in scenario)"),
           out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder"),
           quick: bool = typer.Option(False, "--quick", help="reduced form (seconds)"),

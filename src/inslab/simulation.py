@@ -384,7 +384,7 @@ def check_columns(columns: dict, t_s: np.ndarray, scenario: Scenario, plan: Moti
 
 # -- the run -------------------------------------------------------------------------------
 def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[int, int], None] | None = None,
-               parallel: bool | None = None) -> DirectStates:
+               parallel: bool | None = None, noise_keys=None) -> DirectStates:
     """Integrate truth, the ideal computer and one real computer per member, for the system
     ``scenario.system.kind``.
 
@@ -398,6 +398,9 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
     parallel : bool, optional
         Run members on all cores (numba ``prange``); default: when there are several.
         False runs everything on one thread.
+    noise_keys : array_like, optional
+        (members, 2) uint64 keys of the members' noise streams when ``scenario.noise`` is on
+        (:func:`inslab.noise.member_keys`); default: members 0.. of ``scenario.noise.seed``.
 
     Returns
     -------
@@ -416,7 +419,10 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
     check_chunk(scenario, g.plan, shared, members, slice(0, 1), parts, 0.0)
     if parallel is None:
         parallel = g.errs.shape[0] > 1
-    advance = system.stepper(scenario, g, truth, ideal, real, shared, members, parallel=parallel)
+    from inslab.noise import run_noise
+
+    noise = run_noise(scenario, g.tau, g.errs.shape[0], noise_keys)
+    advance = system.stepper(scenario, g, truth, ideal, real, shared, members, parallel=parallel, noise=noise)
     chunk = min(CHUNK_STEPS, max(g.n_steps, 1))
     threads = numba.get_num_threads()
     numba.set_num_threads(threads if parallel else 1)
@@ -569,9 +575,9 @@ def simulate_geographic(scenario, *, progress: Callable[[int, int], None] | None
 
 
 def run_geographic(scenario: Scenario, member_errors=None, *,
-                   progress: Callable[[int, int], None] | None = None) -> DirectStates:
+                   progress: Callable[[int, int], None] | None = None, noise_keys=None) -> DirectStates:
     """:func:`run_direct` of the I-21-type system."""
-    return run_direct(on_system(scenario, "geographic"), member_errors, progress=progress)
+    return run_direct(on_system(scenario, "geographic"), member_errors, progress=progress, noise_keys=noise_keys)
 
 
 def _with_duration(scenario, duration):

@@ -44,6 +44,10 @@ fma = _G.fma
 somigliana_gravity = _G.somigliana_gravity
 sphere_gravity = _G.sphere_gravity
 trihedron_inverse_radii = _G.trihedron_inverse_radii
+from inslab.noise import N_STATE as N_NOISE_STATE
+from inslab.noise import N_STEP_CHANNELS as N_NOISE_CHANNELS
+from inslab.noise import block_step_terms as noise_block_terms
+from inslab.noise import step_terms as noise_step_terms
 
 # Earth vector indices
 E_A, E_E2, E_EPS, E_F, E_GKIND, E_GCONST, E_GAMMA_E, E_K, E_M, E_GM, E_U, E_CORIOLIS, E_GPROJ = range(13)
@@ -533,17 +537,25 @@ def _shared_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, truth_u, ileg_
     ileg_arr[0] = ileg
 
 
-def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_members, decim):
+def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_members, decim,
+                   noise_p, noise_keys, noise_state):
     """Advance every member's real computer and platform over steps k0..k1-1.
 
     ``errs`` (members, n_err), ``real_x`` (members, 11) updated in place, ``out_members``
-    (members, n_out, 11) receives the state at every decim-th step.
+    (members, n_out, 11) receives the state at every decim-th step. Random sensor errors
+    (:mod:`inslab.noise`): ``noise_p`` the packed coefficients (empty: no noise, the
+    noise-free path), ``noise_keys`` (members, 2) uint64, ``noise_state`` (members, 8)
+    updated in place; the step's noise terms add to the gyro drift and accelerometer bias.
     """
     nm = errs.shape[0]
     ns = tb.shape[0]
+    noisy = noise_p.shape[0] > 0
     for mbr in prange(nm):
         x = real_x[mbr].copy()
         err = gain_form(errs[mbr])
+        nst = noise_state[mbr].copy() if noisy else np.empty(0)
+        nbuf = np.empty(5)
+        nw = np.zeros(N_NOISE_CHANNELS + 1)
         K = np.empty((ns, N_REAL))
         xs = np.empty(N_REAL)
         om = np.empty(3)
@@ -551,6 +563,12 @@ def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_mem
         newton_init(E_comp, x[2], stage_buf[0, 0, 4], rq)
         for k in range(k0, k1):
             row = k - k0
+            if noisy:  # drift and bias are additive entries: gain_form left them as errs'
+                noise_step_terms(noise_p, noise_keys[mbr, 0], noise_keys[mbr, 1], k, nst, nbuf, nw)
+                for n in range(3):
+                    err[ER_DRIFT + n] = errs[mbr, ER_DRIFT + n] + nbuf[n]
+                err[ER_BIAS] = errs[mbr, ER_BIAS] + nbuf[3]
+                err[ER_BIAS + 1] = errs[mbr, ER_BIAS + 1] + nbuf[4]
             for i in range(ns):
                 stage_state(x, K, ta, i, tau, xs)
                 sg = stage_buf[row, i]
@@ -562,30 +580,42 @@ def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_mem
                     out_members[mbr, r, n] = x[n]
         for n in range(N_REAL):
             real_x[mbr, n] = x[n]
+        if noisy:
+            for n in range(N_NOISE_STATE):
+                noise_state[mbr, n] = nst[n]
 
 
 #: members per block of the blocked rectangle-scheme kernel
 BLOCK = 8
 _RQ = N_REAL + N_ERR  # rows of the Newton pair (r, 1/R_E) in a block's buffer
+_NC = _RQ + 2  # rows of the constant drift (3) and bias (2) in a block's buffer (noise on)
 
 
-def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_members, decim):
+def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_members, decim,
+                        noise_p, noise_keys, noise_state):
     """The rectangle scheme for many members, in blocks of :data:`BLOCK` members.
 
     Same equations and same results (bit for bit) as :func:`_members_chunk` with the
     one-stage tableau. A block's states, factors and Newton pairs live in one flat
     structure-of-arrays buffer (component n of member j at n * BLOCK + j): with a single base
     pointer and constant offsets LLVM can prove the accesses independent and vectorises the
-    loop over the block's members (AVX2: 4 members per instruction).
+    loop over the block's members (AVX2: 4 members per instruction). Noise arguments as in
+    :func:`_members_chunk`: the step's noise terms are written over the block's drift and
+    bias slots (constant + noise) before the right-hand side.
     """
     nm = errs.shape[0]
     nb = (nm + BLOCK - 1) // BLOCK
     a, e2, eps, U, cw, ca, cb, cc = earth_scalars(E_comp)
     h0 = stage_buf[0, 0, 4]
+    noisy = noise_p.shape[0] > 0
     for blk in prange(nb):
         m0 = blk * BLOCK
         nbm = min(m0 + BLOCK, nm) - m0
-        x = np.zeros((_RQ + 2) * BLOCK)  # states, factors, Newton pairs
+        x = np.zeros((_NC + 5) * BLOCK)  # states, factors, Newton pairs, the constant drift and bias
+        nst = np.zeros(N_NOISE_STATE * BLOCK)          # noise states (SoA)
+        nkey = np.zeros(2 * BLOCK, dtype=np.uint64)
+        nw = np.zeros((N_NOISE_CHANNELS + 1) * BLOCK)
+        nbuf = np.zeros(5 * BLOCK)
         for j in range(nbm):
             for n in range(N_REAL):
                 x[n * BLOCK + j] = real_x[m0 + j, n]
@@ -593,12 +623,28 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
                 x[(N_REAL + n) * BLOCK + j] = errs[m0 + j, n]
             for n in GAIN_ENTRIES:  # gain form (gain_form)
                 x[(N_REAL + n) * BLOCK + j] += 1.0
+            for n in range(3):  # drift and bias are not gain entries: the constants as in errs
+                x[(_NC + n) * BLOCK + j] = errs[m0 + j, ER_DRIFT + n]
+            x[(_NC + 3) * BLOCK + j] = errs[m0 + j, ER_BIAS]
+            x[(_NC + 4) * BLOCK + j] = errs[m0 + j, ER_BIAS + 1]
+            if noisy:
+                for n in range(N_NOISE_STATE):
+                    nst[n * BLOCK + j] = noise_state[m0 + j, n]
+                nkey[j] = noise_keys[m0 + j, 0]
+                nkey[BLOCK + j] = noise_keys[m0 + j, 1]
         for j in range(BLOCK):
             r0, q0 = earth_radius_newton_start(a, e2, x[2 * BLOCK + j], h0)
             x[_RQ * BLOCK + j] = r0
             x[(_RQ + 1) * BLOCK + j] = q0
         for k in range(k0, k1):
             row = k - k0
+            if noisy:
+                noise_block_terms(noise_p, nkey, k, nst, nw, nbuf, BLOCK)
+                for j in range(BLOCK):
+                    for n in range(3):
+                        x[(N_REAL + ER_DRIFT + n) * BLOCK + j] = x[(_NC + n) * BLOCK + j] + nbuf[n * BLOCK + j]
+                    x[(N_REAL + ER_BIAS) * BLOCK + j] = x[(_NC + 3) * BLOCK + j] + nbuf[3 * BLOCK + j]
+                    x[(N_REAL + ER_BIAS + 1) * BLOCK + j] = x[(_NC + 4) * BLOCK + j] + nbuf[4 * BLOCK + j]
             ax = stage_buf[row, 0, 0]
             ay = stage_buf[row, 0, 1]
             az = stage_buf[row, 0, 2]
@@ -637,6 +683,9 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
         for j in range(nbm):
             for n in range(N_REAL):
                 real_x[m0 + j, n] = x[n * BLOCK + j]
+            if noisy:
+                for n in range(N_NOISE_STATE):
+                    noise_state[m0 + j, n] = nst[n * BLOCK + j]
 
 
 def _twin_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, err, truth_u, ileg_arr,

@@ -73,8 +73,10 @@ class System(ABC):
 
     @abstractmethod
     def stepper(self, scenario, grid, truth, ideal, real, shared, members, *,
-                parallel: bool) -> Callable[[int, int], None]:
-        """A callable ``advance(k0, k1)`` integrating steps k0..k1-1 (states in place)."""
+                parallel: bool, noise=None) -> Callable[[int, int], None]:
+        """A callable ``advance(k0, k1)`` integrating steps k0..k1-1 (states in place);
+        ``noise`` the kernels' noise arguments (:func:`inslab.noise.run_noise`; None: from
+        ``scenario.noise`` with the default member keys)."""
 
     @abstractmethod
     def output_columns(self, scenario, states, member: int | None = 0) -> dict[str, np.ndarray]:

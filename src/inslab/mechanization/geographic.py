@@ -232,8 +232,13 @@ class GeographicSystem(System):
     def initial_states(self, scenario, grid):
         return _initial_states(scenario, grid.plan, grid.errs)
 
-    def stepper(self, scenario, grid, truth, ideal, real, shared, members, *, parallel):
+    def stepper(self, scenario, grid, truth, ideal, real, shared, members, *, parallel, noise=None):
         tab, plan, errs = grid.tab, grid.plan, grid.errs
+        if noise is None:
+            from inslab.noise import run_noise
+
+            noise = run_noise(scenario, grid.tau, errs.shape[0])
+        noise_p, noise_keys, noise_state = noise   # sensor axes x = east, y = north, z = up
         ta = np.ascontiguousarray(tab.a)
         tb = np.ascontiguousarray(tab.b)
         ileg = np.zeros(1, dtype=np.int64)
@@ -242,7 +247,7 @@ class GeographicSystem(System):
         def advance(k0, k1):
             _kg.geo_chunk(k0, k1, grid.tau, ta, tb, tab.stage_substep, tab.substeps, plan.legs,
                           grid.E_true, grid.E_comp, errs, truth, ileg, ideal, real, shared, members,
-                          grid.decim)
+                          grid.decim, noise_p, noise_keys, noise_state)
 
         return advance
 

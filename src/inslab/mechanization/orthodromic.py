@@ -163,14 +163,16 @@ def output_columns(scenario: Scenario, states: DirectStates, member: int | None 
     return cols
 
 
-def _small_angle_stepper(grid, truth, ideal, real, shared, members, parallel):
+def _small_angle_stepper(grid, truth, ideal, real, shared, members, parallel, noise):
     tab, plan, errs = grid.tab, grid.plan, grid.errs
     ta = np.ascontiguousarray(tab.a)
     tb = np.ascontiguousarray(tab.b)
     tsub = tab.stage_substep
     chunk = min(CHUNK_STEPS, max(grid.n_steps, 1))
-    # one member: the fused twin kernel; several: truth and ideal once, members in parallel
-    fused = errs.shape[0] == 1
+    # one member: the fused twin kernel; several (or noise on): truth and ideal once, members
+    # in parallel
+    noise_p, noise_keys, noise_state = noise
+    fused = errs.shape[0] == 1 and not noise_p.size
     stage_buf = np.empty((0 if fused else chunk, tab.stages, _k.N_STAGE))
     ileg = np.zeros(1, dtype=np.int64)
     tau, decim, E_true, E_comp = grid.tau, grid.decim, grid.E_true, grid.E_comp
@@ -191,16 +193,20 @@ def _small_angle_stepper(grid, truth, ideal, real, shared, members, parallel):
         _k.shared_chunk(k0, k1, tau, ta, tb, tsub, tab.substeps, plan.legs, E_true, truth, ileg,
                         ideal, stage_buf, shared, decim)
         if tab.stages == 1:
-            _k.members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real, members, decim)
+            _k.members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real, members, decim,
+                                  noise_p, noise_keys, noise_state)
         else:
-            _k.members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real, members, decim)
+            _k.members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real, members, decim,
+                             noise_p, noise_keys, noise_state)
 
     return advance
 
 
-def _exact_stepper(grid, truth, ideal, real, shared, members, parallel):
+def _exact_stepper(grid, truth, ideal, real, shared, members, parallel, noise):
     """Truth and the ideal computer by twin's shared kernel, the members by the exact-platform
-    kernel (one path for any number of members)."""
+    kernel (one path for any number of members; no noise terms)."""
+    if noise[0].size:
+        raise ValueError('[noise] needs model.platform = "small_angle" (the exact platform kernel has no noise terms)')
     tab, plan, errs = grid.tab, grid.plan, grid.errs
     ta = np.ascontiguousarray(tab.a)
     tb = np.ascontiguousarray(tab.b)
@@ -240,10 +246,14 @@ class OrthodromicSystem(System):
             real = np.ascontiguousarray(np.concatenate([real[:, :8], q], axis=1))
         return truth, ideal, real
 
-    def stepper(self, scenario, grid, truth, ideal, real, shared, members, *, parallel):
+    def stepper(self, scenario, grid, truth, ideal, real, shared, members, *, parallel, noise=None):
+        if noise is None:
+            from inslab.noise import run_noise
+
+            noise = run_noise(scenario, grid.tau, grid.errs.shape[0])
         if scenario.model.platform == "exact":
-            return _exact_stepper(grid, truth, ideal, real, shared, members, parallel)
-        return _small_angle_stepper(grid, truth, ideal, real, shared, members, parallel)
+            return _exact_stepper(grid, truth, ideal, real, shared, members, parallel, noise)
+        return _small_angle_stepper(grid, truth, ideal, real, shared, members, parallel, noise)
 
     def output_columns(self, scenario, states, member=0):
         alpha = None

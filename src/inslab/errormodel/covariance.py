@@ -1,0 +1,703 @@
+"""Covariance analysis of the linear error model: the 2-sigma envelope of every error column
+and each error source's share of it, without Monte Carlo.
+
+The linear error equations of :mod:`.linear` (state dx, 8: dV_xi, dV_eta, alpha, beta)
+
+    dx' = F(t) dx + B(t) e + (noise inputs),   dx(0) = G e,   y = H(t) dx
+
+are augmented with
+
+- the 26 random constants e (:mod:`inslab.errors` layout, e ~ N(0, diag sigma^2), e' = 0):
+  their effect is the sensitivity S(t) = d dx / d e (8 x 26), S' = F S + B, S(0) = G, and
+  the covariance S diag(sigma^2) S^T;
+- the random sensor errors of ``scenario.noise`` (:mod:`inslab.noise`), one group of states
+  per kind: white rate / acceleration noise (angle and velocity random walk) entering the
+  gyro-drift and accelerometer-bias columns of B directly; a first-order Gauss-Markov state
+  per axis (s' = -s/T + w, PSD 2 sigma^2/T, s(0) ~ N(0, sigma^2)); a rate random walk state
+  per axis (r' = w, PSD K^2, r(0) = 0).
+
+The kinds are independent of each other and of the constants, so the covariance of dx is the
+sum of one covariance per source, and the variance of each output column splits exactly into
+the sources' shares (the error budget).
+
+Discretisation: parked (F, B constant), exactly on the output interval: the matrix exponential
+of F with B appended, and Van Loan's exponential of [[-A, G Q G^T], [0, A^T]] dt for each noise
+group (one expm per output interval), then every output time from powers of the transition by
+repeated doubling (no step loop). Moving: along the reference trajectory of the direct run
+(the same truth), the sensitivity and the covariance ODE P' = A P + P A^T + G Q G^T by the
+classical RK4 method with steps of up to 10 s, the reference sampled at the steps' ends and
+middles (:func:`propagate_moving`, a numba kernel;
+:func:`propagate_moving_numpy` is its plain twin).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numba import njit
+from scipy.linalg import expm
+
+from inslab.errormodel import linear as L
+from inslab.errors import FACTOR_OFFSET, FACTORS, N_ERROR_PARAMS, ErrorFactors
+from inslab.motion import plan_motion
+from inslab.scenario import NoiseSettings, Scenario
+
+#: the error columns (those of the direct run), in order
+COLUMNS = L.ERROR_COLUMNS
+#: derived rows whose variance the result also has (not written to covariance.csv): the
+#: heading error H = err_track + alpha_z of the requirements study [arcmin]
+DERIVED = ("err_heading_arcmin",)
+ROWS = COLUMNS + DERIVED
+N_COL = len(ROWS)
+RAD2ARCMIN = L.RAD2ARCMIN
+
+#: largest RK4 step of the moving propagation [s] (the reference is sampled at half of it)
+MAX_INTERVAL = 10.0
+#: the covariance step is at most this fraction of the shortest correlation time
+CORRELATION_STEP_FRACTION = 0.1
+
+
+# -- output rows -----------------------------------------------------------------------------
+def output_matrix(ref: L.Reference) -> np.ndarray:
+    """The rows (S + (11, 8)) that give the error columns (:data:`ROWS`: :data:`COLUMNS` then
+    :data:`DERIVED`, their units) from dx: the linear model's H scaled to arcmin where the
+    column is an angle, alpha, and the heading error."""
+    Hm = L.H(ref)
+    S = ref.shape
+    out = np.zeros(S + (N_COL, 8))
+    rows = {"err_lat_arcmin": (0, RAD2ARCMIN), "err_lon_arcmin": (1, RAD2ARCMIN), "err_north_m": (5, 1.0),
+            "err_east_m": (6, 1.0), "err_track_arcmin": (2, RAD2ARCMIN), "err_vn_mps": (3, 1.0),
+            "err_ve_mps": (4, 1.0)}
+    for c, name in enumerate(COLUMNS):
+        if name in rows:
+            r, k = rows[name]
+            out[..., c, :] = k * Hm[..., r, :]
+        else:  # alpha_x/y/z_arcmin
+            out[..., c, 2 + "xyz".index(name[6])] = RAD2ARCMIN
+    out[..., ROWS.index("err_heading_arcmin"), :] = (out[..., COLUMNS.index("err_track_arcmin"), :]
+                                                     + out[..., COLUMNS.index("alpha_z_arcmin"), :])
+    return out
+
+
+# -- the noise groups ------------------------------------------------------------------------
+@dataclass(frozen=True)
+class NoiseGroup:
+    """One noise kind as linear-model inputs.
+
+    name: the source name (:data:`inslab.noise.KINDS`); rows: the dx rows the axes enter
+    (gyro x, y, z -> alpha rows 2, 3, 4; accel x, y -> dV rows 0, 1); shaping: False for white
+    noise (q is its PSD on the rows directly), True for a state per axis with s' = lam s + w,
+    PSD(w) = q; p0: initial variance of the shaping states.
+    """
+
+    name: str
+    rows: tuple
+    shaping: bool
+    lam: tuple
+    q: tuple
+    p0: tuple
+
+    @property
+    def nz(self) -> int:
+        return 8 + (len(self.rows) if self.shaping else 0)
+
+    def continuous(self, Fm: np.ndarray):
+        """A (nz x nz) with the constant F, and the noise intensity G Q G^T (nz x nz)."""
+        nz = self.nz
+        A = np.zeros((nz, nz))
+        A[:8, :8] = Fm
+        Qc = np.zeros((nz, nz))
+        for i, r in enumerate(self.rows):
+            if self.shaping:
+                A[r, 8 + i] = 1.0
+                A[8 + i, 8 + i] = self.lam[i]
+                Qc[8 + i, 8 + i] = self.q[i]
+            else:
+                Qc[r, r] += self.q[i]
+        return A, Qc
+
+    def initial(self) -> np.ndarray:
+        P0 = np.zeros((self.nz, self.nz))
+        if self.shaping:
+            for i in range(len(self.rows)):
+                P0[8 + i, 8 + i] = self.p0[i]
+        return P0
+
+
+def noise_groups(noise: NoiseSettings) -> list[NoiseGroup]:
+    """The active noise kinds of ``noise`` as :class:`NoiseGroup` (kinds with all axes zero are
+    left out; a zero axis of an active kind has a zero intensity)."""
+    g = (2, 3, 4)
+    a = (0, 1)
+    out = []
+    if any(noise.gyro_arw):
+        out.append(NoiseGroup("gyro_arw", g, False, (0.0,) * 3, tuple(x * x for x in noise.gyro_arw), (0.0,) * 3))
+    if any(noise.gyro_bias_instability):
+        s, T = noise.gyro_bias_instability, noise.gyro_correlation_time
+        out.append(NoiseGroup("gyro_bias_instability", g, True, tuple(-1.0 / t for t in T),
+                              tuple(2.0 * x * x / t for x, t in zip(s, T)), tuple(x * x for x in s)))
+    if any(noise.gyro_rrw):
+        out.append(NoiseGroup("gyro_rrw", g, True, (0.0,) * 3, tuple(x * x for x in noise.gyro_rrw), (0.0,) * 3))
+    if any(noise.accel_vrw):
+        out.append(NoiseGroup("accel_vrw", a, False, (0.0,) * 2, tuple(x * x for x in noise.accel_vrw), (0.0,) * 2))
+    if any(noise.accel_bias_instability):
+        s, T = noise.accel_bias_instability, noise.accel_correlation_time
+        out.append(NoiseGroup("accel_bias_instability", a, True, tuple(-1.0 / t for t in T),
+                              tuple(2.0 * x * x / t for x, t in zip(s, T)), tuple(x * x for x in s)))
+    return out
+
+
+def constant_sources(sigmas: ErrorFactors) -> dict[str, np.ndarray]:
+    """Factor key -> the packed indices of its components with a non-zero sigma."""
+    sig = sigmas.packed()
+    out = {}
+    for key, info in FACTORS.items():
+        idx = np.arange(FACTOR_OFFSET[key], FACTOR_OFFSET[key] + info.size)
+        idx = idx[sig[idx] != 0.0]
+        if idx.size:
+            out[key] = idx
+    return out
+
+
+# -- the result ------------------------------------------------------------------------------
+@dataclass
+class CovarianceResult:
+    """The covariance analysis of a scenario.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    sigmas : ErrorFactors
+        The 1-sigma values of the random constants [SI].
+    t_s : numpy.ndarray
+        (n_out,) the direct run's output times [s].
+    variance : dict of str to dict of str to numpy.ndarray
+        ``variance[source][column]`` (n_out,): the variance of an error column (:data:`ROWS`)
+        due to one source, in the column's unit squared. Sources: factor keys of the constants with a
+        non-zero sigma (``"gyro_drift"``, ...), then the active noise kinds (``"gyro_arw"``,
+        ``"gyro_bias_instability"``, ``"gyro_rrw"``, ``"accel_vrw"``,
+        ``"accel_bias_instability"``).
+    method : str
+        "expm" (parked: exact on the output interval) or "rk4" (along the reference).
+    sensitivity : numpy.ndarray
+        (n_out, 8, 26) S = d dx / d e at the output times (the columns of constants with a
+        zero sigma are zero: not computed).
+    noise_covariance : dict of str to numpy.ndarray
+        Per noise kind, the (n_out, 8, 8) covariance of dx it causes (moving method only;
+        empty for "expm").
+    """
+
+    scenario: Scenario
+    sigmas: ErrorFactors
+    t_s: np.ndarray
+    variance: dict
+    method: str
+    sensitivity: np.ndarray = field(repr=False, default=None)
+    noise_covariance: dict = field(repr=False, default_factory=dict)
+
+    @property
+    def sources(self) -> list[str]:
+        return list(self.variance)
+
+    def total_variance(self, column: str) -> np.ndarray:
+        """Variance of one column over all sources (n_out,)."""
+        return sum((v[column] for v in self.variance.values()), np.zeros(self.t_s.size))
+
+    def std(self, column: str) -> np.ndarray:
+        """1-sigma of a column (n_out,), the column's unit."""
+        return np.sqrt(self.total_variance(column))
+
+    def two_sigma(self, column: str) -> np.ndarray:
+        return 2.0 * self.std(column)
+
+    def share(self, source: str, column: str) -> np.ndarray:
+        """The fraction (0..1) of a column's variance due to ``source`` (0 where it is 0)."""
+        tot = self.total_variance(column)
+        v = self.variance[source][column]
+        return np.divide(v, tot, out=np.zeros_like(v), where=tot > 0)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """``covariance.csv``: t_s, then ``<column>.std`` and ``<column>.two_sigma``."""
+        out = {"t_s": self.t_s}
+        for c in COLUMNS:
+            s = self.std(c)
+            out[f"{c}.std"] = s
+            out[f"{c}.two_sigma"] = 2.0 * s
+        return out
+
+    def budget_columns(self) -> dict[str, np.ndarray]:
+        """``budget.csv``: t_s, then ``<column>.<source>`` = the source's share of the
+        column's variance (0..1; the shares of a column add up to 1)."""
+        out = {"t_s": self.t_s}
+        for c in COLUMNS:
+            for s in self.sources:
+                out[f"{c}.{s}"] = self.share(s, c)
+        return out
+
+    def write(self, outdir) -> dict:
+        """Write covariance.csv, budget.csv and plots/ (envelopes, budget) into ``outdir``."""
+        from pathlib import Path
+
+        from inslab import io
+
+        outdir = Path(outdir)
+        paths = {"covariance": outdir / "covariance.csv", "budget": outdir / "budget.csv"}
+        io.write_csv(paths["covariance"], self.columns())
+        io.write_csv(paths["budget"], self.budget_columns())
+        paths["plots"] = self.plot(outdir / "plots")
+        return paths
+
+    def plot(self, outdir=None):
+        """2-sigma envelopes of every column and the stacked budget (each source's share of
+        the variance over time); PNGs into ``outdir`` when given. Returns the file paths
+        (or the figures when ``outdir`` is None)."""
+        return plot_covariance(self, outdir)
+
+
+# -- plots -------------------------------------------------------------------------------------
+#: panels of the envelope figure: title, columns, unit
+ENVELOPE_PANELS = (
+    ("position", ("err_north_m", "err_east_m"), "m"),
+    ("velocity", ("err_vn_mps", "err_ve_mps"), "m/s"),
+    ("platform angles", ("alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin"), "arcmin"),
+    ("track and coordinates", ("err_track_arcmin", "err_lat_arcmin", "err_lon_arcmin"), "arcmin"),
+)
+#: columns of the stacked budget figure
+BUDGET_COLUMNS = ("err_north_m", "err_east_m", "err_vn_mps", "alpha_x_arcmin", "alpha_y_arcmin",
+                  "alpha_z_arcmin")
+
+
+def plot_covariance(res: "CovarianceResult", outdir=None):
+    """Two figures: ``envelopes.png`` (+-2 sigma of the error columns against time) and
+    ``budget.png`` (stacked shares of the sources in the variance of the main columns)."""
+    from pathlib import Path
+
+    from inslab.plot import _subplots, time_axis
+
+    to_file = outdir is not None
+    t, tlabel = time_axis(res.t_s)
+    fig1, axes = _subplots(to_file, 2, 2, figsize=(11, 7), layout="constrained")
+    for ax, (title, cols, unit) in zip(axes.ravel(), ENVELOPE_PANELS):
+        for i, c in enumerate(cols):
+            s2 = res.two_sigma(c)
+            ax.plot(t, s2, color=f"C{i}", label=c)
+            ax.plot(t, -s2, color=f"C{i}")
+        ax.set_title(f"2σ envelope: {title}")
+        ax.set_xlabel(tlabel)
+        ax.set_ylabel(f"±2σ [{unit}]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    fig2, axes2 = _subplots(to_file, 2, 3, figsize=(13, 7), layout="constrained", sharex=True)
+    src = res.sources
+    for ax, c in zip(axes2.ravel(), BUDGET_COLUMNS):
+        if src:
+            ax.stackplot(t, *[res.share(s, c) for s in src], labels=src,
+                         colors=[f"C{i % 10}" for i in range(len(src))])
+        ax.set_title(c, fontsize=9)
+        ax.set_ylim(0.0, 1.0)
+        ax.set_xlabel(tlabel)
+        ax.set_ylabel("share of the variance")
+    if src:
+        axes2.ravel()[0].legend(fontsize=7, loc="upper right")
+    fig2.suptitle("error budget: each source's share of the variance")
+    if not to_file:
+        return [fig1, fig2]
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    paths = [outdir / "envelopes.png", outdir / "budget.png"]
+    from inslab.io import save_figure
+
+    for f, pth in zip((fig1, fig2), paths):
+        save_figure(f, pth)
+    return paths
+
+
+# -- propagation: parked -----------------------------------------------------------------------
+def _powers_apply(H0: np.ndarray, Phi: np.ndarray, n: int) -> np.ndarray:
+    """W[j] = H0 Phi^j for j = 0..n-1 (n, r, m) by repeated doubling: log2(n) products, each
+    one matrix product of the stacked rows."""
+    r, m = H0.shape
+    W = np.empty((n, r, m))
+    W[0] = H0
+    have = 1
+    P = Phi.copy()
+    while have < n:
+        k = min(have, n - have)
+        W[have:have + k] = (W[:k].reshape(k * r, m) @ P).reshape(k, r, m)
+        have += k
+        if have < n:
+            P = P @ P
+    return W
+
+
+def _rows_times(W: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """W (n, r, m) @ M (m, k) as one matrix product -> (n, r, k)."""
+    n, r, m = W.shape
+    return (W.reshape(n * r, m) @ M).reshape(n, r, M.shape[1])
+
+
+def van_loan(A: np.ndarray, Qc: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Phi = e^(A dt) and Qd = int_0^dt e^(A s) Qc e^(A^T s) ds by Van Loan's method (1978):
+    the exponential of [[-A, Qc], [0, A^T]] dt is [[., Phi^-1 Qd], [0, Phi^T]]."""
+    n = A.shape[0]
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n] = -A
+    M[:n, n:] = Qc
+    M[n:, n:] = A.T
+    E = expm(M * dt)
+    Phi = E[n:, n:].T
+    Qd = Phi @ E[:n, n:]
+    return Phi, 0.5 * (Qd + Qd.T)
+
+
+def _psd_factor(P: np.ndarray) -> np.ndarray:
+    """L with L L^T = P for a symmetric positive semi-definite P (eigen-decomposition)."""
+    w, V = np.linalg.eigh(0.5 * (P + P.T))
+    return V * np.sqrt(np.clip(w, 0.0, None))
+
+
+def _parked(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray):
+    ref0 = L.reference_initial(scenario)
+    Fm, Bm, G = L.F(ref0), L.B(ref0), L.initial_matrix(ref0)
+    Hc = output_matrix(ref0)
+    dt = scenario.run.output_interval
+    n = t_out.size
+    # constants: [dx; e]' = [[F, B], [0, 0]] [dx; e] -> one exponential
+    A = np.zeros((8 + N_ERROR_PARAMS, 8 + N_ERROR_PARAMS))
+    A[:8, :8] = Fm
+    A[:8, 8:] = Bm
+    E = expm(A * dt)
+    Phi, Gam = E[:8, :8], E[:8, 8:]
+    W = _powers_apply(Hc, Phi, n)                    # H Phi^j
+    # S_j = Phi^j G + sum_(i<j) Phi^i Gamma  ->  H S_j
+    HS = _rows_times(W, G)
+    HS[1:] += np.cumsum(_rows_times(W[:-1], Gam), axis=0)
+    variance = _constant_variance(HS, sigmas)
+    for grp in noise_groups(scenario.noise):
+        Az, Qc = grp.continuous(Fm)
+        Phz, Qd = van_loan(Az, Qc, dt)
+        Hz = np.zeros((N_COL, grp.nz))
+        Hz[:, :8] = Hc
+        Wz = _powers_apply(Hz, Phz, n)
+        v = np.sum(_rows_times(Wz, _psd_factor(grp.initial())) ** 2, axis=2)
+        inc = np.sum(_rows_times(Wz[:-1], _psd_factor(Qd)) ** 2, axis=2)
+        v[1:] += np.cumsum(inc, axis=0)
+        variance[grp.name] = {c: v[:, i] for i, c in enumerate(ROWS)}
+    # S at the output times (for the API)
+    Pw = _powers_apply(np.eye(8), Phi, n)
+    S = _rows_times(Pw, G)
+    S[1:] += np.cumsum(_rows_times(Pw[:-1], Gam), axis=0)
+    S[:, :, sigmas.packed() == 0.0] = 0.0   # as the moving method: only the random constants
+    return variance, S, {}
+
+
+# -- propagation: moving ----------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _lyap(Fm, P, nz, shaping, na, rows, lam, q, out):
+    """out = A P + P A^T + G Q G^T (P symmetric, nz x nz) for a noise group: A = [[F, E],
+    [0, diag(lam)]] with E[rows[a], a] = 1 (shaping states), or A = F with the white
+    intensities q on the diagonal at ``rows`` (no shaping states). Uses A's structure: the
+    product costs 8 x 8 x nz."""
+    for i in range(8):
+        for j in range(nz):
+            acc = 0.0
+            for k in range(8):
+                acc += Fm[i, k] * P[k, j]
+            out[i, j] = acc
+    if shaping:
+        for a in range(na):
+            r = rows[a]
+            for j in range(nz):
+                out[r, j] += P[8 + a, j]
+                out[8 + a, j] = lam[a] * P[8 + a, j]
+    for i in range(nz):
+        for j in range(i, nz):
+            v = out[i, j] + out[j, i]
+            out[i, j] = v
+            out[j, i] = v
+    for a in range(na):
+        if shaping:
+            out[8 + a, 8 + a] += q[a]
+        else:
+            out[rows[a], rows[a]] += q[a]
+
+
+@njit(cache=True, inline="always")
+def _sens(Fm, Bm, S, out):
+    """out = F S + B (8 x ne)."""
+    for i in range(8):
+        for j in range(S.shape[1]):
+            acc = Bm[i, j]
+            for k in range(8):
+                acc += Fm[i, k] * S[k, j]
+            out[i, j] = acc
+
+
+@njit(cache=True, inline="always")
+def _stage(X, K, c, out):
+    """out = X + c K (elementwise)."""
+    for i in range(X.shape[0]):
+        for j in range(X.shape[1]):
+            out[i, j] = X[i, j] + c * K[i, j]
+
+
+@njit(cache=True)
+def propagate_moving(Fr, Fl, Br, Bl, h, stride, S0, nzs, shaping, nas, rows, lams, qs, P0s, every,
+                     S_out, P_out):
+    """Classical RK4 of the sensitivity S' = F S + B and of each noise group's covariance
+    P' = A P + P A^T + G Q G^T along the reference samples.
+
+    Fr, Fl (n, 8, 8), Br, Bl (n, 8, ne): F and B at the samples, right and left limits. One
+    RK4 step of h [s] spans ``stride`` sample intervals: stride 2, the middle sample is the
+    stage at h/2 (the mean of its two limits); stride 1, the stage at h/2 is the mean of the
+    ends (as :func:`.linear.propagate_rk4`). The start uses the right limit, the end the left
+    one. Groups: size nzs[g], shaping[g] (1: states, 0: white), nas[g] axes entering dx rows
+    rows[g, :], rates lams[g, :], intensities qs[g, :], P(0) = P0s[g]. After every ``every``-th
+    step r, S_out[r] = S and P_out[r, g] = the dx block of P_g.
+    """
+    n = Fr.shape[0]
+    ng = nzs.shape[0]
+    ne = Br.shape[2]
+    nmax = P0s.shape[1]
+    S = S0.copy()
+    Ps = P0s.copy()
+    Fh = np.empty((8, 8))
+    Bh = np.empty((8, ne))
+    k1 = np.empty((8, ne))
+    k2 = np.empty((8, ne))
+    k3 = np.empty((8, ne))
+    k4 = np.empty((8, ne))
+    tmp = np.empty((8, ne))
+    q1 = np.empty((nmax, nmax))
+    q2 = np.empty((nmax, nmax))
+    q3 = np.empty((nmax, nmax))
+    q4 = np.empty((nmax, nmax))
+    pt = np.empty((nmax, nmax))
+    for g in range(ng):
+        P_out[0, g] = Ps[g, :8, :8]
+    S_out[0] = S
+    n_steps = (n - 1) // stride
+    for k in range(n_steps):
+        i0 = k * stride
+        i1 = i0 + stride
+        F0 = Fr[i0]
+        F1 = Fl[i1]
+        B0 = Br[i0]
+        B1 = Bl[i1]
+        im = i0 + 1 if stride == 2 else i0
+        jm = i0 + 1 if stride == 2 else i1
+        for i in range(8):
+            for j in range(8):
+                Fh[i, j] = 0.5 * (Fr[im, i, j] + Fl[jm, i, j])
+            for j in range(ne):
+                Bh[i, j] = 0.5 * (Br[im, i, j] + Bl[jm, i, j])
+        # sensitivity
+        _sens(F0, B0, S, k1)
+        _stage(S, k1, 0.5 * h, tmp)
+        _sens(Fh, Bh, tmp, k2)
+        _stage(S, k2, 0.5 * h, tmp)
+        _sens(Fh, Bh, tmp, k3)
+        _stage(S, k3, h, tmp)
+        _sens(F1, B1, tmp, k4)
+        for i in range(8):
+            for j in range(ne):
+                S[i, j] += h / 6.0 * (k1[i, j] + 2.0 * k2[i, j] + 2.0 * k3[i, j] + k4[i, j])
+        # covariances
+        for g in range(ng):
+            nz = nzs[g]
+            sh = shaping[g] != 0
+            na = nas[g]
+            Pg = Ps[g, :nz, :nz]
+            a = q1[:nz, :nz]
+            b = q2[:nz, :nz]
+            c = q3[:nz, :nz]
+            d = q4[:nz, :nz]
+            p = pt[:nz, :nz]
+            _lyap(F0, Pg, nz, sh, na, rows[g], lams[g], qs[g], a)
+            _stage(Pg, a, 0.5 * h, p)
+            _lyap(Fh, p, nz, sh, na, rows[g], lams[g], qs[g], b)
+            _stage(Pg, b, 0.5 * h, p)
+            _lyap(Fh, p, nz, sh, na, rows[g], lams[g], qs[g], c)
+            _stage(Pg, c, h, p)
+            _lyap(F1, p, nz, sh, na, rows[g], lams[g], qs[g], d)
+            for i in range(nz):
+                for j in range(nz):
+                    Pg[i, j] += h / 6.0 * (a[i, j] + 2.0 * b[i, j] + 2.0 * c[i, j] + d[i, j])
+        if (k + 1) % every == 0:
+            r = (k + 1) // every
+            S_out[r] = S
+            for g in range(ng):
+                P_out[r, g] = Ps[g, :8, :8]
+
+
+def propagate_moving_numpy(Fr, Fl, Br, Bl, h, stride, S0, groups, every):
+    """The plain NumPy twin of :func:`propagate_moving` (dense matrix algebra with each
+    group's A and G Q G^T from :meth:`NoiseGroup.continuous`): the test oracle."""
+    n = Fr.shape[0]
+    S = S0.copy()
+    Ps = [g.initial() for g in groups]
+    S_out = [S.copy()]
+    P_out = [[P[:8, :8].copy() for P in Ps]]
+    for k in range((n - 1) // stride):
+        i0, i1 = k * stride, k * stride + stride
+        im, jm = (i0 + 1, i0 + 1) if stride == 2 else (i0, i1)
+        stages = [(Fr[i0], Br[i0]), (0.5 * (Fr[im] + Fl[jm]), 0.5 * (Br[im] + Bl[jm]))]
+        stages = [stages[0], stages[1], stages[1], (Fl[i1], Bl[i1])]
+        frac = [0.0, 0.5, 0.5, 1.0]
+        K = []
+        for i, (Fm, Bm) in enumerate(stages):
+            K.append(Fm @ (S + frac[i] * h * K[-1] if i else S) + Bm)
+        S = S + h / 6.0 * (K[0] + 2 * K[1] + 2 * K[2] + K[3])
+        for g, grp in enumerate(groups):
+            P = Ps[g]
+            K = []
+            for i, (Fm, _) in enumerate(stages):
+                A, Qc = grp.continuous(Fm)
+                Pi = P + frac[i] * h * K[-1] if i else P
+                K.append(A @ Pi + Pi @ A.T + Qc)
+            Ps[g] = P + h / 6.0 * (K[0] + 2 * K[1] + 2 * K[2] + K[3])
+        if (k + 1) % every == 0:
+            S_out.append(S.copy())
+            P_out.append([P[:8, :8].copy() for P in Ps])
+    return np.array(S_out), np.array(P_out).reshape(len(P_out), len(groups), 8, 8)
+
+
+def covariance_grid(scenario: Scenario, max_interval: float = MAX_INTERVAL) -> tuple[float, int]:
+    """The RK4 step h [s] of the moving propagation and its reference stride.
+
+    h is the largest whole multiple of the run step that divides the output interval, is at
+    most ``max_interval`` and at most a tenth of the shortest correlation time of an active
+    Gauss-Markov process; when h/2 is also a multiple of the step the reference is sampled at
+    h/2 (stride 2: the RK4 middle stage is a true sample), else at h (stride 1).
+    """
+    lim = max_interval
+    for grp in noise_groups(scenario.noise):
+        for lam, q in zip(grp.lam, grp.q):
+            if lam < 0.0 and q > 0.0:
+                lim = min(lim, CORRELATION_STEP_FRACTION / -lam)
+    run = scenario.run
+    dec = run.decimation
+    best = (1, 1)
+    for d in range(1, dec + 1):
+        if dec % d == 0 and d * run.step <= lim + 1e-12:
+            stride = 2 if d % 2 == 0 else 1
+            if d > best[0] or (d == best[0] and stride > best[1]):
+                best = (d, stride)
+    return best[0] * run.step, best[1]
+
+
+def _moving(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, reference=None,
+            max_interval: float = MAX_INTERVAL):
+    h, stride = covariance_grid(scenario, max_interval)
+    if reference is None:
+        reference = L.reference_trajectory(scenario, h / stride)
+    ref = reference
+    dt = float(ref.t[1] - ref.t[0])
+    stride = int(round(h / dt))
+    if stride not in (1, 2) or abs(stride * dt - h) > 1e-9 * h:
+        raise ValueError(f"covariance: the reference interval must be {h:g} s or {h / 2:g} s, got {dt:g} s")
+    every = int(round(scenario.run.output_interval / h))
+    n_need = (t_out.size - 1) * every * stride + 1
+    if len(ref) < n_need:
+        raise ValueError("covariance: the reference trajectory is shorter than the run")
+    ref = ref.at(slice(0, n_need))
+    refl = ref.left()
+    cols = np.flatnonzero(sigmas.packed() != 0.0)
+    Fr = np.ascontiguousarray(L.F(ref))
+    Fl = Fr if refl is ref else np.ascontiguousarray(L.F(refl))
+    Br = np.ascontiguousarray(L.B(ref)[:, :, cols])
+    Bl = Br if refl is ref else np.ascontiguousarray(L.B(refl)[:, :, cols])
+    S0 = np.ascontiguousarray(L.initial_matrix(ref.at(0))[:, cols])
+    groups = noise_groups(scenario.noise)
+    ng = len(groups)
+    nmax = max([g.nz for g in groups], default=8)
+    nzs = np.array([g.nz for g in groups], dtype=np.int64)
+    shaping = np.array([int(g.shaping) for g in groups], dtype=np.int64)
+    nas = np.array([len(g.rows) for g in groups], dtype=np.int64)
+    rows = np.zeros((max(ng, 1), 3), dtype=np.int64)
+    lams = np.zeros((max(ng, 1), 3))
+    qs = np.zeros((max(ng, 1), 3))
+    P0s = np.zeros((max(ng, 1), nmax, nmax))
+    for g, grp in enumerate(groups):
+        na = len(grp.rows)
+        rows[g, :na], lams[g, :na], qs[g, :na] = grp.rows, grp.lam, grp.q
+        P0s[g, :grp.nz, :grp.nz] = grp.initial()
+    n_out = t_out.size
+    S_act = np.empty((n_out, 8, cols.size))
+    P_out = np.empty((n_out, max(ng, 1), 8, 8))
+    propagate_moving(Fr, Fl, Br, Bl, h, stride, S0, nzs, shaping, nas, rows, lams, qs, P0s, every,
+                     S_act, P_out)
+    S_out = np.zeros((n_out, 8, N_ERROR_PARAMS))
+    S_out[:, :, cols] = S_act
+    ref_out = ref.at(slice(0, n_need, every * stride))
+    Hc = output_matrix(ref_out)                       # (n_out, 10, 8)
+    variance = _constant_variance(Hc @ S_out, sigmas)
+    noise_cov = {}
+    for g, grp in enumerate(groups):
+        P = P_out[:, g]
+        v = np.einsum("tci,tij,tcj->tc", Hc, P, Hc)
+        variance[grp.name] = {c: np.clip(v[:, i], 0.0, None) for i, c in enumerate(ROWS)}
+        noise_cov[grp.name] = P
+    return variance, S_out, noise_cov
+
+
+def _constant_variance(HS: np.ndarray, sigmas: ErrorFactors) -> dict:
+    """Per factor key, the variance of every column: sum over its components of
+    (H S e_i sigma_i)^2, from HS (n_out, 10, 26)."""
+    variance = {}
+    sig = sigmas.packed()
+    for key, idx in constant_sources(sigmas).items():
+        v = np.sum((HS[:, :, idx] * sig[idx]) ** 2, axis=2)
+        variance[key] = {c: v[:, i] for i, c in enumerate(ROWS)}
+    return variance
+
+
+# -- the API -----------------------------------------------------------------------------------
+def covariance(scenario, sigmas: ErrorFactors | None = None, *, method: str = "auto",
+               reference=None, max_interval: float = MAX_INTERVAL) -> CovarianceResult:
+    """The covariance analysis of a scenario: the 1-sigma and 2-sigma of every error column of
+    the direct run at its output times, and each source's share of the variance.
+
+    Parameters
+    ----------
+    scenario : Scenario, dict, str or Path
+        Anything :func:`inslab.load_scenario` accepts; its ``noise`` gives the random sensor
+        errors, its ``errors`` only shift the mean (they do not change the covariance of the
+        linear model).
+    sigmas : ErrorFactors, optional
+        1-sigma of the random constants [SI] (a ``--sigma-file``); default: none.
+    method : {"auto", "expm", "rk4"}
+        "expm" (parked only): exact on the output interval; "rk4": along the reference
+        trajectory; "auto": expm when parked, else rk4.
+    reference : Reference, optional
+        A reference trajectory to reuse (``rk4``; :func:`.linear.reference_trajectory`).
+    max_interval : float
+        Largest RK4 step of the ``rk4`` propagation [s] (:func:`covariance_grid`).
+
+    Returns
+    -------
+    CovarianceResult
+    """
+    if not isinstance(scenario, Scenario):
+        from inslab.config import load_scenario
+
+        scenario = load_scenario(scenario)
+    if sigmas is None:
+        sigmas = ErrorFactors()
+    plan = plan_motion(scenario)
+    if scenario.run.duration is None:
+        scenario = scenario.replace(run=replace(scenario.run, duration=plan.duration))
+    t_out = L._output_grid(scenario, plan)
+    parked = L._is_parked(plan)
+    if method == "auto":
+        method = "expm" if parked else "rk4"
+    if method == "expm":
+        if not parked:
+            raise ValueError("covariance: method 'expm' needs a parked scenario (constant F)")
+        variance, S, ncov = _parked(scenario, sigmas, t_out)
+    elif method == "rk4":
+        variance, S, ncov = _moving(scenario, sigmas, t_out, reference, max_interval)
+    else:
+        raise ValueError(f"covariance: unknown method {method!r}; expected auto, expm or rk4")
+    return CovarianceResult(scenario, sigmas, t_out, variance, method, S, ncov)
