@@ -2,7 +2,6 @@
 the import layering, and no citation of a document outside the repository."""
 import ast
 import json
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -187,8 +186,13 @@ def test_nothing_below_simulation_imports_it():
 
 def test_no_citation_outside_the_repository():
     """Code, docs, README, examples and templates cite only documents in the repository."""
-    files = subprocess.run(["git", "ls-files", "src", "docs", "README.md", "examples", "tests", "bench"],
-                           cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
+    # a walk of the tree, not `git ls-files`: CI runs the suite in a copy without .git
+    skip = {"__pycache__", "artifacts", ".pytest_cache"}
+    files = ["README.md"] + sorted(
+        str(p.relative_to(ROOT)) for top in ("src", "docs", "examples", "tests", "bench") for p in (ROOT / top).rglob("*")
+        if p.is_file() and not skip.intersection(p.relative_to(ROOT).parts)
+        and not any(part.endswith(".egg-info") for part in p.parts))
+    assert len(files) > 100  # the walk found the tree
     pattern = ("SYSTEM" + ".md", "../" + "shared", "lab-manual" + "-ru", "/work" + "/")
     for f in files:
         p = ROOT / f
