@@ -513,7 +513,7 @@ class Result:
         try:
             import pandas as pd
         except ImportError as exc:  # pragma: no cover - depends on the environment
-            raise ImportError("Result.to_pandas() needs pandas: python3 -m pip install pandas") from exc
+            raise ImportError("Result.to_pandas() needs pandas: python3 -m pip install pandas (or the extra: 'inslab[pandas]')") from exc
         return pd.DataFrame({k: np.asarray(v) for k, v in self.columns.items()})
 
     def plot(self, outdir=None):
