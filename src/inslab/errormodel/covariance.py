@@ -1,7 +1,10 @@
 """Covariance analysis of the linear error model: the 2-sigma envelope of every error column
 and each error source's share of it, without Monte Carlo.
 
-The linear error equations of :mod:`.linear` (state dx, 8: dV_xi, dV_eta, alpha, beta)
+The linear error equations of the scenario's system (the registry
+:data:`inslab.errormodel.models.LINEAR_MODELS`: orthodromic, :mod:`.linear`, state dx of 8:
+dV_xi, dV_eta, alpha, beta; geographic, :mod:`.geographic_linear`, 7: dphi, dlambda, dv_E,
+dv_N, alpha)
 
     dx' = F(t) dx + B(t) e + (noise inputs),   dx(0) = G e,   y = H(t) dx
 
@@ -39,16 +42,18 @@ from numba import njit
 from scipy.linalg import expm
 
 from inslab.errormodel import linear as L
+from inslab.errormodel import models as M
 from inslab.errors import FACTOR_OFFSET, FACTORS, N_ERROR_PARAMS, ErrorFactors
 from inslab.motion import plan_motion
 from inslab.scenario import NoiseSettings, Scenario
 
 #: the error columns (those of the direct run), in order
-COLUMNS = L.ERROR_COLUMNS
+COLUMNS = M.COLUMNS
 #: derived rows whose variance the result also has (not written to covariance.csv): the
-#: heading error H = err_track + alpha_z of the requirements study [arcmin]
-DERIVED = ("err_heading_arcmin",)
-ROWS = COLUMNS + DERIVED
+#: heading error of the requirements study [arcmin] (orthodromic err_track + alpha_z,
+#: geographic alpha_z)
+DERIVED = M.DERIVED
+ROWS = M.ROWS
 N_COL = len(ROWS)
 RAD2ARCMIN = L.RAD2ARCMIN
 
@@ -59,25 +64,12 @@ CORRELATION_STEP_FRACTION = 0.1
 
 
 # -- output rows -----------------------------------------------------------------------------
-def output_matrix(ref: L.Reference) -> np.ndarray:
-    """The rows (S + (11, 8)) that give the error columns (:data:`ROWS`: :data:`COLUMNS` then
-    :data:`DERIVED`, their units) from dx: the linear model's H scaled to arcmin where the
-    column is an angle, alpha, and the heading error."""
-    Hm = L.H(ref)
-    S = ref.shape
-    out = np.zeros(S + (N_COL, 8))
-    rows = {"err_lat_arcmin": (0, RAD2ARCMIN), "err_lon_arcmin": (1, RAD2ARCMIN), "err_north_m": (5, 1.0),
-            "err_east_m": (6, 1.0), "err_track_arcmin": (2, RAD2ARCMIN), "err_vn_mps": (3, 1.0),
-            "err_ve_mps": (4, 1.0)}
-    for c, name in enumerate(COLUMNS):
-        if name in rows:
-            r, k = rows[name]
-            out[..., c, :] = k * Hm[..., r, :]
-        else:  # alpha_x/y/z_arcmin
-            out[..., c, 2 + "xyz".index(name[6])] = RAD2ARCMIN
-    out[..., ROWS.index("err_heading_arcmin"), :] = (out[..., COLUMNS.index("err_track_arcmin"), :]
-                                                     + out[..., COLUMNS.index("alpha_z_arcmin"), :])
-    return out
+def output_matrix(ref) -> np.ndarray:
+    """The rows (S + (11, n)) that give the error columns (:data:`ROWS`, their units) from dx
+    of the reference's model (an orthodromic :class:`.linear.Reference` or a geographic
+    :class:`.geographic_linear.GeoReference`)."""
+    model = M.GEOGRAPHIC if hasattr(ref, "f") else M.ORTHODROMIC
+    return model.output_rows(ref)
 
 
 # -- the noise groups ------------------------------------------------------------------------
@@ -86,9 +78,11 @@ class NoiseGroup:
     """One noise kind as linear-model inputs.
 
     name: the source name (:data:`inslab.noise.KINDS`); rows: the dx rows the axes enter
-    (gyro x, y, z -> alpha rows 2, 3, 4; accel x, y -> dV rows 0, 1); shaping: False for white
-    noise (q is its PSD on the rows directly), True for a state per axis with s' = lam s + w,
-    PSD(w) = q; p0: initial variance of the shaping states.
+    (the model's ``gyro_rows``, ``accel_rows``: orthodromic gyro x, y, z -> alpha rows 2, 3, 4,
+    accel x, y -> dV rows 0, 1; geographic alpha rows 4, 5, 6 and dv_E, dv_N rows 2, 3);
+    shaping: False for white noise (q is its PSD on the rows directly), True for a state per
+    axis with s' = lam s + w, PSD(w) = q; p0: initial variance of the shaping states; n: the
+    size of dx.
     """
 
     name: str
@@ -97,22 +91,23 @@ class NoiseGroup:
     lam: tuple
     q: tuple
     p0: tuple
+    n: int = 8
 
     @property
     def nz(self) -> int:
-        return 8 + (len(self.rows) if self.shaping else 0)
+        return self.n + (len(self.rows) if self.shaping else 0)
 
     def continuous(self, Fm: np.ndarray):
         """A (nz x nz) with the constant F, and the noise intensity G Q G^T (nz x nz)."""
-        nz = self.nz
+        nz, n = self.nz, self.n
         A = np.zeros((nz, nz))
-        A[:8, :8] = Fm
+        A[:n, :n] = Fm
         Qc = np.zeros((nz, nz))
         for i, r in enumerate(self.rows):
             if self.shaping:
-                A[r, 8 + i] = 1.0
-                A[8 + i, 8 + i] = self.lam[i]
-                Qc[8 + i, 8 + i] = self.q[i]
+                A[r, n + i] = 1.0
+                A[n + i, n + i] = self.lam[i]
+                Qc[n + i, n + i] = self.q[i]
             else:
                 Qc[r, r] += self.q[i]
         return A, Qc
@@ -121,30 +116,32 @@ class NoiseGroup:
         P0 = np.zeros((self.nz, self.nz))
         if self.shaping:
             for i in range(len(self.rows)):
-                P0[8 + i, 8 + i] = self.p0[i]
+                P0[self.n + i, self.n + i] = self.p0[i]
         return P0
 
 
-def noise_groups(noise: NoiseSettings) -> list[NoiseGroup]:
-    """The active noise kinds of ``noise`` as :class:`NoiseGroup` (kinds with all axes zero are
-    left out; a zero axis of an active kind has a zero intensity)."""
-    g = (2, 3, 4)
-    a = (0, 1)
+def noise_groups(noise: NoiseSettings, model: M.LinearModel = M.ORTHODROMIC) -> list[NoiseGroup]:
+    """The active noise kinds of ``noise`` as :class:`NoiseGroup` for the linear ``model``
+    (kinds with all axes zero are left out; a zero axis of an active kind has a zero
+    intensity)."""
+    g = model.gyro_rows
+    a = model.accel_rows
+    n = model.n_state
     out = []
     if any(noise.gyro_arw):
-        out.append(NoiseGroup("gyro_arw", g, False, (0.0,) * 3, tuple(x * x for x in noise.gyro_arw), (0.0,) * 3))
+        out.append(NoiseGroup("gyro_arw", g, False, (0.0,) * 3, tuple(x * x for x in noise.gyro_arw), (0.0,) * 3, n))
     if any(noise.gyro_bias_instability):
         s, T = noise.gyro_bias_instability, noise.gyro_correlation_time
         out.append(NoiseGroup("gyro_bias_instability", g, True, tuple(-1.0 / t for t in T),
-                              tuple(2.0 * x * x / t for x, t in zip(s, T)), tuple(x * x for x in s)))
+                              tuple(2.0 * x * x / t for x, t in zip(s, T)), tuple(x * x for x in s), n))
     if any(noise.gyro_rrw):
-        out.append(NoiseGroup("gyro_rrw", g, True, (0.0,) * 3, tuple(x * x for x in noise.gyro_rrw), (0.0,) * 3))
+        out.append(NoiseGroup("gyro_rrw", g, True, (0.0,) * 3, tuple(x * x for x in noise.gyro_rrw), (0.0,) * 3, n))
     if any(noise.accel_vrw):
-        out.append(NoiseGroup("accel_vrw", a, False, (0.0,) * 2, tuple(x * x for x in noise.accel_vrw), (0.0,) * 2))
+        out.append(NoiseGroup("accel_vrw", a, False, (0.0,) * 2, tuple(x * x for x in noise.accel_vrw), (0.0,) * 2, n))
     if any(noise.accel_bias_instability):
         s, T = noise.accel_bias_instability, noise.accel_correlation_time
         out.append(NoiseGroup("accel_bias_instability", a, True, tuple(-1.0 / t for t in T),
-                              tuple(2.0 * x * x / t for x, t in zip(s, T)), tuple(x * x for x in s)))
+                              tuple(2.0 * x * x / t for x, t in zip(s, T)), tuple(x * x for x in s), n))
     return out
 
 
@@ -181,10 +178,11 @@ class CovarianceResult:
     method : str
         "expm" (parked: exact on the output interval) or "rk4" (along the reference).
     sensitivity : numpy.ndarray
-        (n_out, 8, 26) S = d dx / d e at the output times (the columns of constants with a
-        zero sigma are zero: not computed).
+        (n_out, n, 26) S = d dx / d e at the output times, n the size of the system model's
+        dx (8 orthodromic, 7 geographic); the columns of constants with a zero sigma are zero
+        (not computed).
     noise_covariance : dict of str to numpy.ndarray
-        Per noise kind, the (n_out, 8, 8) covariance of dx it causes (moving method only;
+        Per noise kind, the (n_out, n, n) covariance of dx it causes (moving method only;
         empty for "expm").
     """
 
@@ -357,35 +355,36 @@ def _psd_factor(P: np.ndarray) -> np.ndarray:
     return V * np.sqrt(np.clip(w, 0.0, None))
 
 
-def _parked(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray):
-    ref0 = L.reference_initial(scenario)
-    Fm, Bm, G = L.F(ref0), L.B(ref0), L.initial_matrix(ref0)
-    Hc = output_matrix(ref0)
+def _parked(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, model: M.LinearModel):
+    ref0 = model.reference_initial(scenario)
+    Fm, Bm, G = model.F(ref0), model.B(ref0), model.initial_matrix(ref0)
+    Hc = model.output_rows(ref0)
     dt = scenario.run.output_interval
     n = t_out.size
+    m = model.n_state
     # constants: [dx; e]' = [[F, B], [0, 0]] [dx; e] -> one exponential
-    A = np.zeros((8 + N_ERROR_PARAMS, 8 + N_ERROR_PARAMS))
-    A[:8, :8] = Fm
-    A[:8, 8:] = Bm
+    A = np.zeros((m + N_ERROR_PARAMS, m + N_ERROR_PARAMS))
+    A[:m, :m] = Fm
+    A[:m, m:] = Bm
     E = expm(A * dt)
-    Phi, Gam = E[:8, :8], E[:8, 8:]
+    Phi, Gam = E[:m, :m], E[:m, m:]
     W = _powers_apply(Hc, Phi, n)                    # H Phi^j
     # S_j = Phi^j G + sum_(i<j) Phi^i Gamma  ->  H S_j
     HS = _rows_times(W, G)
     HS[1:] += np.cumsum(_rows_times(W[:-1], Gam), axis=0)
     variance = _constant_variance(HS, sigmas)
-    for grp in noise_groups(scenario.noise):
+    for grp in noise_groups(scenario.noise, model):
         Az, Qc = grp.continuous(Fm)
         Phz, Qd = van_loan(Az, Qc, dt)
         Hz = np.zeros((N_COL, grp.nz))
-        Hz[:, :8] = Hc
+        Hz[:, :m] = Hc
         Wz = _powers_apply(Hz, Phz, n)
         v = np.sum(_rows_times(Wz, _psd_factor(grp.initial())) ** 2, axis=2)
         inc = np.sum(_rows_times(Wz[:-1], _psd_factor(Qd)) ** 2, axis=2)
         v[1:] += np.cumsum(inc, axis=0)
         variance[grp.name] = {c: v[:, i] for i, c in enumerate(ROWS)}
     # S at the output times (for the API)
-    Pw = _powers_apply(np.eye(8), Phi, n)
+    Pw = _powers_apply(np.eye(m), Phi, n)
     S = _rows_times(Pw, G)
     S[1:] += np.cumsum(_rows_times(Pw[:-1], Gam), axis=0)
     S[:, :, sigmas.packed() == 0.0] = 0.0   # as the moving method: only the random constants
@@ -398,19 +397,20 @@ def _lyap(Fm, P, nz, shaping, na, rows, lam, q, out):
     """out = A P + P A^T + G Q G^T (P symmetric, nz x nz) for a noise group: A = [[F, E],
     [0, diag(lam)]] with E[rows[a], a] = 1 (shaping states), or A = F with the white
     intensities q on the diagonal at ``rows`` (no shaping states). Uses A's structure: the
-    product costs 8 x 8 x nz."""
-    for i in range(8):
+    product costs m x m x nz (m the size of dx, F's)."""
+    m = Fm.shape[0]
+    for i in range(m):
         for j in range(nz):
             acc = 0.0
-            for k in range(8):
+            for k in range(m):
                 acc += Fm[i, k] * P[k, j]
             out[i, j] = acc
     if shaping:
         for a in range(na):
             r = rows[a]
             for j in range(nz):
-                out[r, j] += P[8 + a, j]
-                out[8 + a, j] = lam[a] * P[8 + a, j]
+                out[r, j] += P[m + a, j]
+                out[m + a, j] = lam[a] * P[m + a, j]
     for i in range(nz):
         for j in range(i, nz):
             v = out[i, j] + out[j, i]
@@ -418,18 +418,19 @@ def _lyap(Fm, P, nz, shaping, na, rows, lam, q, out):
             out[j, i] = v
     for a in range(na):
         if shaping:
-            out[8 + a, 8 + a] += q[a]
+            out[m + a, m + a] += q[a]
         else:
             out[rows[a], rows[a]] += q[a]
 
 
 @njit(cache=True, inline="always")
 def _sens(Fm, Bm, S, out):
-    """out = F S + B (8 x ne)."""
-    for i in range(8):
+    """out = F S + B (m x ne)."""
+    m = Fm.shape[0]
+    for i in range(m):
         for j in range(S.shape[1]):
             acc = Bm[i, j]
-            for k in range(8):
+            for k in range(m):
                 acc += Fm[i, k] * S[k, j]
             out[i, j] = acc
 
@@ -448,7 +449,7 @@ def propagate_moving(Fr, Fl, Br, Bl, h, stride, S0, nzs, shaping, nas, rows, lam
     """Classical RK4 of the sensitivity S' = F S + B and of each noise group's covariance
     P' = A P + P A^T + G Q G^T along the reference samples.
 
-    Fr, Fl (n, 8, 8), Br, Bl (n, 8, ne): F and B at the samples, right and left limits. One
+    Fr, Fl (n, m, m), Br, Bl (n, m, ne): F and B at the samples (m the size of dx), right and left limits. One
     RK4 step of h [s] spans ``stride`` sample intervals: stride 2, the middle sample is the
     stage at h/2 (the mean of its two limits); stride 1, the stage at h/2 is the mean of the
     ends (as :func:`.linear.propagate_rk4`). The start uses the right limit, the end the left
@@ -460,22 +461,23 @@ def propagate_moving(Fr, Fl, Br, Bl, h, stride, S0, nzs, shaping, nas, rows, lam
     ng = nzs.shape[0]
     ne = Br.shape[2]
     nmax = P0s.shape[1]
+    m = Fr.shape[1]
     S = S0.copy()
     Ps = P0s.copy()
-    Fh = np.empty((8, 8))
-    Bh = np.empty((8, ne))
-    k1 = np.empty((8, ne))
-    k2 = np.empty((8, ne))
-    k3 = np.empty((8, ne))
-    k4 = np.empty((8, ne))
-    tmp = np.empty((8, ne))
+    Fh = np.empty((m, m))
+    Bh = np.empty((m, ne))
+    k1 = np.empty((m, ne))
+    k2 = np.empty((m, ne))
+    k3 = np.empty((m, ne))
+    k4 = np.empty((m, ne))
+    tmp = np.empty((m, ne))
     q1 = np.empty((nmax, nmax))
     q2 = np.empty((nmax, nmax))
     q3 = np.empty((nmax, nmax))
     q4 = np.empty((nmax, nmax))
     pt = np.empty((nmax, nmax))
     for g in range(ng):
-        P_out[0, g] = Ps[g, :8, :8]
+        P_out[0, g] = Ps[g, :m, :m]
     S_out[0] = S
     n_steps = (n - 1) // stride
     for k in range(n_steps):
@@ -487,8 +489,8 @@ def propagate_moving(Fr, Fl, Br, Bl, h, stride, S0, nzs, shaping, nas, rows, lam
         B1 = Bl[i1]
         im = i0 + 1 if stride == 2 else i0
         jm = i0 + 1 if stride == 2 else i1
-        for i in range(8):
-            for j in range(8):
+        for i in range(m):
+            for j in range(m):
                 Fh[i, j] = 0.5 * (Fr[im, i, j] + Fl[jm, i, j])
             for j in range(ne):
                 Bh[i, j] = 0.5 * (Br[im, i, j] + Bl[jm, i, j])
@@ -500,7 +502,7 @@ def propagate_moving(Fr, Fl, Br, Bl, h, stride, S0, nzs, shaping, nas, rows, lam
         _sens(Fh, Bh, tmp, k3)
         _stage(S, k3, h, tmp)
         _sens(F1, B1, tmp, k4)
-        for i in range(8):
+        for i in range(m):
             for j in range(ne):
                 S[i, j] += h / 6.0 * (k1[i, j] + 2.0 * k2[i, j] + 2.0 * k3[i, j] + k4[i, j])
         # covariances
@@ -528,17 +530,17 @@ def propagate_moving(Fr, Fl, Br, Bl, h, stride, S0, nzs, shaping, nas, rows, lam
             r = (k + 1) // every
             S_out[r] = S
             for g in range(ng):
-                P_out[r, g] = Ps[g, :8, :8]
+                P_out[r, g] = Ps[g, :m, :m]
 
 
 def propagate_moving_numpy(Fr, Fl, Br, Bl, h, stride, S0, groups, every):
     """The plain NumPy twin of :func:`propagate_moving` (dense matrix algebra with each
     group's A and G Q G^T from :meth:`NoiseGroup.continuous`): the test oracle."""
-    n = Fr.shape[0]
+    n, m = Fr.shape[0], Fr.shape[1]
     S = S0.copy()
     Ps = [g.initial() for g in groups]
     S_out = [S.copy()]
-    P_out = [[P[:8, :8].copy() for P in Ps]]
+    P_out = [[P[:m, :m].copy() for P in Ps]]
     for k in range((n - 1) // stride):
         i0, i1 = k * stride, k * stride + stride
         im, jm = (i0 + 1, i0 + 1) if stride == 2 else (i0, i1)
@@ -559,8 +561,8 @@ def propagate_moving_numpy(Fr, Fl, Br, Bl, h, stride, S0, groups, every):
             Ps[g] = P + h / 6.0 * (K[0] + 2 * K[1] + 2 * K[2] + K[3])
         if (k + 1) % every == 0:
             S_out.append(S.copy())
-            P_out.append([P[:8, :8].copy() for P in Ps])
-    return np.array(S_out), np.array(P_out).reshape(len(P_out), len(groups), 8, 8)
+            P_out.append([P[:m, :m].copy() for P in Ps])
+    return np.array(S_out), np.array(P_out).reshape(len(P_out), len(groups), m, m)
 
 
 def covariance_grid(scenario: Scenario, max_interval: float = MAX_INTERVAL) -> tuple[float, int]:
@@ -588,10 +590,10 @@ def covariance_grid(scenario: Scenario, max_interval: float = MAX_INTERVAL) -> t
 
 
 def _moving(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, reference=None,
-            max_interval: float = MAX_INTERVAL):
+            max_interval: float = MAX_INTERVAL, model: M.LinearModel = M.ORTHODROMIC):
     h, stride = covariance_grid(scenario, max_interval)
     if reference is None:
-        reference = L.reference_trajectory(scenario, h / stride)
+        reference = model.reference_trajectory(scenario, h / stride)
     ref = reference
     dt = float(ref.t[1] - ref.t[0])
     stride = int(round(h / dt))
@@ -604,14 +606,15 @@ def _moving(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, referen
     ref = ref.at(slice(0, n_need))
     refl = ref.left()
     cols = np.flatnonzero(sigmas.packed() != 0.0)
-    Fr = np.ascontiguousarray(L.F(ref))
-    Fl = Fr if refl is ref else np.ascontiguousarray(L.F(refl))
-    Br = np.ascontiguousarray(L.B(ref)[:, :, cols])
-    Bl = Br if refl is ref else np.ascontiguousarray(L.B(refl)[:, :, cols])
-    S0 = np.ascontiguousarray(L.initial_matrix(ref.at(0))[:, cols])
-    groups = noise_groups(scenario.noise)
+    Fr = np.ascontiguousarray(model.F(ref))
+    Fl = Fr if refl is ref else np.ascontiguousarray(model.F(refl))
+    Br = np.ascontiguousarray(model.B(ref)[:, :, cols])
+    Bl = Br if refl is ref else np.ascontiguousarray(model.B(refl)[:, :, cols])
+    S0 = np.ascontiguousarray(model.initial_matrix(ref.at(0))[:, cols])
+    groups = noise_groups(scenario.noise, model)
+    m = model.n_state
     ng = len(groups)
-    nmax = max([g.nz for g in groups], default=8)
+    nmax = max([g.nz for g in groups], default=m)
     nzs = np.array([g.nz for g in groups], dtype=np.int64)
     shaping = np.array([int(g.shaping) for g in groups], dtype=np.int64)
     nas = np.array([len(g.rows) for g in groups], dtype=np.int64)
@@ -624,14 +627,14 @@ def _moving(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, referen
         rows[g, :na], lams[g, :na], qs[g, :na] = grp.rows, grp.lam, grp.q
         P0s[g, :grp.nz, :grp.nz] = grp.initial()
     n_out = t_out.size
-    S_act = np.empty((n_out, 8, cols.size))
-    P_out = np.empty((n_out, max(ng, 1), 8, 8))
+    S_act = np.empty((n_out, m, cols.size))
+    P_out = np.empty((n_out, max(ng, 1), m, m))
     propagate_moving(Fr, Fl, Br, Bl, h, stride, S0, nzs, shaping, nas, rows, lams, qs, P0s, every,
                      S_act, P_out)
-    S_out = np.zeros((n_out, 8, N_ERROR_PARAMS))
+    S_out = np.zeros((n_out, m, N_ERROR_PARAMS))
     S_out[:, :, cols] = S_act
     ref_out = ref.at(slice(0, n_need, every * stride))
-    Hc = output_matrix(ref_out)                       # (n_out, 10, 8)
+    Hc = model.output_rows(ref_out)                   # (n_out, 11, m)
     variance = _constant_variance(Hc @ S_out, sigmas)
     noise_cov = {}
     for g, grp in enumerate(groups):
@@ -670,8 +673,9 @@ def covariance(scenario, sigmas: ErrorFactors | None = None, *, method: str = "a
     method : {"auto", "expm", "rk4"}
         "expm" (parked only): exact on the output interval; "rk4": along the reference
         trajectory; "auto": expm when parked, else rk4.
-    reference : Reference, optional
-        A reference trajectory to reuse (``rk4``; :func:`.linear.reference_trajectory`).
+    reference : Reference or GeoReference, optional
+        A reference trajectory to reuse (``rk4``; the system model's ``reference_trajectory``:
+        :func:`.linear.reference_trajectory`, :func:`.geographic_linear.reference_trajectory`).
     max_interval : float
         Largest RK4 step of the ``rk4`` propagation [s] (:func:`covariance_grid`).
 
@@ -688,6 +692,7 @@ def covariance(scenario, sigmas: ErrorFactors | None = None, *, method: str = "a
     plan = plan_motion(scenario)
     if scenario.run.duration is None:
         scenario = scenario.replace(run=replace(scenario.run, duration=plan.duration))
+    model = M.linear_model(scenario)
     t_out = L._output_grid(scenario, plan)
     parked = L._is_parked(plan)
     if method == "auto":
@@ -695,9 +700,9 @@ def covariance(scenario, sigmas: ErrorFactors | None = None, *, method: str = "a
     if method == "expm":
         if not parked:
             raise ValueError("covariance: method 'expm' needs a parked scenario (constant F)")
-        variance, S, ncov = _parked(scenario, sigmas, t_out)
+        variance, S, ncov = _parked(scenario, sigmas, t_out, model)
     elif method == "rk4":
-        variance, S, ncov = _moving(scenario, sigmas, t_out, reference, max_interval)
+        variance, S, ncov = _moving(scenario, sigmas, t_out, reference, max_interval, model)
     else:
         raise ValueError(f"covariance: unknown method {method!r}; expected auto, expm or rk4")
     return CovarianceResult(scenario, sigmas, t_out, variance, method, S, ncov)

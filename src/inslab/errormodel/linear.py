@@ -577,6 +577,9 @@ class LinearResult:
         The reference at the output times.
     method : str
         "expm" (constant F: exact discretisation) or "rk4" (fixed step along the trajectory).
+    system : str
+        The system whose error equations were solved (``x`` is that model's error state:
+        :data:`STATE` for "orthodromic", :data:`.geographic_linear.STATE` for "geographic").
     """
 
     scenario: Scenario
@@ -584,6 +587,7 @@ class LinearResult:
     x: np.ndarray
     reference: Reference
     method: str
+    system: str = "orthodromic"
 
     @property
     def t_s(self) -> np.ndarray:
@@ -611,18 +615,11 @@ def _output_grid(scenario: Scenario, plan):
 
 
 def propagate_constant(Fm: np.ndarray, g: np.ndarray, x0: np.ndarray, dt: float, n: int) -> np.ndarray:
-    """x at 0, dt, ..., (n-1) dt of x' = F x + g (F, g constant): one matrix exponential of the
-    augmented matrix [F g; 0 0] dt, then repeated matrix-vector products."""
-    A = np.zeros((9, 9))
-    A[:8, :8] = Fm
-    A[:8, 8] = g
-    Phi = expm(A * dt)
-    P, q = Phi[:8, :8], Phi[:8, 8]
-    x = np.empty((n, 8))
-    x[0] = x0
-    for k in range(1, n):
-        x[k] = P @ x[k - 1] + q
-    return x
+    """x at 0, dt, ..., (n-1) dt of x' = F x + g (F, g constant) (any state size:
+    :func:`inslab.errormodel.models.propagate_constant`)."""
+    from inslab.errormodel.models import propagate_constant as _pc
+
+    return _pc(Fm, g, x0, dt, n)
 
 
 def scheme_propagator(A: np.ndarray, tau: float, tableau) -> np.ndarray:
@@ -646,39 +643,27 @@ def scheme_propagator(A: np.ndarray, tau: float, tableau) -> np.ndarray:
 
 def propagate_rk4(Fs: np.ndarray, gs: np.ndarray, x0: np.ndarray, dt: float,
                   Fs_left: np.ndarray | None = None, gs_left: np.ndarray | None = None) -> np.ndarray:
-    """x at the reference samples of x' = F(t) x + g(t) by the classical RK4 method with the
-    step of the samples; F, g at the half steps are the means of their neighbours. ``Fs``,
-    ``gs`` are the right limits at the samples, ``Fs_left``, ``gs_left`` the left limits (used
-    at the end of each step, so that a jump on a sample is not smeared over a step)."""
-    n = Fs.shape[0]
-    if Fs_left is None:
-        Fs_left, gs_left = Fs, gs
-    x = np.empty((n, 8))
-    x[0] = x0
-    xk = np.array(x0, dtype=float)
-    for k in range(n - 1):
-        F0, F1 = Fs[k], Fs_left[k + 1]
-        g0, g1 = gs[k], gs_left[k + 1]
-        Fh = 0.5 * (F0 + F1)
-        gh = 0.5 * (g0 + g1)
-        k1 = F0 @ xk + g0
-        k2 = Fh @ (xk + 0.5 * dt * k1) + gh
-        k3 = Fh @ (xk + 0.5 * dt * k2) + gh
-        k4 = F1 @ (xk + dt * k3) + g1
-        xk = xk + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        x[k + 1] = xk
-    return x
+    """x at the reference samples of x' = F(t) x + g(t) by the classical RK4 method
+    (:func:`inslab.errormodel.models.propagate_rk4`, any state size)."""
+    from inslab.errormodel.models import propagate_rk4 as _pr
+
+    return _pr(Fs, gs, x0, dt, Fs_left, gs_left)
 
 
 def solve_linear(scenario: Scenario, *, reference: Reference | None = None,
                  method: str = "auto") -> LinearResult:
-    """Solve the linear error equations of a scenario along its truth trajectory.
+    """Solve the linear error equations of a scenario's system along its truth trajectory.
+
+    The system's model comes from the registry :data:`inslab.errormodel.models.LINEAR_MODELS`
+    (``[system] kind``: this module's equations for "orthodromic",
+    :mod:`.geographic_linear` for "geographic"); ``[model] platform`` may be either value
+    (the linear equations linearise both platform models).
 
     Parameters
     ----------
     scenario : Scenario
     reference : Reference, optional
-        A reference trajectory from :func:`reference_trajectory` (to share one between several
+        A reference trajectory from the model's ``reference_trajectory`` (to share one between several
         error sets on the same motion); its interval must divide the output interval.
     method : {"auto", "expm", "rk4", "scheme"}
         "expm": the parked case, F constant: exact discretisation on the output interval.
@@ -694,60 +679,6 @@ def solve_linear(scenario: Scenario, *, reference: Reference | None = None,
         Columns ``t_s`` and :data:`ERROR_COLUMNS` at the same output times as
         :func:`inslab.simulation.simulate`.
     """
-    plan = plan_motion(scenario)
-    if scenario.run.duration is None:
-        scenario = scenario.replace(run=replace(scenario.run, duration=plan.duration))
-    t_out = _output_grid(scenario, plan)
-    e = scenario.errors.packed()
-    if method == "auto":
-        method = "expm" if _is_parked(plan) else "rk4"
-    if method in ("expm", "scheme"):
-        if not _is_parked(plan):
-            raise ValueError(f"solve_linear: method {method!r} needs a parked scenario (constant F)")
-        ref0 = reference_initial(scenario)
-        x0 = initial_matrix(ref0) @ e + initial_offset(ref0)
-        g = B(ref0) @ e + forcing(ref0)
-        n = len(t_out)
-        if method == "expm":
-            x = propagate_constant(F(ref0), g, x0, scenario.run.output_interval, n)
-        else:
-            from inslab.mechanization.schemes import get_method
+    from inslab.errormodel.models import solve_linear as _solve
 
-            A = np.zeros((9, 9))
-            A[:8, :8] = F(ref0)
-            A[:8, 8] = g
-            P = np.linalg.matrix_power(scheme_propagator(A, scenario.run.step, get_method(scenario.run.integrator)),
-                                       scenario.run.decimation)
-            x = np.empty((n, 8))
-            xa = np.append(x0, 1.0)
-            for k in range(n):
-                x[k] = xa[:8]
-                xa = P @ xa
-        ref_out = Reference(t=t_out, u=np.broadcast_to(ref0.u, (n, 3, 3)).copy(),
-                            V=np.broadcast_to(ref0.V, (n, 2)).copy(), h=np.full(n, float(ref0.h)),
-                            hdot=np.full(n, float(ref0.hdot)), a=np.broadcast_to(ref0.a, (n, 3)).copy(),
-                            E_true=ref0.E_true, E_comp=ref0.E_comp)
-    elif method == "rk4":
-        ref = reference if reference is not None else reference_trajectory(scenario)
-        dt = float(ref.t[1] - ref.t[0])
-        step = int(round(scenario.run.output_interval / dt))
-        if abs(step * dt - scenario.run.output_interval) > 1e-9 * max(1.0, dt):
-            raise ValueError("solve_linear: the reference interval must divide the output interval")
-        n_need = (len(t_out) - 1) * step + 1
-        if len(ref) < n_need:
-            raise ValueError("solve_linear: the reference trajectory is shorter than the run")
-        ref = ref.at(slice(0, n_need))
-        x0 = initial_matrix(ref.at(0)) @ e + initial_offset(ref.at(0))
-        gs = B(ref) @ e + forcing(ref)
-        refl = ref.left()
-        if refl is ref:
-            xs = propagate_rk4(F(ref), gs, x0, dt)
-        else:
-            xs = propagate_rk4(F(ref), gs, x0, dt, F(refl), B(refl) @ e + forcing(refl))
-        x = xs[::step]
-        ref_out = ref.at(slice(0, n_need, step))
-    else:
-        raise ValueError(f"solve_linear: unknown method {method!r}; expected auto, expm, rk4 or scheme")
-    cols = output_columns(ref_out, x)
-    cols["t_s"] = t_out
-    return LinearResult(scenario, cols, x, ref_out, method)
+    return _solve(scenario, reference=reference, method=method)
