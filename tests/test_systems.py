@@ -142,10 +142,9 @@ def test_every_command_runs_each_system_from_one_file(kind, tmp_path, capsys):
     cmp = json.loads((tmp_path / "cmp" / "compare.json").read_text())
     assert cmp["scenario"]["system"]["kind"] == kind
     assert cmp["peaks_direct"]["err_north_m"] == pytest.approx(np.max(np.abs(r["err_north_m"])), rel=1e-12)
-    if kind == "geographic":
-        assert "no error equations" in cmp["info"]["note"]
-    else:
-        assert cmp["metrics"]["err_north_m"]["linear"] < 0.05
+    # each system's own linear error model (inslab.errormodel.models.LINEAR_MODELS)
+    assert cmp["info"]["system"] == kind
+    assert cmp["metrics"]["err_north_m"]["linear"] < 0.05
     code, _, err = _cli(["sweep", str(cfg), "--factor", "accel_bias[0]", "--values", "0 ug,100 ug",
                          "--out", str(tmp_path / "sw")], capsys)
     assert code == 0, err

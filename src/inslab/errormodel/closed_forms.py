@@ -165,6 +165,58 @@ def _w(v):
     return v[0] + 1j * v[1]
 
 
+def harmonic_forcing(A, coef, psi0, eps, c, U):
+    """The forcing A + coef (psi_x + i psi_y) of the horizontal oscillator, psi the solution of
+    psi' = eps - U c x psi, as F0 + F1 t + Fp e^(i U t) + Fm e^(-i U t) (A, coef complex)."""
+    K0, K1, Kc, Ks = _psi_terms(psi0, eps, c, U)
+    F0 = A + coef * _w(K0)
+    F1 = coef * _w(K1)
+    Fc = coef * _w(Kc)
+    Fs = coef * _w(Ks)
+    return F0, F1, 0.5 * (Fc - 1j * Fs), 0.5 * (Fc + 1j * Fs)
+
+
+def foucault_oscillator(t, z0, zd0, F0, F1, Fp, Fm, U, s, nu):
+    """z, z' (complex, (n,)) of the Foucault-coupled Schuler oscillator
+
+        z'' + 2 i U s z' + nu^2 z = F0 + F1 t + Fp e^(i U t) + Fm e^(-i U t),  z(0) = z0, z'(0) = zd0:
+
+    the particular solution of each forcing term plus the two free modes
+    exp(i (-U s +- sqrt(nu^2 + U^2 s^2)) t)."""
+    nu2 = nu * nu
+    P = lambda mu: mu * mu + 2j * U * s * mu + nu2  # noqa: E731
+    A1 = F1 / nu2
+    A0 = (F0 - 2j * U * s * A1) / nu2
+    Ap = Fp / P(1j * U)
+    Am = Fm / P(-1j * U)
+    ep, em = np.exp(1j * U * t), np.exp(-1j * U * t)
+    zp = A0 + A1 * t + Ap * ep + Am * em
+    zpd = A1 + 1j * U * (Ap * ep - Am * em)
+    nup = math.sqrt(nu2 + (U * s) ** 2)
+    m1, m2 = 1j * (-U * s + nup), 1j * (-U * s - nup)
+    d0 = z0 - (A0 + Ap + Am)
+    d1 = zd0 - (A1 + 1j * U * (Ap - Am))
+    C1 = (d1 - m2 * d0) / (m1 - m2)
+    C2 = d0 - C1
+    e1, e2 = np.exp(m1 * t), np.exp(m2 * t)
+    return zp + C1 * e1 + C2 * e2, zpd + m1 * C1 * e1 + m2 * C2 * e2
+
+
+def schuler_oscillator(t, z0, zd0, f0, f1, nu):
+    """z, z' of z'' + nu^2 z = f0 + f1 t, z(0) = z0, z'(0) = zd0 (no Earth rate)."""
+    cs, sn = np.cos(nu * t), np.sin(nu * t)
+    z = z0 * cs + zd0 / nu * sn + f0 / nu**2 * (1.0 - cs) + f1 / nu**2 * (t - sn / nu)
+    zd = -z0 * nu * sn + zd0 * cs + f0 / nu * sn + f1 / nu**2 * (1.0 - cs)
+    return z, zd
+
+
+def quasi_static(t, F0, F1, Fp, Fm, U, nu):
+    """z = f(t) / nu^2 and its derivative: the forced response with the free oscillation and
+    the O(U^2 / nu^2) terms dropped (the 24-hour solution)."""
+    ep, em = np.exp(1j * U * t), np.exp(-1j * U * t)
+    return (F0 + F1 * t + Fp * ep + Fm * em) / nu**2, (F1 + 1j * U * (Fp * ep - Fm * em)) / nu**2
+
+
 class _Parked:
     """The parked problem in (p, p', psi, beta_zeta) form."""
 
@@ -214,53 +266,24 @@ class _Parked:
         psi = psi_solution(t, self.psi0, self.eps, self.c, 0.0)
         f0 = self.facc[0] + 1j * self.facc[1] + 1j * g * _w(self.psi0)
         f1 = 1j * g * _w(self.eps)
-        cs, sn = np.cos(nu * t), np.sin(nu * t)
-        z = (self.z0 * cs + self.zd0 / nu * sn + f0 / nu**2 * (1.0 - cs)
-             + f1 / nu**2 * (t - sn / nu))
-        zd = (-self.z0 * nu * sn + self.zd0 * cs + f0 / nu * sn + f1 / nu**2 * (1.0 - cs))
+        z, zd = schuler_oscillator(t, self.z0, self.zd0, f0, f1, nu)
         return self.state(z, zd, psi)
 
     def _forcing_terms(self):
         U, s, R, g = self.U, self.s, self.R, self.g
-        K0, K1, Kc, Ks = _psi_terms(self.psi0, self.eps, self.c, U)
         Facc = (self.facc[0] + U * s * R * self.b2[0]) + 1j * (self.facc[1] + U * s * R * self.b2[1])
-        F0 = Facc + 1j * g * _w(K0)
-        F1 = 1j * g * _w(K1)
-        Fc = 1j * g * _w(Kc)
-        Fs = 1j * g * _w(Ks)
-        return F0, F1, 0.5 * (Fc - 1j * Fs), 0.5 * (Fc + 1j * Fs)
+        return harmonic_forcing(Facc, 1j * g, self.psi0, self.eps, self.c, U)
 
     def foucault(self, t):
         U, s, nu = self.U, self.s, self.nu
         psi = psi_solution(t, self.psi0, self.eps, self.c, U)
-        F0, F1, Fp, Fm = self._forcing_terms()
-        nu2 = nu * nu
-        P = lambda mu: mu * mu + 2j * U * s * mu + nu2  # noqa: E731
-        A1 = F1 / nu2
-        A0 = (F0 - 2j * U * s * A1) / nu2
-        Ap = Fp / P(1j * U)
-        Am = Fm / P(-1j * U)
-        ep, em = np.exp(1j * U * t), np.exp(-1j * U * t)
-        zp = A0 + A1 * t + Ap * ep + Am * em
-        zpd = A1 + 1j * U * (Ap * ep - Am * em)
-        nup = math.sqrt(nu2 + (U * s) ** 2)
-        m1, m2 = 1j * (-U * s + nup), 1j * (-U * s - nup)
-        d0 = self.z0 - (A0 + Ap + Am)
-        d1 = self.zd0 - (A1 + 1j * U * (Ap - Am))
-        C1 = (d1 - m2 * d0) / (m1 - m2)
-        C2 = d0 - C1
-        e1, e2 = np.exp(m1 * t), np.exp(m2 * t)
-        z = zp + C1 * e1 + C2 * e2
-        zd = zpd + m1 * C1 * e1 + m2 * C2 * e2
+        z, zd = foucault_oscillator(t, self.z0, self.zd0, *self._forcing_terms(), U, s, nu)
         return self.state(z, zd, psi)
 
     def earth_rate(self, t):
         U, nu = self.U, self.nu
         psi = psi_solution(t, self.psi0, self.eps, self.c, U)
-        F0, F1, Fp, Fm = self._forcing_terms()
-        ep, em = np.exp(1j * U * t), np.exp(-1j * U * t)
-        z = (F0 + F1 * t + Fp * ep + Fm * em) / nu**2
-        zd = (F1 + 1j * U * (Fp * ep - Fm * em)) / nu**2
+        z, zd = quasi_static(t, *self._forcing_terms(), U, nu)
         return self.state(z, zd, psi)
 
 

@@ -192,35 +192,40 @@ def compare(scenario, *, kind: str = "auto", linear_method: str = "auto") -> Com
     scenario : Scenario, dict, str or Path
         Anything :func:`inslab.simulation.simulate` accepts.
     kind : str
-        Closed-form kind for :func:`inslab.errormodel.closed_forms.closed_form`.
+        Closed-form kind of the system's closed forms (orthodromic
+        :func:`inslab.errormodel.closed_forms.closed_form`, geographic
+        :func:`inslab.errormodel.geographic_closed_forms.closed_form`).
     linear_method : str
         ``method`` of :func:`inslab.errormodel.linear.solve_linear`.
+
+    The linear and closed-form models are those of the scenario's system (the registry
+    :data:`inslab.errormodel.models.LINEAR_MODELS`); for either ``[model] platform`` (the
+    linear equations linearise the small-angle and the exact platform alike; ``info["note"]``
+    says so when the platform is exact).
 
     Returns
     -------
     Comparison
     """
-    from inslab.errormodel.closed_forms import closed_form
-    from inslab.errormodel.linear import solve_linear
+    from inslab.errormodel.models import linear_model, solve_linear
     from inslab.simulation import simulate
 
     res = simulate(scenario)
     sc = res.scenario
     t = np.asarray(res.t_s)
-    if sc.system.kind != "orthodromic" or sc.model.platform != "small_angle":
-        # the error equations are those of the orthodromic system's small-angle model
+    try:
+        model = linear_model(sc)
+    except ValueError as exc:
+        # a system registered without a linear error model: only the direct run
         nan = np.full(t.shape, np.nan)
         cols = {"t_s": t}
         for q in QUANTITIES:
             cols[f"{q}.direct"] = np.asarray(res[q], dtype=float)
             cols[f"{q}.linear"] = nan
             cols[f"{q}.closed"] = nan
-        note = (f"no error equations for system.kind = {sc.system.kind!r}, model.platform = "
-                f"{sc.model.platform!r}: the linear and closed-form models describe the orthodromic "
-                "system's small-angle equations; only the direct run is given")
-        return Comparison(sc, cols, None, {"linear_method": None, "note": note})
+        return Comparison(sc, cols, None, {"linear_method": None, "note": f"{exc}; only the direct run is given"})
     lin = solve_linear(sc, method=linear_method)
-    cf = closed_form(sc, kind)
+    cf = model.closed_form(sc, kind)
     if len(lin.t_s) != len(t) or not np.allclose(lin.t_s, t):
         raise RuntimeError("compare: the linear solution's output times differ from the direct run's")
     cols = {"t_s": t}
@@ -228,7 +233,13 @@ def compare(scenario, *, kind: str = "auto", linear_method: str = "auto") -> Com
         cols[f"{q}.direct"] = np.asarray(res[q], dtype=float)
         cols[f"{q}.linear"] = np.asarray(lin[q], dtype=float)
         cols[f"{q}.closed"] = np.asarray(cf[q], dtype=float) if cf is not None else np.full(t.shape, np.nan)
-    info = {"linear_method": lin.method}
+    info = {"linear_method": lin.method, "system": sc.system.kind, "linear_model": model.module.__name__,
+            "platform": sc.model.platform}
+    if sc.model.platform != "small_angle":
+        info["note"] = (f"model.platform = {sc.model.platform!r}: the linear and closed-form solutions are "
+                        "the first-order error equations, the linearisation of both platform models (they "
+                        "agree with the exact platform to first order in the angles); the direct run uses "
+                        "the exact platform, so their difference is second order")
     if cf is not None:
         info["closed_assumptions"] = cf.assumptions
         info["closed_params"] = cf.params
