@@ -54,13 +54,19 @@ FACTOR_CASES = {
     "10 accel_scale": dict(accel_scale=(1e-3, -1e-3)),
     "11 integrator1_gain": dict(integrator1_gain=(1e-3, 2e-3)),
     "12 integrator2_gain": dict(integrator2_gain=(1e-3, 2e-3)),
-    "13 correction_gain": dict(correction_gain=(1e-3, 2e-3, 3e-3)),
+    "13 correction_gain": dict(correction_gain=(5e-4, 1e-3, 1.5e-3)),
 }
 
-#: floors below which a residual is the direct run's own numerical error (rk4, 0.1 s; the ideal
-#: computer follows the truth to ~1e-7 m at h = 0, a few mm at altitude, docs/theory/i21.md)
-#: rather than the second-order term: position 2 cm, velocity 2e-5 m/s, angles 1e-5 arcmin
-FLOOR = {"_m": 0.02, "_mps": 2e-5, "_arcmin": 1e-5}
+#: floors below which a residual could be the direct run's own numerical error rather than the
+#: second-order term: position 1 mm, velocity 1e-6 m/s, angles 1e-6 arcmin. (With rk4 at 0.1 s
+#: the difference real - ideal of two identical computations is exact with zero factors and
+#: the scheme's error on the error dynamics is ~(nu tau)^4: residuals of 1e-8 arcmin still
+#: quarter when the factor halves.)
+FLOOR = {"_m": 1e-3, "_mps": 1e-6, "_arcmin": 1e-6}
+#: columns compared against the peak of their group (a column can be small where its partner
+#: is large, e.g. v_N for a correction-gain error that drives v_E)
+GROUPS = (("err_north_m", "err_east_m"), ("err_lat_arcmin", "err_lon_arcmin"), ("err_vn_mps", "err_ve_mps"),
+          ("alpha_x_arcmin", "alpha_y_arcmin"), ("alpha_z_arcmin",), ("err_track_arcmin",))
 
 
 def _floor(col):
@@ -132,9 +138,10 @@ def _residuals(sc):
 @pytest.mark.parametrize("case", list(FACTOR_CASES))
 def test_linear_equals_direct_to_second_order(motion, case):
     """Each factor alone: the linear solution differs from the direct geographic run by its
-    second-order term, 1 % of the peak at most at these sizes (the worst are the tilts and
-    the correction gain: ~0.2 %), and halving the factor quarters the residual (ratio 4
-    within 10 %) wherever the residual stands above the direct run's numerical floor."""
+    second-order term, at most 1 % of the peak of the column's group (north/east,
+    lat/lon, v_N/v_E, alpha_x/alpha_y, alpha_z, track) at these sizes, and halving the
+    factor quarters the residual (ratio 4 within 10 %) wherever the residual stands above the
+    direct run's numerical floor."""
     build = _parked if motion == "parked" else _cruise
     kw = FACTOR_CASES[case]
     full = _residuals(build(**kw))
@@ -146,13 +153,15 @@ def test_linear_equals_direct_to_second_order(motion, case):
         return
     half = _residuals(build(**_half(kw)))
     checked = 0
-    for c in ERR_COLS:
-        peak, res = full[c]
-        assert res <= 0.01 * peak + _floor(c), (case, c, peak, res)
-        if res > 20 * _floor(c):
-            ratio = res / half[c][1]
-            assert 3.6 <= ratio <= 4.4, (case, c, res, half[c][1], ratio)
-            checked += 1
+    for group in GROUPS:
+        peak = max(full[c][0] for c in group)
+        for c in group:
+            res = full[c][1]
+            assert res <= 0.01 * peak + _floor(c), (case, c, peak, res)
+            if res > 10 * _floor(c):
+                ratio = res / half[c][1]
+                assert 3.6 <= ratio <= 4.4, (case, c, res, half[c][1], ratio)
+                checked += 1
     assert checked >= 3, (case, "too few residuals above the floor to see the second order")
 
 
