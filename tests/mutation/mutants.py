@@ -204,4 +204,17 @@ MUTANTS = (
       ((ORTHO, "initial_states", "u6 = _columns12(st.latitude + err[o[\"position\"]]",
         "u6 = _columns12(st.latitude - err[o[\"position\"]]"),),
       ("tests/test_factors.py::test_latitude_error_starts_at_r_dphi",), fast=True, finding="7"),
+    # -- the geographic linear error model (tests/test_geographic_errormodel.py) ---------------
+    M("geo_linear_tilt_sign", "sign",
+      (("inslab/errormodel/geographic_linear.py", "F", "Fm[..., 3, 4] = fU", "Fm[..., 3, 4] = -fU"),),
+      ("tests/test_geographic_errormodel.py::test_hand_F_B_f_equal_the_sympy_jacobians",
+       "tests/test_geographic_errormodel.py::test_foucault_closed_form_is_the_linear_solution_24h")),
+    M("geo_linear_coriolis_sign", "sign",
+      (("inslab/errormodel/geographic_linear.py", "_Terms.__init__", "dC[..., 1, 1] += wU", "dC[..., 1, 1] -= wU"),),
+      ("tests/test_geographic_errormodel.py::test_hand_F_B_f_equal_the_sympy_jacobians",
+       "tests/test_geographic_errormodel.py::test_foucault_closed_form_is_the_linear_solution_24h")),
+    M("geo_covariance_accel_noise_rows", "swapped axis",
+      (("inslab/errormodel/models.py", None, '"geographic", GL.STATE, (4, 5, 6), (2, 3),',
+        '"geographic", GL.STATE, (4, 5, 6), (0, 1),'),),
+      ("tests/test_geographic_errormodel.py::test_geographic_covariance_against_monte_carlo",)),
 )
