@@ -291,7 +291,10 @@ def render(quick, results, checks, st_az, st_dr, st_tl, st_sc, dur, hours, elaps
         f" in {elapsed:.0f} s. The equations are derived in [theory/error-equations.md](theory/error-equations.md);",
         "the models are `inslab.errormodel.linear.solve_linear`, `inslab.errormodel.closed_forms.closed_form` and",
         "`inslab.errormodel.refined.solve_refined`, compared by `inslab.errormodel.comparison.compare`.",
-        "",
+        '',
+        'Both systems have linear error models (the registry `inslab.errormodel.models.LINEAR_MODELS`): the tables below are the **orthodromic** system\'s; the geographic (I-21 type) system\'s model, its closed forms at rest and its checks against its own direct run are in [theory/i21.md](theory/i21.md) ("Linear error equations", "Closed forms at rest"). `solve_linear`, `compare`, `covariance` and `inslab compare` / `inslab covariance` pick the model of the scenario\'s `[system] kind`, for either `[model] platform` (the linear equations linearise the small-angle and the exact platform alike).',
+        '',
+
         "Settings. Direct runs: the **rk4** scheme with a step of " + ("2 s" if quick else "1 s") +
         " (the rectangle scheme's own method error — its Schuler oscillation grows as",
         "exp(n ν² τ² / 2), about 7 % in 24 h at τ = 1 s — would otherwise mask the comparison;",
