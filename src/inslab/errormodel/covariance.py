@@ -34,7 +34,6 @@ middles (:func:`propagate_moving`, a numba kernel;
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np

@@ -37,7 +37,6 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.linalg import expm
 
 from inslab._kernels import twin as _k
 from inslab.errors import FACTOR_OFFSET, N_ERROR_PARAMS
