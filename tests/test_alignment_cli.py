@@ -6,12 +6,13 @@ import math
 import numpy as np
 import pytest
 
-from inslab import cli
 from inslab.alignment import align
 from inslab.alignment.closed_forms import gyrocompass_azimuth
 from inslab.config import ConfigError, load_scenario
 from inslab.earth import WGS84
 from inslab.simulation import simulate
+
+from conftest import run_cli, write_file
 
 ARCMIN = math.radians(1.0 / 60.0)
 DEG_H = math.radians(1.0) / 3600.0
@@ -40,19 +41,6 @@ output_interval = "5 s"
 [alignment.stages.gyrocompass]
 duration = "1200 s"
 """
-
-
-def _cli(args, capsys):
-    with pytest.raises(SystemExit) as exc:
-        cli.main(args)
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
-
-
-def _write(tmp_path, text, name="sc.toml"):
-    p = tmp_path / name
-    p.write_text(text, encoding="utf-8")
-    return p
 
 
 def test_alignment_table_is_parsed_in_si():
@@ -99,7 +87,7 @@ def test_emergency_levelling_allowed_near_the_pole():
 
 
 def test_align_api_and_closed_form(tmp_path):
-    sc = load_scenario(_write(tmp_path, CFG))
+    sc = load_scenario(write_file(tmp_path, CFG))
     res = align(sc)
     lat, track = math.radians(50.0), math.radians(20.0)
     want = gyrocompass_azimuth(lat, track, sc.errors.gyro_drift, sc.errors.accel_bias,
@@ -115,9 +103,9 @@ def test_align_api_and_closed_form(tmp_path):
 
 
 def test_cli_align_writes_csv_summary_plot(tmp_path, capsys):
-    cfg = _write(tmp_path, CFG)
+    cfg = write_file(tmp_path, CFG)
     out = tmp_path / "al"
-    code, stdout, _ = _cli(["align", str(cfg), "--out", str(out)], capsys)
+    code, stdout, _ = run_cli(["align", str(cfg), "--out", str(out)], capsys)
     assert code == 0 and "gyrocompass" in stdout
     header = (out / "alignment.csv").read_text().splitlines()[0].split(",")
     assert header[:5] == ["t_s", "stage", "alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin"]
@@ -128,19 +116,19 @@ def test_cli_align_writes_csv_summary_plot(tmp_path, capsys):
         assert summ["final"][k] == pytest.approx(data[-1, 2 + i], rel=1e-9)
     assert (out / "plots" / "alignment.png").read_bytes()[:4] == b"\x89PNG"
     # --mode on a scenario without [alignment]; bad mode: exit 2 with a message
-    plain = _write(tmp_path, CFG.split("[alignment]")[0], "plain.toml")
-    code, stdout, _ = _cli(["align", str(plain), "--mode", "emergency", "--out", str(tmp_path / "e")], capsys)
+    plain = write_file(tmp_path, CFG.split("[alignment]")[0], "plain.toml")
+    code, stdout, _ = run_cli(["align", str(plain), "--mode", "emergency", "--out", str(tmp_path / "e")], capsys)
     assert code == 0 and (tmp_path / "e" / "alignment.csv").exists()
-    code, _, err = _cli(["align", str(plain), "--out", str(tmp_path / "x")], capsys)
+    code, _, err = run_cli(["align", str(plain), "--out", str(tmp_path / "x")], capsys)
     assert code == 2 and "no [alignment] table" in err
-    code, _, err = _cli(["align", str(plain), "--mode", "normal", "--out", str(tmp_path / "x")], capsys)
+    code, _, err = run_cli(["align", str(plain), "--mode", "normal", "--out", str(tmp_path / "x")], capsys)
     assert code == 2 and "--mode" in err
 
 
 def test_run_aligns_first_and_navigates_from_the_end_state(tmp_path, capsys):
-    cfg = _write(tmp_path, CFG)
+    cfg = write_file(tmp_path, CFG)
     out = tmp_path / "run"
-    code, stdout, _ = _cli(["run", str(cfg), "--out", str(out)], capsys)
+    code, stdout, _ = run_cli(["run", str(cfg), "--out", str(out)], capsys)
     assert code == 0
     summ = json.loads((out / "summary.json").read_text())
     fin = summ["alignment"]["final"]
@@ -173,9 +161,9 @@ def CFG_NAV(fin):
 
 @pytest.mark.parametrize("mode", ["emergency", "accelerated", "normal_10", "normal_15", "double_gyrocompassing"])
 def test_every_mode_runs_from_the_cli(tmp_path, capsys, mode):
-    plain = _write(tmp_path, CFG.split("[alignment]")[0], "plain.toml")
+    plain = write_file(tmp_path, CFG.split("[alignment]")[0], "plain.toml")
     out = tmp_path / mode
-    code, stdout, _ = _cli(["align", str(plain), "--mode", mode, "--out", str(out)], capsys)
+    code, stdout, _ = run_cli(["align", str(plain), "--mode", mode, "--out", str(out)], capsys)
     assert code == 0
     summ = json.loads((out / "summary.json").read_text())["alignment"]
     assert summ["mode"] == mode and summ["duration_s"] == pytest.approx(

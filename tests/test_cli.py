@@ -11,6 +11,8 @@ from inslab import cli
 from inslab.config import load_scenario
 from inslab.simulation import COLUMNS, simulate
 
+from conftest import run_cli, write_file
+
 SHORT = """
 [run]
 duration = "10 min"
@@ -28,23 +30,10 @@ gyro_drift = ["0 deg/h", "0.01 deg/h", "0 deg/h"]
 """
 
 
-def _cli(args, capsys):
-    with pytest.raises(SystemExit) as exc:
-        cli.main(args)
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
-
-
-def _write(tmp_path, text, name="sc.toml"):
-    p = tmp_path / name
-    p.write_text(text, encoding="utf-8")
-    return p
-
-
 def test_run_writes_timeseries_summary_and_plots(tmp_path, capsys):
-    cfg = _write(tmp_path, SHORT)
+    cfg = write_file(tmp_path, SHORT)
     out = tmp_path / "res"
-    code, stdout, _ = _cli(["run", str(cfg), "--out", str(out)], capsys)
+    code, stdout, _ = run_cli(["run", str(cfg), "--out", str(out)], capsys)
     assert code == 0
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
     assert header == list(COLUMNS)
@@ -85,9 +74,9 @@ BAD = [
 
 @pytest.mark.parametrize("text,needle", BAD)
 def test_bad_input_exit_2_with_a_clear_message(tmp_path, capsys, text, needle):
-    cfg = _write(tmp_path, text)
+    cfg = write_file(tmp_path, text)
     out = tmp_path / "res"
-    code, _, err = _cli(["run", str(cfg), "--out", str(out)], capsys)
+    code, _, err = run_cli(["run", str(cfg), "--out", str(out)], capsys)
     assert code == 2
     assert needle in err
     assert "Traceback" not in err
@@ -95,32 +84,32 @@ def test_bad_input_exit_2_with_a_clear_message(tmp_path, capsys, text, needle):
 
 
 def test_missing_file_exit_2(tmp_path, capsys):
-    code, _, err = _cli(["run", str(tmp_path / "nope.toml")], capsys)
+    code, _, err = run_cli(["run", str(tmp_path / "nope.toml")], capsys)
     assert code == 2 and "not found" in err
 
 
 def test_failed_run_keeps_previous_results(tmp_path, capsys):
     """A bad config must not clobber results already in the output folder."""
     out = tmp_path / "res"
-    code, _, _ = _cli(["run", str(_write(tmp_path, SHORT)), "--out", str(out)], capsys)
+    code, _, _ = run_cli(["run", str(write_file(tmp_path, SHORT)), "--out", str(out)], capsys)
     before = (out / "timeseries.csv").read_bytes()
-    code, _, _ = _cli(["run", str(_write(tmp_path, '[run]\nstep = "-1 s"\n', "bad.toml")), "--out", str(out)], capsys)
+    code, _, _ = run_cli(["run", str(write_file(tmp_path, '[run]\nstep = "-1 s"\n', "bad.toml")), "--out", str(out)], capsys)
     assert code == 2
     assert (out / "timeseries.csv").read_bytes() == before
 
 
 def test_sweep_and_montecarlo(tmp_path, capsys):
-    cfg = _write(tmp_path, SHORT)
+    cfg = write_file(tmp_path, SHORT)
     out = tmp_path / "sw"
-    code, _, _ = _cli(["sweep", str(cfg), "--factor", "gyro_drift[1]", "--values", "0 deg/h,0.01 deg/h,0.02 deg/h",
+    code, _, _ = run_cli(["sweep", str(cfg), "--factor", "gyro_drift[1]", "--values", "0 deg/h,0.01 deg/h,0.02 deg/h",
                        "--out", str(out)], capsys)
     assert code == 0
     m = np.genfromtxt(out / "members.csv", delimiter=",", names=True)
     np.testing.assert_allclose(m["gyro_drift1_si"], np.radians([0, 0.01, 0.02]) / 3600)
     assert (out / "stats.csv").exists() and (out / "plots" / "family.png").exists()
-    sig = _write(tmp_path, '[errors]\naccel_bias = ["100 ug", "100 ug"]\n', "sig.toml")
+    sig = write_file(tmp_path, '[errors]\naccel_bias = ["100 ug", "100 ug"]\n', "sig.toml")
     out = tmp_path / "mc"
-    code, _, _ = _cli(["montecarlo", str(cfg), "--members", "50", "--sigma-file", str(sig), "--seed", "1",
+    code, _, _ = run_cli(["montecarlo", str(cfg), "--members", "50", "--sigma-file", str(sig), "--seed", "1",
                        "--out", str(out)], capsys)
     assert code == 0
     m = np.genfromtxt(out / "members.csv", delimiter=",", names=True)
@@ -134,7 +123,7 @@ def test_sweep_and_montecarlo(tmp_path, capsys):
     (["--factor", "gyro_drift[1]", "--values", "1 m"], "errors.gyro_drift[1]"),
 ])
 def test_sweep_bad_factor(tmp_path, capsys, args, needle):
-    code, _, err = _cli(["sweep", str(_write(tmp_path, SHORT)), *args, "--out", str(tmp_path / "o")], capsys)
+    code, _, err = run_cli(["sweep", str(write_file(tmp_path, SHORT)), *args, "--out", str(tmp_path / "o")], capsys)
     assert code == 2 and needle in err and "Traceback" not in err
 
 
@@ -167,7 +156,7 @@ gyro_drift = ["0 deg/h", "0.01 deg/h", "0 deg/h"]
 
 def test_compare_writes_csv_json_plots(tmp_path, capsys):
     out = tmp_path / "cmp"
-    code, stdout, _ = _cli(["compare", str(_write(tmp_path, CMP)), "--out", str(out)], capsys)
+    code, stdout, _ = run_cli(["compare", str(write_file(tmp_path, CMP)), "--out", str(out)], capsys)
     assert code == 0
     header = (out / "compare.csv").read_text().splitlines()[0].split(",")
     for name in ("err_north_m", "err_east_m", "err_vn_mps", "err_ve_mps", "err_track_arcmin",
@@ -182,20 +171,20 @@ def test_compare_writes_csv_json_plots(tmp_path, capsys):
 
 def test_derive_prints_and_writes_the_jacobians(tmp_path, capsys):
     out = tmp_path / "eq.md"
-    code, stdout, _ = _cli(["derive", "--out", str(out)], capsys)
+    code, stdout, _ = run_cli(["derive", "--out", str(out)], capsys)
     assert code == 0
     text = out.read_text()
     assert "$$" in text and "F" in stdout
 
 
 def test_study_cli_quick_and_bad_names(tmp_path, capsys):
-    code, stdout, _ = _cli(["study", "gravity", "--quick", "--out", str(tmp_path / "g")], capsys)
+    code, stdout, _ = run_cli(["study", "gravity", "--quick", "--out", str(tmp_path / "g")], capsys)
     assert code == 0 and (tmp_path / "g" / "gravity.json").exists()
-    code, _, err = _cli(["study", "gravty", "--quick"], capsys)
+    code, _, err = run_cli(["study", "gravty", "--quick"], capsys)
     assert code == 2 and "did you mean 'gravity'" in err
-    code, _, err = _cli(["study", "requirements", "--quick", "--spec", str(tmp_path / "nope.toml")], capsys)
+    code, _, err = run_cli(["study", "requirements", "--quick", "--spec", str(tmp_path / "nope.toml")], capsys)
     assert code == 2 and "nope.toml" in err and "Traceback" not in err
-    code, _, err = _cli(["study", "sphere", "--spec", "802M"], capsys)
+    code, _, err = run_cli(["study", "sphere", "--spec", "802M"], capsys)
     assert code == 2 and "only the requirements study" in err
 
 

@@ -31,6 +31,8 @@ from inslab.config import load_scenario  # noqa: E402
 from inslab.errors import FACTORS  # noqa: E402
 from inslab.simulation import limits, simulate  # noqa: E402
 
+from conftest import child_env
+
 SCALE = max(1, int(os.environ.get("INSLAB_FUZZ", "1")))
 #: the bounds every fuzzed run works within: at most 2e5 steps (well under a second)
 FUZZ_MAX_STEPS = 2e5
@@ -289,16 +291,6 @@ def test_fuzz_counts_are_reported(capsys):
 
 
 # -- a few in real processes --------------------------------------------------------------------
-def _env():
-    """The child's environment: this one, with PYTHONPATH made absolute (the child runs in
-    another folder); inslab as the tests import it: installed, or PYTHONPATH=src."""
-    path = os.environ.get("PYTHONPATH", "")
-    env = dict(os.environ, MPLBACKEND="Agg")
-    if path:
-        env["PYTHONPATH"] = os.pathsep.join(os.path.abspath(p) for p in path.split(os.pathsep) if p)
-    return env
-
-
 @pytest.mark.parametrize("args", [
     ["run", "☃.toml"],
     ["montecarlo", "{ok}", "--members", "1e3", "--sigma-file", "{sig}"],
@@ -309,7 +301,7 @@ def _env():
 def test_fuzz_cases_in_a_fresh_process(files, args):
     args = [a.format(ok=files / "ok.toml", sig=files / "sig.toml", tilt=files / "tilt.toml", dir=files / "dir")
             for a in args]
-    env = _env()
+    env = child_env()
     p = subprocess.run([sys.executable, "-m", "inslab.cli", *args], capture_output=True, text=True,
                        env=env, timeout=300, cwd=files)
     assert p.returncode in (0, 2, 3), p.stderr

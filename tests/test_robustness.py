@@ -25,6 +25,8 @@ from inslab.simulation import (
     RAD2ARCMIN, SMALL_ANGLE_LIMIT_RAD, check_budget, limits, run_budget, simulate, validity_warnings,
 )
 
+from conftest import child_env, sigint_default
+
 SHORT = """
 [run]
 duration = "10 min"
@@ -57,23 +59,6 @@ def _no_staging_left(parent):
     return not [p for p in parent.iterdir() if p.name.endswith(io.STAGING_SUFFIX)]
 
 
-def sigint_default():
-    """In the child: SIGINT as in an interactive shell (a background job inherits it ignored)."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
-def _env():
-    """The child's environment: this one, with PYTHONPATH made absolute (the child runs in
-    another folder); inslab as the tests import it: installed, or PYTHONPATH=src."""
-    path = os.environ.get("PYTHONPATH", "")
-    env = dict(os.environ, MPLBACKEND="Agg")
-    if path:
-        env["PYTHONPATH"] = os.pathsep.join(os.path.abspath(p) for p in path.split(os.pathsep) if p)
-    return env
-
-
 # -- finding 1: usage errors without click ---------------------------------------------------
 @pytest.mark.parametrize("args,needle", [
     (["run", "--bogus"], "--bogus"),
@@ -96,7 +81,7 @@ def test_finding_1_in_a_fresh_process_without_click(tmp_path):
     code = ("import sys; sys.modules['click'] = None; sys.argv[0] = 'inslab'; "
             "from inslab.cli import main; main()")
     p = subprocess.run([sys.executable, "-c", code, "run", "--bogus"], capture_output=True,
-                       text=True, env=_env(), timeout=120, cwd=tmp_path)
+                       text=True, env=child_env(), timeout=120, cwd=tmp_path)
     assert p.returncode == 2, p.stderr
     assert "No such option: --bogus" in p.stderr and "Traceback" not in p.stderr
 
@@ -233,7 +218,7 @@ def test_finding_3_runaway_step_is_announced_and_interruptible(tmp_path):
     cfg = _write(tmp_path, '[run]\nduration = "1 s"\nstep = "1e-9 s"\noutput_interval = "1 s"\n')
     out = tmp_path / "res"
     p = subprocess.Popen([sys.executable, "-m", "inslab.cli", "run", str(cfg), "--out", str(out)],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(),
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=child_env(),
                          preexec_fn=sigint_default)
     try:
         line = ""

@@ -7,7 +7,6 @@ background job inherits it ignored, and Python then keeps ignoring it). The sign
 once the command has created its staging folder (the work has begun) plus a moment, while
 the work is far from done (each job is sized to take well over a minute).
 """
-import os
 import signal
 import subprocess
 import sys
@@ -17,6 +16,8 @@ import pytest
 
 from inslab import io
 
+from conftest import child_env, sigint_default
+
 LONG_RUN = """
 [run]
 duration = "10 h"
@@ -25,20 +26,6 @@ output_interval = "60 s"
 [errors]
 accel_bias = ["100 ug", "0 ug"]
 """
-
-
-def _sigint_default():
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
-def _env():
-    """The child's environment: this one, with PYTHONPATH made absolute (the child runs in
-    another folder); inslab as the tests import it: installed, or PYTHONPATH=src."""
-    path = os.environ.get("PYTHONPATH", "")
-    env = dict(os.environ, MPLBACKEND="Agg")
-    if path:
-        env["PYTHONPATH"] = os.pathsep.join(os.path.abspath(p) for p in path.split(os.pathsep) if p)
-    return env
 
 
 def _previous(out):
@@ -62,9 +49,9 @@ def _staging(parent):
 def _interrupt(args, out, cwd, settle=1.0, wait_start=240.0):
     """Start ``python -m inslab.cli ARGS``, SIGINT it once its work has begun; return
     (exit code, stderr)."""
-    p = subprocess.Popen([sys.executable, "-m", "inslab.cli", *args], cwd=cwd, env=_env(),
+    p = subprocess.Popen([sys.executable, "-m", "inslab.cli", *args], cwd=cwd, env=child_env(),
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         preexec_fn=_sigint_default)
+                         preexec_fn=sigint_default)
     try:
         deadline = time.monotonic() + wait_start
         while not _staging(out.parent) and p.poll() is None and time.monotonic() < deadline:
