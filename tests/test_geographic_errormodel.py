@@ -17,7 +17,6 @@ import math
 import numpy as np
 import pytest
 
-from inslab import cli
 from inslab._kernels import twin as _k
 from inslab.earth import earth_model, sphere
 from inslab.errormodel import geographic_linear as GL
@@ -30,7 +29,7 @@ from inslab.mechanization.common import pack_earth
 from inslab.scenario import ComputerModel, Motion, NoiseSettings, RunSettings, Scenario, SystemSettings
 from inslab.simulation import simulate
 
-from conftest import ARCMIN, DEG_H, UG, cruise_with_turns, sphere_parked
+from conftest import ARCMIN, DEG_H, UG, cruise_with_turns, run_cli, sphere_parked
 
 GEO = SystemSettings("geographic")
 U = 7.292115e-5
@@ -402,17 +401,10 @@ gyro_drift = ["0 deg/h", "0.01 deg/h", "0 deg/h"]
 """
 
 
-def _cli(args, capsys):
-    with pytest.raises(SystemExit) as exc:
-        cli.main(args)
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
-
-
 def test_cli_compare_and_covariance_on_a_geographic_scenario(tmp_path, capsys):
     cfg = tmp_path / "geo.toml"
     cfg.write_text(GEO_TOML, encoding="utf-8")
-    code, _, err = _cli(["compare", str(cfg), "--out", str(tmp_path / "cmp")], capsys)
+    code, _, err = run_cli(["compare", str(cfg), "--out", str(tmp_path / "cmp")], capsys)
     assert code == 0, err
     js = json.loads((tmp_path / "cmp" / "compare.json").read_text())
     assert js["closed_kind"] == "foucault" and js["info"]["system"] == "geographic"
@@ -421,7 +413,7 @@ def test_cli_compare_and_covariance_on_a_geographic_scenario(tmp_path, capsys):
     assert js["metrics"]["err_north_m"]["linear"] < 0.01
     sig = tmp_path / "sig.toml"
     sig.write_text('[errors]\naccel_bias = ["50 ug", "50 ug"]\nazimuth = "5 arcmin"\n', encoding="utf-8")
-    code, out, err = _cli(["covariance", str(cfg), "--sigma-file", str(sig), "--out", str(tmp_path / "cov")], capsys)
+    code, out, err = run_cli(["covariance", str(cfg), "--sigma-file", str(sig), "--out", str(tmp_path / "cov")], capsys)
     assert code == 0, err
     data = np.genfromtxt(tmp_path / "cov" / "covariance.csv", delimiter=",", names=True)
     from inslab.config import load_scenario, load_sigmas
