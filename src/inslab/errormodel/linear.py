@@ -1,4 +1,7 @@
-"""The linear error equations of the INS (docs/specification.md §6), written by hand.
+"""The linear error equations of the orthodromic INS (docs/specification.md §6), written by hand.
+
+(The geographic system's are :mod:`.geographic_linear`; :func:`solve_linear` solves either,
+through the registry :data:`inslab.errormodel.models.LINEAR_MODELS`.)
 
 Obtained by variation of the equations of real operation (``docs/model.md``, continuous time)
 about the ideal ones: real = ideal + small variation, products of small quantities dropped.
