@@ -61,9 +61,9 @@ def test_system_kind_in_config_default_and_bad_value():
     with pytest.raises(ConfigError) as exc:
         load_scenario({"system": {"kind": "geografic"}})
     assert exc.value.key == "system.kind" and "geographic" in str(exc.value)
-    with pytest.raises(ConfigError) as exc:
-        load_scenario({"system": {"kind": "geographic"}, "model": {"platform": "exact"}})
-    assert exc.value.key == "model.platform"
+    # both systems have the exact platform model (tests/test_geographic_exact.py)
+    sc = load_scenario({"system": {"kind": "geographic"}, "model": {"platform": "exact"}})
+    assert sc.model.platform == "exact" and sc.system.kind == "geographic"
 
 
 def test_same_scenario_file_runs_both_systems_through_simulate():

@@ -853,12 +853,26 @@ def _build_alignment(a: _AlignmentIn, start: StartPoint, errors_in) -> Alignment
     return settings
 
 
+def _system_models(kind: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(platform models, platform models taking [noise]) of the registered system ``kind``
+    (:class:`inslab.mechanization.contract.System`); the small-angle model only when the
+    registry is not importable."""
+    try:
+        from inslab.mechanization.systems import SYSTEMS
+    except ModuleNotFoundError as exc:
+        if not (exc.name or "").startswith("inslab.mechanization"):
+            raise
+        return ("small_angle",), ("small_angle",)
+    s = SYSTEMS[kind]
+    return tuple(s.platform_models), tuple(s.noise_platform_models)
+
+
 def _build_system(s: _SystemIn, model: ComputerModel) -> SystemSettings:
     kind = _name(s.kind, "system.kind", system_names()) if s.kind is not None else "orthodromic"
-    if kind != "orthodromic" and model.platform != "small_angle":
+    models, _ = _system_models(kind)
+    if model.platform not in models:
         raise ConfigError("model.platform", model.platform,
-                          f'"small_angle" with system.kind = "{kind}" (the exact platform model '
-                          'is implemented for the orthodromic system)')
+                          " or ".join(f'"{m}"' for m in models) + f' with system.kind = "{kind}"')
     return SystemSettings(kind=kind)
 
 
@@ -877,9 +891,9 @@ def _build(data) -> Scenario:
     model = _build_model(raw.model)
     noise = _build_noise(raw.noise)
     system = _build_system(raw.system, model)
-    if noise.enabled and model.platform != "small_angle":
+    if noise.enabled and model.platform not in _system_models(system.kind)[1]:
         raise ConfigError("model.platform", model.platform, '"small_angle" with a [noise] table (the exact '
-                          'platform kernel has no noise terms)')
+                          f'platform kernel of the {system.kind} system has no noise terms)')
     alignment = (None if raw.alignment is None
                  else _build_alignment(raw.alignment, start, raw.errors))
     return Scenario(run=run, earth=earth, start=start, motion=motion, errors=errors,

@@ -327,8 +327,18 @@ def _first_nonfinite(block: np.ndarray, names) -> tuple[int, str] | None:
         return None
     row = int(np.argmax(bad.any(axis=1)))
     j = int(np.argmax(bad[row]))
-    # the names are the orthodromic layout; another system's wider or narrower rows get numbers
+    # names of the system's layout (state_names); a row of another width gets numbers
     return row, names[j] if block.shape[1] == len(names) else f"state column {j}"
+
+
+def state_names(scenario: Scenario) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """Names of the shared output row (t, truth, ideal state) and of a member's real state
+    for the system and platform model of ``scenario`` (the system's ``ideal_state`` and
+    ``real_state``, prefixed ``ideal.`` / ``real.``); for the orthodromic small-angle model
+    they are :data:`SHARED_NAMES` and :data:`MEMBER_NAMES`."""
+    system = get_system(scenario.system.kind)
+    shared = SHARED_NAMES[:10] + tuple(f"ideal.{n}" for n in system.ideal_state)
+    return shared, tuple(f"real.{n}" for n in system.real_state(scenario))
 
 
 def check_chunk(scenario: Scenario, plan: MotionPlan, shared: np.ndarray, members: np.ndarray,
@@ -341,11 +351,12 @@ def check_chunk(scenario: Scenario, plan: MotionPlan, shared: np.ndarray, member
     if states_ok and np.isfinite(block_sh).all() and np.isfinite(block_m).all():
         return
     hits = []
-    hit = _first_nonfinite(block_sh, SHARED_NAMES)
+    shared_names, member_names = state_names(scenario)
+    hit = _first_nonfinite(block_sh, shared_names)
     if hit is not None:
         hits.append((hit[0], hit[1]))
     for m in range(block_m.shape[0]):
-        hit = _first_nonfinite(block_m[m], MEMBER_NAMES)
+        hit = _first_nonfinite(block_m[m], member_names)
         if hit is not None:
             name = hit[1] if block_m.shape[0] == 1 else f"{hit[1]} of member {m}"
             hits.append((hit[0], name))

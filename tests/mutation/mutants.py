@@ -65,6 +65,11 @@ MUTANTS = (
       finding="8"),
     M("geo_platform_sign", "sign", ((GEO_K, "geo_rhs", "- (ry * alz - rz * aly)", "+ (ry * alz - rz * aly)"),),
       (GEO_TWIN,)),
+    M("geo_exact_transposed_cosines", "swapped axis",
+      # the exact platform's accelerometers fed C_GP f (the transpose) instead of C_PG f
+      ((GEO_K, "geo_rhs", "px = c[0] * fE + c[1] * fN + c[2] * fU\n            py = c[3] * fE + c[4] * fN + c[5] * fU",
+        "px = c[0] * fE + c[3] * fN + c[6] * fU\n            py = c[1] * fE + c[4] * fN + c[7] * fU"),),
+      ("tests/test_geographic_exact.py::test_thirty_degree_tilt_is_a_pendulum_with_the_elliptic_period",)),
     M("geo_azimuth_correction_sign_in_kernel_and_twin", "sign",
       ((GEO_K, "geo_rhs", "pU = vE * tp / rn", "pU = -vE * tp / rn"),
        (GEO_NP, "rates", "vE * math.tan(phi) / rn", "-vE * math.tan(phi) / rn")),

@@ -75,21 +75,33 @@ def exact_rhs(x, sig, E, err, om_ref, dx):
     wx = d[8] + ox - (c[0] * ox + c[1] * oy + c[2] * oz)
     wy = d[9] + oy - (c[3] * ox + c[4] * oy + c[5] * oz)
     wz = d[10] + oz - (c[6] * ox + c[7] * oy + c[8] * oz)
-    q0 = x[Q0]
-    q1 = x[Q0 + 1]
-    q2 = x[Q0 + 2]
-    q3 = x[Q0 + 3]
-    dx[Q0] = -0.5 * (q1 * wx + q2 * wy + q3 * wz)
-    dx[Q0 + 1] = 0.5 * (q0 * wx + q2 * wz - q3 * wy)
-    dx[Q0 + 2] = 0.5 * (q0 * wy + q3 * wx - q1 * wz)
-    dx[Q0 + 3] = 0.5 * (q0 * wz + q1 * wy - q2 * wx)
+    quaternion_rate(x, Q0, wx, wy, wz, dx)
 
 
 @njit(cache=True, inline="always")
-def normalise_quaternion(x):
-    n = np.sqrt(x[Q0] ** 2 + x[Q0 + 1] ** 2 + x[Q0 + 2] ** 2 + x[Q0 + 3] ** 2)
+def quaternion_rate(x, i0, wx, wy, wz, dx):
+    """dq/dt = q (x) (0, w) / 2 into dx[i0:i0 + 4] for the quaternion x[i0:i0 + 4] (scalar
+    first) and the rate w [rad/s] of the rotated frame relative to the reference, in the
+    rotated frame's axes (also the geographic exact platform, :mod:`inslab._kernels.geographic`)."""
+    q0 = x[i0]
+    q1 = x[i0 + 1]
+    q2 = x[i0 + 2]
+    q3 = x[i0 + 3]
+    dx[i0] = -0.5 * (q1 * wx + q2 * wy + q3 * wz)
+    dx[i0 + 1] = 0.5 * (q0 * wx + q2 * wz - q3 * wy)
+    dx[i0 + 2] = 0.5 * (q0 * wy + q3 * wx - q1 * wz)
+    dx[i0 + 3] = 0.5 * (q0 * wz + q1 * wy - q2 * wx)
+
+
+@njit(cache=True, inline="always")
+def normalise_quaternion(x, i0=Q0):
+    """Divide the quaternion x[i0:i0 + 4] by its norm (in place); a zero or overflowing norm
+    (a run blowing up) gives NaN, for the numeric health check, not a ZeroDivisionError."""
+    n = np.sqrt(x[i0] ** 2 + x[i0 + 1] ** 2 + x[i0 + 2] ** 2 + x[i0 + 3] ** 2)
+    if not (n > 0.0 and n < np.inf):
+        n = np.nan
     for i in range(4):
-        x[Q0 + i] /= n
+        x[i0 + i] /= n
 
 
 def _exact_members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_members, decim):

@@ -55,6 +55,8 @@ class System(ABC):
     column_notes: dict[str, str] = {}
     #: ``[model] platform`` values this system supports
     platform_models: tuple[str, ...] = ("small_angle",)
+    #: the platform models whose kernels take the ``[noise]`` terms
+    noise_platform_models: tuple[str, ...] = ("small_angle",)
 
     def real_state(self, scenario) -> tuple[str, ...]:
         """Names of the real state's components for this scenario (its platform model)."""
@@ -66,6 +68,10 @@ class System(ABC):
         if pm not in self.platform_models:
             raise ValueError(f"model.platform = {pm!r} is not available for the {self.name} system "
                              f"(expected one of {', '.join(self.platform_models)})")
+        noise = getattr(scenario, "noise", None)
+        if noise is not None and noise.enabled and pm not in self.noise_platform_models:
+            raise ValueError(f"[noise] needs model.platform = one of {', '.join(self.noise_platform_models)} "
+                             f"for the {self.name} system (got {pm!r})")
 
     @abstractmethod
     def initial_states(self, scenario, grid) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

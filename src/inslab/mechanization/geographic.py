@@ -8,6 +8,12 @@ system's (same scenario, same leg table, same true cosines), its apparent accele
 rotated into the geographic trihedron by the true track angle chi. The equations and the
 mapping of the 13 error factors are in ``docs/theory/i21.md``.
 
+Two platform models (``[model] platform``): ``"small_angle"`` (the default, platform angles
+alpha) and ``"exact"`` (the platform's orientation as a unit quaternion relative to the
+geographic trihedron, valid for any angle; docs/theory/i21.md, "Exact platform model"). Both
+run in the same kernel, :func:`inslab._kernels.geographic.geo_chunk`, with the random sensor
+errors of ``[noise]``.
+
 It implements the system contract (:class:`inslab.mechanization.contract.System`) and is
 registered as ``"geographic"``: ``[system] kind = "geographic"`` runs it through
 :func:`inslab.simulation.simulate`, ``inslab run``, ``compare``, ``sweep`` and ``montecarlo``::
@@ -23,9 +29,12 @@ axes), :data:`COLUMN_NOTES` says how.
 from __future__ import annotations
 
 import math
+
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from inslab import _kernels, frames
+from inslab._kernels import exact_platform as _kx
 from inslab._kernels import geodesy as _g
 from inslab._kernels import geographic as _kg
 from inslab.errors import ErrorFactors, flat_index
@@ -60,12 +69,17 @@ COLUMN_NOTES = {
                  "the course over ground on legs with theta = 0",
     "err_track_arcmin": "heading error of the platform's azimuth reference = alpha_z (the "
                         "platform's north axis is alpha_z west of true north); the orthodromic "
-                        "system's heading error is err_track + alpha_z",
+                        "system's heading error is err_track + alpha_z. Exact platform model: the "
+                        "angle from true north to the horizontal projection of the platform's "
+                        "north axis (alpha_z to first order)",
     "vn_mps": "ideal ground velocity north (a state of the computer)",
     "ve_mps": "ideal ground velocity east (a state of the computer)",
-    "alpha_x_arcmin": "platform angle about east (x)",
-    "alpha_y_arcmin": "platform angle about north (y)",
-    "alpha_z_arcmin": "platform angle about up (z), positive counter-clockwise seen from above",
+    "alpha_x_arcmin": "platform angle about east (x); exact platform model: the east component "
+                      "of the platform's rotation vector relative to the geographic trihedron",
+    "alpha_y_arcmin": "platform angle about north (y); exact platform model: the rotation "
+                      "vector's north component",
+    "alpha_z_arcmin": "platform angle about up (z), positive counter-clockwise seen from above; "
+                      "exact platform model: the rotation vector's up component",
     "course_deg": "ideal course over ground atan2(v_E, v_N); NaN below 0.1 m/s",
     "err_course_arcmin": "error of the course over ground; NaN below 0.1 m/s",
     "err_pos_m": "horizontal position error: distance between the real and ideal positions "
@@ -127,9 +141,28 @@ def horizontal_position_error(result) -> np.ndarray:
     return np.sqrt(np.sum(d * d, axis=-1))
 
 
+def exact_platform_angles(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Platform angles of the exact platform model from its quaternions q (..., 4) (scalar
+    first, R(q) = C_GP): the rotation vector (..., 3) [rad] of the platform relative to the
+    geographic trihedron (its E, N, U components are alpha_x, alpha_y, alpha_z; they equal the
+    small angles to first order), and the heading error [rad] of the platform's north axis y:
+    the angle, counter-clockwise seen from above, from true north to the horizontal projection
+    of y (= alpha_z to first order; exact for a pure azimuth error)."""
+    q = np.asarray(q, dtype=float)
+    rv = _kx.rotation_vector_from_quaternion(q)
+    flat = q.reshape(-1, 4)
+    # SciPy's quaternions are scalar last; as_matrix() is R(q) = C_GP, column 1 the y axis in ENU
+    y_enu = Rotation.from_quat(flat[:, [1, 2, 3, 0]]).as_matrix()[:, :, 1]
+    heading = np.arctan2(-y_enu[:, 0], y_enu[:, 1]).reshape(q.shape[:-1])
+    return rv, heading
+
+
 def geographic_output_columns(scenario: Scenario, states: GeographicStates, member: int | None = 0) -> dict:
     """The columns :data:`GEO_COLUMNS` of one member, engineering units as named
-    (``member=None``: the member-dependent columns of all members, (members, n_out))."""
+    (``member=None``: the member-dependent columns of all members, (members, n_out)).
+
+    With the exact platform model (real state of width 8) the platform angles are the
+    rotation vector and the heading error of :func:`exact_platform_angles`."""
     ell = true_earth(scenario)
     E_true, _ = earth_vectors(scenario)
     U = E_true[10]
@@ -139,6 +172,11 @@ def geographic_output_columns(scenario: Scenario, states: GeographicStates, memb
     lat, lon, ve, vn = (sh[:, 10 + i] for i in range(4))
     real = states.members if member is None else states.members[member]
     rlat, rlon, rve, rvn = (real[..., i] for i in range(4))
+    if real.shape[-1] == _kg.N_GEXACT:
+        alpha, heading = exact_platform_angles(real[..., 4:8])
+    else:
+        alpha = real[..., 4:7]
+        heading = real[..., 6]
     tlat, tlon, ttrk = frames.angles_from_columns(sh[:, 1:4], sh[:, 4:7])
     vx, vy = sh[:, 8], sh[:, 9]
     tvn = vx * np.cos(ttrk) + vy * np.sin(ttrk)
@@ -166,12 +204,12 @@ def geographic_output_columns(scenario: Scenario, states: GeographicStates, memb
         "err_lon_arcmin": dlon * RAD2ARCMIN,
         "err_north_m": dlat * m_r,
         "err_east_m": dlon * n_r * np.cos(lat),
-        "err_track_arcmin": real[..., 6] * RAD2ARCMIN,
+        "err_track_arcmin": heading * RAD2ARCMIN,
         "err_vn_mps": rvn - vn,
         "err_ve_mps": rve - ve,
-        "alpha_x_arcmin": real[..., 4] * RAD2ARCMIN,
-        "alpha_y_arcmin": real[..., 5] * RAD2ARCMIN,
-        "alpha_z_arcmin": real[..., 6] * RAD2ARCMIN,
+        "alpha_x_arcmin": alpha[..., 0] * RAD2ARCMIN,
+        "alpha_y_arcmin": alpha[..., 1] * RAD2ARCMIN,
+        "alpha_z_arcmin": alpha[..., 2] * RAD2ARCMIN,
         "method_north_m": (lat - tlat) * m_r,
         "method_east_m": frames.wrap_pi(lon - tlon) * n_r * np.cos(lat),
         "method_vn_mps": vn - tvn,
@@ -224,13 +262,22 @@ class GeographicSystem(System):
     ideal_state = ("phi_rad", "lambda_rad", "v_E_mps", "v_N_mps")
     columns = GEO_COLUMNS
     column_notes = COLUMN_NOTES
-    platform_models = ("small_angle",)
+    platform_models = ("small_angle", "exact")
+    #: both platform models' kernel (geo_chunk) takes the [noise] terms
+    noise_platform_models = ("small_angle", "exact")
 
     def real_state(self, scenario):
+        if scenario.model.platform == "exact":
+            return self.ideal_state + ("q0", "q1", "q2", "q3")
         return self.ideal_state + ("alpha_x_rad", "alpha_y_rad", "alpha_z_rad")
 
     def initial_states(self, scenario, grid):
-        return _initial_states(scenario, grid.plan, grid.errs)
+        truth, ideal, real = _initial_states(scenario, grid.plan, grid.errs)
+        if scenario.model.platform == "exact":
+            # the rotation whose rotation vector is (alpha_x(0), alpha_y(0), alpha_z(0))
+            q = _kx.quaternion_from_rotation_vector(real[:, 4:7])
+            real = np.ascontiguousarray(np.concatenate([real[:, :4], q], axis=1))
+        return truth, ideal, real
 
     def stepper(self, scenario, grid, truth, ideal, real, shared, members, *, parallel, noise=None):
         tab, plan, errs = grid.tab, grid.plan, grid.errs

@@ -9,7 +9,18 @@ State layouts
 -------------
 ideal ``x``: (phi, lambda [rad], v_E, v_N [m/s]);
 real ``x~``: (phi, lambda, v_E, v_N, alpha_x, alpha_y, alpha_z [rad]), axes x east, y north,
-z up.
+z up; with the exact platform model (``[model] platform = "exact"``) the platform is a
+direction-cosine matrix C_PG (geographic -> platform components, 9 numbers row-major) in place
+of alpha, integrated by the run's scheme and re-orthonormalised after every step by SciPy
+(:class:`scipy.spatial.transform.Rotation`, the nearest rotation), where the kernel carries a
+quaternion::
+
+    measured specific force   f_P = C_PG f
+    platform rate (P axes)    w = (1 + k_c) omega~ + omega_dr - C_PG omega
+    kinematics                dC_PG/dt = -[w x] C_PG
+
+The recorded real state is then (phi, lambda, v_E, v_N) and the rotation vector of the
+platform relative to the geographic trihedron (SciPy's ``as_rotvec`` of C_GP = C_PG^T).
 """
 from __future__ import annotations
 
@@ -17,6 +28,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from inslab.earth import EARTH_RATE, earth_model
 from inslab.mechanization.numpy_twin import TABLEAUX, TwinStates, _Gravity, _Legs, _Truth, cosines_from_angles
@@ -57,14 +69,17 @@ class _Geo:
         Om = EARTH_RATE * np.array([0.0, math.cos(phi), math.sin(phi)])
         return rho, Om
 
-    def rhs(self, x, f_enu, h, hdot):
-        """Navigation part: (d phi, d lambda, d v_E, d v_N) and the absolute rate omega~ (3)."""
+    def rhs(self, x, f_enu, h, hdot, C_pg=None):
+        """Navigation part: (d phi, d lambda, d v_E, d v_N) and the absolute rate omega~ (3).
+        ``C_pg`` (3, 3): the exact platform's cosines (the accelerometers see C_pg f_enu)."""
         phi, _, vE, vN = x[0], x[1], x[2], x[3]
         rm, rn = self.radii(phi, h)
         rho, Om = self.rates(phi, vE, vN, h)
         dphi = (1.0 + self.k2[1]) * vN / rm + self.b2[1]
         dlam = (1.0 + self.k2[0]) * vE / (rn * math.cos(phi)) + self.b2[0]
-        if len(x) > 4:
+        if C_pg is not None:
+            meas = (1.0 + np.asarray(self.ks)) * (C_pg @ f_enu)[:2] + np.asarray(self.ba)
+        elif len(x) > 4:
             al = np.asarray(x[4:7])
             # platform-to-trihedron cosines I - [alpha x] applied to the true f
             f_plat = f_enu - np.cross(al, f_enu)
@@ -80,6 +95,12 @@ class _Geo:
         """d alpha = (1 + kc) omega~ - omega + drift - omega x alpha."""
         return ((1.0 + np.asarray(self.kc)) * omega_tilde - omega + np.asarray(self.drift)
                 - np.cross(omega, alpha))
+
+    def exact_platform(self, omega_tilde, omega, C_pg):
+        """dC_PG/dt = -[w x] C_PG, w = (1 + kc) omega~ + drift - C_PG omega (platform axes)."""
+        w = (1.0 + np.asarray(self.kc)) * omega_tilde + np.asarray(self.drift) - C_pg @ omega
+        skew = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+        return -skew @ C_pg
 
 
 def _to_enu(acc, u6):
@@ -131,6 +152,11 @@ def run_geographic_twin(scenario, legs: dict, n_steps: int | None = None, noise_
     xr = np.array([st.latitude + err.position[0], st.longitude + err.position[1],
                    vE0 + err.velocity[0], vN0 + err.velocity[1],
                    err.tilt[0], err.tilt[1], err.azimuth])
+    exact = mod.platform == "exact"
+    if exact:
+        # C_PG(0) = C_GP(0)^T, C_GP(0) the rotation by the rotation vector (tilt, azimuth)
+        C0 = Rotation.from_rotvec(xr[4:7]).as_matrix().T
+        xr = np.concatenate([xr[:4], C0.ravel()])
     rows = list(range(0, n_steps + 1, dec))
     n = len(rows)
     res = GeoTwinStates(np.empty(n), np.empty((n, 6)), np.empty(n), np.empty((n, 2)),
@@ -143,7 +169,11 @@ def run_geographic_twin(scenario, legs: dict, n_steps: int | None = None, noise_
         res.truth_h[r] = mk.h
         res.truth_v[r] = (mk.v_xi, mk.v_eta)
         res.ideal[r] = x
-        res.real[r] = xr
+        if exact:
+            res.real[r, :4] = xr[:4]
+            res.real[r, 4:] = Rotation.from_matrix(xr[4:13].reshape(3, 3).T).as_rotvec()
+        else:
+            res.real[r] = xr
 
     record(0, 0)
     r = 1
@@ -166,12 +196,20 @@ def run_geographic_twin(scenario, legs: dict, n_steps: int | None = None, noise_
             ug = grid[sub_index[i]]
             f = _to_enu(truth.accelerations(ug, ti), ug)
             dxi, om = ideal_c.rhs(xs, f, mi.h, mi.hdot)
-            dxr, om_t = rc.rhs(xrs, f, mi.h, mi.hdot)
-            dal = rc.platform(om_t, om, xrs[4:7])
+            if exact:
+                C = xrs[4:13].reshape(3, 3)
+                dxr, om_t = rc.rhs(xrs[:4], f, mi.h, mi.hdot, C_pg=C)
+                dal = rc.exact_platform(om_t, om, C).ravel()
+            else:
+                dxr, om_t = rc.rhs(xrs, f, mi.h, mi.hdot)
+                dal = rc.platform(om_t, om, xrs[4:7])
             Ki.append(dxi)
             Kr.append(np.concatenate([dxr, dal]))
         x = x + tau * sum(b * K for b, K in zip(tab.b, Ki))
         xr = xr + tau * sum(b * K for b, K in zip(tab.b, Kr))
+        if exact:
+            # the nearest rotation to the integrated matrix (SciPy: Markley's method)
+            xr[4:13] = Rotation.from_matrix(xr[4:13].reshape(3, 3).T).as_matrix().T.ravel()
         u = grid[-1]
         motion.pinned = None
         if (k + 1) % dec == 0:
