@@ -21,7 +21,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.special import ellipk
 
-from inslab import cli, noise as nz
+from inslab import noise as nz
 from inslab._exceptions import NumericalError
 from inslab._kernels.exact_platform import rotation_vector_from_quaternion
 from inslab.batch import run_batch
@@ -41,8 +41,7 @@ from inslab.scenario import (
 )
 from inslab.simulation import check_chunk, run_direct, simulate
 
-from conftest import G0, R_SPHERE, sphere_parked
-from test_geographic import ALL_FACTORS, LEGS
+from conftest import ALL_FACTORS, G0, LEGS, R_SPHERE, run_cli, sphere_parked
 
 DEG = math.radians(1.0)
 DEG_H = DEG / 3600.0
@@ -374,17 +373,10 @@ platform = "exact"
 """
 
 
-def _cli(args, capsys):
-    with pytest.raises(SystemExit) as exc:
-        cli.main(args)
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
-
-
 def test_run_and_montecarlo_through_the_cli(tmp_path, capsys):
     cfg = tmp_path / "geo_exact.toml"
     cfg.write_text(CFG, encoding="utf-8")
-    code, out, err = _cli(["run", str(cfg), "--out", str(tmp_path / "run")], capsys)
+    code, out, err = run_cli(["run", str(cfg), "--out", str(tmp_path / "run")], capsys)
     assert code == 0, err
     assert "geographic system" in out and "warning:" not in out  # 5 deg: no warning in the exact model
     header = (tmp_path / "run" / "timeseries.csv").read_text().splitlines()[0].split(",")
@@ -399,14 +391,14 @@ def test_run_and_montecarlo_through_the_cli(tmp_path, capsys):
     assert small.warnings and "5 deg" in small.warnings[0]
     sig = tmp_path / "sig.toml"
     sig.write_text('[errors]\ntilt = ["1 arcmin", "1 arcmin"]\n', encoding="utf-8")
-    code, _, err = _cli(["montecarlo", str(cfg), "--members", "8", "--sigma-file", str(sig), "--seed", "1",
+    code, _, err = run_cli(["montecarlo", str(cfg), "--members", "8", "--sigma-file", str(sig), "--seed", "1",
                          "--out", str(tmp_path / "mc")], capsys)
     assert code == 0, err
     assert any((tmp_path / "mc").iterdir())
     # the random sensor errors are accepted with the exact platform of this system
     cfg.write_text(CFG + '\n[noise]\ngyro_arw = "0.01 deg/h**0.5"\n', encoding="utf-8")
     assert load_scenario(cfg).noise.enabled
-    code, _, err = _cli(["montecarlo", str(cfg), "--members", "8", "--sigma-file", str(sig), "--seed", "2",
+    code, _, err = run_cli(["montecarlo", str(cfg), "--members", "8", "--sigma-file", str(sig), "--seed", "2",
                          "--out", str(tmp_path / "mcn")], capsys)
     assert code == 0, err
 
