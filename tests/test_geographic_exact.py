@@ -307,10 +307,10 @@ def test_thirty_degree_tilt_is_a_pendulum_with_the_elliptic_period():
     pe, tz = period(exact)
     ps, _ = period(small)
     assert len(tz) >= 5
-    # zero crossings interpolated on a 10 s grid where |alpha''| ~ 0: error << 1 s; the two
-    # periods differ by 88 s
-    assert pe == pytest.approx(t_pend, abs=0.5)
-    assert ps == pytest.approx(t0, abs=0.5)
+    # zero crossings interpolated on a 10 s grid where |alpha''| ~ 0: error << 0.05 s (measured
+    # 5e-6 s for both); the two periods differ by 88 s
+    assert pe == pytest.approx(t_pend, abs=0.05)
+    assert ps == pytest.approx(t0, abs=0.05)
     # energy: the amplitude stays 30 deg, the other angles stay zero, the velocity amplitude is
     # the pendulum's 2 sqrt(g R) sin(15 deg)
     assert np.max(np.abs(exact["alpha_y_arcmin"])) / 60 == pytest.approx(30.0, abs=1e-3)
