@@ -216,3 +216,21 @@ def test_run_prints_the_small_angle_warning(tmp_path, capsys):
     cfg.write_text(cfg.read_text() + '[model]\nplatform = "exact"\n', encoding="utf-8")
     code, out, _ = _cli(["run", str(cfg), "--out", str(tmp_path / "x")], capsys)
     assert code == 0 and "warning:" not in out
+
+
+def test_geographic_refuses_transport_only_coriolis_with_a_message(tmp_path, capsys):
+    """The geographic computer has no "transport only" form of (2U + rho) x V: the option is
+    refused by name (config and API), not silently run as the full term."""
+    from inslab._exceptions import ConfigError
+    from inslab.config import load_scenario
+    from conftest import run_cli, write_file
+
+    text = ('[system]\nkind = "geographic"\n[model]\ncoriolis = "transport_only"\n'
+            '[run]\nduration = "60 s"\nstep = "1 s"\n')
+    with pytest.raises(ConfigError, match=r'model\.coriolis.*transport_only.*true or false with system\.kind = "geographic"'):
+        load_scenario(write_file(tmp_path, text))
+    code, _, err = run_cli(["run", str(write_file(tmp_path, text)), "--out", str(tmp_path / "o")], capsys)
+    assert code == 2 and "model.coriolis" in err and "Traceback" not in err
+    # the orthodromic system takes it, and the geographic one takes true / false
+    load_scenario(write_file(tmp_path, text.replace("geographic", "orthodromic"), "o.toml"))
+    load_scenario(write_file(tmp_path, text.replace('"transport_only"', "false"), "g.toml"))

@@ -867,12 +867,29 @@ def _system_models(kind: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
     return tuple(s.platform_models), tuple(s.noise_platform_models)
 
 
+def _system_coriolis(kind: str) -> tuple:
+    """The ``[model] coriolis`` values the registered system ``kind`` models (all three when the
+    registry is not importable)."""
+    try:
+        from inslab.mechanization.systems import SYSTEMS
+    except ModuleNotFoundError as exc:
+        if not (exc.name or "").startswith("inslab.mechanization"):
+            raise
+        return (True, False, "transport_only")
+    return tuple(SYSTEMS[kind].coriolis_models)
+
+
 def _build_system(s: _SystemIn, model: ComputerModel) -> SystemSettings:
     kind = _name(s.kind, "system.kind", system_names()) if s.kind is not None else "orthodromic"
     models, _ = _system_models(kind)
     if model.platform not in models:
         raise ConfigError("model.platform", model.platform,
                           " or ".join(f'"{m}"' for m in models) + f' with system.kind = "{kind}"')
+    cors = _system_coriolis(kind)
+    if model.coriolis not in cors:
+        shown = {True: "true", False: "false", "transport_only": '"transport_only"'}
+        raise ConfigError("model.coriolis", model.coriolis,
+                          " or ".join(shown.get(c, repr(c)) for c in cors) + f' with system.kind = "{kind}"')
     return SystemSettings(kind=kind)
 
 

@@ -57,6 +57,8 @@ class System(ABC):
     platform_models: tuple[str, ...] = ("small_angle",)
     #: the platform models whose kernels take the ``[noise]`` terms
     noise_platform_models: tuple[str, ...] = ("small_angle",)
+    #: ``[model] coriolis`` values this system's computer models
+    coriolis_models: tuple = (True, False, "transport_only")
 
     def real_state(self, scenario) -> tuple[str, ...]:
         """Names of the real state's components for this scenario (its platform model)."""
@@ -68,6 +70,10 @@ class System(ABC):
         if pm not in self.platform_models:
             raise ValueError(f"model.platform = {pm!r} is not available for the {self.name} system "
                              f"(expected one of {', '.join(self.platform_models)})")
+        cor = scenario.model.coriolis
+        if cor not in self.coriolis_models:
+            raise ValueError(f"model.coriolis = {cor!r} is not available for the {self.name} system "
+                             f"(expected one of {', '.join(map(repr, self.coriolis_models))})")
         noise = getattr(scenario, "noise", None)
         if noise is not None and noise.enabled and pm not in self.noise_platform_models:
             raise ValueError(f"[noise] needs model.platform = one of {', '.join(self.noise_platform_models)} "

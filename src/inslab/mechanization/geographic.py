@@ -265,6 +265,9 @@ class GeographicSystem(System):
     platform_models = ("small_angle", "exact")
     #: both platform models' kernel (geo_chunk) takes the [noise] terms
     noise_platform_models = ("small_angle", "exact")
+    #: the computer's (2U + rho) x V has no separate "transport only" form here: the kernel, its
+    #: twin and the linear model have the full term or none
+    coriolis_models = (True, False)
 
     def real_state(self, scenario):
         if scenario.model.platform == "exact":
