@@ -245,7 +245,7 @@ RAW_BODIES = [b"", b"{", b"nul", b"[1, 2]", b'"text"', b"42", b"null", b"true", 
               "{\"start\": {\"latitude\": \"55° 45′\"}}".encode(),
               json.dumps({"a" * 1000: {"b": [[[[]]]]}}).encode()]
 POST_PATHS = ["/api/simulate", "/api/compare", "/api/validate", "/api/montecarlo", "/api/scenario/toml",
-              "/api/scenario/parse", "/api/jobs", "/api/simulate/csv", "/api/align"]
+              "/api/scenario/parse", "/api/jobs", "/api/simulate/csv", "/api/align", "/api/covariance"]
 
 
 @pytest.mark.parametrize("body", RAW_BODIES, ids=range(len(RAW_BODIES)))
@@ -767,3 +767,156 @@ def test_meta_lists_the_alignment_modes(client):
     from inslab.alignment import MODES
 
     assert client.get("/api/meta").json()["choices"]["alignment.mode"] == list(MODES)
+
+
+# -- covariance analysis (POST /api/covariance) ----------------------------------------------
+NOISE = {"gyro_arw": "0.002 deg/h**0.5", "gyro_bias_instability": ["0.003 deg/h", "0.003 deg/h", "0.005 deg/h"],
+         "gyro_correlation_time": "600 s", "accel_vrw": "20 ug/Hz**0.5", "accel_bias_instability": "30 ug"}
+SIGMAS = {"tilt": ["1 arcmin", "1 arcmin"], "gyro_drift": ["0.01 deg/h", "0.01 deg/h", "0.02 deg/h"],
+          "accel_bias": ["50 ug", "50 ug"]}
+
+
+def covariance_raw(kind):
+    raw = default()
+    raw["noise"] = copy.deepcopy(NOISE)
+    if kind == "cruise":
+        raw["motion"] = {"kind": "cruise", "speed": "250 m/s"}
+    return raw
+
+
+def _sigma_file(tmp_path, table, name="sigmas.toml"):
+    path = tmp_path / name
+    path.write_text(S.to_toml(table), encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize("kind", ["parked", "cruise"])
+def test_covariance_returns_the_library_numbers(client, tmp_path, kind):
+    """Same numbers as inslab.covariance of the same scenario with the sigma file read by the
+    CLI's reader (load_sigmas), to the last bit; the budget is CovarianceResult.share."""
+    from inslab.config import load_sigmas
+    from inslab.errormodel.covariance import COLUMNS
+
+    raw = covariance_raw(kind)
+    r = client.post("/api/covariance", json={"scenario": raw, "sigmas": {"errors": SIGMAS}})
+    assert r.status_code == 200, r.text
+    doc = r.json()
+    res = inslab.covariance(load_scenario(raw), load_sigmas(_sigma_file(tmp_path, {"errors": SIGMAS})))
+    assert doc["method"] == res.method == ("expm" if kind == "parked" else "rk4")
+    assert doc["sources"] == res.sources == ["tilt", "gyro_drift", "accel_bias", "gyro_arw", "gyro_bias_instability",
+                                             "accel_vrw", "accel_bias_instability"]
+    cols = res.columns()
+    assert list(doc["columns"]) == list(cols)  # the columns of covariance.csv, in its order
+    for name, col in cols.items():
+        np.testing.assert_array_equal(as_array(doc["columns"][name]), col, err_msg=name)
+    assert list(doc["budget"]) == list(COLUMNS)
+    for c in COLUMNS:
+        for s in res.sources:
+            np.testing.assert_array_equal(as_array(doc["budget"][c][s]), res.share(s, c), err_msg=f"{c}.{s}")
+    assert doc["units"]["err_north_m"] == "m" and doc["units"]["err_vn_mps"] == "m/s"
+    assert doc["units"]["alpha_z_arcmin"] == "arcmin"
+    assert doc["rows"] == 361 and doc["steps"] == 36000
+    assert (doc["samples"] == 0) == (kind == "parked")
+    # the [errors] table itself (as /api/montecarlo takes it) is the same request
+    same = client.post("/api/covariance", json={"scenario": raw, "sigmas": SIGMAS}).json()
+    assert same["columns"] == doc["columns"]
+
+
+def test_covariance_of_one_constant_is_the_direct_response(client):
+    """An independent check: with one random constant only, 1 sigma of a column is |the
+    direct run's error| with that constant set at +1 sigma (the linear model is linear in the
+    constant). Parked 1 h, gyro drift 0.02 deg/h: the direct run differs from the linear model
+    by second-order terms (alpha ~ 1 arcmin: relative ~ alpha = 3e-4), hence 1e-3 of the peak."""
+    raw = default()
+    for key, info in FACTORS.items():
+        raw["errors"][key] = f"0 {info.display_unit}" if info.size == 1 else [f"0 {info.display_unit}"] * info.size
+    sig = {"gyro_drift": ["0 deg/h", "0.02 deg/h", "0 deg/h"]}
+    doc = client.post("/api/covariance", json={"scenario": raw, "sigmas": sig}).json()
+    raw["errors"]["gyro_drift"] = sig["gyro_drift"]
+    direct = client.post("/api/simulate", json=raw).json()["columns"]
+    for c in ("err_north_m", "err_east_m", "err_vn_mps", "alpha_x_arcmin", "alpha_z_arcmin"):
+        std = as_array(doc["columns"][f"{c}.std"])
+        d = np.abs(as_array(direct[c]))
+        assert np.max(std) > 0
+        np.testing.assert_allclose(std, d, rtol=0, atol=1e-3 * np.max(d), err_msg=c)
+        np.testing.assert_array_equal(as_array(doc["columns"][f"{c}.two_sigma"]), 2.0 * std)
+        np.testing.assert_array_equal(as_array(doc["budget"][c]["gyro_drift"])[1:], 1.0)
+
+
+def _cli_covariance_error(tmp_path, raw, sigma_path=None):
+    from inslab.cli import main
+
+    path = tmp_path / "scenario.toml"
+    path.write_text(S.to_toml(raw), encoding="utf-8")
+    args = ["covariance", str(path), "--out", str(tmp_path / "o")]
+    if sigma_path is not None:
+        args += ["--sigma-file", str(sigma_path)]
+    with pytest.raises(SystemExit) as ex:
+        main(args)
+    assert ex.value.code == 2
+    return path
+
+
+def test_covariance_bad_input_gets_the_cli_message(client, tmp_path, capsys):
+    good = covariance_raw("parked")
+    # a bad scenario (a noise density without an angle unit; a noise table with the exact platform)
+    bad_noise = covariance_raw("parked")
+    bad_noise["noise"]["gyro_arw"] = ["0.002 deg/h**0.5", "3 m", "0.002 deg/h**0.5"]
+    exact = covariance_raw("parked")
+    exact["model"]["platform"] = "exact"
+    for bad in (bad_noise, exact):
+        message, key = cli_message(bad)
+        r = client.post("/api/covariance", json={"scenario": bad, "sigmas": SIGMAS})
+        assert r.status_code == 422 and r.json() == {"error": message, "key": key}
+        path = _cli_covariance_error(tmp_path, bad)
+        assert capsys.readouterr().err.strip() == f"error: {path}: {message}"
+    assert "noise.gyro_arw[1]" in cli_message(bad_noise)[0]
+    # a bad sigma: `inslab covariance --sigma-file` prints the same message after the sigma file's name
+    for table in ({"errors": {"gyro_drift": ["0.01 deg/h", "0.01 m", "0 deg/h"]}},
+                  {"errors": {"accel_bias": ["50 ug", "50 ug", "50 ug"]}},
+                  {"errors": {"gyro_drfit": ["0.01 deg/h", "0.01 deg/h", "0 deg/h"]}},
+                  {"errors": {"tilt": ["1 arcmin", "1 arcmin"]}, "run": {"duration": "1 h"}}):
+        sig_path = _sigma_file(tmp_path, table)
+        _cli_covariance_error(tmp_path, good, sig_path)
+        printed = capsys.readouterr().err.strip()
+        r = client.post("/api/covariance", json={"scenario": good, "sigmas": table})
+        assert r.status_code == 422, r.text
+        assert printed == f"error: {sig_path}: {r.json()['error']}"
+    # nothing random: the CLI's refusal, naming the request's fields instead of the files
+    quiet = default()
+    r = client.post("/api/covariance", json={"scenario": quiet, "sigmas": {"gyro_drift": ["0 deg/h"] * 3}})
+    assert r.status_code == 422 and r.json()["key"] == "sigmas"
+    _cli_covariance_error(tmp_path, quiet)
+    assert capsys.readouterr().err.strip().startswith("error: nothing random: ")
+    assert r.json()["error"].startswith("nothing random: the scenario has no [noise] table")
+    # wrong types of the request's own fields
+    for body, where in (({"scenario": good, "sigmas": 5}, "sigmas"), ({"scenario": [1]}, "scenario"),
+                        ({"scenario": good, "members": 5}, "members")):
+        r = client.post("/api/covariance", json=body)
+        assert r.status_code == 422 and where in r.json()["error"], r.text
+
+
+def test_covariance_size_is_bounded_before_running(client):
+    # cruise 24 h with a 5 s gyro correlation time: the propagation step is 0.5 s (a tenth of it),
+    # 172 801 reference samples (the lab propagates 40 000); 8 641 output rows, 864 000 steps: in bounds
+    raw = covariance_raw("cruise")
+    raw["run"]["duration"] = "24 h"
+    raw["noise"]["gyro_correlation_time"] = "5 s"
+    t0 = time.monotonic()
+    r = client.post("/api/covariance", json={"scenario": raw})
+    assert r.status_code == 422 and r.json()["error"].startswith("covariance too large: 172,801 reference samples")
+    assert time.monotonic() - t0 < 5.0
+    # the run bounds of /api/simulate hold too (the moving reference is a direct run)
+    raw["run"].update({"duration": "48 h", "step": "0.01 s", "output_interval": "100 s"})
+    r = client.post("/api/covariance", json={"scenario": raw})
+    assert r.status_code == 422 and "integration steps" in r.json()["error"]
+
+
+def test_openapi_lists_the_covariance_endpoint(client):
+    doc = client.get("/openapi.json").json()
+    op = doc["paths"]["/api/covariance"]["post"]
+    assert op["requestBody"]["content"]["application/json"]["schema"]["$ref"].endswith("/CovarianceRequest")
+    assert op["responses"]["200"]["content"]["application/json"]["schema"]["$ref"].endswith("/CovarianceResponse")
+    assert "422" in op["responses"]
+    props = doc["components"]["schemas"]["CovarianceResponse"]["properties"]
+    assert {"columns", "budget", "sources", "method", "units", "warnings"} <= set(props)

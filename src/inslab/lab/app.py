@@ -14,6 +14,7 @@ Routes (the OpenAPI schema at ``/docs`` documents every body):
 ``POST /api/compare``                    direct vs linear error equations vs closed form
 ``POST /api/montecarlo``                 Monte Carlo set (bounded members)
 ``POST /api/align``                      alignment of the parked platform (``?mode=``) -> columns, final angles
+``POST /api/covariance``                 covariance analysis: 2-sigma envelopes and the error budget
 ``POST /api/scenario/toml``              the scenario as a TOML file; ``/api/scenario/parse``: TOML -> JSON
 ``POST /api/jobs``                       background job (progress); ``GET /api/jobs/{id}``, files, cancel
 =======================================  =================================================================
@@ -336,6 +337,14 @@ def create_app(*, limits: Limits = DEFAULT_LIMITS, token: str | None = None, lan
         gyrocompassing of the scenario's ``[alignment]`` table."""
         return _json(await compute.run(S.align, scenario, limits, mode))
 
+    @app.post("/api/covariance", response_model=M.CovarianceResponse, responses=_ERR)
+    async def covariance(req: M.CovarianceRequest):
+        """The covariance analysis of the linear error model (``inslab covariance``): the 1-sigma
+        and 2-sigma of every error column at the run's output times, from the scenario's
+        ``noise`` table and the random constants ``sigmas``, and each source's share of the
+        variance (the error budget)."""
+        return _json(await compute.run(S.covariance, req.scenario, req.sigmas, limits))
+
     @app.post("/api/montecarlo", response_model=M.MonteCarloResponse, responses=_ERR)
     async def montecarlo(req: M.MonteCarloRequest):
         """A Monte Carlo set of random constant errors (``inslab montecarlo``)."""
@@ -460,6 +469,11 @@ def _warm(compute: Compute):
         compute.admit()
         try:
             compute.submit(S.simulate, {"run": {"duration": "1 s", "step": "0.1 s", "output_interval": "0.1 s"}}).result()
+            # the covariance kernels (numba cache): parked (expm) and moving (rk4), with noise
+            noise = {"gyro_arw": "0.002 deg/h**0.5", "gyro_bias_instability": "0.003 deg/h"}
+            for motion in ({"kind": "parked"}, {"kind": "cruise", "speed": "100 m/s"}):
+                compute.submit(S.covariance, {"run": {"duration": "20 s", "step": "0.1 s", "output_interval": "10 s"},
+                                              "motion": motion, "noise": noise}).result()
         finally:
             compute.release()
     except Exception:  # pragma: no cover - the warm-up is an optimisation only

@@ -30,6 +30,10 @@ class Limits:
     max_member_rows : int
         Largest members x output rows of one Monte Carlo run (the members' states are kept
         in memory: 11 float64 per row and member, 1e6 -> 88 MB).
+    max_covariance_samples : int
+        Largest number of reference samples of a covariance analysis of a moving scenario
+        (each holds the error model's F and B, about 4 kB: 40 000 -> about 160 MB; 24 h at a
+        5 s output interval is 34 561).
     workers : int
         Runs computed at the same time (threads of the compute pool).
     max_pending : int
@@ -47,6 +51,7 @@ class Limits:
     max_members: int = 1000
     max_member_steps: int = 500_000_000
     max_member_rows: int = 1_000_000
+    max_covariance_samples: int = 40_000
     workers: int = 2
     max_pending: int = 16
     max_jobs: int = 32

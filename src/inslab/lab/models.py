@@ -110,6 +110,34 @@ class MonteCarloResponse(BaseModel):
     warnings: list[str]
 
 
+class CovarianceRequest(_Strict):
+    """A covariance analysis of the linear error model (``inslab covariance``): the scenario
+    (its ``noise`` table gives the random sensor errors) and the 1-sigma random constants."""
+
+    scenario: Scenario = Field(default_factory=dict, description="the scenario in the TOML's structure, with an "
+                               "optional noise table (quantities as strings with units)")
+    sigmas: Optional[dict[str, Any]] = Field(
+        None, description="1-sigma random constants as in a --sigma-file: {\"errors\": {...}} or the [errors] "
+        "table itself (quantities as strings with units); none: only the noise")
+
+
+class CovarianceResponse(BaseModel):
+    """The 2-sigma envelopes and the error budget (``covariance.csv`` and ``budget.csv`` of
+    ``inslab covariance``)."""
+
+    columns: dict[str, Series] = Field(description="t_s, <column>.std and <column>.two_sigma for every error column "
+                                       "(the column's unit)")
+    budget: dict[str, dict[str, Series]] = Field(description="{column: {source: share}}: each source's share 0..1 of "
+                                                 "the column's variance (they add up to 1)")
+    sources: list[str] = Field(description="factor keys with a non-zero sigma, then the active noise kinds")
+    method: Literal["expm", "rk4"]
+    units: dict[str, str]
+    warnings: list[str]
+    steps: int
+    rows: int
+    samples: int = Field(description="reference samples of the propagation (0 when parked: matrix exponentials)")
+
+
 class AlignFinal(BaseModel):
     """The platform angles at the end of the alignment [arcmin] and the system's heading error
     H = track_input + alpha_z [arcmin]."""

@@ -567,3 +567,87 @@ def align(raw: Any, limits: Limits = DEFAULT_LIMITS, mode: str | None = None) ->
             "mode": {"name": res.mode.name, "title_en": res.mode.title_en, "title_ru": res.mode.title_ru,
                      "duration_s": float(res.mode.duration)},
             "steps": steps, "rows": rows}
+
+
+# --------------------------------------------------------------------------------------------
+# covariance analysis
+# --------------------------------------------------------------------------------------------
+def covariance_sigmas(raw: Any):
+    """The 1-sigma constants of a covariance request, read like ``inslab covariance
+    --sigma-file`` (:func:`inslab.config.load_sigmas`): either the sigma file's structure
+    (``{"errors": {...}}``, no other table) or its ``[errors]`` table itself (as
+    ``/api/montecarlo`` takes it); ``None``: no random constants."""
+    if raw is None:
+        return None
+    if isinstance(raw, dict) and "errors" in raw:
+        extra = [k for k in raw if k != "errors"]
+        if extra:  # the message of load_sigmas (without a file's path)
+            raise LabError(f"unknown table {extra[0]!r} in a sigma file: expected only an [errors] table",
+                           key=f"sigmas.{extra[0]}")
+        raw = raw["errors"]
+    return sigmas(raw)
+
+
+def covariance_size(scenario, limits: Limits) -> tuple[int, int, int]:
+    """(integration steps, output rows, covariance samples) of a covariance request; refuses
+    (LabError 422) one above the bounds. The reference trajectory of a moving scenario is a
+    direct run (bounded like ``/api/simulate``) sampled every h/stride of
+    :func:`inslab.errormodel.covariance.covariance_grid`; each sample holds F and B (about
+    4 kB), hence ``limits.max_covariance_samples``. A parked scenario has no reference
+    (matrix exponentials on the output grid)."""
+    from inslab.errormodel.covariance import covariance_grid
+    from inslab.errormodel.linear import _is_parked
+    from inslab.motion import plan_motion
+
+    steps, rows = check_size(scenario, limits)
+    if _is_parked(plan_motion(scenario)):
+        return steps, rows, 0
+    h, stride = covariance_grid(scenario)
+    samples = int(round(steps * scenario.run.step / (h / stride))) + 1
+    if samples > limits.max_covariance_samples:
+        raise LabError(f"covariance too large: {samples:,} reference samples (one every {h / stride:g} s over "
+                       f"{steps * scenario.run.step:g} s: the propagation step follows run.output_interval = "
+                       f"{scenario.run.output_interval:g} s, at most 10 s and a tenth of the shortest correlation "
+                       f"time); the lab propagates at most {limits.max_covariance_samples:,}: lengthen "
+                       f"run.output_interval, a correlation time, or shorten run.duration")
+    return steps, rows, samples
+
+
+def covariance(raw: Any, raw_sigmas: Any = None, limits: Limits = DEFAULT_LIMITS) -> dict:
+    """``POST /api/covariance``: the covariance analysis of the linear error model
+    (:func:`inslab.covariance`, what ``inslab covariance`` runs) of a scenario with its
+    ``[noise]`` table and the 1-sigma random constants ``raw_sigmas``.
+
+    Returns
+    -------
+    dict
+        ``columns`` (``covariance.csv``: ``t_s``, ``<column>.std``, ``<column>.two_sigma``,
+        the columns' own units), ``budget`` (``{column: {source: share}}``, each source's
+        share 0..1 of the column's variance; the shares of a column add up to 1 where it is
+        not zero: ``budget.csv``), ``sources``, ``method`` ("expm" parked, "rk4" moving),
+        ``units``, ``warnings``, ``steps``, ``rows``, ``samples``.
+    """
+    from inslab import covariance as run
+    from inslab.errormodel.comparison import unit_of
+    from inslab.errormodel.covariance import COLUMNS
+
+    sc = load(raw)
+    sig = covariance_sigmas(raw_sigmas)
+    if (sig is None or not sig.nonzero()) and not sc.noise.enabled:
+        # what `inslab covariance` says (naming the request's fields instead of the files)
+        raise LabError("nothing random: the scenario has no [noise] table and no sigmas value is non-zero; "
+                       "give one of them", key="sigmas")
+    steps, rows, samples = covariance_size(sc, limits)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            res = run(sc, sig)
+        except (ValueError, NotImplementedError) as exc:  # a capability the error model does not have
+            raise LabError(f"covariance: {exc}") from None
+    cols = res.columns()
+    _check_finite(res.t_s, cols, [f"{c}.std" for c in COLUMNS])
+    budget = {c: {s: series(res.share(s, c)) for s in res.sources} for c in COLUMNS}
+    units = {c: unit_of(c) for c in COLUMNS}
+    return {"columns": {n: series(v) for n, v in cols.items()}, "budget": budget, "sources": res.sources,
+            "method": res.method, "units": units, "warnings": _run_warnings(caught),
+            "steps": steps, "rows": rows, "samples": samples}
