@@ -361,3 +361,105 @@ def test_alignment_view_plots_the_api_numbers(page, server):
     else:
         raise AssertionError("scenario unexpectedly valid")
     assert page.inner_text("#align-error") == message
+
+
+def cov_id(pg):
+    return pg.evaluate("document.getElementById('view-cov').dataset.runId || '0'")
+
+
+def wait_cov(pg, old, state="done", timeout=WAIT_MS):
+    pg.wait_for_function(f"""(document.getElementById('view-cov').dataset.runId || '0') !== '{old}'
+        && document.getElementById('view-cov').dataset.state === '{state}'""", timeout=timeout)
+
+
+# the first run with sensor noise may compile the direct run's noise kernel (an empty numba
+# cache, as in CI: tens of seconds on a loaded 2-core machine); the runs share the lab's pool
+COLD_MS = 300_000
+
+
+def test_covariance_view_plots_the_api_numbers(page, server):
+    """The Covariance tab: set a sensor-noise value, the envelopes are recomputed; the plotted
+    +-2 sigma lines and the budget's stacked shares are /api/covariance's numbers for the same
+    request, the direct run of the same scenario is drawn over them; a bad noise value shows
+    the CLI's message and marks its input. The redraw time after a change is recorded."""
+    open_lab(page, server)
+    old = cov_id(page)
+    page.click('[data-view="cov"]')  # the first visit computes the envelopes
+    wait_cov(page, old)
+    old = cov_id(page)
+    page.fill('[data-key="noise.gyro_arw[0]"]', "0.003")  # a bare number: the unit shown (deg/h**0.5)
+    wait_cov(page, old, timeout=COLD_MS)
+    sent = page.evaluate("window.inslabLab.lastCovRequest")
+    assert sent["scenario"]["noise"]["gyro_arw"] == ["0.003 deg/h**0.5", "0 deg/h**0.5", "0 deg/h**0.5"]
+    assert sent["sigmas"] == {"errors": sent["scenario"]["errors"]}  # the Lab tab's factors as 1 sigma
+    raw = copy.deepcopy(S.default_raw())
+    assert load_scenario(sent["scenario"]).errors == load_scenario(raw).errors
+    doc = api(server, "/api/covariance", sent).json()
+    assert "gyro_arw" in doc["sources"] and "gyro_drift" in doc["sources"]
+    t = as_array(doc["columns"]["t_s"])
+    for plot, names in (("plot-cov-position", ("err_north_m", "err_east_m")),
+                        ("plot-cov-velocity", ("err_vn_mps", "err_ve_mps")),
+                        ("plot-cov-angles", ("alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin"))):
+        tr = traces(page, plot)
+        for n in names:
+            s2 = as_array(doc["columns"][f"{n}.two_sigma"])
+            np.testing.assert_array_equal(as_array(tr[f"{n}.two_sigma"]["y"]), s2, err_msg=n)
+            np.testing.assert_array_equal(as_array(tr[f"{n}.minus_two_sigma"]["y"]), -s2, err_msg=n)
+            np.testing.assert_allclose(as_array(tr[f"{n}.two_sigma"]["x"]) * 60.0, t, rtol=1e-12, atol=1e-9)
+    # the direct run of the same scenario (one realisation of the noise) over the envelopes
+    page.wait_for_function("document.body.dataset.state === 'done' && "
+                           "document.getElementById('plot-cov-position').data.some(t => t.meta === 'err_north_m.direct')",
+                           timeout=COLD_MS)
+    assert page.evaluate("JSON.stringify(window.inslabLab.lastScenario) === "
+                         "JSON.stringify(window.inslabLab.lastCovRequest.scenario)")
+    direct = page.evaluate("window.inslabLab.lastResult.columns")
+    np.testing.assert_array_equal(as_array(traces(page, "plot-cov-position")["err_north_m.direct"]["y"]),
+                                  as_array(direct["err_north_m"]))
+    # the budget of a chosen column: each source's share, stacked
+    page.select_option("#cov-column", "alpha_z_arcmin")
+    bud = traces(page, "plot-cov-budget")
+    assert sorted(bud) == sorted(f"budget.{s}" for s in doc["sources"])
+    for s in doc["sources"]:
+        np.testing.assert_array_equal(as_array(bud[f"budget.{s}"]["y"]), as_array(doc["budget"]["alpha_z_arcmin"][s]))
+    final = page.get_attribute('#cov-table tr[data-column="err_north_m"] td:nth-child(2)', "data-value")
+    assert float(final) == doc["columns"]["err_north_m.two_sigma"][-1]
+    page.evaluate("window.scrollTo(0, 0)")
+    shot(page, "lab-covariance.png")
+    page.eval_on_selector("#plot-cov-budget", "e => e.scrollIntoView()")
+    shot(page, "lab-covariance-budget.png")
+    # more changes, for the redraw time (recorded, not asserted)
+    for value in ("0.004", "0.005", "0.006"):
+        old = cov_id(page)
+        page.fill('[data-key="noise.gyro_bias_instability[2]"]', value)
+        wait_cov(page, old)
+    times = page.evaluate("window.inslabLab.covTimes").copy()
+    changes = [r for r in times[2:] if r["change_to_redraw_ms"] is not None]
+    med = {key: statistics.median(r[key] for r in changes) for key in ("change_to_redraw_ms", "compute_ms", "draw_ms")}
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    (ARTIFACTS / "lab_covariance_timing.json").write_text(json.dumps({"median": med, "runs": times, "debounce_ms": 300},
+                                                                     indent=2))
+    print(f"\nnoise change -> covariance redraw (1 h parked, live, 300 ms debounce included): median "
+          f"{med['change_to_redraw_ms']:.0f} ms (request {med['compute_ms']:.0f} ms, draw {med['draw_ms']:.0f} ms)")
+    # a bad value: the CLI's message, its input marked
+    old = cov_id(page)
+    page.fill('[data-key="noise.gyro_arw[1]"]', "3 m")
+    wait_cov(page, old, state="error")
+    bad = copy.deepcopy(page.evaluate("window.inslabLab.lastCovRequest"))
+    bad["scenario"]["noise"]["gyro_arw"][1] = "3 m"
+    with pytest.raises(ConfigError) as exc:
+        load_scenario(bad["scenario"])
+    assert page.inner_text("#cov-error").strip() == str(exc.value)
+    assert "invalid" in page.get_attribute('[data-key="noise.gyro_arw[1]"]', "class")
+
+
+def test_the_russian_covariance_view(page, server):
+    open_lab(page, server, "lang=ru")
+    old = cov_id(page)
+    page.click('[data-view="cov"]')
+    wait_cov(page, old)
+    strings = page.evaluate("window.INSLAB_I18N")["ru"]
+    assert page.inner_text('[data-view="cov"]') == strings["tab_cov"] == "Ковариационный анализ"
+    assert page.evaluate("document.getElementById('plot-cov-position').layout.title.text") == strings["cov_pos_title"]
+    titles = page.eval_on_selector_all("#noise-body .ntitle", "els => els.map(e => e.textContent)")
+    assert len(titles) == 7 and all(any("а" <= ch <= "я" for ch in s.lower()) for s in titles)
+    shot(page, "lab-ru-covariance.png")

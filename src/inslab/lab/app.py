@@ -436,6 +436,7 @@ def _meta(limits: Limits, lang: str) -> dict:
     from inslab.alignment.modes import MODELS as ALIGN_MODELS, MODES as ALIGN_MODES
     from inslab.config import (COMPUTER_EARTHS, EARTH_MODELS, INVERSE_RADII, MOTION_KINDS, PLATFORM_MODELS,
                                integrator_names, system_names)
+    from inslab.errormodel.covariance import COLUMNS as COV_COLUMNS
     from inslab.errors import FACTOR_TITLES_RU, FACTORS
     from inslab.lab.tasks import manual_factors
     from inslab.simulation import COLUMNS, ERROR_COLUMNS, METHOD_COLUMNS
@@ -459,6 +460,8 @@ def _meta(limits: Limits, lang: str) -> dict:
         "studies": [{"name": st.name, "task": list(st.task), "title_en": st.title_en, "title_ru": st.title_ru}
                     for st in STUDIES.values()],
         "manual_factors": manual_factors(),
+        "noise": S.noise_meta(),
+        "covariance_columns": list(COV_COLUMNS),
         "limits": vars(limits),
     }
 
@@ -469,15 +472,19 @@ def _warm(compute: Compute):
         compute.admit()
         try:
             compute.submit(S.simulate, {"run": {"duration": "1 s", "step": "0.1 s", "output_interval": "0.1 s"}}).result()
-            # the covariance kernels (numba cache): parked (expm) and moving (rk4), with noise
-            noise = {"gyro_arw": "0.002 deg/h**0.5", "gyro_bias_instability": "0.003 deg/h"}
-            for motion in ({"kind": "parked"}, {"kind": "cruise", "speed": "100 m/s"}):
-                compute.submit(S.covariance, {"run": {"duration": "20 s", "step": "0.1 s", "output_interval": "10 s"},
-                                              "motion": motion, "noise": noise}).result()
+            # the parked covariance (SciPy's expm: imports only; quick)
+            compute.submit(S.covariance, {"run": {"duration": "20 s", "step": "0.1 s", "output_interval": "10 s"},
+                                          "noise": {"gyro_arw": "0.002 deg/h**0.5"}}).result()
         finally:
             compute.release()
     except Exception:  # pragma: no cover - the warm-up is an optimisation only
         log.exception("warm-up run failed")
+    try:
+        # the moving covariance kernel: outside the pool (no parallel region, so it may run beside
+        # the users' runs), so that loading or compiling it does not hold them up
+        S.warm_covariance_kernel()
+    except Exception:  # pragma: no cover
+        log.exception("warm-up of the covariance kernel failed")
 
 
 def resolve_access(host: str, token: str | None) -> tuple[str | None, bool]:

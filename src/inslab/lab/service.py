@@ -572,6 +572,28 @@ def align(raw: Any, limits: Limits = DEFAULT_LIMITS, mode: str | None = None) ->
 # --------------------------------------------------------------------------------------------
 # covariance analysis
 # --------------------------------------------------------------------------------------------
+#: the page's display unit of each ``[noise]`` key (:data:`inslab.config.NOISE_KEYS`)
+NOISE_UNITS = {"gyro_arw": "deg/h**0.5", "gyro_bias_instability": "deg/h", "gyro_correlation_time": "s",
+               "gyro_rrw": "deg/h**1.5", "accel_vrw": "ug/Hz**0.5", "accel_bias_instability": "ug",
+               "accel_correlation_time": "s"}
+
+
+def noise_meta() -> list[dict]:
+    """The ``[noise]`` keys for the page: key, number of axes, display unit, the default of each
+    axis written in that unit (:class:`inslab.scenario.NoiseSettings`)."""
+    from inslab.config import NOISE_KEYS
+    from inslab.scenario import NoiseSettings
+
+    dflt = NoiseSettings()
+    out = []
+    for key, (size, kind, _si, _ex) in NOISE_KEYS.items():
+        unit = NOISE_UNITS[key]
+        values = getattr(dflt, key)
+        out.append({"key": key, "size": size, "kind": kind, "unit": unit,
+                    "default": [_q(v, unit) if kind == "time" else f"0 {unit}" for v in values]})
+    return out
+
+
 def covariance_sigmas(raw: Any):
     """The 1-sigma constants of a covariance request, read like ``inslab covariance
     --sigma-file`` (:func:`inslab.config.load_sigmas`): either the sigma file's structure
@@ -611,6 +633,21 @@ def covariance_size(scenario, limits: Limits) -> tuple[int, int, int]:
                        f"time); the lab propagates at most {limits.max_covariance_samples:,}: lengthen "
                        f"run.output_interval, a correlation time, or shorten run.duration")
     return steps, rows, samples
+
+
+def warm_covariance_kernel() -> None:
+    """Load (or compile) :func:`inslab.errormodel.covariance.propagate_moving` for the argument
+    types :func:`inslab.covariance` gives it, on a 3-sample dummy problem (a first moving
+    covariance otherwise waits for it)."""
+    from inslab.errormodel.covariance import propagate_moving
+
+    n, ne = 3, 1
+    F3 = np.zeros((n, 8, 8))
+    B3 = np.zeros((n, 8, ne))
+    one = np.ones(1, dtype=np.int64)
+    propagate_moving(F3, F3, B3, B3, 1.0, 1, np.zeros((8, ne)), 8 * one, 0 * one, 3 * one,
+                     np.zeros((1, 3), dtype=np.int64), np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 8, 8)), 1,
+                     np.empty((n, 8, ne)), np.empty((n, 1, 8, 8)))
 
 
 def covariance(raw: Any, raw_sigmas: Any = None, limits: Limits = DEFAULT_LIMITS) -> dict:

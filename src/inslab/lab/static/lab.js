@@ -15,6 +15,7 @@
     meta: null, tasks: [], runId: 0, lastScenario: null, lastResult: null, lastCompare: null,
     changeAt: null, lastRedrawMs: null, lastComputeMs: null, lastDrawMs: null, timer: null,
     inflight: null, guide: null, redraws: [],
+    covId: 0, covTimer: null, covInflight: null, covChangeAt: null, lastCov: null, lastCovRequest: null, covTimes: [],
   };
   window.inslabLab = state;  // for scripts and the browser tests
 
@@ -109,6 +110,42 @@
     });
   }
 
+  // the [noise] table: one row per key, one input per axis (data-key="noise.gyro_arw[0]")
+  function buildNoise() {
+    const body = $("#noise-body");
+    body.innerHTML = "";
+    state.meta.noise.forEach((n) => {
+      const tr = document.createElement("tr");
+      tr.dataset.noise = n.key;
+      tr.innerHTML = `<th><span class="ntitle"></span> <code>${n.key}</code> <span class="unit">[${n.unit}]</span></th>`;
+      $(".ntitle", tr).textContent = T.noise_titles[n.key] || n.key;
+      for (let i = 0; i < 3; i++) {
+        const td = document.createElement("td");
+        if (i < n.size) {
+          const inp = document.createElement("input");
+          inp.dataset.key = `noise.${n.key}[${i}]`;
+          inp.dataset.unit = n.unit;
+          inp.title = inp.dataset.key + ` [${n.unit}]`;
+          inp.placeholder = n.default[i];
+          td.appendChild(inp);
+        }
+        tr.appendChild(td);
+      }
+      body.appendChild(tr);
+    });
+  }
+
+  // a [noise] key given for some axes only: the others get their defaults (0, or the default
+  // correlation time), so the table the server gets is complete
+  function completeNoise(raw) {
+    if (!raw.noise) return;
+    state.meta.noise.forEach((n) => {
+      const v = raw.noise[n.key];
+      if (!Array.isArray(v)) return;
+      for (let i = 0; i < n.size; i++) if (v[i] === undefined || v[i] === null) v[i] = n.default[i];
+    });
+  }
+
   function legRow(i, leg) {
     const tr = document.createElement("tr");
     tr.innerHTML = `<td>${i + 1}</td>` + ["duration", "speed", "turn", "climb_rate"].map((k) =>
@@ -138,7 +175,9 @@
   function setScenario(raw) {
     $$("[data-key]").forEach((el) => {
       if (el.dataset.key.startsWith("motion.legs[")) return;
-      const v = getPath(raw, el.dataset.key);
+      let v = getPath(raw, el.dataset.key);
+      const nm = el.dataset.key.match(/^noise\.(\w+)\[\d\]$/);
+      if (nm && raw.noise && typeof raw.noise[nm[1]] === "string") v = raw.noise[nm[1]];  // one value for every axis
       if (el.tagName === "SELECT") {
         const def = { "run.integrator": "rectangle", "motion.kind": "parked", "earth.model": "WGS84",
           "model.earth": "same", "model.coriolis": true, "model.gravity_projection": true,
@@ -223,6 +262,7 @@
       setPath(raw, key, withUnit(v, el.dataset.unit));
     });
     if (raw.motion && raw.motion.legs) raw.motion.legs = raw.motion.legs.filter((l) => l && Object.keys(l).length);
+    completeNoise(raw);
     return raw;
   }
 
@@ -234,8 +274,7 @@
     if (!bar.hidden) bar.value = progress;
   }
 
-  function showError(err) {
-    const box = $("#error");
+  function showError(err, box = $("#error")) {
     $$("[data-key].invalid").forEach((el) => el.classList.remove("invalid"));
     if (!err) { box.hidden = true; box.textContent = ""; return; }
     box.hidden = false;
@@ -275,6 +314,7 @@
       state.lastResult = sim.result;
       state.lastCompare = cmp;
       draw(sim.result, cmp, raw);
+      if (state.lastCov) drawCov();  // the direct run over the envelopes
       const t2 = performance.now();
       state.lastComputeMs = t1 - t0;
       state.lastDrawMs = t2 - t1;
@@ -628,19 +668,150 @@
     }
   }
 
+  // -- covariance analysis (POST /api/covariance) ---------------------------------------------
+  const COV_PLOTS = [["plot-cov-position", ["err_north_m", "err_east_m"], "cov_pos_title", "pos_unit"],
+    ["plot-cov-velocity", ["err_vn_mps", "err_ve_mps"], "cov_vel_title", "vel_unit"],
+    ["plot-cov-angles", ["alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin"], "cov_ang_title", "ang_unit"]];
+
+  function covVisible() { return !$("#view-cov").hidden; }
+
+  function scheduleCov() {
+    state.covChangeAt = performance.now();
+    clearTimeout(state.covTimer);
+    state.covTimer = setTimeout(covariance, DEBOUNCE_MS);
+  }
+
+  async function covariance() {
+    clearTimeout(state.covTimer);
+    if (state.covInflight) state.covInflight.abort();
+    const ctrl = new AbortController();
+    state.covInflight = ctrl;
+    const view = $("#view-cov"), box = $("#cov-error");
+    const raw = scenario();
+    const body = { scenario: raw, sigmas: $('[data-action="cov-constants"]').checked ? { errors: raw.errors || {} } : null };
+    const id = ++state.covId;
+    view.dataset.state = "running";
+    $("#cov-status").textContent = T.running;
+    if (JSON.stringify(raw) !== JSON.stringify(state.lastScenario) && !state.inflight) run();  // the direct run to overlay
+    const t0 = performance.now();
+    try {
+      const res = await api("POST", "api/covariance", body, ctrl.signal);
+      if (id !== state.covId) return;
+      const t1 = performance.now();
+      state.lastCov = res;
+      state.lastCovRequest = body;
+      showError(null, box);
+      drawCov();
+      const t2 = performance.now();
+      state.covTimes.push({ run: id, compute_ms: t1 - t0, draw_ms: t2 - t1,
+        change_to_redraw_ms: state.covChangeAt === null ? null : t2 - state.covChangeAt });
+      state.covChangeAt = null;
+      $("#cov-status").textContent = fmt(T.cov_done, { ms: Math.round(t1 - t0), draw: Math.round(t2 - t1),
+        method: res.method, n: res.sources.length });
+      view.dataset.runId = String(id);
+      view.dataset.state = "done";
+    } catch (err) {
+      if (err.name === "AbortError" || id !== state.covId) return;
+      showError(err, box);
+      $("#cov-status").textContent = "";
+      view.dataset.runId = String(id);
+      view.dataset.state = "error";
+    } finally {
+      if (state.covInflight === ctrl) state.covInflight = null;
+    }
+  }
+
+  function sourceLabel(s) {
+    const f = state.meta.factors.find((x) => x.key === s);
+    if (f) return `${f.number}. ${LANG === "ru" ? f.title_ru : f.title}`;
+    return T.sources[s] || s;
+  }
+
+  function drawCov() {
+    const res = state.lastCov;
+    if (!res) return;
+    const c = res.columns;
+    const ax = timeAxis(c.t_s);
+    const k = c.t_s.length && c.t_s[c.t_s.length - 1] > 7200 ? 3600 : 60;  // the unit timeAxis chose
+    // the direct run of the same scenario, when the Lab tab has one
+    const same = state.lastResult && JSON.stringify(state.lastScenario) === JSON.stringify(state.lastCovRequest.scenario);
+    const d = same ? state.lastResult.columns : null;
+    const xd = d ? d.t_s.map((v) => v / k) : null;
+    const pal = [COLORS.a, COLORS.b, COLORS.c];
+    COV_PLOTS.forEach(([div, names, title, unit]) => {
+      const traces = [];
+      names.forEach((n, j) => {
+        const s2 = c[`${n}.two_sigma`];
+        traces.push(line(ax.x, s2, `${T.cols[n]} ±2σ`, `${n}.two_sigma`, pal[j], null, { legendgroup: n }));
+        traces.push(line(ax.x, s2.map((v) => (v === null ? null : -v)), `${T.cols[n]} −2σ`, `${n}.minus_two_sigma`,
+          pal[j], null, { legendgroup: n, showlegend: false }));
+        if (d && d[n]) traces.push(line(xd, d[n], T.cols[n] + T.cov_direct, `${n}.direct`, pal[j], "dot", { legendgroup: n }));
+      });
+      Plotly.react(div, traces, layout(T[title], ax.title, T[unit]), CONFIG);
+    });
+    drawBudget();
+    const body = $("#cov-table tbody");
+    body.innerHTML = "";
+    state.meta.covariance_columns.forEach((n) => {
+      const s2 = c[`${n}.two_sigma`];
+      const last = s2[s2.length - 1];
+      const peak = Math.max(...s2.filter((v) => v !== null));
+      let top = null, share = 0;
+      res.sources.forEach((s) => { const v = res.budget[n][s]; const f = v[v.length - 1]; if (f > share) { share = f; top = s; } });
+      const tr = document.createElement("tr");
+      tr.dataset.column = n;
+      tr.innerHTML = `<td>${T.cols[n] || n}</td><td data-value="${last}">${g5(last)}</td><td data-value="${peak}">${g5(peak)}</td><td data-source="${top || ""}"></td>`;
+      tr.lastChild.textContent = top ? `${sourceLabel(top)} (${Math.round(100 * share)} %)` : "—";
+      body.appendChild(tr);
+    });
+  }
+
+  function drawBudget() {
+    const res = state.lastCov;
+    if (!res) return;
+    const col = $("#cov-column").value;
+    const c = res.columns;
+    const ax = timeAxis(c.t_s);
+    const palette = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+      "#bcbd22", "#17becf", "#aec7e8", "#ffbb78", "#98df8a", "#ff9896", "#c5b0d5", "#c49c94", "#f7b6d2", "#dbdb8d"];
+    const traces = res.sources.map((s, i) => ({ x: ax.x, y: res.budget[col][s], name: sourceLabel(s), meta: `budget.${s}`,
+      type: "scatter", mode: "lines", stackgroup: "one", line: { width: 0.6, color: palette[i % palette.length] },
+      hovertemplate: `${sourceLabel(s)}: %{y:.1%}<extra></extra>` }));
+    const lay = layout(fmt(T.cov_budget_title, { col: T.cols[col] || col }), ax.title, T.cov_share);
+    lay.yaxis.range = [0, 1];
+    lay.height = 380;
+    Plotly.react("plot-cov-budget", traces, lay, CONFIG);
+  }
+
+  function buildCovColumns() {
+    const sel = $("#cov-column");
+    state.meta.covariance_columns.forEach((n) => {
+      const o = document.createElement("option");
+      o.value = n; o.textContent = T.cols[n] || n;
+      sel.appendChild(o);
+    });
+    sel.value = "err_north_m";
+  }
+
   function showView(name) {
     $$(".view").forEach((v) => { v.hidden = v.id !== `view-${name}`; });
     $$("[data-view]").forEach((b) => b.classList.toggle("active", b.dataset.view === name));
+    if (name === "cov" && !state.lastCov && !state.covInflight) { state.covChangeAt = null; covariance(); }
   }
 
   // -- events ----------------------------------------------------------------------------------
   function wire() {
     document.addEventListener("input", (e) => {
-      if (e.target.matches("input[data-key]")) scheduleRun();
+      if (e.target.matches("input[data-key]")) {
+        scheduleRun();
+        if (covVisible()) scheduleCov();
+      }
     });
     document.addEventListener("change", (e) => {
       const el = e.target;
-      if (el.matches("select[data-key]")) { showRelevant(); scheduleRun(); }
+      if (el.matches("select[data-key]")) { showRelevant(); scheduleRun(); if (covVisible()) scheduleCov(); }
+      if (el.matches('[data-action="cov-constants"]')) { state.covChangeAt = performance.now(); covariance(); }
+      if (el.matches('[data-role="cov-column"]')) drawBudget();
       if (el.matches('[data-action="overlay"]')) { state.changeAt = performance.now(); run(); }
       if (el.matches('[data-action="open-toml"]')) openToml(el);
     });
@@ -663,6 +834,7 @@
       else if (a === "set-factor") loadPreset($('[data-role="task-factor"]').value);
       else if (a === "run-study") runStudy();
       else if (a === "align") align();
+      else if (a === "covariance") { state.covChangeAt = performance.now(); covariance(); }
     });
   }
 
@@ -676,6 +848,8 @@
       buildFactors();
       renderTaskList();
       buildAlignModes();
+      buildNoise();
+      buildCovColumns();
       setScenario(meta.default_scenario);
       wire();
       document.body.dataset.ready = "1";
