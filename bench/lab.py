@@ -11,6 +11,10 @@ over HTTP (one keep-alive connection, like the page):
   has it built already);
 - POST /api/compare of the same scenario (direct + linear + closed form);
 - POST /api/jobs?wait=1 of the same run (what the page sends);
+- POST /api/covariance of the same scenario with sensor noise (gyro ARW, bias instability,
+  accelerometer VRW) and its error factors as the 1-sigma constants (what the Covariance tab
+  sends), parked (expm) and cruising at 250 m/s (RK4 along the reference), a new noise value
+  each time;
 - eight users at once (eight threads, eight different scenarios): wall time of the batch.
 
 The factor-change redraw in the browser (debounce + run + plotly redraw) is measured by
@@ -68,7 +72,7 @@ def main(argv=None):
     proc = subprocess.Popen([sys.executable, "-m", "inslab.cli", "lab", "--port", str(port), "--no-browser"],
                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     base = f"http://127.0.0.1:{port}"
-    out = {}
+    out = {"load_before": os.getloadavg()}
     try:
         t_end = time.monotonic() + 120
         while True:
@@ -81,6 +85,14 @@ def main(argv=None):
                 raise SystemExit("inslab lab did not start")
             time.sleep(0.2)
         raw = default_raw()
+
+        def cov_body(kind, k):
+            sc = copy.deepcopy(raw)
+            sc["noise"] = {"gyro_arw": f"{0.002 + 1e-7 * k} deg/h**0.5", "gyro_bias_instability": "0.003 deg/h",
+                           "gyro_correlation_time": "600 s", "accel_vrw": "20 ug/Hz**0.5"}
+            if kind == "cruise":
+                sc["motion"] = {"kind": "cruise", "speed": "250 m/s"}
+            return {"scenario": sc, "sigmas": {"errors": sc["errors"]}}
         with httpx.Client(base_url=base, timeout=60) as c:
             def post(path, body):
                 r = c.post(path, json=body)
@@ -91,6 +103,8 @@ def main(argv=None):
                 post("/api/simulate", raw)
                 post("/api/compare", raw)
                 post("/api/jobs?wait=1", {"kind": "simulate", "scenario": raw})
+                for body in (cov_body("parked", 0), cov_body("cruise", 0)):
+                    post("/api/covariance", body)
             size = len(post("/api/simulate", raw).content)
             counter = iter(range(10**6))
 
@@ -103,6 +117,11 @@ def main(argv=None):
             out["simulate_1h_tau0.1"]["response_bytes"] = size
             out["simulate_1h_tau0.1_same_scenario"] = _timed(lambda: post("/api/simulate", raw), args.repeat)
             out["compare_1h_tau0.1"] = _timed(lambda: post("/api/compare", fresh()), max(5, args.repeat // 3))
+            for kind in ("parked", "cruise"):
+                size = len(post("/api/covariance", cov_body(kind, 0)).content)
+                key = f"covariance_1h_{kind}"
+                out[key] = _timed(lambda: post("/api/covariance", cov_body(kind, next(counter))), args.repeat)
+                out[key]["response_bytes"] = size
             out["job_simulate_1h_tau0.1"] = _timed(
                 lambda: post("/api/jobs?wait=1", {"kind": "simulate", "scenario": fresh()}), args.repeat)
 
@@ -126,6 +145,7 @@ def main(argv=None):
                 th.join(60)
 
         out["eight_users_1h_tau0.1"] = _timed(eight, 5)
+        out["load_after"] = os.getloadavg()
     finally:
         proc.terminate()
         try:

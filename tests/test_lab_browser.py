@@ -428,7 +428,10 @@ def test_covariance_view_plots_the_api_numbers(page, server):
     page.eval_on_selector("#plot-cov-budget", "e => e.scrollIntoView()")
     shot(page, "lab-covariance-budget.png")
     # more changes, for the redraw time (recorded, not asserted)
-    for value in ("0.004", "0.005", "0.006"):
+    settled = ("document.body.dataset.state === 'done' && JSON.stringify(window.inslabLab.lastScenario) === "
+               "JSON.stringify(window.inslabLab.lastCovRequest.scenario)")
+    for value in ("0.004", "0.005", "0.006", "0.007"):
+        page.wait_for_function(settled)  # the direct run of the previous change drawn too, as a user would wait
         old = cov_id(page)
         page.fill('[data-key="noise.gyro_bias_instability[2]"]', value)
         wait_cov(page, old)

@@ -313,8 +313,10 @@
       state.lastScenario = raw;
       state.lastResult = sim.result;
       state.lastCompare = cmp;
-      draw(sim.result, cmp, raw);
-      if (state.lastCov) drawCov();  // the direct run over the envelopes
+      // the Lab tab's plots are drawn when it is shown (a run made from the Covariance tab draws there)
+      if ($("#view-lab").hidden) state.pendingDraw = [sim.result, cmp, raw];
+      else { state.pendingDraw = null; draw(sim.result, cmp, raw); }
+      if (state.lastCov && !state.covInflight) drawCov();  // the direct run over the envelopes (else drawn with them)
       const t2 = performance.now();
       state.lastComputeMs = t1 - t0;
       state.lastDrawMs = t2 - t1;
@@ -692,7 +694,6 @@
     const id = ++state.covId;
     view.dataset.state = "running";
     $("#cov-status").textContent = T.running;
-    if (JSON.stringify(raw) !== JSON.stringify(state.lastScenario) && !state.inflight) run();  // the direct run to overlay
     const t0 = performance.now();
     try {
       const res = await api("POST", "api/covariance", body, ctrl.signal);
@@ -710,6 +711,8 @@
         method: res.method, n: res.sources.length });
       view.dataset.runId = String(id);
       view.dataset.state = "done";
+      // then the direct run of the same scenario, drawn over the envelopes when it is done
+      if (JSON.stringify(raw) !== JSON.stringify(state.lastScenario)) run();
     } catch (err) {
       if (err.name === "AbortError" || id !== state.covId) return;
       showError(err, box);
@@ -796,20 +799,25 @@
   function showView(name) {
     $$(".view").forEach((v) => { v.hidden = v.id !== `view-${name}`; });
     $$("[data-view]").forEach((b) => b.classList.toggle("active", b.dataset.view === name));
+    if (name === "lab" && state.pendingDraw) { const p = state.pendingDraw; state.pendingDraw = null; draw(...p); }
+    // plots drawn while their view was hidden get the view's width now
+    $$(`#view-${name} .plot`).forEach((d) => { if (d.data && !d.hidden) Plotly.Plots.resize(d); });
     if (name === "cov" && !state.lastCov && !state.covInflight) { state.covChangeAt = null; covariance(); }
+    // back on the Lab tab after changes made elsewhere (the noise of the Covariance tab): run them
+    if (name === "lab" && state.lastScenario && !state.inflight &&
+        JSON.stringify(scenario()) !== JSON.stringify(state.lastScenario)) run();
   }
 
   // -- events ----------------------------------------------------------------------------------
   function wire() {
     document.addEventListener("input", (e) => {
       if (e.target.matches("input[data-key]")) {
-        scheduleRun();
-        if (covVisible()) scheduleCov();
+        if (covVisible()) scheduleCov(); else scheduleRun();  // the Covariance tab runs the direct run after it
       }
     });
     document.addEventListener("change", (e) => {
       const el = e.target;
-      if (el.matches("select[data-key]")) { showRelevant(); scheduleRun(); if (covVisible()) scheduleCov(); }
+      if (el.matches("select[data-key]")) { showRelevant(); if (covVisible()) scheduleCov(); else scheduleRun(); }
       if (el.matches('[data-action="cov-constants"]')) { state.covChangeAt = performance.now(); covariance(); }
       if (el.matches('[data-role="cov-column"]')) drawBudget();
       if (el.matches('[data-action="overlay"]')) { state.changeAt = performance.now(); run(); }
