@@ -18,7 +18,10 @@ over HTTP (one keep-alive connection, like the page):
 - eight users at once (eight threads, eight different scenarios): wall time of the batch.
 
 The factor-change redraw in the browser (debounce + run + plotly redraw) is measured by
-tests/test_lab_browser.py and written to tests/artifacts/lab_timing.json.
+tests/test_lab_browser.py and written to tests/artifacts/lab_timing.json (the Covariance tab's
+noise-change redraw to tests/artifacts/lab_covariance_timing.json). With --doc, the "## Lab"
+section of docs/performance.md is rewritten from these figures (the rest of the page is
+bench/run.py's).
 Speed is measured here, never in the unit tests.
 """
 from __future__ import annotations
@@ -59,6 +62,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=30)
     ap.add_argument("--json", type=Path, default=None, help="also write the figures here")
+    ap.add_argument("--doc", action="store_true", help="rewrite the Lab section of docs/performance.md")
     args = ap.parse_args(argv)
 
     import httpx
@@ -118,10 +122,11 @@ def main(argv=None):
             out["simulate_1h_tau0.1_same_scenario"] = _timed(lambda: post("/api/simulate", raw), args.repeat)
             out["compare_1h_tau0.1"] = _timed(lambda: post("/api/compare", fresh()), max(5, args.repeat // 3))
             for kind in ("parked", "cruise"):
-                size = len(post("/api/covariance", cov_body(kind, 0)).content)
+                first = post("/api/covariance", cov_body(kind, 0))
                 key = f"covariance_1h_{kind}"
                 out[key] = _timed(lambda: post("/api/covariance", cov_body(kind, next(counter))), args.repeat)
-                out[key]["response_bytes"] = size
+                out[key].update(response_bytes=len(first.content), sources=first.json()["sources"],
+                                method=first.json()["method"])
             out["job_simulate_1h_tau0.1"] = _timed(
                 lambda: post("/api/jobs?wait=1", {"kind": "simulate", "scenario": fresh()}), args.repeat)
 
@@ -156,7 +161,79 @@ def main(argv=None):
     print(text)
     if args.json is not None:
         args.json.write_text(text + "\n", encoding="utf-8")
+    if args.doc:
+        write_section(out, ROOT / "docs" / "performance.md")
     return out
+
+
+def _browser(name):
+    path = ROOT / "tests" / "artifacts" / name
+    return json.loads(path.read_text(encoding="utf-8")) if path.exists() else None
+
+
+def _load(triple):
+    return " ".join(f"{x:.1f}" for x in triple)
+
+
+def section(out) -> str:
+    """The "## Lab" section of docs/performance.md from the figures of :func:`main` and the
+    browser test's timing files."""
+    row = lambda label, key: (f"| {label} | {out[key]['median_ms']:.0f} ms | {out[key]['p90_ms']:.0f} ms |")  # noqa: E731
+    sim = out["simulate_1h_tau0.1"]["median_ms"]
+    lines = ["## Lab", "",
+             "Measured by `python3 bench/lab.py --doc` (HTTP round trips to a real `inslab lab` server on a loopback "
+             "port, one keep-alive connection, warm; a new factor or noise value each time) and by "
+             "`tests/test_lab_browser.py` (the redraws, in Chromium). The machine is shared: load average "
+             f"(1, 5, 15 min) {_load(out['load_before'])} before and {_load(out['load_after'])} after the round "
+             "trips.", "",
+             "| figure | median | 90th pct |", "|---|---:|---:|",
+             row("`POST /api/simulate`, 1 h parked at τ = 0.1 s (36 000 steps, 361 rows, all columns, "
+                 f"{out['simulate_1h_tau0.1']['response_bytes'] / 1e3:.0f} kB)", "simulate_1h_tau0.1"),
+             row("the same scenario again (already built by the server)", "simulate_1h_tau0.1_same_scenario"),
+             row("the same through `POST /api/jobs?wait=1` (what the page sends)", "job_simulate_1h_tau0.1"),
+             row("`POST /api/compare`, same scenario (direct + linear + closed form)", "compare_1h_tau0.1"),
+             row("`POST /api/covariance`, same scenario parked with 3 noise kinds, its non-zero factors as 1σ "
+                 f"({len(out['covariance_1h_parked']['sources'])} sources, {out['covariance_1h_parked']['method']}; "
+                 f"{out['covariance_1h_parked']['response_bytes'] / 1e3:.0f} kB)", "covariance_1h_parked"),
+             row("`POST /api/covariance`, the same cruising at 250 m/s "
+                 f"({out['covariance_1h_cruise']['method']} along the reference)", "covariance_1h_cruise"),
+             row("eight users at once, eight different scenarios, wall time of the batch", "eight_users_1h_tau0.1"),
+             "",
+             f"Target: 1 h parked at 0.1 s through `POST /api/simulate` ≤ 300 ms warm round trip — "
+             f"{'met' if sim <= 300 else 'not met'} ({sim:.0f} ms).", ""]
+    for name, what, target in (("lab_timing.json", "a factor change in the Lab tab (live mode) → the three plots "
+                                "redrawn", 1000.0),
+                               ("lab_covariance_timing.json", "a noise value changed in the Covariance tab → the "
+                                "three envelope plots, the budget and the table redrawn", None)):
+        doc = _browser(name)
+        if doc is None:
+            lines.append(f"- {what}: not measured (run tests/test_lab_browser.py first).")
+            continue
+        m = doc["median"]
+        changes = sum(r.get("change_to_redraw_ms") is not None for r in doc["runs"])
+        load = f", load average {_load(doc['load'])} at the end of the test" if doc.get("load") else ""
+        verdict = (f"; target ≤ {target / 1e3:g} s — {'met' if m['change_to_redraw_ms'] <= target else 'not met'} "
+                   "(measured, not asserted)") if target else " (measured, not asserted; no target)"
+        lines.append(f"- Browser, {what}: median **{m['change_to_redraw_ms']:.0f} ms** from the keystroke "
+                     f"({doc['debounce_ms']} ms of deliberate debounce, {m['compute_ms']:.0f} ms for the request, "
+                     f"{m['draw_ms']:.0f} ms for plotly's redraw; {changes} changes{load}){verdict}.")
+    return "\n".join(lines) + "\n"
+
+
+def write_section(out, path: Path) -> None:
+    """Replace (or append) the "## Lab" section of ``path``."""
+    text = path.read_text(encoding="utf-8")
+    new = section(out)
+    start = text.find("\n## Lab\n")
+    if start < 0:
+        text = text.rstrip("\n") + "\n\n" + new
+    else:
+        end = text.find("\n## ", start + 1)
+        text = text[:start + 1] + new + (text[end:] if end >= 0 else "")
+    sys.path.insert(0, str(ROOT / "src"))
+    from inslab.io import write_text
+
+    write_text(path, text)
 
 
 if __name__ == "__main__":

@@ -194,7 +194,8 @@ def test_factor_change_redraw_time_is_recorded(page, server):
             times.append(rec)
     med = {key: statistics.median(r[key] for r in times) for key in ("change_to_redraw_ms", "compute_ms", "draw_ms")}
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
-    (ARTIFACTS / "lab_timing.json").write_text(json.dumps({"median": med, "runs": times, "debounce_ms": 300}, indent=2))
+    (ARTIFACTS / "lab_timing.json").write_text(json.dumps({"median": med, "runs": times, "debounce_ms": 300,
+                                                           "load": os.getloadavg()}, indent=2))
     print(f"\nfactor change -> redraw (1 h parked at 0.1 s, live, 300 ms debounce included): "
           f"median {med['change_to_redraw_ms']:.0f} ms (run {med['compute_ms']:.0f} ms, draw {med['draw_ms']:.0f} ms)")
 
@@ -439,8 +440,8 @@ def test_covariance_view_plots_the_api_numbers(page, server):
     changes = [r for r in times[2:] if r["change_to_redraw_ms"] is not None]
     med = {key: statistics.median(r[key] for r in changes) for key in ("change_to_redraw_ms", "compute_ms", "draw_ms")}
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
-    (ARTIFACTS / "lab_covariance_timing.json").write_text(json.dumps({"median": med, "runs": times, "debounce_ms": 300},
-                                                                     indent=2))
+    (ARTIFACTS / "lab_covariance_timing.json").write_text(json.dumps({"median": med, "runs": times, "debounce_ms": 300,
+                                                                      "load": os.getloadavg()}, indent=2))
     print(f"\nnoise change -> covariance redraw (1 h parked, live, 300 ms debounce included): median "
           f"{med['change_to_redraw_ms']:.0f} ms (request {med['compute_ms']:.0f} ms, draw {med['draw_ms']:.0f} ms)")
     # a bad value: the CLI's message, its input marked
