@@ -200,7 +200,14 @@ def section(out) -> str:
              row("eight users at once, eight different scenarios, wall time of the batch", "eight_users_1h_tau0.1"),
              "",
              f"Target: 1 h parked at 0.1 s through `POST /api/simulate` ≤ 300 ms warm round trip — "
-             f"{'met' if sim <= 300 else 'not met'} ({sim:.0f} ms).", ""]
+             f"{'met' if sim <= 300 else 'not met'} ({sim:.0f} ms).", "",
+             "What bounds them: a simulate round trip is mostly reading the scenario's quantities with pint "
+             "(remembered for the last 128 scenarios) and writing 21 columns as JSON; the kernel takes a few "
+             "milliseconds. A parked covariance is SciPy's matrix exponentials (one for the constants, one "
+             "Van Loan exponential per noise kind, about 20 ms each on this machine) and the JSON of the budget "
+             "(every source's share of every column: most of the response); a moving one is the reference run and "
+             "the RK4 kernel. In the browser most of a redraw is plotly's layout of the figures; the page also runs "
+             "the direct run after the envelopes, to draw it over them.", ""]
     for name, what, target in (("lab_timing.json", "a factor change in the Lab tab (live mode) → the three plots "
                                 "redrawn", 1000.0),
                                ("lab_covariance_timing.json", "a noise value changed in the Covariance tab → the "
