@@ -920,3 +920,54 @@ def test_openapi_lists_the_covariance_endpoint(client):
     assert "422" in op["responses"]
     props = doc["components"]["schemas"]["CovarianceResponse"]["properties"]
     assert {"columns", "budget", "sources", "method", "units", "warnings"} <= set(props)
+
+
+COV_EXTREME = {
+    "noise.gyro_arw": ["1e9 deg/h**0.5", "1e-30 deg/h**0.5", "0 deg/h**0.5"],
+    "noise.gyro_bias_instability": ["1e9 deg/h", "0.003 deg/h"],
+    "noise.gyro_correlation_time": ["1e-9 s", "1e30 s", "0.05 s"],
+    "noise.gyro_rrw": ["1e9 deg/h**1.5"],
+    "noise.accel_vrw": ["1e9 ug/Hz**0.5", "20 ug/Hz**0.5"],
+    "noise.accel_bias_instability": ["1e12 ug"],
+    "noise.accel_correlation_time": ["1e-9 s", "1e30 s"],
+    "motion": [{"kind": "parked"}, {"kind": "cruise", "speed": "1e-9 m/s"}, {"kind": "cruise", "speed": "8000 m/s"},
+               {"kind": "legs", "legs": [{"duration": "10 min", "turn": "1e6 deg", "speed": "300 m/s"}]}],
+    "start.latitude": ["90 deg", "-89.9999 deg", "0 deg"],
+    "sigmas.gyro_drift": [["1e6 deg/h", "0 deg/h", "0 deg/h"], ["1e-300 deg/h", "0 deg/h", "0 deg/h"]],
+    "sigmas.tilt": [["180 deg", "180 deg"], ["1 arcmin", "1 arcmin"]],
+}
+
+
+def test_covariance_extreme_values_are_run_or_refused_never_a_500(client):
+    """Well-formed but extreme noise, motion and sigmas: a 200 with finite numbers or a 422
+    (the CLI's message, a bound, or a numerical failure), never a 500."""
+    import random
+
+    rng = random.Random(20261215)
+    keys = list(COV_EXTREME)
+    for _ in range(40):
+        raw = {"run": {"duration": "10 min", "step": "0.1 s", "output_interval": "10 s"}}
+        sig = {}
+        for key in rng.sample(keys, 3):
+            value = rng.choice(COV_EXTREME[key])
+            if key == "motion":
+                raw["motion"] = value
+            elif key.startswith("sigmas."):
+                sig[key.split(".")[1]] = value
+            else:
+                section, name = key.split(".")
+                raw.setdefault(section, {})[name] = value
+        r = client.post("/api/covariance", json={"scenario": raw, "sigmas": {"errors": sig}})
+        assert r.status_code in (200, 422), (raw, sig, r.text)
+        if r.status_code == 200:
+            two = [v for k, col in r.json()["columns"].items() for v in col]
+            assert all(v is not None and math.isfinite(v) for v in two), (raw, sig)
+        else:
+            assert r.json()["error"], (raw, sig)
+    # a correlation time far below the propagation step: RK4 is unstable, a 422 that says so
+    raw = {"run": {"duration": "10 min", "step": "0.1 s", "output_interval": "10 s"},
+           "motion": {"kind": "cruise", "speed": "200 m/s"},
+           "noise": {"gyro_bias_instability": "0.003 deg/h", "gyro_correlation_time": "1e-9 s"}}
+    r = client.post("/api/covariance", json={"scenario": raw})
+    assert r.status_code == 422 and r.json()["error"].startswith("numerical failure: ")
+    assert "correlation time" in r.json()["error"]

@@ -144,12 +144,12 @@ def _finite_or_none(v):
     return v if math.isfinite(v) else None
 
 
-def _check_finite(t, cols, names):
+def _check_finite(t, cols, names, hint="the errors are too large for the equations (reduce the error factors or "
+                                       "run.step)"):
     bad = [n for n in names if not np.all(np.isfinite(cols[n]))]
     if bad:
         k = int(np.argmax(~np.isfinite(np.asarray(cols[bad[0]]))))
-        raise LabError(f"numerical failure: {bad[0]} is not finite (NaN or inf) from t = {float(t[k]):g} s; the "
-                       f"errors are too large for the equations (reduce the error factors or run.step)")
+        raise LabError(f"numerical failure: {bad[0]} is not finite (NaN or inf) from t = {float(t[k]):g} s; {hint}")
 
 
 def _run_warnings(caught) -> list[str]:
@@ -666,7 +666,7 @@ def covariance(raw: Any, raw_sigmas: Any = None, limits: Limits = DEFAULT_LIMITS
     """
     from inslab import covariance as run
     from inslab.errormodel.comparison import unit_of
-    from inslab.errormodel.covariance import COLUMNS
+    from inslab.errormodel.covariance import COLUMNS, covariance_grid
 
     sc = load(raw)
     sig = covariance_sigmas(raw_sigmas)
@@ -682,7 +682,13 @@ def covariance(raw: Any, raw_sigmas: Any = None, limits: Limits = DEFAULT_LIMITS
         except (ValueError, NotImplementedError) as exc:  # a capability the error model does not have
             raise LabError(f"covariance: {exc}") from None
     cols = res.columns()
-    _check_finite(res.t_s, cols, [f"{c}.std" for c in COLUMNS])
+    if res.method == "rk4":
+        h, _ = covariance_grid(sc)
+        hint = (f"the RK4 propagation (step {h:g} s) is unstable: a correlation time (noise.*_correlation_time) "
+                f"shorter than about {h / 2:g} s, or values too large for the linear error model")
+    else:
+        hint = "the values are too large for the linear error model"
+    _check_finite(res.t_s, cols, [f"{c}.std" for c in COLUMNS], hint)
     budget = {c: {s: series(res.share(s, c)) for s in res.sources} for c in COLUMNS}
     units = {c: unit_of(c) for c in COLUMNS}
     return {"columns": {n: series(v) for n, v in cols.items()}, "budget": budget, "sources": res.sources,
