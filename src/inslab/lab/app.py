@@ -14,6 +14,7 @@ Routes (the OpenAPI schema at ``/docs`` documents every body):
 ``POST /api/compare``                    direct vs linear error equations vs closed form
 ``POST /api/montecarlo``                 Monte Carlo set (bounded members)
 ``POST /api/align``                      alignment of the parked platform (``?mode=``) -> columns, final angles
+``POST /api/covariance``                 covariance analysis: 2-sigma envelopes and the error budget
 ``POST /api/scenario/toml``              the scenario as a TOML file; ``/api/scenario/parse``: TOML -> JSON
 ``POST /api/jobs``                       background job (progress); ``GET /api/jobs/{id}``, files, cancel
 =======================================  =================================================================
@@ -336,6 +337,14 @@ def create_app(*, limits: Limits = DEFAULT_LIMITS, token: str | None = None, lan
         gyrocompassing of the scenario's ``[alignment]`` table."""
         return _json(await compute.run(S.align, scenario, limits, mode))
 
+    @app.post("/api/covariance", response_model=M.CovarianceResponse, responses=_ERR)
+    async def covariance(req: M.CovarianceRequest):
+        """The covariance analysis of the linear error model (``inslab covariance``): the 1-sigma
+        and 2-sigma of every error column at the run's output times, from the scenario's
+        ``noise`` table and the random constants ``sigmas``, and each source's share of the
+        variance (the error budget)."""
+        return _json(await compute.run(S.covariance, req.scenario, req.sigmas, limits))
+
     @app.post("/api/montecarlo", response_model=M.MonteCarloResponse, responses=_ERR)
     async def montecarlo(req: M.MonteCarloRequest):
         """A Monte Carlo set of random constant errors (``inslab montecarlo``)."""
@@ -427,6 +436,7 @@ def _meta(limits: Limits, lang: str) -> dict:
     from inslab.alignment.modes import MODELS as ALIGN_MODELS, MODES as ALIGN_MODES
     from inslab.config import (COMPUTER_EARTHS, EARTH_MODELS, INVERSE_RADII, MOTION_KINDS, PLATFORM_MODELS,
                                integrator_names, system_names)
+    from inslab.errormodel.covariance import COLUMNS as COV_COLUMNS
     from inslab.errors import FACTOR_TITLES_RU, FACTORS
     from inslab.lab.tasks import manual_factors
     from inslab.simulation import COLUMNS, ERROR_COLUMNS, METHOD_COLUMNS
@@ -450,6 +460,8 @@ def _meta(limits: Limits, lang: str) -> dict:
         "studies": [{"name": st.name, "task": list(st.task), "title_en": st.title_en, "title_ru": st.title_ru}
                     for st in STUDIES.values()],
         "manual_factors": manual_factors(),
+        "noise": S.noise_meta(),
+        "covariance_columns": list(COV_COLUMNS),
         "limits": vars(limits),
     }
 
@@ -460,10 +472,19 @@ def _warm(compute: Compute):
         compute.admit()
         try:
             compute.submit(S.simulate, {"run": {"duration": "1 s", "step": "0.1 s", "output_interval": "0.1 s"}}).result()
+            # the parked covariance (SciPy's expm: imports only; quick)
+            compute.submit(S.covariance, {"run": {"duration": "20 s", "step": "0.1 s", "output_interval": "10 s"},
+                                          "noise": {"gyro_arw": "0.002 deg/h**0.5"}}).result()
         finally:
             compute.release()
     except Exception:  # pragma: no cover - the warm-up is an optimisation only
         log.exception("warm-up run failed")
+    try:
+        # the moving covariance kernel: outside the pool (no parallel region, so it may run beside
+        # the users' runs), so that loading or compiling it does not hold them up
+        S.warm_covariance_kernel()
+    except Exception:  # pragma: no cover
+        log.exception("warm-up of the covariance kernel failed")
 
 
 def resolve_access(host: str, token: str | None) -> tuple[str | None, bool]:

@@ -144,12 +144,12 @@ def _finite_or_none(v):
     return v if math.isfinite(v) else None
 
 
-def _check_finite(t, cols, names):
+def _check_finite(t, cols, names, hint="the errors are too large for the equations (reduce the error factors or "
+                                       "run.step)"):
     bad = [n for n in names if not np.all(np.isfinite(cols[n]))]
     if bad:
         k = int(np.argmax(~np.isfinite(np.asarray(cols[bad[0]]))))
-        raise LabError(f"numerical failure: {bad[0]} is not finite (NaN or inf) from t = {float(t[k]):g} s; the "
-                       f"errors are too large for the equations (reduce the error factors or run.step)")
+        raise LabError(f"numerical failure: {bad[0]} is not finite (NaN or inf) from t = {float(t[k]):g} s; {hint}")
 
 
 def _run_warnings(caught) -> list[str]:
@@ -567,3 +567,130 @@ def align(raw: Any, limits: Limits = DEFAULT_LIMITS, mode: str | None = None) ->
             "mode": {"name": res.mode.name, "title_en": res.mode.title_en, "title_ru": res.mode.title_ru,
                      "duration_s": float(res.mode.duration)},
             "steps": steps, "rows": rows}
+
+
+# --------------------------------------------------------------------------------------------
+# covariance analysis
+# --------------------------------------------------------------------------------------------
+#: the page's display unit of each ``[noise]`` key (:data:`inslab.config.NOISE_KEYS`)
+NOISE_UNITS = {"gyro_arw": "deg/h**0.5", "gyro_bias_instability": "deg/h", "gyro_correlation_time": "s",
+               "gyro_rrw": "deg/h**1.5", "accel_vrw": "ug/Hz**0.5", "accel_bias_instability": "ug",
+               "accel_correlation_time": "s"}
+
+
+def noise_meta() -> list[dict]:
+    """The ``[noise]`` keys for the page: key, number of axes, display unit, the default of each
+    axis written in that unit (:class:`inslab.scenario.NoiseSettings`)."""
+    from inslab.config import NOISE_KEYS
+    from inslab.scenario import NoiseSettings
+
+    dflt = NoiseSettings()
+    out = []
+    for key, (size, kind, _si, _ex) in NOISE_KEYS.items():
+        unit = NOISE_UNITS[key]
+        values = getattr(dflt, key)
+        out.append({"key": key, "size": size, "kind": kind, "unit": unit,
+                    "default": [_q(v, unit) if kind == "time" else f"0 {unit}" for v in values]})
+    return out
+
+
+def covariance_sigmas(raw: Any):
+    """The 1-sigma constants of a covariance request, read like ``inslab covariance
+    --sigma-file`` (:func:`inslab.config.load_sigmas`): either the sigma file's structure
+    (``{"errors": {...}}``, no other table) or its ``[errors]`` table itself (as
+    ``/api/montecarlo`` takes it); ``None``: no random constants."""
+    if raw is None:
+        return None
+    if isinstance(raw, dict) and "errors" in raw:
+        extra = [k for k in raw if k != "errors"]
+        if extra:  # the message of load_sigmas (without a file's path)
+            raise LabError(f"unknown table {extra[0]!r} in a sigma file: expected only an [errors] table",
+                           key=f"sigmas.{extra[0]}")
+        raw = raw["errors"]
+    return sigmas(raw)
+
+
+def covariance_size(scenario, limits: Limits) -> tuple[int, int, int]:
+    """(integration steps, output rows, covariance samples) of a covariance request; refuses
+    (LabError 422) one above the bounds. The reference trajectory of a moving scenario is a
+    direct run (bounded like ``/api/simulate``) sampled every h/stride of
+    :func:`inslab.errormodel.covariance.covariance_grid`; each sample holds F and B (about
+    4 kB), hence ``limits.max_covariance_samples``. A parked scenario has no reference
+    (matrix exponentials on the output grid)."""
+    from inslab.errormodel.covariance import covariance_grid
+    from inslab.errormodel.linear import _is_parked
+    from inslab.motion import plan_motion
+
+    steps, rows = check_size(scenario, limits)
+    if _is_parked(plan_motion(scenario)):
+        return steps, rows, 0
+    h, stride = covariance_grid(scenario)
+    samples = int(round(steps * scenario.run.step / (h / stride))) + 1
+    if samples > limits.max_covariance_samples:
+        raise LabError(f"covariance too large: {samples:,} reference samples (one every {h / stride:g} s over "
+                       f"{steps * scenario.run.step:g} s: the propagation step follows run.output_interval = "
+                       f"{scenario.run.output_interval:g} s, at most 10 s and a tenth of the shortest correlation "
+                       f"time); the lab propagates at most {limits.max_covariance_samples:,}: lengthen "
+                       f"run.output_interval, a correlation time, or shorten run.duration")
+    return steps, rows, samples
+
+
+def warm_covariance_kernel() -> None:
+    """Load (or compile) :func:`inslab.errormodel.covariance.propagate_moving` for the argument
+    types :func:`inslab.covariance` gives it, on a 3-sample dummy problem (a first moving
+    covariance otherwise waits for it)."""
+    from inslab.errormodel.covariance import propagate_moving
+
+    n, ne = 3, 1
+    F3 = np.zeros((n, 8, 8))
+    B3 = np.zeros((n, 8, ne))
+    one = np.ones(1, dtype=np.int64)
+    propagate_moving(F3, F3, B3, B3, 1.0, 1, np.zeros((8, ne)), 8 * one, 0 * one, 3 * one,
+                     np.zeros((1, 3), dtype=np.int64), np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 8, 8)), 1,
+                     np.empty((n, 8, ne)), np.empty((n, 1, 8, 8)))
+
+
+def covariance(raw: Any, raw_sigmas: Any = None, limits: Limits = DEFAULT_LIMITS) -> dict:
+    """``POST /api/covariance``: the covariance analysis of the linear error model
+    (:func:`inslab.covariance`, what ``inslab covariance`` runs) of a scenario with its
+    ``[noise]`` table and the 1-sigma random constants ``raw_sigmas``.
+
+    Returns
+    -------
+    dict
+        ``columns`` (``covariance.csv``: ``t_s``, ``<column>.std``, ``<column>.two_sigma``,
+        the columns' own units), ``budget`` (``{column: {source: share}}``, each source's
+        share 0..1 of the column's variance; the shares of a column add up to 1 where it is
+        not zero: ``budget.csv``), ``sources``, ``method`` ("expm" parked, "rk4" moving),
+        ``units``, ``warnings``, ``steps``, ``rows``, ``samples``.
+    """
+    from inslab import covariance as run
+    from inslab.errormodel.comparison import unit_of
+    from inslab.errormodel.covariance import COLUMNS, covariance_grid
+
+    sc = load(raw)
+    sig = covariance_sigmas(raw_sigmas)
+    if (sig is None or not sig.nonzero()) and not sc.noise.enabled:
+        # what `inslab covariance` says (naming the request's fields instead of the files)
+        raise LabError("nothing random: the scenario has no [noise] table and no sigmas value is non-zero; "
+                       "give one of them", key="sigmas")
+    steps, rows, samples = covariance_size(sc, limits)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            res = run(sc, sig)
+        except (ValueError, NotImplementedError) as exc:  # a capability the error model does not have
+            raise LabError(f"covariance: {exc}") from None
+    cols = res.columns()
+    if res.method == "rk4":
+        h, _ = covariance_grid(sc)
+        hint = (f"the RK4 propagation (step {h:g} s) is unstable: a correlation time (noise.*_correlation_time) "
+                f"shorter than about {h / 2:g} s, or values too large for the linear error model")
+    else:
+        hint = "the values are too large for the linear error model"
+    _check_finite(res.t_s, cols, [f"{c}.std" for c in COLUMNS], hint)
+    budget = {c: {s: series(res.share(s, c)) for s in res.sources} for c in COLUMNS}
+    units = {c: unit_of(c) for c in COLUMNS}
+    return {"columns": {n: series(v) for n, v in cols.items()}, "budget": budget, "sources": res.sources,
+            "method": res.method, "units": units, "warnings": _run_warnings(caught),
+            "steps": steps, "rows": rows, "samples": samples}
