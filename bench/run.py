@@ -404,9 +404,30 @@ def write_doc(res, path):
     if res.get("linear"):
         lines.append(f"- linear error equations, 2 h cruise: {fmt(res['linear']['cruise_2h_s'], 's')}.")
     lines += ["", "## What bounds the figures", "", NOTES, ""]
+    lines += kept_sections(path)
     from inslab.io import write_text
 
     write_text(path, "\n".join(lines))
+
+
+#: the sections of docs/performance.md this script writes; the others (written by
+#: bench/dask_cluster.py, bench/lab.py, bench/bench_stochastic.py or by hand) are kept as they are
+OWN_SECTIONS = ("What bounds the figures",)
+
+
+def kept_sections(path) -> list[str]:
+    """The lines of every ``## `` section of the existing page that this script does not write."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        return []
+    out, keep = [], False
+    for line in text.splitlines():
+        if line.startswith("## "):
+            keep = line[3:].strip() not in OWN_SECTIONS
+        if keep:
+            out.append(line)
+    return out + ([""] if out and out[-1] != "" else [])
 
 
 NOTES = """\
@@ -428,9 +449,13 @@ NOTES = """\
   sine/cosine pairs. The remaining gap to the parked rate is the interpolation and the
   truth steps (one per 200 computer steps at 0.01 s).
 - **Cold start**: compiling the single-run kernel and its callees costs several seconds
-  with numba (LLVM optimisation of the whole step loop). `python -m inslab._kernels.aot`
-  compiles it ahead of time into an extension module (numba `pycc`, this CPU); with it a
-  first `inslab demo` compiles nothing. Without it the CLI says so on one line, with the
+  with numba (LLVM optimisation of the whole step loop). `pip install .` compiles it ahead of
+  time into an extension module (numba `pycc`, this CPU; `setup.py`'s `build_py` hook, in the
+  build tree; `python -m inslab._kernels.aot` in a source checkout); with it a first
+  `inslab demo` compiles nothing. The module is used only when its stamp (kernel sources,
+  Python, numba and NumPy versions, host CPU) matches the installed package at run time: if
+  pip's isolated build environment got another numba or NumPy than the installed ones, or the
+  wheel moved to another CPU, the JIT kernel runs. Without it the CLI says so on one line, with the
   expected time (of an idle machine: under load it takes longer). The remaining warm time is Python imports (pint with its optional-module
   probes, matplotlib, numba) and writing the three plots.
 - **Batch**: the truth and the ideal solution once per step (`shared_chunk`), then the
