@@ -33,7 +33,7 @@ from inslab.mechanization.common import (
     initial_velocity,
     true_earth,
 )
-from inslab.mechanization.contract import COLUMNS, System
+from inslab.mechanization.contract import COLUMNS, ERROR_COLUMNS, System
 from inslab.motion import MotionPlan
 from inslab.scenario import Scenario
 
@@ -110,23 +110,22 @@ def navigation_outputs(x, h, E):
 
 
 def output_columns(scenario: Scenario, states: DirectStates, member: int | None = 0,
-                   alpha: np.ndarray | None = None) -> dict[str, np.ndarray]:
+                   alpha: np.ndarray | None = None, backend: str = "kernel") -> dict[str, np.ndarray]:
     """The CSV columns (:data:`inslab.mechanization.contract.COLUMNS`) of one member,
     engineering units as named.
 
     With ``member=None`` the error columns of all members at once, shape (members, n_out);
     the navigation and method columns (shared by all members) stay (n_out,). ``alpha``
     (..., 3) [rad] overrides the platform angles (the exact platform model's rotation vector).
+    ``backend``: the members' error columns by the numba kernel
+    (:func:`inslab._kernels.columns.error_columns`, default) or by its NumPy twin ``"numpy"``
+    (:data:`ERROR_COLUMN_BACKENDS`).
     """
     E_true, E_comp = earth_vectors(scenario)
     sh = states.shared
     h = sh[:, 7]
     ideal = sh[:, 10:18]
-    real = states.members if member is None else states.members[member]
-    if alpha is None:
-        alpha = real[..., 8:11]
     lat, lon, trk, vn, ve = navigation_outputs(ideal, h, E_true)
-    rlat, rlon, rtrk, rvn, rve = navigation_outputs(real, h, E_comp)
     tlat, tlon, ttrk = frames.angles_from_columns(sh[:, 1:4], sh[:, 4:7])
     vx, vy = sh[:, 8], sh[:, 9]
     tvn = vx * np.cos(ttrk) + vy * np.sin(ttrk)
@@ -135,8 +134,8 @@ def output_columns(scenario: Scenario, states: DirectStates, member: int | None 
     sl = np.sin(lat)
     m_r = _g.meridian_radius(ell.a, ell.e2, sl) + h
     n_r = (_g.prime_vertical_radius(ell.a, ell.e2, sl) + h) * np.cos(lat)
-    dlat = rlat - lat
-    dlon = frames.wrap_pi(rlon - lon)
+    errors = ERROR_COLUMN_BACKENDS[backend](states, member, alpha, E_true, E_comp, h, (lat, lon, trk, vn, ve),
+                                            m_r, n_r)
     cols = {
         "t_s": sh[:, 0],
         "lat_deg": lat * RAD2DEG,
@@ -145,6 +144,25 @@ def output_columns(scenario: Scenario, states: DirectStates, member: int | None 
         "alt_m": h,
         "vn_mps": vn,
         "ve_mps": ve,
+        **errors,
+        "method_north_m": (lat - tlat) * m_r,
+        "method_east_m": frames.wrap_pi(lon - tlon) * n_r,
+        "method_vn_mps": vn - tvn,
+        "method_ve_mps": ve - tve,
+    }
+    return cols
+
+
+def _error_columns_numpy(states, member, alpha, E_true, E_comp, h, nav, m_r, n_r):
+    """The error columns by NumPy (the twin of :func:`_error_columns_kernel`)."""
+    lat, lon, trk, vn, ve = nav
+    real = states.members if member is None else states.members[member]
+    if alpha is None:
+        alpha = real[..., 8:11]
+    rlat, rlon, rtrk, rvn, rve = navigation_outputs(real, h, E_comp)
+    dlat = rlat - lat
+    dlon = frames.wrap_pi(rlon - lon)
+    return {
         "err_lat_arcmin": dlat * RAD2ARCMIN,
         "err_lon_arcmin": dlon * RAD2ARCMIN,
         "err_north_m": dlat * m_r,
@@ -155,12 +173,34 @@ def output_columns(scenario: Scenario, states: DirectStates, member: int | None 
         "alpha_x_arcmin": alpha[..., 0] * RAD2ARCMIN,
         "alpha_y_arcmin": alpha[..., 1] * RAD2ARCMIN,
         "alpha_z_arcmin": alpha[..., 2] * RAD2ARCMIN,
-        "method_north_m": (lat - tlat) * m_r,
-        "method_east_m": frames.wrap_pi(lon - tlon) * n_r,
-        "method_vn_mps": vn - tvn,
-        "method_ve_mps": ve - tve,
     }
-    return cols
+
+
+def _error_columns_kernel(states, member, alpha, E_true, E_comp, h, nav, m_r, n_r):
+    """The error columns by :func:`inslab._kernels.columns.error_columns` (all members in
+    parallel, one pass over their states; the ideal's navigation outputs recomputed there by
+    the same code as the members', ``nav`` unused); views of one (members, 10, n_out) buffer."""
+    from inslab._kernels import columns as _kc
+
+    real = states.members if member is None else states.members[member:member + 1]
+    real = np.ascontiguousarray(real)
+    if alpha is None:
+        a_src, a_off = real, 8
+    else:
+        a_src = np.ascontiguousarray(np.reshape(alpha, real.shape[:2] + (3,)), dtype=float)
+        a_off = 0
+    out = np.empty((real.shape[0], _kc.N_ERROR_COLUMNS, real.shape[1]))
+    ideal = np.ascontiguousarray(states.shared[None, :, 10:18])
+    _kc.error_columns(E_true, E_comp, np.ascontiguousarray(h), ideal, np.ascontiguousarray(m_r),
+                      np.ascontiguousarray(n_r), real, a_src, a_off, out)
+    if member is not None:
+        out = out[0]
+        return {name: out[c] for c, name in enumerate(ERROR_COLUMNS)}
+    return {name: out[:, c] for c, name in enumerate(ERROR_COLUMNS)}
+
+
+#: how the members' error columns are computed: the numba kernel, or its NumPy twin
+ERROR_COLUMN_BACKENDS = {"kernel": _error_columns_kernel, "numpy": _error_columns_numpy}
 
 
 def _small_angle_stepper(grid, truth, ideal, real, shared, members, parallel, noise):
