@@ -28,7 +28,7 @@ import re
 import socket
 import time
 from collections import OrderedDict
-from contextlib import ExitStack
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable
@@ -109,18 +109,117 @@ class BatchResult:
 
 def run_batch(scenario: Scenario, member_errors, *, labels=None,
               progress: Callable[[int, int], None] | None = None, parallel: bool | None = None,
-              noise_keys=None) -> BatchResult:
+              noise_keys=None, executor=None) -> BatchResult:
     """Run one direct simulation per row of ``member_errors`` (members, n_err) [SI]; with
     ``scenario.noise`` on, member i's noise stream has key ``noise_keys[i]``
-    (:func:`inslab.noise.member_keys`; default: members 0.. of ``scenario.noise.seed``)."""
+    (:func:`inslab.noise.member_keys`; default: members 0.. of ``scenario.noise.seed``).
+
+    ``executor``: None or :class:`InProcess` runs all members at once here (numba on all
+    cores); an executor that splits (:class:`inslab.distributed.DaskExecutor`) runs them as
+    tasks of :func:`split_chunk` members (:func:`batch_columns`, the truth once per worker)
+    and gathers their columns in member order: the same bits. ``progress(done, total)`` in
+    members (in-process: members x the fraction of the steps done).
+    """
     errs = np.atleast_2d(np.asarray(member_errors, dtype=float))
-    states = run_direct(scenario, errs, progress=progress, parallel=parallel, noise_keys=noise_keys)
+    n = errs.shape[0]
+    if labels is None:
+        labels = [str(i) for i in range(n)]
+    if getattr(executor, "splits", False):
+        g = prepare_run(scenario)
+        if noise_keys is None and scenario.noise.enabled:
+            from inslab.noise import member_keys
+
+            noise_keys = member_keys(scenario.noise.seed, n)
+        chunk = split_chunk(n, member_seconds(g.n_steps * g.tab.stages), executor.slots)
+        parts = map_member_ranges(
+            executor, batch_columns, n, chunk,
+            lambda i0, i1: (scenario, np.ascontiguousarray(errs[i0:i1]),
+                            None if noise_keys is None else np.ascontiguousarray(noise_keys[i0:i1]),
+                            executor.numba_threads),
+            progress)
+        t_s = parts[0][0]
+        columns = {name: _concat([p[1][name] for p in parts]) for name in ERROR_COLUMNS}
+        check_columns(columns, t_s, scenario, plan_motion(scenario))
+        return BatchResult(scenario, errs, t_s, columns, list(labels))
+    steps = None if progress is None else (lambda k, total: progress(n * k // max(total, 1), n))
+    states = run_direct(scenario, errs, progress=steps, parallel=parallel, noise_keys=noise_keys)
     cols = output_columns(scenario, states, member=None)
     columns = {name: np.atleast_2d(cols[name]) for name in ERROR_COLUMNS}
     check_columns(columns, states.t, scenario, states.plan)
-    if labels is None:
-        labels = [str(i) for i in range(errs.shape[0])]
     return BatchResult(scenario, errs, states.t.copy(), columns, list(labels))
+
+
+def batch_columns(scenario: Scenario, errs, noise_keys=None, numba_threads: int | None = None):
+    """The error columns of members ``errs`` (m, n_err) [SI]: a task of a split
+    :func:`run_batch` (a pure function). Returns (t_s (n_out,), {column: (m, n_out)}).
+
+    On the cached truth of this process (:func:`shared_truth`, once per worker) when the
+    system allows it (:func:`truth_is_shared`), else by :func:`inslab.simulation.run_direct`;
+    either way each member's states, hence columns, are the bits of the in-process batch.
+    """
+    with _numba_threads(numba_threads):
+        errs = np.atleast_2d(np.asarray(errs, dtype=float))
+        if truth_is_shared(scenario):
+            truth, _ = shared_truth(scenario)
+            states = DirectStates(truth.shared, integrate_members(scenario, truth, errs, noise_keys),
+                                  truth.grid.plan, "orthodromic")
+        else:
+            states = run_direct(scenario, errs, parallel=True, noise_keys=noise_keys)
+        cols = output_columns(scenario, states, member=None)
+        return states.shared[:, 0].copy(), {name: np.array(np.atleast_2d(cols[name])) for name in ERROR_COLUMNS}
+
+
+@contextmanager
+def _numba_threads(n: int | None):
+    """numba's thread count set to ``n`` (None: unchanged) for the block."""
+    threads = numba.get_num_threads()
+    if n is not None:
+        numba.set_num_threads(max(1, min(int(n), numba.config.NUMBA_NUM_THREADS)))
+    try:
+        yield
+    finally:
+        numba.set_num_threads(threads)
+
+
+def member_seconds(cost_steps: int) -> float:
+    """Estimated cost of one member of ``cost_steps`` = steps x stages on one core [s]
+    (:data:`MEMBER_STEP_S`, :data:`MEMBER_OVERHEAD_S`)."""
+    return max(cost_steps, 1) * MEMBER_STEP_S + MEMBER_OVERHEAD_S
+
+
+def split_chunk(members: int, seconds_per_member: float, slots: int) -> int:
+    """Members per task when a member set is split over ``slots`` worker threads: about 4
+    tasks per slot, but each of >= :data:`MIN_TASK_S` by the estimate ``seconds_per_member``
+    [s]; at most all the members (one task)."""
+    floor = math.ceil(MIN_TASK_S / max(seconds_per_member, 1e-12))
+    target = math.ceil(members / (4 * max(slots, 1)))
+    return max(1, min(members, max(floor, target)))
+
+
+def _ranged(fn, i0: int, i1: int, *args):
+    return i0, i1, fn(*args)
+
+
+def map_member_ranges(executor, fn, members: int, chunk: int, args_of, progress=None) -> list:
+    """``fn(*args_of(i0, i1))`` for the member ranges [i0, i1) of ``chunk`` members (the
+    last shorter), run as tasks on ``executor``; the results in member order.
+
+    ``args_of(i0, i1)`` gives a task's arguments (its members' slices: small, shipped with
+    the task); ``progress(members_done, members)`` after every task. A task must be a pure
+    function of its arguments (a cluster may run it twice, after a lost worker).
+    """
+    ranges = [(i0, min(i0 + chunk, members)) for i0 in range(0, members, max(int(chunk), 1))]
+    tasks = ((fn, i0, i1, *args_of(i0, i1)) for i0, i1 in ranges)
+    out, done = {}, 0
+    for i0, i1, res in executor.map_unordered(_ranged, tasks):
+        out[i0] = res
+        done += i1 - i0
+        if progress is not None:
+            progress(done, members)
+    missing = [r for r in ranges if r[0] not in out]
+    if missing:  # pragma: no cover - an executor that lost a task
+        raise RuntimeError(f"members {missing[0][0]}.. of {members} never came back from the executor")
+    return [out[i0] for i0, _ in ranges]
 
 
 _FACTOR_RE = re.compile(r"^\s*([a-z0-9_]+)\s*(?:\[\s*(\d+)\s*\])?\s*$")
@@ -152,7 +251,8 @@ def parse_factor(spec: str) -> tuple[str, int | None]:
     return key, index
 
 
-def sweep(scenario: Scenario, key: str, index: int | None, values_si, *, labels=None, progress=None) -> BatchResult:
+def sweep(scenario: Scenario, key: str, index: int | None, values_si, *, labels=None, progress=None,
+          executor=None) -> BatchResult:
     """One member per value of factor ``key[index]`` [SI]; other factors as in the scenario."""
     base = scenario.errors.packed()
     j = flat_index(key, index)
@@ -160,7 +260,7 @@ def sweep(scenario: Scenario, key: str, index: int | None, values_si, *, labels=
     check_budget(scenario, len(values_si))
     errs = np.repeat(base[None, :], len(values_si), axis=0)
     errs[:, j] = values_si
-    return run_batch(scenario, errs, labels=labels, progress=progress)
+    return run_batch(scenario, errs, labels=labels, progress=progress, executor=executor)
 
 
 def member_seed_sequence(seed: int, index: int) -> np.random.SeedSequence:
@@ -210,10 +310,11 @@ def monte_carlo_errors(sigmas: ErrorFactors, members: int, seed: int | None = No
 
 
 def monte_carlo(scenario: Scenario, sigmas: ErrorFactors, members: int, seed: int | None = None,
-                *, progress=None) -> BatchResult:
+                *, progress=None, executor=None) -> BatchResult:
     """A Monte Carlo set: the scenario's errors plus random constants of 1-sigma ``sigmas``;
     with ``scenario.noise`` on, each member also draws its own sensor noise, from ``seed`` and
     its index (:func:`inslab.noise.member_keys`: a child of :func:`member_seed_sequence`).
+    ``executor``: where the members run (:func:`run_batch`).
 
     The run's budget (:func:`inslab.simulation.check_budget`) is checked before the members'
     errors are drawn."""
@@ -225,7 +326,7 @@ def monte_carlo(scenario: Scenario, sigmas: ErrorFactors, members: int, seed: in
         from inslab.noise import member_keys
 
         keys = member_keys(seed, members)
-    return run_batch(scenario, errs, progress=progress, noise_keys=keys)
+    return run_batch(scenario, errs, progress=progress, noise_keys=keys, executor=executor)
 
 
 # -- shared pieces of both forms -----------------------------------------------------------
@@ -577,7 +678,7 @@ def run_chunk(scenario: Scenario, source, i0: int, i1: int, plan: ReducePlan) ->
             tables.append(member_table(j0, errs, cols, plan.factor_cols))
             if j0 < plan.keep:
                 for n in ERROR_COLUMNS:
-                    traj[n].append(np.atleast_2d(cols[n])[:plan.keep - j0])
+                    traj[n].append(np.atleast_2d(cols[n])[:plan.keep - j0].copy())  # not a view of the batch
             t_s = states.shared[:, 0].copy()
             del states, cols, x
         if exact:
@@ -600,6 +701,8 @@ class InProcess:
     numba_threads = None
     slots = 1
     description = "in-process"
+    #: a member set runs whole, here (numba on all cores); a cluster's executor splits it
+    splits = False
 
     def map_unordered(self, fn, tasks: Iterable[tuple]):
         for args in tasks:
@@ -765,7 +868,7 @@ def default_chunk(members: int, cost_steps: int, slots: int) -> int:
     """Members per task: about 4 tasks per slot, but each of >= MIN_TASK_S (estimated with
     MEMBER_STEP_S per member-step and MEMBER_OVERHEAD_S per member) and <= MAX_CHUNK members;
     rounded up to a multiple of STAT_BLOCK. ``cost_steps`` = steps x stages of the scheme."""
-    floor = math.ceil(MIN_TASK_S / (max(cost_steps, 1) * MEMBER_STEP_S + MEMBER_OVERHEAD_S))
+    floor = math.ceil(MIN_TASK_S / member_seconds(cost_steps))
     target = math.ceil(members / (4 * max(slots, 1)))
     return round_chunk(min(max(target, floor), MAX_CHUNK))
 

@@ -363,6 +363,35 @@ def _factor_values(scenario, factor: str, values: str):
     return key, index, texts, [parse_factor_value(v, key, index, scenario) for v in texts]
 
 
+@contextlib.contextmanager
+def member_executor(workers, scheduler, console=None):
+    """Where member runs go: in-process (neither option), a local Dask cluster of
+    ``workers`` processes on 127.0.0.1, or the cluster of ``scheduler``; prints the cluster
+    and the link to its dashboard when it has one. Closes a local cluster at the end."""
+    from inslab.batch import InProcess
+
+    if workers is not None and scheduler is not None:
+        raise UsageError("give either --scheduler tcp://HOST:PORT or --workers N, not both")
+    if workers is None and scheduler is None:
+        yield InProcess()
+        return
+    from inslab.distributed import DaskExecutor, cluster_client, dashboard_link
+
+    console = console if console is not None else _console()
+    with cluster_client(scheduler, workers) as client:
+        executor = DaskExecutor(client)
+        link = dashboard_link(client)
+        console.print(f"{executor.description}" + (f"; dashboard: {link}" if link else "; no dashboard"))
+        yield executor
+
+
+def study_progress(description: str, members: int):
+    """The progress bar of a study's member run (stderr, only on a terminal)."""
+    from inslab.distributed import MemberProgress
+
+    return MemberProgress(description, members, console=_err_console())
+
+
 def _run_members_cli(scenario, source, out: Path, *, kind: str, title: str, description: str, labels, keep: int,
                      workers, scheduler, chunk, table: str):
     """Run members in-process (default), on a local cluster (--workers) or a scheduler
@@ -370,12 +399,10 @@ def _run_members_cli(scenario, source, out: Path, *, kind: str, title: str, desc
     import contextlib
 
     from inslab import io
-    from inslab.batch import InProcess, run_members, table_format
+    from inslab.batch import run_members, table_format
     from inslab.distributed import MemberProgress
     from inslab.plot import plot_batch
 
-    if workers is not None and scheduler is not None:
-        raise UsageError("give either --scheduler tcp://HOST:PORT or --workers N, not both")
     if chunk is not None and chunk < 1:
         raise UsageError(f"--chunk {chunk}: expected a number of members >= 1")
     try:
@@ -389,15 +416,8 @@ def _run_members_cli(scenario, source, out: Path, *, kind: str, title: str, desc
     final_out = out
     with contextlib.ExitStack() as stack:
         out = stack.enter_context(staged_output(final_out))
-        executor = InProcess()
-        if workers is not None or scheduler is not None:
-            from inslab.distributed import DaskExecutor, cluster_client, dashboard_link
-
-            client = stack.enter_context(cluster_client(scheduler, workers))
-            executor = DaskExecutor(client)
-            link = dashboard_link(client)
-            console.print(f"{executor.description}" + (f"; dashboard: {link}" if link else ""))
-        bar = MemberProgress(description, len(source))
+        executor = stack.enter_context(member_executor(workers, scheduler, console))
+        bar = MemberProgress(description, len(source), console=_err_console())
         try:
             run = run_members(scenario, source, executor=executor, chunk=chunk, table=out / "members", table_fmt=fmt,
                               keep=keep, labels=labels, progress=bar)
@@ -518,7 +538,9 @@ def study(name: str = typer.Argument(..., help="study name: factors, requirement
           out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder"),
           quick: bool = typer.Option(False, "--quick", help="reduced form (seconds)"),
           lang: str = typer.Option("en", "--lang", help="language of the figures and conclusions: en or ru"),
-          spec: Optional[str] = typer.Option(None, "--spec", help="requirements only: accuracy spec TOML, or 802M (default)")):
+          spec: Optional[str] = typer.Option(None, "--spec", help="requirements only: accuracy spec TOML, or 802M (default)"),
+          workers: Optional[int] = typer.Option(None, "--workers", help=_WORKERS_HELP + "; for the large member runs"),
+          scheduler: Optional[str] = typer.Option(None, "--scheduler", help=_SCHEDULER_HELP + "; for the large member runs")):
     """Run one laboratory study (docs/specification.md §7) and write its figures, tables and conclusions."""
     from inslab.studies import STUDIES
 
@@ -547,8 +569,9 @@ def study(name: str = typer.Argument(..., help="study name: factors, requirement
             options["spec"] = load_spec(spec)
         except (OSError, ValueError, KeyError, tomllib.TOMLDecodeError) as exc:
             raise UsageError(f"--spec {spec!r}: {exc}") from None
-    with staged_output(out) as stage:
-        res = STUDIES[name].run(scenario, stage, quick=quick, lang=lang, **options)
+    with staged_output(out) as stage, member_executor(workers, scheduler) as executor:
+        res = STUDIES[name].run(scenario, stage, quick=quick, lang=lang, executor=executor, progress=study_progress,
+                                **options)
     console = _console()
     for line in (res.conclusions_ru if lang == "ru" else res.conclusions_en):
         console.print(f"• {line}")
@@ -559,7 +582,9 @@ def study(name: str = typer.Argument(..., help="study name: factors, requirement
 def report(config: Optional[Path] = typer.Argument(None, help="scenario TOML (default: the studies' built-in scenarios)"),
            out: Path = typer.Option(Path("report"), "--out", "-o", help="output folder"),
            lang: str = typer.Option("en", "--lang", help="en or ru"),
-           quick: bool = typer.Option(False, "--quick", help="reduced studies (about a minute)")):
+           quick: bool = typer.Option(False, "--quick", help="reduced studies (about a minute)"),
+           workers: Optional[int] = typer.Option(None, "--workers", help=_WORKERS_HELP + "; for the studies' large member runs"),
+           scheduler: Optional[str] = typer.Option(None, "--scheduler", help=_SCHEDULER_HELP + "; for the studies' large member runs")):
     """Run all studies and write the laboratory report (report.html and report.pdf)."""
     if lang not in ("en", "ru"):
         raise UsageError(f"--lang {lang!r}: expected 'en' or 'ru'")
@@ -570,8 +595,8 @@ def report(config: Optional[Path] = typer.Argument(None, help="scenario TOML (de
         from inslab.config import load_scenario
 
         scenario = load_scenario(config)
-    with staged_output(out) as stage:
-        paths = build_report(scenario, stage, lang=lang, quick=quick)
+    with staged_output(out) as stage, member_executor(workers, scheduler) as executor:
+        paths = build_report(scenario, stage, lang=lang, quick=quick, executor=executor, progress=study_progress)
     names = [Path(paths[k]).name for k in ("html", "pdf") if paths.get(k)]
     _console().print(f"wrote {' and '.join(str(out / n) for n in names)}")
 

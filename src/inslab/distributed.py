@@ -47,17 +47,31 @@ def check_address(address: str) -> str:
     return text if "://" in text else "tcp://" + text
 
 
-def dashboard_link(client) -> str | None:
-    """The link to the scheduler's dashboard (its HTTP service), or None when it has none.
+def _serves_dashboard(dask_scheduler=None) -> bool:
+    """On the scheduler: whether its HTTP server carries the bokeh dashboard (Dask mounts
+    it as an extra application of the server; without bokeh, or with ``dashboard=False``,
+    the server has only its JSON/Prometheus routes)."""
+    return bool(getattr(dask_scheduler.http_application, "applications", None))
 
-    The page is Dask's live dashboard when bokeh >= 3.1 is installed where the scheduler
-    runs (otherwise it says so).
+
+def dashboard_link(client) -> str | None:
+    """The link to the scheduler's live dashboard, or None when it serves none.
+
+    The dashboard is Dask's (bokeh >= 3.1 where the scheduler runs). The scheduler is asked
+    whether its HTTP server carries it; a scheduler that refuses to run the question (a
+    locked-down one) is trusted on its HTTP service alone.
     """
     try:
         services = client.scheduler_info().get("services", {})
     except Exception:  # pragma: no cover - a scheduler that went away
         return None
-    return client.dashboard_link if "dashboard" in services else None
+    if "dashboard" not in services:
+        return None
+    try:
+        serves = client.run_on_scheduler(_serves_dashboard)
+    except Exception:  # pragma: no cover - run_on_scheduler disabled on that scheduler
+        serves = True
+    return client.dashboard_link if serves else None
 
 
 @contextlib.contextmanager
@@ -132,6 +146,9 @@ class DaskExecutor:
         numba threads per task (1: one task per worker thread, no oversubscription).
     """
 
+    #: member sets are split into tasks (:func:`inslab.batch.map_member_ranges`)
+    splits = True
+
     def __init__(self, client, window: int | None = None, numba_threads: int = 1):
         self.client = client
         self.numba_threads = numba_threads
@@ -144,14 +161,14 @@ class DaskExecutor:
         from distributed.scheduler import KilledWorker
 
         token = uuid.uuid4().hex[:10]
-        it = iter(tasks)
+        it = enumerate(tasks)
         ac = as_completed()
 
         def submit():
-            args = next(it, None)
+            k, args = next(it, (None, None))
             if args is None:
                 return False
-            ac.add(self.client.submit(fn, *args, key=f"inslab-members-{token}-{args[2]}", pure=False))
+            ac.add(self.client.submit(fn, *args, key=f"inslab-members-{token}-{k}", pure=False))
             return True
 
         for _ in range(self.window):
@@ -171,7 +188,9 @@ class DaskExecutor:
 class MemberProgress:
     """Terminal progress of a member run: members done, members/s and the time left (rich).
 
-    Call as ``progress(done, total)``; shows after ``delay`` seconds; :meth:`close` at the end.
+    Call as ``progress(done, total)``; shows after ``delay`` seconds and only when ``console``
+    (default: rich's, stdout) is a terminal (not in a pipe, a log or a test); :meth:`close`
+    at the end.
     """
 
     def __init__(self, description: str, total: int, delay: float = 0.5, console=None):
@@ -186,6 +205,12 @@ class MemberProgress:
     def __call__(self, done: int, total: int):
         if self._progress is None:
             if time.perf_counter() - self.start < self.delay or done >= total:
+                return
+            if self.console is None:
+                from rich.console import Console
+
+                self.console = Console()
+            if not self.console.is_terminal:
                 return
             from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 

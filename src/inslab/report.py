@@ -377,14 +377,15 @@ def _table_view(res, tname, lang):
     return {"name": tname, "title": t_ru if lang == "ru" else t_en, "header": header, "rows": rows}
 
 
-def _run_studies(scenario, outdir: Path, lang, quick, names):
+def _run_studies(scenario, outdir: Path, lang, quick, names, executor=None, progress=None):
     from inslab.studies import STUDIES
 
     results = {}
     for name in names:
         st = STUDIES[name]
         try:
-            results[name] = (st, st.run(scenario, outdir / name, quick=quick, lang=lang), None)
+            results[name] = (st, st.run(scenario, outdir / name, quick=quick, lang=lang, executor=executor,
+                                        progress=progress), None)
         except StudyUnavailable as exc:  # an optional model is absent: the section says so
             results[name] = (st, None, f"{exc}")
         # any other failure of a study fails the report (a report must not hide a broken study)
@@ -719,7 +720,7 @@ def render_pdf(ctx: dict, path: Path) -> Path:
 
 # ------------------------------------------------------------------------------------------
 def build_report(scenario=None, outdir="report", lang: str = "en", quick: bool = False,
-                 studies=None) -> dict[str, Path]:
+                 studies=None, *, executor=None, progress=None) -> dict[str, Path]:
     """Run the studies and write ``outdir/report.html`` and ``outdir/report.pdf``.
 
     Parameters
@@ -734,6 +735,9 @@ def build_report(scenario=None, outdir="report", lang: str = "en", quick: bool =
         The reduced form of every study (seconds each).
     studies : list of str, optional
         Names of the studies to run (default: all of :data:`inslab.studies.STUDIES`, in order).
+    executor, progress : optional
+        Where the studies' large member runs go and their progress bars
+        (:meth:`inslab.studies.Study.run`).
 
     Returns
     -------
@@ -750,7 +754,7 @@ def build_report(scenario=None, outdir="report", lang: str = "en", quick: bool =
         raise ValueError(f"unknown studies {unknown}; expected some of {', '.join(STUDIES)}")
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    results = _run_studies(scenario, outdir, lang, quick, names)
+    results = _run_studies(scenario, outdir, lang, quick, names, executor, progress)
     ctx = _context(results, lang, quick)
     paths: dict[str, Path] = {"html": io.write_text(outdir / "report.html", render_html(ctx))}
     paths["pdf"] = render_pdf(ctx, outdir / "report.pdf")

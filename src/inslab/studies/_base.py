@@ -1,6 +1,7 @@
 """The study registry, :class:`Study` and :class:`StudyResult`, and the common output writing."""
 from __future__ import annotations
 
+import contextlib
 import csv
 import io as _stdio
 import math
@@ -155,7 +156,7 @@ class Study:
         return self.make_default(quick)
 
     def run(self, scenario: Scenario | None = None, outdir=".", quick: bool = False, *,
-            lang: str = "en", **options: Any) -> StudyResult:
+            lang: str = "en", executor=None, progress=None, **options: Any) -> StudyResult:
         """Run the study and write its figures, tables (CSV) and ``<name>.json`` into ``outdir``.
 
         Parameters
@@ -170,6 +171,13 @@ class Study:
             The reduced form (shorter runs, coarser steps, fewer members): seconds.
         lang : "en" or "ru"
             Language of the text inside the figures.
+        executor : optional
+            Where the study's large member runs go: None or :class:`inslab.batch.InProcess`
+            (here), or :class:`inslab.distributed.DaskExecutor` (a Dask cluster); the results
+            are the same bits.
+        progress : callable, optional
+            ``progress(description, members) -> bar``, a bar being ``bar(done, members)``
+            with ``close()`` (:class:`inslab.distributed.MemberProgress`); None: no progress.
         **options
             Study-specific options (e.g. ``spec=`` for ``requirements``).
         """
@@ -183,7 +191,8 @@ class Study:
 
             scenario = load_scenario(scenario)
         base = scenario if user else self.default_scenario(quick)
-        ctx = Context(outdir=outdir, quick=quick, lang=lang, user_scenario=user, options=options)
+        ctx = Context(outdir=outdir, quick=quick, lang=lang, user_scenario=user, options=options,
+                      executor=executor, progress_factory=progress)
         res = self.runner(base, ctx)
         for tname, cols in res.tables.items():
             write_table(outdir / f"{tname}.csv", cols)
@@ -210,10 +219,27 @@ class Context:
     lang: str = "en"
     user_scenario: bool = False
     options: dict = field(default_factory=dict)
+    #: where the large member runs go (None: in-process; see :meth:`Study.run`)
+    executor: Any = None
+    #: ``progress_factory(description, members) -> bar`` (None: no progress bars)
+    progress_factory: Callable[[str, int], Any] | None = None
 
     def t(self, en: str, ru: str) -> str:
         """Figure text in the context's language."""
         return ru if self.lang == "ru" else en
+
+    @contextlib.contextmanager
+    def members_progress(self, description: str, members: int):
+        """A ``progress(done, members)`` callable for a run of ``members`` members (a no-op
+        without a progress factory), closed at the end of the block."""
+        if self.progress_factory is None or members < 1:
+            yield None
+            return
+        bar = self.progress_factory(description, members)
+        try:
+            yield bar
+        finally:
+            bar.close()
 
 
 #: the registry: study name -> Study

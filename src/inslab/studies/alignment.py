@@ -72,7 +72,7 @@ def _budget(ctx: Context):
     from inslab.studies import requirements as R
 
     rsc = C.with_duration(R.default_scenario(True).replace(errors=ErrorFactors()), R.SPEC_802M.duration)
-    sig, _ = R.budget(rsc, R.SPEC_802M)
+    sig, _ = R.budget(rsc, R.SPEC_802M, executor=ctx.executor)
     return sig, "requirements"
 
 
@@ -95,12 +95,58 @@ def _settings(base, mode: str) -> AlignmentSettings:
 
 
 TRACK_J = flat_index("track_input", None)
+#: estimated cost of one member-step of the alignment kernels on one core [s] (the quick
+#: study: 1200 members x 16350 steps of its five modes in about 9 s on 2 cores); sets the size
+#: of the tasks on a cluster (>= inslab.batch.MIN_TASK_S each)
+ALIGN_MEMBER_STEP_S = 9e-7
 
 
-def _final(run, errs):
+def _final_alpha_task(st, errs, lat, lon, track, earth, gravity, initial, turn_error, drift_change, numba_threads):
+    """A task of :func:`final_alpha`: the members' platform angles at the end (m, 3) [rad]."""
+    from inslab.batch import _numba_threads
+
+    with _numba_threads(numba_threads):
+        r = run_members(st, errs, lat, lon=lon, track=track, earth=earth, gravity=gravity, initial=initial,
+                        turn_error=turn_error, drift_change=drift_change, decimation="stages")
+    return np.ascontiguousarray(r.alpha[:, -1, :])
+
+
+def final_alpha(st: AlignmentSettings, errs, lat, *, lon, track, earth, gravity, initial, turn_error, drift_change,
+                executor=None, progress=None) -> np.ndarray:
+    """alpha_x, alpha_y, alpha_z [rad] at the end of the alignment of every member (n, 3):
+    :func:`inslab.alignment.run.run_members` (``decimation="stages"``) with per-member
+    ``lat``, ``initial``, ``turn_error``, ``drift_change`` (or one value for all).
+
+    ``executor``: None or :class:`inslab.batch.InProcess` aligns all members at once here;
+    a splitting one (:class:`inslab.distributed.DaskExecutor`) in tasks of
+    :func:`inslab.batch.split_chunk` members, each with its members' inputs (drawn before,
+    so they do not depend on the split; members do not interact): the same bits.
+    ``progress(done, n)`` after every task.
+    """
+    from inslab.alignment.run import mode_of
+    from inslab.batch import InProcess, map_member_ranges, split_chunk
+
+    executor = executor or InProcess()
+    errs = np.ascontiguousarray(np.atleast_2d(np.asarray(errs, dtype=float)))
+    n = errs.shape[0]
+    lat = np.broadcast_to(np.asarray(lat, dtype=float), (n,))
+    initial = np.broadcast_to(np.asarray(initial, dtype=float), (n, 3))
+    turn_error = np.broadcast_to(np.asarray(turn_error, dtype=float), (n,))
+    drift_change = np.broadcast_to(np.asarray(drift_change, dtype=float), (n, 3))
+    steps = sum(s.duration for s in mode_of(st).stages) / st.step
+    chunk = split_chunk(n, steps * ALIGN_MEMBER_STEP_S, executor.slots) if getattr(executor, "splits", False) else n
+    parts = map_member_ranges(
+        executor, _final_alpha_task, n, chunk,
+        lambda i0, i1: (st, errs[i0:i1], np.array(lat[i0:i1]), lon, track, earth, gravity, np.array(initial[i0:i1]),
+                        np.array(turn_error[i0:i1]), np.array(drift_change[i0:i1]), executor.numba_threads),
+        progress)
+    return np.concatenate(parts)
+
+
+def _final(a, errs):
     """The system's heading error H = dchi + alpha_z [rad] (the requirements study's
-    parking-heading quantity) and the tilt max(|alpha_x|, |alpha_y|) [rad] at the end."""
-    a = run.alpha[:, -1, :]
+    parking-heading quantity) and the tilt max(|alpha_x|, |alpha_y|) [rad] from the platform
+    angles at the end ``a`` (n, 3) [rad]."""
     return a[:, 2] + errs[:, TRACK_J], np.maximum(np.abs(a[:, 0]), np.abs(a[:, 1]))
 
 
@@ -148,31 +194,33 @@ def run(base, ctx: Context) -> StudyResult:
     names, inputs = _single_inputs(s1)
     contrib = _contributions(base, names, inputs, ell, lon, track, res)
     det, mc = {}, {}
-    for name in MODES:
-        st = _settings(base, name)
-        # deterministic: every input at 2 sigma with the sign that adds up at 70 deg
-        sg = np.sign([contrib[name][k] for k in names])[:, None]
-        sg[sg == 0] = 1.0
-        errs = np.tile((sg * inputs[0]).sum(0), (len(lats), 1))
-        r = run_members(st, errs, lat_r, lon=lon, track=track, earth=ell, gravity=base.earth.gravity,
-                        initial=(sg * inputs[1]).sum(0), turn_error=float((sg[:, 0] * inputs[2]).sum()),
-                        drift_change=(sg * inputs[3]).sum(0), decimation="stages")
-        det[name] = _final(r, errs)
-        # Monte Carlo over the budget
-        n = members * len(lats)
-        errs = rng.standard_normal((n, N_ERROR_PARAMS)) * s1[None, :]
-        init = rng.standard_normal((n, 3)) * np.array([PRE_TILT_2S, PRE_TILT_2S, PRE_AZIMUTH_2S]) / 2.0
-        eps = rng.standard_normal(n) * TURN_2S / 2.0
-        dd = rng.standard_normal((n, 3)) * DRIFT_CHANGE_FRACTION * s1[o:o + 3]
-        r = run_members(st, errs, np.repeat(lat_r, members), lon=lon, track=track, earth=ell,
-                        gravity=base.earth.gravity, initial=init, turn_error=eps, drift_change=dd,
-                        decimation="stages")
-        az, tilt = _final(r, errs)
-        az = az.reshape(len(lats), members)
-        ax = r.alpha[:, -1, 0].reshape(len(lats), members)
-        ay = r.alpha[:, -1, 1].reshape(len(lats), members)
-        mc[name] = (2.0 * np.sqrt(np.mean(az * az, axis=1)),
-                    np.maximum(2.0 * np.sqrt(np.mean(ax * ax, axis=1)), 2.0 * np.sqrt(np.mean(ay * ay, axis=1))))
+    n = members * len(lats)
+    with ctx.members_progress("alignment: Monte Carlo of the modes", len(MODES) * n) as bar:
+        for name in MODES:
+            st = _settings(base, name)
+            # deterministic: every input at 2 sigma with the sign that adds up at 70 deg
+            sg = np.sign([contrib[name][k] for k in names])[:, None]
+            sg[sg == 0] = 1.0
+            errs = np.tile((sg * inputs[0]).sum(0), (len(lats), 1))
+            r = run_members(st, errs, lat_r, lon=lon, track=track, earth=ell, gravity=base.earth.gravity,
+                            initial=(sg * inputs[1]).sum(0), turn_error=float((sg[:, 0] * inputs[2]).sum()),
+                            drift_change=(sg * inputs[3]).sum(0), decimation="stages")
+            det[name] = _final(r.alpha[:, -1, :], errs)
+            # Monte Carlo over the budget
+            errs = rng.standard_normal((n, N_ERROR_PARAMS)) * s1[None, :]
+            init = rng.standard_normal((n, 3)) * np.array([PRE_TILT_2S, PRE_TILT_2S, PRE_AZIMUTH_2S]) / 2.0
+            eps = rng.standard_normal(n) * TURN_2S / 2.0
+            dd = rng.standard_normal((n, 3)) * DRIFT_CHANGE_FRACTION * s1[o:o + 3]
+            fin = final_alpha(st, errs, np.repeat(lat_r, members), lon=lon, track=track, earth=ell,
+                              gravity=base.earth.gravity, initial=init, turn_error=eps, drift_change=dd,
+                              executor=ctx.executor, progress=None if bar is None else
+                              (lambda d, _t, k=len(mc): bar(k * n + d, len(MODES) * n)))
+            az, tilt = _final(fin, errs)
+            az = az.reshape(len(lats), members)
+            ax = fin[:, 0].reshape(len(lats), members)
+            ay = fin[:, 1].reshape(len(lats), members)
+            mc[name] = (2.0 * np.sqrt(np.mean(az * az, axis=1)),
+                        np.maximum(2.0 * np.sqrt(np.mean(ax * ax, axis=1)), 2.0 * np.sqrt(np.mean(ay * ay, axis=1))))
     rows = {"mode": [], "duration_min": [], "latitude_deg": [], "heading_det_deg": [], "heading_2sigma_deg": [],
             "tilt_det_arcmin": [], "tilt_2sigma_arcmin": [], "within_0.25deg": []}
     for name, mode in MODES.items():
@@ -246,7 +294,7 @@ def _contributions(base, names, inputs, ell, lon, track, res):
         r = run_members(_settings(base, name), errs, math.radians(LIMIT_LAT), lon=lon, track=track, earth=ell,
                         gravity=base.earth.gravity, initial=init, turn_error=eps, drift_change=dd,
                         decimation="stages")
-        az = _final(r, errs)[0] / C.ARCMIN
+        az = _final(r.alpha[:, -1, :], errs)[0] / C.ARCMIN
         out[name] = {nm: float(v) for nm, v in zip(names, az)}
         cols[name + "_arcmin"] = az
     cols["input"] = cols["input"] + ["RSS"]
@@ -436,7 +484,7 @@ STUDY = register(Study(
     make_default=default_scenario, runner=run))
 
 
-def with_alignment(sc, errs, seed: int, mode: str = "double_gyrocompassing"):
+def with_alignment(sc, errs, seed: int, mode: str = "double_gyrocompassing", *, executor=None, progress=None):
     """Member error vectors whose initial tilt and azimuth are what a simulated alignment leaves.
 
     Each member (row of ``errs``, packed SI factors) is aligned at the scenario's start point by
@@ -444,6 +492,7 @@ def with_alignment(sc, errs, seed: int, mode: str = "double_gyrocompassing"):
     error (2σ = 1′) and a drift change (2σ = 0.2 × its own drift), drawn with ``seed``; the rows'
     ``tilt`` and ``azimuth`` are replaced by the alignment's final platform angles.
     Returns (new errs, the alignment's final heading errors H = dchi + alpha_z [rad]).
+    ``executor``, ``progress``: where the members are aligned (:func:`final_alpha`).
     """
     errs = np.array(errs, dtype=float)
     n = errs.shape[0]
@@ -455,9 +504,9 @@ def with_alignment(sc, errs, seed: int, mode: str = "double_gyrocompassing"):
     st = sc.alignment or AlignmentSettings()
     st = AlignmentSettings(mode=mode, model=st.model, step=st.step, output_interval=st.output_interval)
     ell = earth_model(sc.earth.model, sc.earth.radius)
-    r = run_members(st, errs, sc.start.latitude, lon=sc.start.longitude, track=sc.start.track, earth=ell,
-                    gravity=sc.earth.gravity, initial=init, turn_error=eps, drift_change=dd, decimation="stages")
-    fin = r.alpha[:, -1, :]
+    fin = final_alpha(st, errs, sc.start.latitude, lon=sc.start.longitude, track=sc.start.track, earth=ell,
+                      gravity=sc.earth.gravity, initial=init, turn_error=eps, drift_change=dd, executor=executor,
+                      progress=progress)
     errs[:, flat_index("tilt", 0)] = fin[:, 0]
     errs[:, flat_index("tilt", 1)] = fin[:, 1]
     errs[:, flat_index("azimuth", None)] = fin[:, 2]

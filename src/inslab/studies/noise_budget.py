@@ -144,7 +144,8 @@ def _run(base, ctx):
     run = sc.replace(noise=noise)
     cov = covariance(run)
     members = 100 if ctx.quick else 1000
-    mc = monte_carlo(run, ErrorFactors(), members, seed=2)
+    with ctx.members_progress("noise_budget: Monte Carlo with the budget's noise", members) as bar:
+        mc = monte_carlo(run, ErrorFactors(), members, seed=2, executor=ctx.executor, progress=bar)
     t = cov.t_s
     ratio_cov = figure_ratios(cov, spec)
     ratio_mc = {}

@@ -268,19 +268,20 @@ class _Search:
     unlimited: bool = False
 
 
-def _batch_ratios(sc, spec, comps, xs):
+def _batch_ratios(sc, spec, comps, xs, executor=None):
     """Ratios (figures, len(comps), 2 signs) of single-component members at values xs."""
     errs = np.zeros((2 * len(comps), N_ERROR_PARAMS))
     for k, (c, x) in enumerate(zip(comps, xs)):
         errs[2 * k, c.j] = x
         errs[2 * k + 1, c.j] = -x
-    b = run_batch(sc, errs)
+    b = run_batch(sc, errs, executor=executor)
     r = evaluate(spec, b.t_s, b.columns)
     return r.reshape(len(spec.figures), len(comps), 2), b
 
 
-def find_allowable(sc, spec: Spec, keys=None):
-    """Per component: the allowable value [SI] and the search history."""
+def find_allowable(sc, spec: Spec, keys=None, executor=None):
+    """Per component: the allowable value [SI] and the search history (``executor``: where
+    the batches run, :func:`inslab.batch.run_batch`)."""
     if keys is None:
         keys = C.component_keys()
     comps = []
@@ -292,7 +293,7 @@ def find_allowable(sc, spec: Spec, keys=None):
     for _ in range(MAX_ITER):
         if not active:
             break
-        r, _ = _batch_ratios(sc, spec, active, [c.x for c in active])
+        r, _ = _batch_ratios(sc, spec, active, [c.x for c in active], executor)
         worst = r.max(axis=2).max(axis=0)  # per component
         nxt = []
         for c, w in zip(active, worst):
@@ -332,10 +333,10 @@ def equal_share_sigma(allowable: float, spec: Spec, n: int) -> float:
     return allowable / (spec.sigma * math.sqrt(n))
 
 
-def budget(sc, spec: Spec) -> tuple[ErrorFactors, list]:
+def budget(sc, spec: Spec, executor=None) -> tuple[ErrorFactors, list]:
     """The equal-share error budget of ``spec`` on scenario ``sc``: (1-sigma values as
     :class:`ErrorFactors`, the searched components)."""
-    comps = find_allowable(sc, spec)
+    comps = find_allowable(sc, spec, executor=executor)
     sig = np.zeros(N_ERROR_PARAMS)
     for c in comps:
         sig[c.j] = equal_share_sigma(c.x, spec, len(comps))
@@ -366,9 +367,10 @@ def run(base, ctx: Context) -> StudyResult:
                "все характеристики в пределах норм: расчёт при типовом значении из задания 1, затем шаги метода "
                f"секущих/деления пополам по нелинейной модели до {TARGET_LO:.0%}–{TARGET_HI:.0%} нормы по "
                "определяющей характеристике и проверочный расчёт.".replace("%", " %"))
-    comps = find_allowable(sc, spec)
+    ex = ctx.executor
+    comps = find_allowable(sc, spec, executor=ex)
     # verification run of every allowable value
-    r, bver = _batch_ratios(sc, spec, comps, [c.x for c in comps])
+    r, bver = _batch_ratios(sc, spec, comps, [c.x for c in comps], ex)
     per_fig = r.max(axis=2)  # (figures, comps)
     allowable, rows = {}, {k: [] for k in ("factor", "unit", "typical", "allowable", "allowable_to_typical",
                                            "limited_by", "verified_ratio", "iterations")}
@@ -420,7 +422,8 @@ def run(base, ctx: Context) -> StudyResult:
     sigmas = ErrorFactors.from_packed(sig_vec)
     members = 200 if quick else 2000
     seed = 802
-    mc = monte_carlo(sc, sigmas, members, seed)
+    with ctx.members_progress("requirements: Monte Carlo of the budget", members) as bar:
+        mc = monte_carlo(sc, sigmas, members, seed, executor=ex, progress=bar)
     t = mc.t_s
     mc_ratio, mc_series = {}, {}
     for f in spec.figures:
@@ -431,7 +434,7 @@ def run(base, ctx: Context) -> StudyResult:
     pred = {f.key: float(math.sqrt(np.sum((per_fig[i] * spec.sigma * sig_vec[[c.j for c in comps]] /
                                             np.array([c.x for c in comps])) ** 2)))
             for i, f in enumerate(spec.figures)}
-    worst = _worst_sign(sc, spec, comps, bver, sig_vec, mc_series, t)
+    worst = _worst_sign(sc, spec, comps, bver, sig_vec, mc_series, t, ex)
     vrows = {k: [] for k in ("figure", "limit", "unit", "mc_two_sigma_ratio", "linear_rss_ratio",
                              "worst_sign_ratio", "worst_sign_linear_ratio", "within_spec")}
     for f in spec.figures:
@@ -481,19 +484,21 @@ def run(base, ctx: Context) -> StudyResult:
             "not constrain.",
             f"Характеристика {L.cell(f.key, 'ru')} задана только до {C.ru(f.t_to / C.HOUR)} ч; далее её 2σ достигает "
             f"{C.ru(r_out * f.limit * u)} {L.unit(f.unit, 'ru')} ({C.ru(100 * r_out)} % нормы) — требованиями это не ограничено.")
-    _verify_with_alignment(res, sc, spec, sigmas, members, seed, verification)
+    _verify_with_alignment(res, sc, spec, sigmas, members, seed, verification, ctx)
     return res
 
 
-def _verify_with_alignment(res, sc, spec, sigmas, members, seed, verification):
+def _verify_with_alignment(res, sc, spec, sigmas, members, seed, verification, ctx):
     """The Monte Carlo again, the initial tilt and azimuth of every member now what a simulated
     double gyrocompassing leaves with that member's own sensor factors (inslab.studies.alignment)."""
     from inslab.batch import monte_carlo_errors
     from inslab.studies.alignment import with_alignment
 
     errs = sc.errors.packed()[None, :] + monte_carlo_errors(sigmas, members, seed)
-    errs, heading = with_alignment(sc, errs, seed + 1)
-    b = run_batch(sc, errs)
+    with ctx.members_progress("requirements: alignment of the members", members) as bar:
+        errs, heading = with_alignment(sc, errs, seed + 1, executor=ctx.executor, progress=bar)
+    with ctx.members_progress("requirements: Monte Carlo after alignment", members) as bar:
+        b = run_batch(sc, errs, executor=ctx.executor, progress=bar)
     ratio = {f.key: float(np.nanmax(mc_ratio_series(f, b.t_s, b.columns)[1])) for f in spec.figures}
     verification["monte_carlo_with_alignment"] = {
         "members": members, "seed": seed, "alignment": "double_gyrocompassing (simulated, inslab.alignment)",
@@ -520,7 +525,7 @@ def _verify_with_alignment(res, sc, spec, sigmas, members, seed, verification):
         + ("требования выполнены." if ok else f"характеристика {L.cell(worst, 'ru')} превышена."))
 
 
-def _worst_sign(sc, spec, comps, bver, sig_vec, mc_series, t):
+def _worst_sign(sc, spec, comps, bver, sig_vec, mc_series, t, executor=None):
     """All factors at +-2 sigma with the signs that add up for each figure at its critical time."""
     # verification batch: member 2k is component k at +A_k
     t_ver = bver.t_s
@@ -547,7 +552,7 @@ def _worst_sign(sc, spec, comps, bver, sig_vec, mc_series, t):
             meta.append((f, a, tstar, lin / lim))
     if not errs:
         return {f.key: {"ratio": float("nan"), "linear": float("nan")} for f in spec.figures}
-    b = run_batch(sc, np.array(errs))
+    b = run_batch(sc, np.array(errs), executor=executor)
     for k, (f, a, tstar, lin) in enumerate(meta):
         ratio = float(figure_ratio(f, b.t_s, {n: v[k:k + 1] for n, v in b.columns.items()})[0])
         cur = out.get(f.key)
@@ -594,7 +599,8 @@ def _figures(res, ctx, spec, comps, allowable, t, mc_series, mc):
     nf = len(spec.figures)
     ncol = 2
     nrow = math.ceil(nf / ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(10, 2.6 * nrow + 0.6), layout="constrained", sharex=True)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(10, 2.6 * nrow + 0.6), layout="constrained", sharex=True,
+                             squeeze=False)  # 2-D also for a spec of one or two figures
     th = t / C.HOUR
     for ax, f in zip(axes.flat, spec.figures):
         q2, rat = mc_series[f.key]
