@@ -7,6 +7,8 @@ Two forms:
 
 - :func:`run_batch`, :func:`sweep`, :func:`monte_carlo` keep every member's time series in
   memory (a :class:`BatchResult`, O(members x output samples)): for studies that need them.
+  Given a splitting executor (a Dask cluster) they run the members as tasks
+  (:func:`map_member_ranges`, :func:`batch_columns`) and gather the columns in member order.
 - :func:`run_members` streams members in chunks (tasks) through an executor (in-process, or a
   Dask cluster via :mod:`inslab.distributed`) and keeps only online statistics
   (:mod:`inslab.stats`), a few members' series for plots and the per-member table, written
@@ -864,12 +866,19 @@ class MemberRun:
         return self.members * int(round(self.t_s[-1] / self.scenario.run.step))
 
 
-def default_chunk(members: int, cost_steps: int, slots: int) -> int:
-    """Members per task: about 4 tasks per slot, but each of >= MIN_TASK_S (estimated with
-    MEMBER_STEP_S per member-step and MEMBER_OVERHEAD_S per member) and <= MAX_CHUNK members;
-    rounded up to a multiple of STAT_BLOCK. ``cost_steps`` = steps x stages of the scheme."""
+#: tasks per worker thread of a cluster run with the exact quantile: each task's result holds
+#: the k = 4.55 % x members largest |errors| of every output, whatever its size, so the
+#: client's merging grows with the number of tasks (with the sketch: 4, as in-process)
+EXACT_TASKS_PER_SLOT = 2
+
+
+def default_chunk(members: int, cost_steps: int, slots: int, tasks_per_slot: int = 4) -> int:
+    """Members per task: about ``tasks_per_slot`` tasks per slot, but each of >= MIN_TASK_S
+    (estimated with MEMBER_STEP_S per member-step and MEMBER_OVERHEAD_S per member) and
+    <= MAX_CHUNK members; rounded up to a multiple of STAT_BLOCK. ``cost_steps`` = steps x
+    stages of the scheme."""
     floor = math.ceil(MIN_TASK_S / member_seconds(cost_steps))
-    target = math.ceil(members / (4 * max(slots, 1)))
+    target = math.ceil(members / (tasks_per_slot * max(slots, 1)))
     return round_chunk(min(max(target, floor), MAX_CHUNK))
 
 
@@ -915,7 +924,11 @@ def run_members(scenario: Scenario, source, *, executor=None, chunk: int | None 
     n_out = g.n_out
     nf = len(ERROR_COLUMNS) * n_out
     mode = _st.quantile_mode(n, quantile)
-    chunk = default_chunk(n, g.n_steps * g.tab.stages, executor.slots) if chunk is None else round_chunk(chunk)
+    if chunk is None:
+        per_slot = EXACT_TASKS_PER_SLOT if (mode == "exact" and getattr(executor, "splits", False)) else 4
+        chunk = default_chunk(n, g.n_steps * g.tab.stages, executor.slots, per_slot)
+    else:
+        chunk = round_chunk(chunk)
     per_member = n_out * (_k.N_REAL + 3 * len(ERROR_COLUMNS)) * 8
     batch = max(_st.STAT_BLOCK, (BATCH_BYTES // per_member) // _st.STAT_BLOCK * _st.STAT_BLOCK)
     keep = max(0, min(int(keep), n))

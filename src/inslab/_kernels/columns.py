@@ -76,7 +76,7 @@ def navigation(E, x, k, i, hi):
     return lat, lon, trk, vn, ve
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _member(E, h, nav, m_r, n_r, real, alpha, a_off, j, out):
     for i in range(real.shape[1]):
         rlat, rlon, rtrk, rvn, rve = navigation(E, real, j, i, h[i])
@@ -94,7 +94,7 @@ def _member(E, h, nav, m_r, n_r, real, alpha, a_off, j, out):
         out[j, 9, i] = alpha[j, i, a_off + 2] * RAD2ARCMIN
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def error_columns(E_true, E_comp, h, ideal, m_r, n_r, real, alpha, a_off, out):
     """The members' error columns into ``out`` (members, 10, n_out).
 
