@@ -4,10 +4,10 @@ several tasks); the CLI's ``study``/``report`` take ``--workers``/``--scheduler`
 the dashboard's link; the members' error-column kernel equals its NumPy twin.
 
 One LocalCluster (2 single-threaded worker processes on 127.0.0.1, dashboard off) for the
-module; every wait is bounded. The studies run in a reduced form (a 1 h specification on a
+module, and short-lived ones of 1 worker for the dashboard tests; everything on loopback,
+every wait bounded. The studies run in a reduced form (a 1 h specification on a
 10 s step, alignment at a 1 s step) so that a test takes seconds.
 """
-import math
 import time
 
 import numpy as np
@@ -19,7 +19,7 @@ from inslab.scenario import AlignmentSettings
 from inslab.studies import STUDIES
 from inslab.studies import _common as C
 
-from conftest import DEG_H, UG
+from conftest import DEG_H, UG, run_cli
 
 distributed = pytest.importorskip("distributed")
 
@@ -157,15 +157,6 @@ def test_split_chunk_makes_tasks_long_enough():
     assert B.split_chunk(52, 1e-3, 2) == 52
 
 
-def _cli(args, capsys):
-    from inslab import cli
-
-    with pytest.raises(SystemExit) as exc:
-        cli.main(args)
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
-
-
 def _write_inputs(tmp_path):
     cfg = tmp_path / "sc.toml"
     cfg.write_text('[run]\nduration = "1 h"\nstep = "10 s"\noutput_interval = "60 s"\nintegrator = "rk4"\n'
@@ -182,10 +173,10 @@ def _write_inputs(tmp_path):
 def test_cli_study_on_a_scheduler_gives_the_in_process_files(client, tmp_path, capsys):
     cfg, spec = _write_inputs(tmp_path)
     common = ["study", "requirements", str(cfg), "--quick", "--spec", str(spec)]
-    code, _, err = _cli(common + ["--out", str(tmp_path / "a")], capsys)
+    code, _, err = run_cli(common + ["--out", str(tmp_path / "a")], capsys)
     assert code == 0, err
     addr = client.scheduler.address
-    code, out, err = _cli(common + ["--scheduler", addr, "--out", str(tmp_path / "b")], capsys)
+    code, out, err = run_cli(common + ["--scheduler", addr, "--out", str(tmp_path / "b")], capsys)
     assert code == 0, err
     assert "Dask, " in out and "no dashboard" in out  # the module's cluster has none
     a, b = _files(tmp_path / "a"), _files(tmp_path / "b")
@@ -201,7 +192,7 @@ def test_cli_prints_the_dashboard_link_of_a_local_cluster(tmp_path, capsys):
     sig = tmp_path / "sig.toml"
     sig.write_text('[errors]\naccel_bias = ["100 ug", "100 ug"]\n', encoding="utf-8")
     t = time.monotonic()
-    code, out, err = _cli(["montecarlo", str(cfg), "--members", "20", "--sigma-file", str(sig), "--workers", "1",
+    code, out, err = run_cli(["montecarlo", str(cfg), "--members", "20", "--sigma-file", str(sig), "--workers", "1",
                            "--out", str(tmp_path / "o")], capsys)
     assert code == 0, err
     assert time.monotonic() - t < 120
@@ -236,11 +227,11 @@ def test_cli_study_rejects_an_unreachable_scheduler_within_seconds(tmp_path, cap
     s.close()
     cfg, spec = _write_inputs(tmp_path)
     t = time.monotonic()
-    code, _, err = _cli(["study", "requirements", str(cfg), "--quick", "--spec", str(spec), "--scheduler",
+    code, _, err = run_cli(["study", "requirements", str(cfg), "--quick", "--spec", str(spec), "--scheduler",
                          f"tcp://127.0.0.1:{port}", "--out", str(tmp_path / "o")], capsys)
     assert code == 2 and "cannot reach" in err and "Traceback" not in err
     assert time.monotonic() - t < 10.0
     assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
-    code, _, err = _cli(["report", "--quick", "--workers", "2", "--scheduler", f"tcp://127.0.0.1:{port}",
+    code, _, err = run_cli(["report", "--quick", "--workers", "2", "--scheduler", f"tcp://127.0.0.1:{port}",
                          "--out", str(tmp_path / "r")], capsys)
     assert code == 2 and "not both" in err
