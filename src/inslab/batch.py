@@ -144,11 +144,24 @@ def run_batch(scenario: Scenario, member_errors, *, labels=None,
         check_columns(columns, t_s, scenario, plan_motion(scenario))
         return BatchResult(scenario, errs, t_s, columns, list(labels))
     steps = None if progress is None else (lambda k, total: progress(n * k // max(total, 1), n))
-    states = run_direct(scenario, errs, progress=steps, parallel=parallel, noise_keys=noise_keys)
+    states = run_direct(scenario, navigation_errors(scenario, errs), progress=steps, parallel=parallel,
+                        noise_keys=noise_keys)
     cols = output_columns(scenario, states, member=None)
     columns = {name: np.atleast_2d(cols[name]) for name in ERROR_COLUMNS}
     check_columns(columns, states.t, scenario, states.plan)
     return BatchResult(scenario, errs, states.t.copy(), columns, list(labels))
+
+
+def navigation_errors(scenario: Scenario, errs) -> np.ndarray:
+    """The factors the members navigate with: ``errs`` itself, or, when the scenario has an
+    ``[alignment]`` table, ``errs`` with each member's initial tilt and azimuth replaced by what
+    its own alignment leaves (:func:`inslab.alignment.handoff.aligned_errors`), as ``inslab run``
+    does for one run. The members' tables keep the drawn factors."""
+    if scenario.alignment is None:
+        return errs
+    from inslab.alignment.handoff import aligned_errors
+
+    return aligned_errors(scenario, errs)
 
 
 def batch_columns(scenario: Scenario, errs, noise_keys=None, numba_threads: int | None = None):
@@ -160,7 +173,7 @@ def batch_columns(scenario: Scenario, errs, noise_keys=None, numba_threads: int 
     either way each member's states, hence columns, are the bits of the in-process batch.
     """
     with _numba_threads(numba_threads):
-        errs = np.atleast_2d(np.asarray(errs, dtype=float))
+        errs = navigation_errors(scenario, np.atleast_2d(np.asarray(errs, dtype=float)))
         if truth_is_shared(scenario):
             truth, _ = shared_truth(scenario)
             states = DirectStates(truth.shared, integrate_members(scenario, truth, errs, noise_keys),
@@ -660,12 +673,13 @@ def run_chunk(scenario: Scenario, source, i0: int, i1: int, plan: ReducePlan) ->
         for j0 in range(i0, i1, plan.batch):
             j1 = min(j0 + plan.batch, i1)
             errs = source.errors(j0, j1)
+            nav = navigation_errors(scenario, errs)
             # each member's own noise stream, from the seed and its index only
             keys = source.noise_keys(scenario, j0, j1) if scenario.noise.enabled else None
             if truth is None:
-                states = run_direct(scenario, errs, parallel=True, noise_keys=keys)
+                states = run_direct(scenario, nav, parallel=True, noise_keys=keys)
             else:
-                states = DirectStates(truth.shared, integrate_members(scenario, truth, errs, keys),
+                states = DirectStates(truth.shared, integrate_members(scenario, truth, nav, keys),
                                       truth.grid.plan, "orthodromic")
             cols = output_columns(scenario, states, member=None)
             x = np.concatenate([np.atleast_2d(cols[n]) for n in ERROR_COLUMNS], axis=1)

@@ -14,6 +14,47 @@ def navigation_scenario(scenario, result):
     return replace(scenario, errors=errors, alignment=None)
 
 
+def aligned_errors(scenario, errs):
+    """The members' navigation factors when each first aligns by the scenario's ``[alignment]``
+    with its own factors (``inslab montecarlo`` / ``sweep`` / the batch functions).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        With an ``alignment`` section; its start point, Earth and the ``[alignment]`` table's
+        misalignment before alignment, turn error and drift change (the same for every member,
+        as :func:`inslab.alignment.run.align` uses them for one run).
+    errs : array_like (members, n_err)
+        Packed factors [SI] (:mod:`inslab.errors`).
+
+    Returns
+    -------
+    numpy.ndarray (members, n_err)
+        A copy of ``errs`` whose ``tilt`` and ``azimuth`` [rad] are each member's platform
+        angles at the end of its alignment; member i equals the single ``inslab run`` of the
+        scenario with member i's factors (:func:`navigation_scenario`).
+    """
+    import numpy as np
+
+    from inslab.alignment.run import run_members
+    from inslab.earth import earth_model
+    from inslab.errors import flat_index
+
+    errs = np.array(np.atleast_2d(errs), dtype=float)
+    st = scenario.alignment
+    if st is None:
+        return errs
+    start = scenario.start
+    run = run_members(st, errs, start.latitude, lon=start.longitude, track=start.track,
+                      earth=earth_model(scenario.earth.model, scenario.earth.radius),
+                      gravity=scenario.earth.gravity, decimation="stages")
+    fin = run.alpha[:, -1, :]
+    errs[:, flat_index("tilt", 0)] = fin[:, 0]
+    errs[:, flat_index("tilt", 1)] = fin[:, 1]
+    errs[:, flat_index("azimuth", None)] = fin[:, 2]
+    return errs
+
+
 def align_for_navigation(scenario):
     """(navigation scenario, :class:`~inslab.alignment.run.AlignmentResult`)."""
     from inslab.alignment.run import align
