@@ -72,7 +72,8 @@ def _rel(a, ref):
 
 def run(base, ctx: Context) -> StudyResult:
     res = StudyResult("factors")
-    base = C.with_duration(base.replace(errors=ErrorFactors()), HORIZON_H * C.HOUR)
+    # each factor alone: no [alignment] (it would replace the tilt and azimuth factors)
+    base = C.with_duration(base.replace(errors=ErrorFactors(), alignment=None), HORIZON_H * C.HOUR)
     cruise = C.with_duration(_cruise_for(base).replace(errors=ErrorFactors()), HORIZON_H * C.HOUR)
     cmp_fn, why = C.optional("inslab.errormodel.comparison", "compare")
     d_en, d_ru = C.describe(base)

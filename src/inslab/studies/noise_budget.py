@@ -121,7 +121,8 @@ def _run(base, ctx):
 
     spec = load_spec(ctx.options.get("spec"))
     res = StudyResult("noise_budget")
-    sc = C.with_duration(base.replace(errors=ErrorFactors(), noise=NoiseSettings()), spec.duration)
+    # no [alignment]: the budget's initial errors stand for it (a batch would align each member)
+    sc = C.with_duration(base.replace(errors=ErrorFactors(), noise=NoiseSettings(), alignment=None), spec.duration)
     d_en, d_ru = C.describe(sc)
     res.method(f"Scenario: {d_en}. Covariance analysis of the linear error model with the noise states "
                "(docs/stochastic.md); Gauss-Markov correlation time 1 h; every gyro axis alike.",

@@ -347,6 +347,8 @@ def run(base, ctx: Context) -> StudyResult:
     spec = load_spec(ctx.options.get("spec"))
     res = StudyResult("requirements")
     sc = C.with_duration(base.replace(errors=ErrorFactors()), spec.duration)
+    aligning = sc  # keeps [alignment]: the settings of the simulated alignment (_verify_with_alignment)
+    sc = sc.replace(alignment=None)  # the batches navigate from the budget's initial errors, not aligning
     quick = ctx.quick
     d_en, d_ru = C.describe(sc)
     res.method(f"Scenario: {d_en}; the scenario's own errors are not used (each factor is set by the study).",
@@ -484,11 +486,11 @@ def run(base, ctx: Context) -> StudyResult:
             "not constrain.",
             f"Характеристика {L.cell(f.key, 'ru')} задана только до {C.ru(f.t_to / C.HOUR)} ч; далее её 2σ достигает "
             f"{C.ru(r_out * f.limit * u)} {L.unit(f.unit, 'ru')} ({C.ru(100 * r_out)} % нормы) — требованиями это не ограничено.")
-    _verify_with_alignment(res, sc, spec, sigmas, members, seed, verification, ctx)
+    _verify_with_alignment(res, sc, spec, sigmas, members, seed, verification, ctx, aligning)
     return res
 
 
-def _verify_with_alignment(res, sc, spec, sigmas, members, seed, verification, ctx):
+def _verify_with_alignment(res, sc, spec, sigmas, members, seed, verification, ctx, aligning=None):
     """The Monte Carlo again, the initial tilt and azimuth of every member now what a simulated
     double gyrocompassing leaves with that member's own sensor factors (inslab.studies.alignment)."""
     from inslab.batch import monte_carlo_errors
@@ -496,7 +498,8 @@ def _verify_with_alignment(res, sc, spec, sigmas, members, seed, verification, c
 
     errs = sc.errors.packed()[None, :] + monte_carlo_errors(sigmas, members, seed)
     with ctx.members_progress("requirements: alignment of the members", members) as bar:
-        errs, heading = with_alignment(sc, errs, seed + 1, executor=ctx.executor, progress=bar)
+        errs, heading = with_alignment(sc if aligning is None else aligning, errs, seed + 1,
+                                       executor=ctx.executor, progress=bar)
     with ctx.members_progress("requirements: Monte Carlo after alignment", members) as bar:
         b = run_batch(sc, errs, executor=ctx.executor, progress=bar)
     ratio = {f.key: float(np.nanmax(mc_ratio_series(f, b.t_s, b.columns)[1])) for f in spec.figures}
