@@ -43,9 +43,14 @@ def test_kernel_generator_equals_numpy_implementation():
     out = np.empty(100_000)
     nz.normals_at(keys[1, 0], keys[1, 1], steps, ch, out)
     ref = nz.normals_numpy(int(keys[1, 0]), int(keys[1, 1]), steps, ch)
-    # the kernels' branch-free series for ln, cos, sin against NumPy's library functions:
-    # ~1e-15 (a normal of unit scale; the state's response to 1e-15 of the noise is nil)
-    np.testing.assert_allclose(out, ref, rtol=0, atol=1e-14)
+    # the kernels' float32 polynomials for ln, cos, sin (noise._radius2_32, _cos_sin32)
+    # against NumPy's float64 library functions on the same 64 hash bits: the radius
+    # r <= 6.8 has a relative error < 3e-7 (ln: Cephes' single-precision polynomial, the
+    # square root and products rounded to float32), cos and sin an absolute error < 2e-7,
+    # so |delta| < 6.8 * 5e-7 = 3.4e-6 (measured: 6.5e-7)
+    np.testing.assert_allclose(out, ref, rtol=0, atol=3.4e-6)
+    # a wrong transform (e.g. the pair's normals swapped) is far outside that bound
+    assert np.max(np.abs(out[::2] - ref[1::2])) > 1.0
 
 
 def test_normals_are_standard_normal_and_uncorrelated():
@@ -82,11 +87,18 @@ def test_member_keys_follow_the_per_member_seed_sequence():
 # -- the discretisation ---------------------------------------------------------------------
 def test_sequence_numpy_equals_kernel_step_function():
     key = nz.member_keys(3, 1)[0]
-    a = nz.sequence(NOISE, 0.1, key, 20_000)
+    a = nz.sequence(NOISE, 0.1, key, 20_000, normals=nz.normals_kernel)
     b = nz.sequence_kernel(NOISE, 0.1, key, 20_000)
     scale = np.abs(a).max(axis=0)
     assert np.all(scale > 0)
     assert np.all(np.max(np.abs(a - b), axis=0) <= 1e-12 * scale)  # two evaluation orders
+    # on the float64 normals of the definition: each normal differs by < 3.4e-6
+    # (test_kernel_generator_equals_numpy_implementation), i.e. < 1e-6 of the largest of
+    # ~1e5 normals; the Gauss-Markov and random-walk sums add such differences of random sign
+    # like their normals, so relative to the term's scale they stay ~1e-6 (measured 1.3e-7);
+    # bound 1e-5 of the scale, far below a wrong discretisation (a coefficient off by 1e-3)
+    c = nz.sequence(NOISE, 0.1, key, 20_000)
+    assert np.all(np.max(np.abs(c - b), axis=0) <= 1e-5 * scale)
 
 
 def test_discrete_statistics_are_exact_at_the_step():
@@ -131,7 +143,7 @@ def test_kernel_with_noise_matches_numpy_twin(integrator):
     sc = _scenario(integrator)
     k = run_direct(sc)
     key = nz.member_keys(NOISE.seed, 1)[0]
-    seq = nz.sequence(NOISE, 0.1, key, 2000)
+    seq = nz.sequence(NOISE, 0.1, key, 2000, normals=nz.normals_kernel)
     n = run_twin(sc, plan_motion(sc).as_dict(), noise_terms=seq)
     r = k.members[0]
     np.testing.assert_allclose(r[:, :6], n.real[:, :6], atol=1e-11, rtol=0)
@@ -281,7 +293,7 @@ def test_geographic_kernel_with_noise_matches_its_numpy_twin(integrator):
 
     sc = _scenario(integrator)
     k = run_geographic(sc)
-    seq = nz.sequence(NOISE, 0.1, nz.member_keys(NOISE.seed, 1)[0], 2000)
+    seq = nz.sequence(NOISE, 0.1, nz.member_keys(NOISE.seed, 1)[0], 2000, normals=nz.normals_kernel)
     n = run_geographic_twin(sc, plan_motion(sc).as_dict(), noise_terms=seq)
     r = k.members[0]
     np.testing.assert_allclose(r[:, :2], n.real[:, :2], atol=1e-12, rtol=0)

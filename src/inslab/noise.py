@@ -43,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from numba import types as nbt
 
 from inslab.scenario import NoiseSettings
 
@@ -89,7 +90,6 @@ KINDS = {
 #: the spawn-key tag of the noise streams: member i uses SeedSequence(seed, spawn_key=(i, TAG))
 NOISE_SPAWN_TAG = 0x6E6F6973  # "nois"
 
-_TWO32 = 2.0 ** -32
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -116,72 +116,152 @@ def hash64(k0, k1, counter):
     return _mix64(z ^ k1)
 
 
+# -- the uniform -> normal transform of the kernels (Box-Muller, branch-free, vectorisable) ---
+def _bitcast(src, dst, width, is_float):
+    """An intrinsic reinterpreting the bits of a scalar of type src as type dst (same width)."""
+    from llvmlite import ir
+    from numba.extending import intrinsic
+
+    target = (ir.DoubleType() if width == 64 else ir.FloatType()) if is_float else ir.IntType(width)
+
+    @intrinsic
+    def bitcast(typingctx, x):
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], target)
+
+        return dst(src), codegen
+
+    return bitcast
+
+
+def _fused(t):
+    """An intrinsic a * b + c rounded once (llvm.fma) of the float type t: the same result in
+    scalar and in vectorised code."""
+    from llvmlite import ir
+    from numba.extending import intrinsic
+
+    lt = ir.DoubleType() if t == nbt.float64 else ir.FloatType()
+
+    @intrinsic
+    def fma(typingctx, a, b, c):
+        def codegen(context, builder, signature, args):
+            fn = builder.module.declare_intrinsic("llvm.fma", [lt], ir.FunctionType(lt, [lt, lt, lt]))
+            return builder.call(fn, args)
+
+        return t(t, t, t), codegen
+
+    return fma
+
+
+_f64_bits = _bitcast(nbt.float64, nbt.uint64, 64, False)
+_bits_f64 = _bitcast(nbt.uint64, nbt.float64, 64, True)
+_fma64 = _fused(nbt.float64)
+_fma32 = _fused(nbt.float32)
+_f32_bits = _bitcast(nbt.float32, nbt.uint32, 32, False)
+_bits_f32 = _bitcast(nbt.uint32, nbt.float32, 32, True)
+
+_F32 = np.float32
+_S52 = np.uint64(52)
+# ln: m = 2^-e x in [1/sqrt 2, sqrt 2) by moving the float64 exponent field by the offset of
+# 1/sqrt 2 (the bits of 1/sqrt 2 = 0x3FE6A09E667F3BCD)
+_SQRTH_BITS = np.uint64(0x3FE6A09E667F3BCD)
+_LOG_OFFSET = np.uint64(0x3FF0000000000000 - 0x3FE6A09E667F3BCD)
+_MANTISSA = np.uint64(0x000FFFFFFFFFFFFF)
+_EXP_BIAS = np.int64(1023 + 32)   # the exponent bias, and u = (hi + 0.5) 2^-32
+#: ln(1 + x) = x - x^2 / 2 + x^3 P(x) on [1/sqrt 2 - 1, sqrt 2 - 1]: the coefficients of P
+#: (highest first) of Cephes' logf (S. L. Moshier, Cephes Math Library, single precision:
+#: relative error < 1e-7 on that interval; evaluated here in float64)
+_LOGP = (7.0376836292e-2, -1.1514610310e-1, 1.1676998740e-1, -1.2420140846e-1, 1.4249322787e-1,
+         -1.6668057665e-1, 2.0000714765e-1, -2.4999993993e-1, 3.3333331174e-1)
+_LP0, _LP1, _LP2, _LP3, _LP4, _LP5, _LP6, _LP7, _LP8 = _LOGP
 _LN2 = math.log(2.0)
-_SQRT2 = math.sqrt(2.0)
-_HALF_SQRT2 = 0.5 * math.sqrt(2.0)
-_QUARTER_PI = 0.25 * math.pi
-_TWO30 = 2.0 ** -30
-_LOW30 = np.uint64(0x3FFFFFFF)
-_S30U = np.uint64(30)
+# sin, cos on [-pi/4, pi/4]: Cephes' sinf and cosf polynomials (absolute error < 1e-7)
+_SP1, _SP2, _SP3 = _F32(-1.6666654611e-1), _F32(8.3321608736e-3), _F32(-1.9515295891e-4)
+_CP1, _CP2, _CP3 = _F32(4.166664568298827e-2), _F32(-1.388731625493765e-3), _F32(2.443315711809948e-5)
+_ANG30 = _F32(0.5 * math.pi * 2.0 ** -30)   # radians per unit of the angle's low 30 bits
+_QUARTER_PI32 = _F32(0.25 * math.pi)
+_HALF_SQRT2_32 = _F32(0.5 * math.sqrt(2.0))
+_ONE32 = _F32(1.0)
+_MHALF32 = _F32(-0.5)
+_LOW30_32 = np.uint32(0x3FFFFFFF)
+_Q1_32 = np.uint32(0x40000000)
+_Q2_32 = np.uint32(0x80000000)
+_ZERO32 = np.uint32(0)
 
 
 @njit(cache=True, inline="always")
-def _log_u32(hi):
-    """ln((hi + 0.5) 2^-32) for an integer 0 <= hi < 2^32, branch-free (vectorisable): the
-    binary exponent by compare-and-scale, then 2 atanh(s) on [1/sqrt 2, sqrt 2) (11 terms;
-    relative error < 1e-16 of the series, round-off ~1e-16)."""
-    m = float(np.int64(hi)) + 0.5
-    e = 0.0
-    b = m >= 65536.0
-    m = m * (1.52587890625e-05 if b else 1.0)
-    e += 16.0 if b else 0.0
-    b = m >= 256.0
-    m = m * (0.00390625 if b else 1.0)
-    e += 8.0 if b else 0.0
-    b = m >= 16.0
-    m = m * (0.0625 if b else 1.0)
-    e += 4.0 if b else 0.0
-    b = m >= 4.0
-    m = m * (0.25 if b else 1.0)
-    e += 2.0 if b else 0.0
-    b = m >= 2.0
-    m = m * (0.5 if b else 1.0)
-    e += 1.0 if b else 0.0
-    # m in [0.5, 2): bring it to [1/sqrt 2, sqrt 2)
-    b = m < _HALF_SQRT2
-    m = m * (2.0 if b else 1.0)
-    e -= 1.0 if b else 0.0
-    b = m >= _SQRT2
-    m = m * (0.5 if b else 1.0)
-    e += 1.0 if b else 0.0
-    t = (m - 1.0) / (m + 1.0)
-    t2 = t * t
-    p = ((((((((((1.0 / 21.0) * t2 + 1.0 / 19.0) * t2 + 1.0 / 17.0) * t2 + 1.0 / 15.0) * t2 + 1.0 / 13.0) * t2
-              + 1.0 / 11.0) * t2 + 1.0 / 9.0) * t2 + 1.0 / 7.0) * t2 + 1.0 / 5.0) * t2 + 1.0 / 3.0) * t2 + 1.0
-    return (e - 32.0) * _LN2 + 2.0 * t * p
+def _radius2(hi):
+    """-2 ln u, u = (hi + 0.5) 2^-32, for an integer 0 <= hi < 2^32 (a uint32) [float64]:
+    u is exact in float64; its exponent and mantissa by bit operations, ln of the mantissa by
+    the polynomial above (relative error < 2e-7 of -2 ln u; no branch, no library call, so
+    that loops over members vectorise)."""
+    b = _f64_bits(float(hi) + 0.5) + _LOG_OFFSET
+    e = float(np.int64(b >> _S52) - _EXP_BIAS)
+    x = _bits_f64((b & _MANTISSA) + _SQRTH_BITS) - 1.0
+    z = x * x
+    p = _fma64(_fma64(_fma64(_fma64(_fma64(_fma64(_fma64(_fma64(_LP0, x, _LP1), x, _LP2), x, _LP3), x, _LP4),
+                                    x, _LP5), x, _LP6), x, _LP7), x, _LP8)
+    return -2.0 * _fma64(e, _LN2, _fma64(x * z, p, _fma64(-0.5, z, x)))
+
+
+_U32_SCALE = _F32(2.0 ** -32)
+_U32_HALF = _F32(2.0 ** -33)
+_SQRTH_BITS32 = np.uint32(0x3F3504F3)                 # the bits of 1/sqrt 2 in float32
+_LOG_OFFSET32 = np.uint32(0x3F800000 - 0x3F3504F3)
+_MANTISSA32 = np.uint32(0x007FFFFF)
+_ALL32 = np.uint32(0xFFFFFFFF)
+_S23_32 = np.uint32(23)
+_BIAS32 = np.int32(127)
+_LOGP32 = tuple(_F32(c) for c in _LOGP)
+_LQ0, _LQ1, _LQ2, _LQ3, _LQ4, _LQ5, _LQ6, _LQ7, _LQ8 = _LOGP32
+_M2LN2_32 = _F32(-2.0 * math.log(2.0))
+_MTWO32 = _F32(-2.0)
 
 
 @njit(cache=True, inline="always")
-def _cos_sin_u32(lo):
-    """cos and sin of 2 pi lo 2^-32 for an integer 0 <= lo < 2^32, branch-free: the quadrant
-    from the top 2 bits, Taylor series (degree 16/17) about pi/4 within it."""
-    q = lo >> _S30U
-    x = (float(np.int64(lo & _LOW30)) * _TWO30 - 0.5) * (0.5 * math.pi)   # [-pi/4, pi/4)
+def _radius2_32(hi):
+    """-2 ln u, u = (hi + 0.5) 2^-32, for a uint32 hi, in float32 (8 lanes of AVX2): u's
+    exponent and mantissa by bit operations on its float32 value, ln of the mantissa by the
+    polynomial above; where u >= 1/sqrt 2 (exponent 0 after centring) x = u - 1 is taken as
+    -(1 - u) = -(~hi + 0.5) 2^-32 so that it keeps its relative precision as u -> 1 (the
+    small radii). Relative error < 3e-7."""
+    f = _fma32(_F32(hi), _U32_SCALE, _U32_HALF)
+    b = np.uint32(_f32_bits(f) + _LOG_OFFSET32)
+    e = np.int32(np.int32(b >> _S23_32) - _BIAS32)
+    x = _bits_f32(np.uint32((b & _MANTISSA32) + _SQRTH_BITS32)) - _ONE32
+    v = _fma32(_F32(np.uint32(hi ^ _ALL32)), _U32_SCALE, _U32_HALF)
+    x = -v if e == 0 else x
+    z = x * x
+    p = _fma32(_fma32(_fma32(_fma32(_fma32(_fma32(_fma32(_fma32(_LQ0, x, _LQ1), x, _LQ2), x, _LQ3), x, _LQ4),
+                                    x, _LQ5), x, _LQ6), x, _LQ7), x, _LQ8)
+    return _fma32(_F32(e), _M2LN2_32, _MTWO32 * _fma32(x * z, p, _fma32(_MHALF32, z, x)))
+
+
+@njit(cache=True, inline="always")
+def _cos_sin32(lo):
+    """cos and sin of 2 pi lo 2^-32 for a uint32 lo [float32]: the quadrant from the top 2
+    bits, the polynomials above about pi/4 within it (absolute error < 3e-7)."""
+    x = _fma32(_F32(lo & _LOW30_32), _ANG30, -_QUARTER_PI32)   # [-pi/4, pi/4)
     x2 = x * x
-    c = ((((((((1.0 / 20922789888000.0) * x2 - 1.0 / 87178291200.0) * x2 + 1.0 / 479001600.0) * x2
-             - 1.0 / 3628800.0) * x2 + 1.0 / 40320.0) * x2 - 1.0 / 720.0) * x2 + 1.0 / 24.0) * x2 - 0.5) * x2 + 1.0
-    s = ((((((((1.0 / 355687428096000.0) * x2 - 1.0 / 1307674368000.0) * x2 + 1.0 / 6227020800.0) * x2
-             - 1.0 / 39916800.0) * x2 + 1.0 / 362880.0) * x2 - 1.0 / 5040.0) * x2 + 1.0 / 120.0) * x2
-         - 1.0 / 6.0) * x2 + 1.0
-    s = s * x
+    s = _fma32(x * x2, _fma32(_fma32(_SP3, x2, _SP2), x2, _SP1), x)
+    c = _fma32(x2 * x2, _fma32(_fma32(_CP3, x2, _CP2), x2, _CP1), _fma32(_MHALF32, x2, _ONE32))
     # angle pi/4 + x within the quadrant, then the quadrant's rotation
-    c0 = _HALF_SQRT2 * (c - s)
-    s0 = _HALF_SQRT2 * (c + s)
-    odd = (q & np.uint64(1)) != np.uint64(0)
+    c0 = _HALF_SQRT2_32 * (c - s)
+    s0 = _HALF_SQRT2_32 * (c + s)
+    odd = (lo & _Q1_32) != _ZERO32
     c1 = -s0 if odd else c0
     s1 = c0 if odd else s0
-    neg = (q & np.uint64(2)) != np.uint64(0)
+    neg = (lo & _Q2_32) != _ZERO32
     return (-c1 if neg else c1), (-s1 if neg else s1)
+
+
+@njit(cache=True, inline="always")
+def _box_muller(hi, lo):
+    """The two normals of the 32-bit halves hi, lo (uint32) of a hash, float64 values of the
+    float32 results: r = sqrt(-2 ln u1) (the square rounded to float32), (r cos, r sin)."""
+    r = math.sqrt(_radius2_32(hi))
+    c, s = _cos_sin32(lo)
+    return float(r * c), float(r * s)
 
 
 @njit(cache=True, inline="always")
@@ -189,15 +269,13 @@ def normal_pair(k0, k1, step, pair):
     """Two independent unit normals of (key, step, channel pair) by Box-Muller.
 
     The high 32 bits of the hash give u1 = (hi + 0.5) 2^-32 in (0, 1) (so the radius is at
-    most sqrt(64 ln 2) = 6.66), the low 32 bits the angle 2 pi lo 2^-32; ln, cos and sin are
-    evaluated by branch-free series (:func:`_log_u32`, :func:`_cos_sin_u32`, within ~1e-15 of
-    the library functions that :func:`normals_numpy` uses) so that loops over members
-    vectorise.
+    most sqrt(66 ln 2) = 6.76), the low 32 bits the angle 2 pi lo 2^-32. The kernels evaluate
+    ln, cos and sin by branch-free polynomials, the angle part in float32 (:func:`_radius2`,
+    :func:`_cos_sin32`): within 1e-6 of the float64 library values that :func:`normals_numpy`
+    uses, and loops over members vectorise (:func:`block_step_terms`).
     """
     h = hash64(k0, k1, np.uint64(step) * np.uint64(PAIRS_PER_STEP) + np.uint64(pair))
-    r = math.sqrt(-2.0 * _log_u32(h >> _S32))
-    c, s = _cos_sin_u32(h & _LOW32)
-    return r * c, r * s
+    return _box_muller(np.uint32(h >> _S32), np.uint32(h & _LOW32))
 
 
 @njit(cache=True, inline="always")
@@ -214,9 +292,20 @@ def normals_at(k0, k1, steps, channels, out):
         out[n] = normal(k0, k1, steps[n], channels[n])
 
 
+def normals_kernel(k0: int, k1: int, steps, channels) -> np.ndarray:
+    """The kernels' normals of (key, steps[n], channels[n]) (:func:`normal`), as an array."""
+    steps = np.ascontiguousarray(steps, dtype=np.int64)
+    channels = np.ascontiguousarray(channels, dtype=np.int64)
+    out = np.empty(steps.shape[0])
+    normals_at(np.uint64(k0), np.uint64(k1), steps, channels, out)
+    return out
+
+
 def normals_numpy(k0: int, k1: int, steps, channels) -> np.ndarray:
-    """The same normals as :func:`normal`, computed with NumPy's uint64 arithmetic (an
-    independent implementation of the generator's definition, for the tests and the twin)."""
+    """The normals of the generator's definition, computed with NumPy's uint64 arithmetic and
+    float64 library functions (an independent implementation, for the tests and the twin):
+    the kernels' values (:func:`normal`, float32 polynomials) are within 1e-6 of these
+    (tests/test_noise.py states the bound)."""
     steps = np.asarray(steps, dtype=np.uint64)
     channels = np.asarray(channels, dtype=np.int64)
     with np.errstate(over="ignore"):
@@ -347,45 +436,118 @@ def step_terms(p, k0, k1, k, state, out, w):
         state[S_AGM + i] = p[P_APHI + i] * state[S_AGM + i] + p[P_AQ + i] * w[CH_AGM + i]
 
 
-@njit(cache=True, inline="always")
-def block_step_terms(p, kk, k, nst, w, out, B):
-    """:func:`step_terms` for a block of B members in structure-of-arrays layout (component n
-    of member j at n * B + j), written as loops over the block so that they vectorise: keys
-    kk (2 B; k0 then k1), state nst (N_STATE B), work w ((N_STEP_CHANNELS + 1) B, zeros),
-    out (5 B). The same numbers as :func:`step_terms` member by member."""
-    ctr0 = np.uint64(k) * np.uint64(PAIRS_PER_STEP)
+#: steps of normals that the block kernels draw at once (:func:`block_fill`)
+BLOCK_STEPS = 8
+
+
+@njit(cache=True)
+def pair_range(p):
+    """(first, count): the contiguous range of channel pairs that holds every channel that is
+    on (count 0: none). The block kernels draw every pair in it (a pair inside whose channels
+    are both off gets normals that its zero coefficients cancel)."""
+    first = -1
+    last = -1
     for pr in range((N_STEP_CHANNELS + 1) // 2):
         c0 = 2 * pr
         on = p[CHANNEL_COEF[c0]] != 0.0
         if c0 + 1 < N_STEP_CHANNELS:
             on = on or p[CHANNEL_COEF[c0 + 1]] != 0.0
         if on:
-            ctr = ctr0 + np.uint64(pr)
+            if first < 0:
+                first = pr
+            last = pr
+    return (first, last - first + 1) if first >= 0 else (0, 0)
+
+
+@njit(cache=True, inline="always")
+def block_setup(kk, B, p0, npr, K0, K1, GC):
+    """The flat work arrays of :func:`block_fill` for a block of B members with keys kk (2 B;
+    k0 then k1) and the pair range (p0, npr): element n = (s npr + i) B + j (step ahead s <
+    :data:`BLOCK_STEPS`, pair p0 + i, member j) holds member j's keys in K0[n], K1[n] and
+    (16 s + p0 + i) * golden in GC[n] (uint64, BLOCK_STEPS npr B each)."""
+    n = 0
+    for s in range(BLOCK_STEPS):
+        for i in range(npr):
+            g = np.uint64(s * PAIRS_PER_STEP + p0 + i) * _GOLDEN
             for j in range(B):
-                h = hash64(kk[j], kk[B + j], ctr)
-                r = math.sqrt(-2.0 * _log_u32(h >> _S32))
-                c, s = _cos_sin_u32(h & _LOW32)
-                w[c0 * B + j] = r * c
-                w[(c0 + 1) * B + j] = r * s
+                K0[n] = kk[j]
+                K1[n] = kk[B + j]
+                GC[n] = g
+                n += 1
+
+
+@njit(cache=True, inline="always")
+def block_fill(k, K0, K1, GC, HI, LO, WA, WB):
+    """The normals of steps k .. k + BLOCK_STEPS - 1 of a block (:func:`block_setup`): WA[n]
+    and WB[n] the first and second normal of element n < nn = K0.size (WA and WB have nn + B
+    entries, the last B zeros: see :func:`block_apply`); HI, LO (nn) uint32 work: the hashes'
+    halves. Two flat loops without branches that vectorise: the 64-bit hashing (4 lanes of
+    AVX2), then the transform in float32 (8 lanes). The counter
+    term (16 (k + s) + pair) * golden of :func:`hash64` as 16 k golden + GC[n] (the same
+    uint64)."""
+    kg = np.uint64(k) * np.uint64(PAIRS_PER_STEP) * _GOLDEN
+    nn = K0.shape[0]
+    for n in range(nn):   # 64-bit lanes
+        h = _mix64(_mix64(K0[n] + (kg + GC[n])) ^ K1[n])
+        HI[n] = np.uint32(h >> _S32)
+        LO[n] = np.uint32(h & _LOW32)
+    for n in range(nn):   # 32-bit lanes
+        a, b = _box_muller(HI[n], LO[n])
+        WA[n] = a
+        WB[n] = b
+
+
+#: rows of a block's normals of one step (:func:`block_stage`): channel c at row c
+N_STEP_ROWS = N_STEP_CHANNELS + 1
+
+
+@njit(cache=True, inline="always")
+def block_stage(WA, WB, s, p0, npr, xb, r_w, B, nm):
+    """Copy the normals of step ahead s (:func:`block_fill`) of the block's first nm members
+    into the rows r_w + c (channel c, :data:`N_STEP_ROWS` rows of B) of the flat
+    structure-of-arrays buffer xb; the rows of the channels outside the pair range keep their
+    zeros."""
+    base = s * npr * B
+    for i in range(npr):
+        ra = (r_w + 2 * (p0 + i)) * B
+        rb = ra + B
+        o = base + i * B
+        for j in range(nm):
+            xb[ra + j] = WA[o + j]
+            xb[rb + j] = WB[o + j]
+
+
+@njit(cache=True, inline="always")
+def block_apply(p, xb, B, r_w, r_s, r_c, r_d, r_b):
+    """:func:`step_terms` for a block of B members in a flat structure-of-arrays buffer xb
+    (row r holds component r of member j at r * B + j): the step's normals in rows r_w + c
+    (:func:`block_stage`), the noise state in rows r_s .. r_s + N_STATE - 1 (advanced), the
+    constant drift and bias in rows r_c .. r_c + 4; the constant plus the step's noise term
+    into rows r_d .. r_d + 2 (gyro drift) and r_b, r_b + 1 (accelerometer bias). All in one
+    buffer at offsets that are compile-time constants in the kernels, so LLVM proves the
+    accesses independent and vectorises over the block. The same numbers as
+    :func:`step_terms` member by member (then added to the constants)."""
     for i in range(3):
         a = p[P_ARW + i]
         phi = p[P_GPHI + i]
         q = p[P_GQ + i]
         rq = p[P_RRW + i]
         for j in range(B):
-            g = nst[(S_GGM + i) * B + j]
-            rr = nst[(S_RRW + i) * B + j]
-            out[i * B + j] = g + rr + a * w[(CH_ARW + i) * B + j]
-            nst[(S_GGM + i) * B + j] = phi * g + q * w[(CH_GGM + i) * B + j]
-            nst[(S_RRW + i) * B + j] = rr + rq * w[(CH_RRW + i) * B + j]
+            g = xb[(r_s + S_GGM + i) * B + j]
+            rr = xb[(r_s + S_RRW + i) * B + j]
+            t = g + rr + a * xb[(r_w + CH_ARW + i) * B + j]
+            xb[(r_s + S_GGM + i) * B + j] = phi * g + q * xb[(r_w + CH_GGM + i) * B + j]
+            xb[(r_s + S_RRW + i) * B + j] = rr + rq * xb[(r_w + CH_RRW + i) * B + j]
+            xb[(r_d + i) * B + j] = xb[(r_c + i) * B + j] + t
     for i in range(2):
         a = p[P_VRW + i]
         phi = p[P_APHI + i]
         q = p[P_AQ + i]
         for j in range(B):
-            g = nst[(S_AGM + i) * B + j]
-            out[(3 + i) * B + j] = g + a * w[(CH_VRW + i) * B + j]
-            nst[(S_AGM + i) * B + j] = phi * g + q * w[(CH_AGM + i) * B + j]
+            g = xb[(r_s + S_AGM + i) * B + j]
+            t = g + a * xb[(r_w + CH_VRW + i) * B + j]
+            xb[(r_s + S_AGM + i) * B + j] = phi * g + q * xb[(r_w + CH_AGM + i) * B + j]
+            xb[(r_b + i) * B + j] = xb[(r_c + 3 + i) * B + j] + t
 
 
 # -- sequences in NumPy (the twin's input, the Allan tests) -------------------------------------
@@ -400,13 +562,18 @@ def _gm_filter(phi: float, q: float, x0: float, w: np.ndarray) -> np.ndarray:
     return lfilter([1.0], [1.0, -phi], drive)
 
 
-def sequence(noise: NoiseSettings, tau: float, key, n_steps: int) -> np.ndarray:
+def sequence(noise: NoiseSettings, tau: float, key, n_steps: int, normals=None) -> np.ndarray:
     """The noise terms of one member over steps 0..n_steps-1, computed with NumPy:
     (n_steps, 5): gyro drift x, y, z [rad/s], accelerometer bias x, y [m/s^2].
 
-    The same numbers as the kernels' :func:`step_terms` (an independent implementation of the
-    discretisation with :func:`normals_numpy`).
+    An independent implementation of the discretisation (scipy's lfilter, cumulative sums) on
+    the unit normals ``normals(k0, k1, steps, channels)``: by default :func:`normals_numpy`
+    (the generator's float64 definition; then within ~1e-6 relative of the kernels' terms);
+    with :func:`normals_kernel` (the kernels' own normals) the same numbers as the kernels'
+    :func:`step_terms` to round-off, which is what the twins of the direct kernels are fed.
     """
+    if normals is None:
+        normals = normals_numpy
     k0, k1 = int(key[0]), int(key[1])
     out = np.zeros((n_steps, 5))
     if not noise.enabled:
@@ -414,10 +581,10 @@ def sequence(noise: NoiseSettings, tau: float, key, n_steps: int) -> np.ndarray:
     steps = np.arange(n_steps, dtype=np.uint64)
 
     def w(ch):
-        return normals_numpy(k0, k1, steps, np.full(n_steps, ch))
+        return normals(k0, k1, steps, np.full(n_steps, ch))
 
     def w0(ch):
-        return float(normals_numpy(k0, k1, [0], [ch])[0])
+        return float(normals(k0, k1, np.zeros(1, dtype=np.uint64), np.array([ch]))[0])
 
     for i in range(3):
         if noise.gyro_arw[i]:

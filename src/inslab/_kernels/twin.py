@@ -45,8 +45,14 @@ somigliana_gravity = _G.somigliana_gravity
 sphere_gravity = _G.sphere_gravity
 trihedron_inverse_radii = _G.trihedron_inverse_radii
 from inslab.noise import N_STATE as N_NOISE_STATE
+from inslab.noise import N_STEP_ROWS as N_NOISE_ROWS
 from inslab.noise import N_STEP_CHANNELS as N_NOISE_CHANNELS
-from inslab.noise import block_step_terms as noise_block_terms
+from inslab.noise import BLOCK_STEPS as NOISE_BLOCK_STEPS
+from inslab.noise import block_apply as noise_block_apply
+from inslab.noise import block_fill as noise_block_fill
+from inslab.noise import block_setup as noise_block_setup
+from inslab.noise import block_stage as noise_block_stage
+from inslab.noise import pair_range as noise_pair_range
 from inslab.noise import step_terms as noise_step_terms
 
 # Earth vector indices
@@ -589,6 +595,8 @@ def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_mem
 BLOCK = 8
 _RQ = N_REAL + N_ERR  # rows of the Newton pair (r, 1/R_E) in a block's buffer
 _NC = _RQ + 2  # rows of the constant drift (3) and bias (2) in a block's buffer (noise on)
+_NS = _NC + 5  # rows of the noise state (noise.N_STATE)
+_NW = _NS + N_NOISE_STATE  # rows of the step's normals (noise.N_STEP_ROWS)
 
 
 def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_members, decim,
@@ -608,14 +616,22 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
     a, e2, eps, U, cw, ca, cb, cc = earth_scalars(E_comp)
     h0 = stage_buf[0, 0, 4]
     noisy = noise_p.shape[0] > 0
+    p0, npr = noise_pair_range(noise_p) if noisy else (0, 0)
     for blk in prange(nb):
         m0 = blk * BLOCK
         nbm = min(m0 + BLOCK, nm) - m0
-        x = np.zeros((_NC + 5) * BLOCK)  # states, factors, Newton pairs, the constant drift and bias
-        nst = np.zeros(N_NOISE_STATE * BLOCK)          # noise states (SoA)
+        # states, factors, Newton pairs, the constant drift and bias, the noise state, the
+        # step's normals
+        x = np.zeros((_NW + N_NOISE_ROWS) * BLOCK)
         nkey = np.zeros(2 * BLOCK, dtype=np.uint64)
-        nw = np.zeros((N_NOISE_CHANNELS + 1) * BLOCK)
-        nbuf = np.zeros(5 * BLOCK)
+        nn = NOISE_BLOCK_STEPS * npr * BLOCK           # normals of BLOCK_STEPS steps (noise.block_fill)
+        nk0 = np.empty(nn, dtype=np.uint64)
+        nk1 = np.empty(nn, dtype=np.uint64)
+        ngc = np.empty(nn, dtype=np.uint64)
+        nhi = np.empty(nn, dtype=np.uint32)
+        nlo = np.empty(nn, dtype=np.uint32)
+        nwa = np.zeros(nn + BLOCK)
+        nwb = np.zeros(nn + BLOCK)
         for j in range(nbm):
             for n in range(N_REAL):
                 x[n * BLOCK + j] = real_x[m0 + j, n]
@@ -629,22 +645,23 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
             x[(_NC + 4) * BLOCK + j] = errs[m0 + j, ER_BIAS + 1]
             if noisy:
                 for n in range(N_NOISE_STATE):
-                    nst[n * BLOCK + j] = noise_state[m0 + j, n]
+                    x[(_NS + n) * BLOCK + j] = noise_state[m0 + j, n]
                 nkey[j] = noise_keys[m0 + j, 0]
                 nkey[BLOCK + j] = noise_keys[m0 + j, 1]
         for j in range(BLOCK):
             r0, q0 = earth_radius_newton_start(a, e2, x[2 * BLOCK + j], h0)
             x[_RQ * BLOCK + j] = r0
             x[(_RQ + 1) * BLOCK + j] = q0
+        if noisy:
+            noise_block_setup(nkey, BLOCK, p0, npr, nk0, nk1, ngc)
         for k in range(k0, k1):
             row = k - k0
             if noisy:
-                noise_block_terms(noise_p, nkey, k, nst, nw, nbuf, BLOCK)
-                for j in range(BLOCK):
-                    for n in range(3):
-                        x[(N_REAL + ER_DRIFT + n) * BLOCK + j] = x[(_NC + n) * BLOCK + j] + nbuf[n * BLOCK + j]
-                    x[(N_REAL + ER_BIAS) * BLOCK + j] = x[(_NC + 3) * BLOCK + j] + nbuf[3 * BLOCK + j]
-                    x[(N_REAL + ER_BIAS + 1) * BLOCK + j] = x[(_NC + 4) * BLOCK + j] + nbuf[4 * BLOCK + j]
+                sa = row % NOISE_BLOCK_STEPS
+                if sa == 0:
+                    noise_block_fill(k, nk0, nk1, ngc, nhi, nlo, nwa, nwb)
+                noise_block_stage(nwa, nwb, sa, p0, npr, x, _NW, BLOCK, nbm)
+                noise_block_apply(noise_p, x, BLOCK, _NW, _NS, _NC, N_REAL + ER_DRIFT, N_REAL + ER_BIAS)
             ax = stage_buf[row, 0, 0]
             ay = stage_buf[row, 0, 1]
             az = stage_buf[row, 0, 2]
@@ -685,7 +702,7 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
                 real_x[m0 + j, n] = x[n * BLOCK + j]
             if noisy:
                 for n in range(N_NOISE_STATE):
-                    noise_state[m0 + j, n] = nst[n * BLOCK + j]
+                    noise_state[m0 + j, n] = x[(_NS + n) * BLOCK + j]
 
 
 def _twin_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, err, truth_u, ileg_arr,
