@@ -241,27 +241,35 @@ def _radius2_32(hi):
 def _cos_sin32(lo):
     """cos and sin of 2 pi lo 2^-32 for a uint32 lo [float32]: the quadrant from the top 2
     bits, the polynomials above about pi/4 within it (absolute error < 3e-7)."""
-    x = _fma32(_F32(lo & _LOW30_32), _ANG30, -_QUARTER_PI32)   # [-pi/4, pi/4)
+    # (numba widens uint32 operations to 64 bits: the np.uint32 casts keep the lanes 32-bit)
+    x = _fma32(_F32(np.uint32(lo & _LOW30_32)), _ANG30, -_QUARTER_PI32)   # [-pi/4, pi/4)
     x2 = x * x
     s = _fma32(x * x2, _fma32(_fma32(_SP3, x2, _SP2), x2, _SP1), x)
     c = _fma32(x2 * x2, _fma32(_fma32(_CP3, x2, _CP2), x2, _CP1), _fma32(_MHALF32, x2, _ONE32))
     # angle pi/4 + x within the quadrant, then the quadrant's rotation
     c0 = _HALF_SQRT2_32 * (c - s)
     s0 = _HALF_SQRT2_32 * (c + s)
-    odd = (lo & _Q1_32) != _ZERO32
+    odd = np.uint32(lo & _Q1_32) != _ZERO32
     c1 = -s0 if odd else c0
     s1 = c0 if odd else s0
-    neg = (lo & _Q2_32) != _ZERO32
+    neg = np.uint32(lo & _Q2_32) != _ZERO32
     return (-c1 if neg else c1), (-s1 if neg else s1)
 
 
 @njit(cache=True, inline="always")
-def _box_muller(hi, lo):
-    """The two normals of the 32-bit halves hi, lo (uint32) of a hash, float64 values of the
-    float32 results: r = sqrt(-2 ln u1) (the square rounded to float32), (r cos, r sin)."""
+def _box_muller32(hi, lo):
+    """The two normals of the 32-bit halves hi, lo (uint32) of a hash in float32: r =
+    sqrt(-2 ln u1), (r cos, r sin)."""
     r = math.sqrt(_radius2_32(hi))
     c, s = _cos_sin32(lo)
-    return float(r * c), float(r * s)
+    return r * c, r * s
+
+
+@njit(cache=True, inline="always")
+def _box_muller(hi, lo):
+    """:func:`_box_muller32` as float64 values (exact conversions)."""
+    a, b = _box_muller32(hi, lo)
+    return float(a), float(b)
 
 
 @njit(cache=True, inline="always")
@@ -476,78 +484,82 @@ def block_setup(kk, B, p0, npr, K0, K1, GC):
                 n += 1
 
 
+#: rows of a block's normals of one step in each of :func:`block_fill`'s two arrays: the
+#: pair's first (channel 2 pr) and second (channel 2 pr + 1) normal at row pr
+N_STEP_ROWS = (N_STEP_CHANNELS + 1) // 2
+
+
 @njit(cache=True, inline="always")
-def block_fill(k, K0, K1, GC, HI, LO, WA, WB):
-    """The normals of steps k .. k + BLOCK_STEPS - 1 of a block (:func:`block_setup`): WA[n]
-    and WB[n] the first and second normal of element n < nn = K0.size (WA and WB have nn + B
-    entries, the last B zeros: see :func:`block_apply`); HI, LO (nn) uint32 work: the hashes'
-    halves. Two flat loops without branches that vectorise: the 64-bit hashing (4 lanes of
-    AVX2), then the transform in float32 (8 lanes). The counter
-    term (16 (k + s) + pair) * golden of :func:`hash64` as 16 k golden + GC[n] (the same
-    uint64)."""
+def block_fill(k, K0, K1, GC, HI, LO, WA, WB, p0, npr, B, nb):
+    """The normals of steps k .. k + BLOCK_STEPS - 1 of a block (:func:`block_setup`) into WA
+    and WB (float32, BLOCK_STEPS * N_STEP_ROWS * B each, zeros where no pair is drawn): the
+    first and the second normal of pair pr of step ahead s of member j at (s N_STEP_ROWS +
+    pr) B + j (two arrays: each loop iteration stores once into each), for the block's first nb members
+    (nb = B, a value known only at run time, so that the loop over them is vectorised rather
+    than unrolled into scalar code). HI, LO (K0.size) uint32 work: the hashes' halves.
+
+    The 64-bit hashing is one flat loop (4 lanes of AVX2), the transform a loop over the
+    members in float32 (8 lanes). The counter term (16 (k + s) + pair) * golden of
+    :func:`hash64` as 16 k golden + GC[n] (the same uint64)."""
     kg = np.uint64(k) * np.uint64(PAIRS_PER_STEP) * _GOLDEN
-    nn = K0.shape[0]
-    for n in range(nn):   # 64-bit lanes
+    for n in range(K0.shape[0]):
         h = _mix64(_mix64(K0[n] + (kg + GC[n])) ^ K1[n])
         HI[n] = np.uint32(h >> _S32)
         LO[n] = np.uint32(h & _LOW32)
-    for n in range(nn):   # 32-bit lanes
-        a, b = _box_muller(HI[n], LO[n])
-        WA[n] = a
-        WB[n] = b
-
-
-#: rows of a block's normals of one step (:func:`block_stage`): channel c at row c
-N_STEP_ROWS = N_STEP_CHANNELS + 1
-
-
-@njit(cache=True, inline="always")
-def block_stage(WA, WB, s, p0, npr, xb, r_w, B, nm):
-    """Copy the normals of step ahead s (:func:`block_fill`) of the block's first nm members
-    into the rows r_w + c (channel c, :data:`N_STEP_ROWS` rows of B) of the flat
-    structure-of-arrays buffer xb; the rows of the channels outside the pair range keep their
-    zeros."""
-    base = s * npr * B
-    for i in range(npr):
-        ra = (r_w + 2 * (p0 + i)) * B
-        rb = ra + B
-        o = base + i * B
-        for j in range(nm):
-            xb[ra + j] = WA[o + j]
-            xb[rb + j] = WB[o + j]
+    for s in range(BLOCK_STEPS):
+        for i in range(npr):
+            o = (s * npr + i) * B
+            r = (s * N_STEP_ROWS + p0 + i) * B
+            for j in range(nb):
+                a, b = _box_muller32(HI[o + j], LO[o + j])
+                WA[r + j] = a
+                WB[r + j] = b
 
 
 @njit(cache=True, inline="always")
-def block_apply(p, xb, B, r_w, r_s, r_c, r_d, r_b):
-    """:func:`step_terms` for a block of B members in a flat structure-of-arrays buffer xb
-    (row r holds component r of member j at r * B + j): the step's normals in rows r_w + c
-    (:func:`block_stage`), the noise state in rows r_s .. r_s + N_STATE - 1 (advanced), the
-    constant drift and bias in rows r_c .. r_c + 4; the constant plus the step's noise term
-    into rows r_d .. r_d + 2 (gyro drift) and r_b, r_b + 1 (accelerometer bias). All in one
-    buffer at offsets that are compile-time constants in the kernels, so LLVM proves the
-    accesses independent and vectorises over the block. The same numbers as
-    :func:`step_terms` member by member (then added to the constants)."""
-    for i in range(3):
-        a = p[P_ARW + i]
-        phi = p[P_GPHI + i]
-        q = p[P_GQ + i]
-        rq = p[P_RRW + i]
-        for j in range(B):
-            g = xb[(r_s + S_GGM + i) * B + j]
-            rr = xb[(r_s + S_RRW + i) * B + j]
-            t = g + rr + a * xb[(r_w + CH_ARW + i) * B + j]
-            xb[(r_s + S_GGM + i) * B + j] = phi * g + q * xb[(r_w + CH_GGM + i) * B + j]
-            xb[(r_s + S_RRW + i) * B + j] = rr + rq * xb[(r_w + CH_RRW + i) * B + j]
-            xb[(r_d + i) * B + j] = xb[(r_c + i) * B + j] + t
-    for i in range(2):
-        a = p[P_VRW + i]
-        phi = p[P_APHI + i]
-        q = p[P_AQ + i]
-        for j in range(B):
-            g = xb[(r_s + S_AGM + i) * B + j]
-            t = g + a * xb[(r_w + CH_VRW + i) * B + j]
-            xb[(r_s + S_AGM + i) * B + j] = phi * g + q * xb[(r_w + CH_AGM + i) * B + j]
-            xb[(r_b + i) * B + j] = xb[(r_c + 3 + i) * B + j] + t
+def block_apply(p, s, WA, WB, xb, B, nm, r_s, r_c, r_d, r_b):
+    """:func:`step_terms` for a block of B members whose states live in a flat
+    structure-of-arrays buffer xb (row r holds component r of member j at r * B + j), from the
+    normals WA, WB of step ahead s (:func:`block_fill`): the noise state in rows r_s .. r_s +
+    N_STATE - 1 (advanced to the next step), the constant drift and bias in rows r_c .. r_c +
+    4, the constant plus the step's noise term into rows r_d .. r_d + 2 (gyro drift) and r_b,
+    r_b + 1 (accelerometer bias). One loop over the block's first nm members (run-time trip
+    count: vectorised with one run-time alias check). The same numbers as :func:`step_terms`
+    member by member, then added to the constants (a channel that is off has a zero
+    coefficient, or a zero normal)."""
+    a0, a1, a2 = p[P_ARW], p[P_ARW + 1], p[P_ARW + 2]
+    f0, f1, f2 = p[P_GPHI], p[P_GPHI + 1], p[P_GPHI + 2]
+    q0, q1, q2 = p[P_GQ], p[P_GQ + 1], p[P_GQ + 2]
+    k0, k1, k2 = p[P_RRW], p[P_RRW + 1], p[P_RRW + 2]
+    v0, v1 = p[P_VRW], p[P_VRW + 1]
+    h0, h1 = p[P_APHI], p[P_APHI + 1]
+    e0, e1 = p[P_AQ], p[P_AQ + 1]
+    w = s * N_STEP_ROWS * B
+    for j in range(nm):
+        # gyro axes: ARW, Gauss-Markov, rate random walk (channel c: row c // 2 of WA for c
+        # even, WB for c odd; the channel numbers CH_* written out)
+        g = xb[(r_s + S_GGM) * B + j]
+        rr = xb[(r_s + S_RRW) * B + j]
+        xb[(r_d + 0) * B + j] = xb[(r_c + 0) * B + j] + (g + rr + a0 * float(WA[w + 0 * B + j]))
+        xb[(r_s + S_GGM) * B + j] = f0 * g + q0 * float(WB[w + 1 * B + j])
+        xb[(r_s + S_RRW) * B + j] = rr + k0 * float(WA[w + 3 * B + j])
+        g = xb[(r_s + S_GGM + 1) * B + j]
+        rr = xb[(r_s + S_RRW + 1) * B + j]
+        xb[(r_d + 1) * B + j] = xb[(r_c + 1) * B + j] + (g + rr + a1 * float(WB[w + 0 * B + j]))
+        xb[(r_s + S_GGM + 1) * B + j] = f1 * g + q1 * float(WA[w + 2 * B + j])
+        xb[(r_s + S_RRW + 1) * B + j] = rr + k1 * float(WB[w + 3 * B + j])
+        g = xb[(r_s + S_GGM + 2) * B + j]
+        rr = xb[(r_s + S_RRW + 2) * B + j]
+        xb[(r_d + 2) * B + j] = xb[(r_c + 2) * B + j] + (g + rr + a2 * float(WA[w + 1 * B + j]))
+        xb[(r_s + S_GGM + 2) * B + j] = f2 * g + q2 * float(WB[w + 2 * B + j])
+        xb[(r_s + S_RRW + 2) * B + j] = rr + k2 * float(WA[w + 4 * B + j])
+        # accelerometer axes: VRW, Gauss-Markov
+        g = xb[(r_s + S_AGM) * B + j]
+        xb[(r_b + 0) * B + j] = xb[(r_c + 3) * B + j] + (g + v0 * float(WB[w + 4 * B + j]))
+        xb[(r_s + S_AGM) * B + j] = h0 * g + e0 * float(WB[w + 5 * B + j])
+        g = xb[(r_s + S_AGM + 1) * B + j]
+        xb[(r_b + 1) * B + j] = xb[(r_c + 4) * B + j] + (g + v1 * float(WA[w + 5 * B + j]))
+        xb[(r_s + S_AGM + 1) * B + j] = h1 * g + e1 * float(WA[w + 6 * B + j])
 
 
 # -- sequences in NumPy (the twin's input, the Allan tests) -------------------------------------

@@ -51,7 +51,6 @@ from inslab.noise import BLOCK_STEPS as NOISE_BLOCK_STEPS
 from inslab.noise import block_apply as noise_block_apply
 from inslab.noise import block_fill as noise_block_fill
 from inslab.noise import block_setup as noise_block_setup
-from inslab.noise import block_stage as noise_block_stage
 from inslab.noise import pair_range as noise_pair_range
 from inslab.noise import step_terms as noise_step_terms
 
@@ -596,7 +595,7 @@ BLOCK = 8
 _RQ = N_REAL + N_ERR  # rows of the Newton pair (r, 1/R_E) in a block's buffer
 _NC = _RQ + 2  # rows of the constant drift (3) and bias (2) in a block's buffer (noise on)
 _NS = _NC + 5  # rows of the noise state (noise.N_STATE)
-_NW = _NS + N_NOISE_STATE  # rows of the step's normals (noise.N_STEP_ROWS)
+_NW = _NS + N_NOISE_STATE  # rows of a block's buffer
 
 
 def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_members, decim,
@@ -617,12 +616,15 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
     h0 = stage_buf[0, 0, 4]
     noisy = noise_p.shape[0] > 0
     p0, npr = noise_pair_range(noise_p) if noisy else (0, 0)
+    # BLOCK as a run-time value (the keys' row length is 2): the noise loops over a block's
+    # members are then vectorised, not unrolled into scalar code (noise.block_fill)
+    nbl = BLOCK * (noise_keys.shape[1] // 2)
     for blk in prange(nb):
         m0 = blk * BLOCK
         nbm = min(m0 + BLOCK, nm) - m0
         # states, factors, Newton pairs, the constant drift and bias, the noise state, the
         # step's normals
-        x = np.zeros((_NW + N_NOISE_ROWS) * BLOCK)
+        x = np.zeros(_NW * BLOCK)
         nkey = np.zeros(2 * BLOCK, dtype=np.uint64)
         nn = NOISE_BLOCK_STEPS * npr * BLOCK           # normals of BLOCK_STEPS steps (noise.block_fill)
         nk0 = np.empty(nn, dtype=np.uint64)
@@ -630,8 +632,8 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
         ngc = np.empty(nn, dtype=np.uint64)
         nhi = np.empty(nn, dtype=np.uint32)
         nlo = np.empty(nn, dtype=np.uint32)
-        nwa = np.zeros(nn + BLOCK)
-        nwb = np.zeros(nn + BLOCK)
+        nwa = np.zeros(NOISE_BLOCK_STEPS * N_NOISE_ROWS * BLOCK, dtype=np.float32)
+        nwb = np.zeros(NOISE_BLOCK_STEPS * N_NOISE_ROWS * BLOCK, dtype=np.float32)
         for j in range(nbm):
             for n in range(N_REAL):
                 x[n * BLOCK + j] = real_x[m0 + j, n]
@@ -659,9 +661,8 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
             if noisy:
                 sa = row % NOISE_BLOCK_STEPS
                 if sa == 0:
-                    noise_block_fill(k, nk0, nk1, ngc, nhi, nlo, nwa, nwb)
-                noise_block_stage(nwa, nwb, sa, p0, npr, x, _NW, BLOCK, nbm)
-                noise_block_apply(noise_p, x, BLOCK, _NW, _NS, _NC, N_REAL + ER_DRIFT, N_REAL + ER_BIAS)
+                    noise_block_fill(k, nk0, nk1, ngc, nhi, nlo, nwa, nwb, p0, npr, BLOCK, nbl)
+                noise_block_apply(noise_p, sa, nwa, nwb, x, BLOCK, nbm, _NS, _NC, N_REAL + ER_DRIFT, N_REAL + ER_BIAS)
             ax = stage_buf[row, 0, 0]
             ay = stage_buf[row, 0, 1]
             az = stage_buf[row, 0, 2]
