@@ -30,9 +30,9 @@ variance N^2 tau of the continuous angle random walk), with
 the exact transition of the Gauss-Markov and the random-walk states over tau (the Gauss-Markov
 state starts in its stationary distribution).
 
-The unit normals w come from a counter-based generator: :func:`normal_pair` hashes (member
-key, step, channel pair) with two rounds of the splitmix64 finaliser and turns the 64 bits
-into two normals by Box-Muller. A member's sequence is a pure function of its key, so it is
+The unit normals w come from a counter-based generator: :func:`normal_pair` takes output
+number 16 step + pair of the member's SplitMix64 stream (seed and increment from its key:
+:func:`hash64`) and turns the 64 bits into two normals by Box-Muller. A member's sequence is a pure function of its key, so it is
 the same whatever the chunking, the number of threads or the order of the members. Member
 keys come from :class:`numpy.random.SeedSequence`: :func:`member_keys`.
 """
@@ -92,7 +92,6 @@ NOISE_SPAWN_TAG = 0x6E6F6973  # "nois"
 
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _S30 = np.uint64(30)
 _S27 = np.uint64(27)
 _S31 = np.uint64(31)
@@ -109,11 +108,39 @@ def _mix64(z):
     return z ^ (z >> _S31)
 
 
+_G1 = np.uint64(0xFF51AFD7ED558CCD)
+_G2 = np.uint64(0xC4CEB9FE1A85EC53)
+_S33 = np.uint64(33)
+_ONE64 = np.uint64(1)
+_ALT = np.uint64(0xAAAAAAAAAAAAAAAA)
+_P1 = np.uint64(0x5555555555555555)
+_P2 = np.uint64(0x3333333333333333)
+_P4 = np.uint64(0x0F0F0F0F0F0F0F0F)
+_P8 = np.uint64(0x0101010101010101)
+_S56 = np.uint64(56)
+
+
+@njit(cache=True, inline="always")
+def gamma(k1):
+    """The odd increment of a member's stream from its key k1: ``mixGamma`` of Java's
+    SplittableRandom (Steele, Lea and Flood 2014): the MurmurHash3 finaliser, made odd, and
+    with its bits flipped alternately if it has fewer than 24 bit transitions (branch-free)."""
+    z = (k1 ^ (k1 >> _S33)) * _G1
+    z = (z ^ (z >> _S33)) * _G2
+    z = (z ^ (z >> _S33)) | _ONE64
+    t = z ^ (z >> _ONE64)   # popcount (SWAR) of the bit transitions
+    t = t - ((t >> _ONE64) & _P1)
+    t = (t & _P2) + ((t >> np.uint64(2)) & _P2)
+    t = (((t + (t >> np.uint64(4))) & _P4) * _P8) >> _S56
+    return z ^ (_ALT if t < np.uint64(24) else np.uint64(0))
+
+
 @njit(cache=True, inline="always")
 def hash64(k0, k1, counter):
-    """64 random bits of (key k0, k1; counter): two keyed rounds of the splitmix64 finaliser."""
-    z = _mix64(k0 + counter * _GOLDEN)
-    return _mix64(z ^ k1)
+    """64 random bits of (key k0, k1; counter): output ``counter`` of the SplitMix64 generator
+    (Steele, Lea and Flood 2014; Java's SplittableRandom) with seed k0 and increment
+    gamma(k1): the splitmix64 finaliser of k0 + counter * gamma(k1) (mod 2^64)."""
+    return _mix64(k0 + counter * gamma(k1))
 
 
 # -- the uniform -> normal transform of the kernels (Box-Muller, branch-free, vectorisable) ---
@@ -324,7 +351,14 @@ def normals_numpy(k0: int, k1: int, steps, channels) -> np.ndarray:
             z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
             return z ^ (z >> np.uint64(31))
 
-        h = mix(mix(np.uint64(k0) + ctr * np.uint64(0x9E3779B97F4A7C15)) ^ np.uint64(k1))
+        # the increment: Java SplittableRandom's mixGamma of k1
+        z = np.uint64(k1)
+        z = (z ^ (z >> np.uint64(33))) * np.uint64(0xFF51AFD7ED558CCD)
+        z = (z ^ (z >> np.uint64(33))) * np.uint64(0xC4CEB9FE1A85EC53)
+        z = (z ^ (z >> np.uint64(33))) | np.uint64(1)
+        if int(np.bitwise_count(z ^ (z >> np.uint64(1)))) < 24:
+            z ^= np.uint64(0xAAAAAAAAAAAAAAAA)
+        h = mix(np.uint64(k0) + ctr * z)
     u1 = ((h >> np.uint64(32)).astype(np.float64) + 0.5) * 2.0 ** -32
     u2 = (h & np.uint64(0xFFFFFFFF)).astype(np.float64) * 2.0 ** -32
     r = np.sqrt(-2.0 * np.log(u1))
@@ -468,19 +502,21 @@ def pair_range(p):
 
 
 @njit(cache=True, inline="always")
-def block_setup(kk, B, p0, npr, K0, K1, GC):
+def block_setup(kk, B, p0, npr, k, Z, D):
     """The flat work arrays of :func:`block_fill` for a block of B members with keys kk (2 B;
-    k0 then k1) and the pair range (p0, npr): element n = (s npr + i) B + j (step ahead s <
-    :data:`BLOCK_STEPS`, pair p0 + i, member j) holds member j's keys in K0[n], K1[n] and
-    (16 s + p0 + i) * golden in GC[n] (uint64, BLOCK_STEPS npr B each)."""
+    k0 then k1), the pair range (p0, npr) and the first step k: element n = (s npr + i) B + j
+    (step ahead s < :data:`BLOCK_STEPS`, pair p0 + i, member j) holds the SplitMix64 state
+    k0_j + (16 (k + s) + p0 + i) gamma_j of :func:`hash64` in Z[n] and the advance of one fill,
+    16 BLOCK_STEPS gamma_j, in D[n] (uint64, BLOCK_STEPS npr B each). The product is formed
+    mod 2^64 from k, so Z is the same whatever step a chunk starts at."""
     n = 0
     for s in range(BLOCK_STEPS):
         for i in range(npr):
-            g = np.uint64(s * PAIRS_PER_STEP + p0 + i) * _GOLDEN
+            c = np.uint64(k + s) * np.uint64(PAIRS_PER_STEP) + np.uint64(p0 + i)
             for j in range(B):
-                K0[n] = kk[j]
-                K1[n] = kk[B + j]
-                GC[n] = g
+                g = gamma(kk[B + j])
+                Z[n] = kk[j] + c * g
+                D[n] = np.uint64(BLOCK_STEPS * PAIRS_PER_STEP) * g
                 n += 1
 
 
@@ -490,20 +526,21 @@ N_STEP_ROWS = (N_STEP_CHANNELS + 1) // 2
 
 
 @njit(cache=True, inline="always")
-def block_fill(k, K0, K1, GC, HI, LO, WA, WB, p0, npr, B, nb):
-    """The normals of steps k .. k + BLOCK_STEPS - 1 of a block (:func:`block_setup`) into WA
+def block_fill(Z, D, HI, LO, WA, WB, p0, npr, B, nb):
+    """The normals of the next BLOCK_STEPS steps of a block (states Z, advanced by D: see
+    :func:`block_setup`; call once per BLOCK_STEPS steps) into WA
     and WB (float32, BLOCK_STEPS * N_STEP_ROWS * B each, zeros where no pair is drawn): the
     first and the second normal of pair pr of step ahead s of member j at (s N_STEP_ROWS +
     pr) B + j (two arrays: each loop iteration stores once into each), for the block's first nb members
     (nb = B, a value known only at run time, so that the loop over them is vectorised rather
-    than unrolled into scalar code). HI, LO (K0.size) uint32 work: the hashes' halves.
+    than unrolled into scalar code). HI, LO (Z.size) uint32 work: the hashes' halves.
 
-    The 64-bit hashing is one flat loop (4 lanes of AVX2), the transform a loop over the
-    members in float32 (8 lanes). The counter term (16 (k + s) + pair) * golden of
-    :func:`hash64` as 16 k golden + GC[n] (the same uint64)."""
-    kg = np.uint64(k) * np.uint64(PAIRS_PER_STEP) * _GOLDEN
-    for n in range(K0.shape[0]):
-        h = _mix64(_mix64(K0[n] + (kg + GC[n])) ^ K1[n])
+    The 64-bit hashing is one flat loop (4 lanes of AVX2; one finaliser per pair, the state
+    advanced by an addition), the transform a loop over the members in float32 (8 lanes)."""
+    for n in range(Z.shape[0]):
+        z = Z[n]
+        h = _mix64(z)
+        Z[n] = z + D[n]
         HI[n] = np.uint32(h >> _S32)
         LO[n] = np.uint32(h & _LOW32)
     for s in range(BLOCK_STEPS):

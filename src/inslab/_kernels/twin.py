@@ -627,9 +627,8 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
         x = np.zeros(_NW * BLOCK)
         nkey = np.zeros(2 * BLOCK, dtype=np.uint64)
         nn = NOISE_BLOCK_STEPS * npr * BLOCK           # normals of BLOCK_STEPS steps (noise.block_fill)
-        nk0 = np.empty(nn, dtype=np.uint64)
-        nk1 = np.empty(nn, dtype=np.uint64)
-        ngc = np.empty(nn, dtype=np.uint64)
+        nzs = np.empty(nn, dtype=np.uint64)
+        nd = np.empty(nn, dtype=np.uint64)
         nhi = np.empty(nn, dtype=np.uint32)
         nlo = np.empty(nn, dtype=np.uint32)
         nwa = np.zeros(NOISE_BLOCK_STEPS * N_NOISE_ROWS * BLOCK, dtype=np.float32)
@@ -655,13 +654,13 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
             x[_RQ * BLOCK + j] = r0
             x[(_RQ + 1) * BLOCK + j] = q0
         if noisy:
-            noise_block_setup(nkey, BLOCK, p0, npr, nk0, nk1, ngc)
+            noise_block_setup(nkey, BLOCK, p0, npr, k0, nzs, nd)
         for k in range(k0, k1):
             row = k - k0
             if noisy:
                 sa = row % NOISE_BLOCK_STEPS
                 if sa == 0:
-                    noise_block_fill(k, nk0, nk1, ngc, nhi, nlo, nwa, nwb, p0, npr, BLOCK, nbl)
+                    noise_block_fill(nzs, nd, nhi, nlo, nwa, nwb, p0, npr, BLOCK, nbl)
                 noise_block_apply(noise_p, sa, nwa, nwb, x, BLOCK, nbm, _NS, _NC, N_REAL + ER_DRIFT, N_REAL + ER_BIAS)
             ax = stage_buf[row, 0, 0]
             ay = stage_buf[row, 0, 1]
