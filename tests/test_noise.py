@@ -75,6 +75,72 @@ def test_normals_are_standard_normal_and_uncorrelated():
     assert abs(np.corrcoef(w[:, 0], w2)[0, 1]) < z / math.sqrt(N)
 
 
+def test_kernel_normals_are_standard_normal_and_independent():
+    """The kernels' normals (float32 Box-Muller, what the simulations use), 2^21 draws of one
+    member over steps x channels plus a second member: Kolmogorov-Smirnov; the first four
+    moments against their sampling laws; the frequency beyond 4 sigma (binomial); no
+    correlation between adjacent steps, adjacent channels (the two of a pair and across
+    pairs) and members. Two-sided bounds of total level ALPHA (Bonferroni)."""
+    keys = nz.member_keys(2024, 2)
+    n_steps = 2 ** 17
+    ch = np.arange(16) % nz.N_STEP_CHANNELS   # every per-step channel (3 of them twice)
+    steps = np.repeat(np.arange(n_steps), 16)
+    chs = np.tile(ch, n_steps)
+    w = nz.normals_kernel(int(keys[0, 0]), int(keys[0, 1]), steps, chs)
+    N = w.size
+    tests = 1 + 4 + 1 + 3
+    z = _z(tests)
+    assert stats.kstest(w, "norm").pvalue > ALPHA / tests
+    # moments: E w = 0 (sd 1), E w^2 = 1 (sd sqrt 2), E w^3 = 0 (sd sqrt 15), E w^4 = 3 (sd sqrt 96)
+    for k, mean, sd in ((1, 0.0, 1.0), (2, 1.0, math.sqrt(2.0)), (3, 0.0, math.sqrt(15.0)), (4, 3.0, math.sqrt(96.0))):
+        assert abs(np.mean(w ** k) - mean) < z * sd / math.sqrt(N), k
+    # tails: P(|w| > 4) = 6.334e-5 (the radius reaches 6.76, so the tail is drawn)
+    p4 = 2.0 * stats.norm.sf(4.0)
+    count = int(np.sum(np.abs(w) > 4.0))
+    assert stats.binomtest(count, N, p4).pvalue > ALPHA / tests, count
+    assert np.max(np.abs(w)) > 4.5
+    m = w.reshape(n_steps, 16)
+    r_steps = np.corrcoef(m[:-1].ravel(), m[1:].ravel())[0, 1]        # step k vs k + 1
+    r_chan = np.corrcoef(m[:, :-1].ravel(), m[:, 1:].ravel())[0, 1]   # channel c vs c + 1
+    w2 = nz.normals_kernel(int(keys[1, 0]), int(keys[1, 1]), steps, chs)
+    r_mem = np.corrcoef(w, w2)[0, 1]                                  # member 0 vs 1
+    for r in (r_steps, r_chan, r_mem):
+        assert abs(r) < z / math.sqrt(15 * n_steps), (r_steps, r_chan, r_mem)   # the smallest sample
+
+
+def test_block_draws_equal_the_scalar_normals_from_any_first_step():
+    """noise.block_setup/block_fill (the blocked kernel's draws of BLOCK_STEPS steps for 8
+    members at once) give the normals of noise.normal for every member, step and channel, bit
+    for bit, whatever step a chunk starts at (its states are formed from the step)."""
+    B = 8
+    keys = nz.member_keys(77, B)
+    kk = np.concatenate([keys[:, 0], keys[:, 1]])
+    p = nz.pack(NOISE, 0.1)
+    p0, npr = nz.pair_range(p)
+    assert (p0, npr) == (0, 7)
+    nn = nz.BLOCK_STEPS * npr * B
+    for k_start in (0, 5, 123456):
+        Z = np.empty(nn, dtype=np.uint64)
+        D = np.empty(nn, dtype=np.uint64)
+        nz.block_setup(kk, B, p0, npr, k_start, Z, D)
+        hi = np.empty(nn, dtype=np.uint32)
+        lo = np.empty(nn, dtype=np.uint32)
+        rows = nz.BLOCK_STEPS * nz.N_STEP_ROWS * B
+        for fill in range(3):   # consecutive fills continue the stream
+            WA = np.zeros(rows, dtype=np.float32)
+            WB = np.zeros(rows, dtype=np.float32)
+            nz.block_fill(Z, D, hi, lo, WA, WB, p0, npr, B, B)
+            k = k_start + fill * nz.BLOCK_STEPS
+            for j in range(B):
+                for c in range(nz.N_STEP_CHANNELS):
+                    steps = k + np.arange(nz.BLOCK_STEPS)
+                    ref = nz.normals_kernel(int(keys[j, 0]), int(keys[j, 1]), steps,
+                                            np.full(nz.BLOCK_STEPS, c))
+                    idx = (np.arange(nz.BLOCK_STEPS) * nz.N_STEP_ROWS + c // 2) * B + j
+                    got = (WB if c % 2 else WA)[idx].astype(float)
+                    np.testing.assert_array_equal(got, ref)
+
+
 def test_member_keys_follow_the_per_member_seed_sequence():
     keys = nz.member_keys(42, 5)
     again = nz.member_keys(42, 3, first=2)
@@ -187,6 +253,27 @@ def test_member_noise_independent_of_chunks_threads_and_order(monkeypatch):
     monkeypatch.setattr(simulation, "CHUNK_STEPS", 16384)
     e = run_direct(sh, errs[:3], noise_keys=keys[:3]).members
     _assert_same_up_to_truth_chunking(d, e)
+
+
+@pytest.mark.parametrize("noise", [NOISE, NoiseSettings(gyro_arw=NOISE.gyro_arw, gyro_bias_instability=NOISE.gyro_bias_instability,
+                                                    gyro_correlation_time=NOISE.gyro_correlation_time, seed=5)],
+                         ids=["all", "arw_bias_instability"])
+def test_member_alone_equals_the_member_at_any_position_of_a_block(noise):
+    """The blocked rectangle kernel (blocks of 8 members, noise drawn per block in flat
+    vectorised loops): member m run alone gives the same bits as member m at every position
+    of a full block, of a partly filled block and of the second block of a batch."""
+    sc = _scenario("rectangle", noise=noise)
+    errs = np.repeat(sc.errors.packed()[None, :], 12, axis=0)
+    errs[:, 8] += np.linspace(0.0, 1e-8, 12)   # members differ in their constant drift too
+    keys = nz.member_keys(31, 12)
+    m = 4
+    alone = run_direct(sc, errs[m:m + 1], noise_keys=keys[m:m + 1]).members[0]
+    for pos, size in ((0, 8), (3, 8), (7, 8), (2, 5), (9, 12)):
+        order = [i for i in range(12) if i != m][:size - 1]
+        order.insert(pos, m)
+        batch = run_direct(sc, errs[order], noise_keys=keys[order]).members
+        np.testing.assert_array_equal(batch[pos], alone)
+    assert np.max(np.abs(batch[0] - alone)) > 0   # another member differs
 
 
 def test_noise_off_is_the_noise_free_path():
