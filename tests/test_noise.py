@@ -129,7 +129,7 @@ def test_block_draws_equal_the_scalar_normals_from_any_first_step():
         for fill in range(3):   # consecutive fills continue the stream
             WA = np.zeros(rows, dtype=np.float32)
             WB = np.zeros(rows, dtype=np.float32)
-            nz.block_fill(Z, D, hi, lo, WA, WB, p0, npr, B, B)
+            nz.block_fill(Z, D, hi, lo, WA, WB, p0, npr, B)
             k = k_start + fill * nz.BLOCK_STEPS
             for j in range(B):
                 for c in range(nz.N_STEP_CHANNELS):

@@ -526,31 +526,33 @@ N_STEP_ROWS = (N_STEP_CHANNELS + 1) // 2
 
 
 @njit(cache=True, inline="always")
-def block_fill(Z, D, HI, LO, WA, WB, p0, npr, B, nb):
+def block_fill(Z, D, HI, LO, WA, WB, p0, npr, B):
     """The normals of the next BLOCK_STEPS steps of a block (states Z, advanced by D: see
-    :func:`block_setup`; call once per BLOCK_STEPS steps) into WA
-    and WB (float32, BLOCK_STEPS * N_STEP_ROWS * B each, zeros where no pair is drawn): the
-    first and the second normal of pair pr of step ahead s of member j at (s N_STEP_ROWS +
-    pr) B + j (two arrays: each loop iteration stores once into each), for the block's first nb members
-    (nb = B, a value known only at run time, so that the loop over them is vectorised rather
-    than unrolled into scalar code). HI, LO (Z.size) uint32 work: the hashes' halves.
+    :func:`block_setup`; call once per BLOCK_STEPS steps) into WA and WB (float32,
+    BLOCK_STEPS * N_STEP_ROWS * B each, zeros where no pair is drawn): the first and the
+    second normal of pair pr of step ahead s of member j at (s N_STEP_ROWS + pr) B + j (two
+    arrays: each loop iteration stores once into each, so the loop carries no dependence).
+    HI, LO (Z.size) uint32 work: the hashes' halves.
 
-    The 64-bit hashing is one flat loop (4 lanes of AVX2; one finaliser per pair, the state
-    advanced by an addition), the transform a loop over the members in float32 (8 lanes)."""
+    Two kinds of flat loops without branches, with trip counts known only at run time (so
+    LLVM vectorises them rather than unrolling them into scalar code): the 64-bit hashing
+    (4 lanes of AVX2; one finaliser per pair, the state advanced by an addition), then per
+    step the transform in float32 (8 lanes) over the adjacent rows of the pairs p0 .. p0 +
+    npr - 1."""
     for n in range(Z.shape[0]):
         z = Z[n]
         h = _mix64(z)
         Z[n] = z + D[n]
         HI[n] = np.uint32(h >> _S32)
         LO[n] = np.uint32(h & _LOW32)
-    for s in range(BLOCK_STEPS):
-        for i in range(npr):
-            o = (s * npr + i) * B
-            r = (s * N_STEP_ROWS + p0 + i) * B
-            for j in range(nb):
-                a, b = _box_muller32(HI[o + j], LO[o + j])
-                WA[r + j] = a
-                WB[r + j] = b
+    L = npr * B
+    for s in range(BLOCK_STEPS):   # the pairs p0 .. p0 + npr - 1 of a step are adjacent rows
+        o = s * npr * B
+        r = (s * N_STEP_ROWS + p0) * B
+        for n in range(L):
+            a, b = _box_muller32(HI[o + n], LO[o + n])
+            WA[r + n] = a
+            WB[r + n] = b
 
 
 @njit(cache=True, inline="always")

@@ -616,9 +616,6 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
     h0 = stage_buf[0, 0, 4]
     noisy = noise_p.shape[0] > 0
     p0, npr = noise_pair_range(noise_p) if noisy else (0, 0)
-    # BLOCK as a run-time value (the keys' row length is 2): the noise loops over a block's
-    # members are then vectorised, not unrolled into scalar code (noise.block_fill)
-    nbl = BLOCK * (noise_keys.shape[1] // 2)
     for blk in prange(nb):
         m0 = blk * BLOCK
         nbm = min(m0 + BLOCK, nm) - m0
@@ -660,7 +657,7 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
             if noisy:
                 sa = row % NOISE_BLOCK_STEPS
                 if sa == 0:
-                    noise_block_fill(nzs, nd, nhi, nlo, nwa, nwb, p0, npr, BLOCK, nbl)
+                    noise_block_fill(nzs, nd, nhi, nlo, nwa, nwb, p0, npr, BLOCK)
                 noise_block_apply(noise_p, sa, nwa, nwb, x, BLOCK, nbm, _NS, _NC, N_REAL + ER_DRIFT, N_REAL + ER_BIAS)
             ax = stage_buf[row, 0, 0]
             ay = stage_buf[row, 0, 1]
