@@ -6,7 +6,9 @@
 - covariance of 8 h of cruise with turns (with and without building the reference trajectory,
   which is one noise-free direct run of the ideal computer);
 - the batch kernel (1000 members x 1 h at 0.1 s, rectangle scheme, all cores) without noise,
-  with every noise channel on, and with the common ARW + bias-instability set.
+  with every noise channel on, and with the common ARW + bias-instability set: interleaved
+  rounds, the ratio to the noise-free rate as the median of the per-round ratios (wall and
+  process CPU time; the spread as min/max), with the load average at the start and the end.
 
 Single-threaded BLAS (the small matrices of the covariance analysis lose time to OpenBLAS's
 threads on a shared machine). Prints one JSON object.
@@ -90,14 +92,33 @@ def main(quick=False):
     errs = monte_carlo_errors(SIGMAS, members, 1)
     keys = member_keys(1, members)
     steps = members * int(round(dur / 0.1))
-    for name, ns in (("noise_free", NoiseSettings()), ("all_noise", NOISE), ("arw_bias_instability", COMMON)):
-        s = sc.replace(noise=ns)
-        run_batch(s, errs[:16], noise_keys=keys[:16])
-        t = best(lambda: run_batch(s, errs, noise_keys=keys), max(2, rep // 2))
-        out[f"batch_{name}_member_steps_per_s"] = steps / t
-    out["batch_all_noise_ratio"] = out["batch_all_noise_member_steps_per_s"] / out["batch_noise_free_member_steps_per_s"]
-    out["batch_arw_bias_instability_ratio"] = (out["batch_arw_bias_instability_member_steps_per_s"]
-                                              / out["batch_noise_free_member_steps_per_s"])
+    sets = (("noise_free", NoiseSettings()), ("all_noise", NOISE), ("arw_bias_instability", COMMON))
+    for name, ns in sets:
+        run_batch(sc.replace(noise=ns), errs[:16], noise_keys=keys[:16])   # compile
+    # interleaved rounds (each round runs the three sets back to back), so that a change of
+    # the machine's load affects the three alike: per-round ratios of wall and CPU time
+    wall = {n: [] for n, _ in sets}
+    cpu = {n: [] for n, _ in sets}
+    rounds = 3 if quick else 5
+    load0 = os.getloadavg()[0]
+    for _ in range(rounds):
+        for name, ns in sets:
+            s = sc.replace(noise=ns)
+            t0, c0 = time.perf_counter(), time.process_time()
+            run_batch(s, errs, noise_keys=keys)
+            wall[name].append(time.perf_counter() - t0)
+            cpu[name].append(time.process_time() - c0)
+    for name, _ in sets:
+        out[f"batch_{name}_member_steps_per_s"] = steps / min(wall[name])
+        out[f"batch_{name}_member_steps_per_cpu_s"] = steps / min(cpu[name])
+    for name in ("all_noise", "arw_bias_instability"):
+        rw = np.array(wall["noise_free"]) / np.array(wall[name])
+        rc = np.array(cpu["noise_free"]) / np.array(cpu[name])
+        out[f"batch_{name}_ratio"] = float(np.median(rw))
+        out[f"batch_{name}_ratio_min_max"] = [float(rw.min()), float(rw.max())]
+        out[f"batch_{name}_cpu_ratio"] = float(np.median(rc))
+        out[f"batch_{name}_cpu_ratio_min_max"] = [float(rc.min()), float(rc.max())]
+    out["batch_load_average_start_end"] = [load0, os.getloadavg()[0]]
     out.update(CPU)
     out["load_average"] = os.getloadavg()[0]
     print(json.dumps(out, indent=1))
