@@ -32,9 +32,14 @@ state starts in its stationary distribution).
 
 The unit normals w come from a counter-based generator: :func:`normal_pair` takes output
 number 16 step + pair of the member's SplitMix64 stream (seed and increment from its key:
-:func:`hash64`) and turns the 64 bits into two normals by Box-Muller. A member's sequence is a pure function of its key, so it is
-the same whatever the chunking, the number of threads or the order of the members. Member
-keys come from :class:`numpy.random.SeedSequence`: :func:`member_keys`.
+:func:`hash64`) and turns the 64 bits into two normals by Box-Muller, evaluated in float32
+by branch-free polynomials so that loops over members vectorise (within 3.4e-6 of the
+float64 definition, :func:`normals_numpy`). A member's sequence is a pure function of its
+key, so it is the same whatever the chunking, the number of threads or the order of the
+members; the batch kernel draws 8 steps for a block of 8 members at once
+(:func:`block_setup`, :func:`block_fill`, :func:`block_apply`), the same bits as
+:func:`step_terms`. Member keys come from :class:`numpy.random.SeedSequence`:
+:func:`member_keys`.
 """
 from __future__ import annotations
 
