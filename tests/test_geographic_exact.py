@@ -108,7 +108,9 @@ def test_kernel_with_noise_matches_its_numpy_twin(integrator):
     platform axes) with the exact platform: the same noise sequence in kernel and twin."""
     sc = _manoeuvre(integrator, LARGE, NOISE)
     k = run_direct(sc)
-    seq = nz.sequence(NOISE, 0.1, nz.member_keys(NOISE.seed, 1)[0], 2000)
+    # the kernels' own normals (float32 Box-Muller; within 3.4e-6 of the float64 oracle:
+    # tests/test_noise.py), so that the comparison stays at round-off
+    seq = nz.sequence(NOISE, 0.1, nz.member_keys(NOISE.seed, 1)[0], 2000, normals=nz.normals_kernel)
     n = run_geographic_twin(sc, plan_motion(sc).as_dict(), noise_terms=seq)
     _assert_twin(k.members[0], n.real)
     quiet = run_direct(sc.replace(noise=NoiseSettings())).members[0]
