@@ -185,28 +185,16 @@ def _fused(t):
     return fma
 
 
-_f64_bits = _bitcast(nbt.float64, nbt.uint64, 64, False)
-_bits_f64 = _bitcast(nbt.uint64, nbt.float64, 64, True)
-_fma64 = _fused(nbt.float64)
 _fma32 = _fused(nbt.float32)
 _f32_bits = _bitcast(nbt.float32, nbt.uint32, 32, False)
 _bits_f32 = _bitcast(nbt.uint32, nbt.float32, 32, True)
 
 _F32 = np.float32
-_S52 = np.uint64(52)
-# ln: m = 2^-e x in [1/sqrt 2, sqrt 2) by moving the float64 exponent field by the offset of
-# 1/sqrt 2 (the bits of 1/sqrt 2 = 0x3FE6A09E667F3BCD)
-_SQRTH_BITS = np.uint64(0x3FE6A09E667F3BCD)
-_LOG_OFFSET = np.uint64(0x3FF0000000000000 - 0x3FE6A09E667F3BCD)
-_MANTISSA = np.uint64(0x000FFFFFFFFFFFFF)
-_EXP_BIAS = np.int64(1023 + 32)   # the exponent bias, and u = (hi + 0.5) 2^-32
 #: ln(1 + x) = x - x^2 / 2 + x^3 P(x) on [1/sqrt 2 - 1, sqrt 2 - 1]: the coefficients of P
 #: (highest first) of Cephes' logf (S. L. Moshier, Cephes Math Library, single precision:
-#: relative error < 1e-7 on that interval; evaluated here in float64)
+#: relative error < 1e-7 on that interval)
 _LOGP = (7.0376836292e-2, -1.1514610310e-1, 1.1676998740e-1, -1.2420140846e-1, 1.4249322787e-1,
          -1.6668057665e-1, 2.0000714765e-1, -2.4999993993e-1, 3.3333331174e-1)
-_LP0, _LP1, _LP2, _LP3, _LP4, _LP5, _LP6, _LP7, _LP8 = _LOGP
-_LN2 = math.log(2.0)
 # sin, cos on [-pi/4, pi/4]: Cephes' sinf and cosf polynomials (absolute error < 1e-7)
 _SP1, _SP2, _SP3 = _F32(-1.6666654611e-1), _F32(8.3321608736e-3), _F32(-1.9515295891e-4)
 _CP1, _CP2, _CP3 = _F32(4.166664568298827e-2), _F32(-1.388731625493765e-3), _F32(2.443315711809948e-5)
@@ -219,21 +207,6 @@ _LOW30_32 = np.uint32(0x3FFFFFFF)
 _Q1_32 = np.uint32(0x40000000)
 _Q2_32 = np.uint32(0x80000000)
 _ZERO32 = np.uint32(0)
-
-
-@njit(cache=True, inline="always")
-def _radius2(hi):
-    """-2 ln u, u = (hi + 0.5) 2^-32, for an integer 0 <= hi < 2^32 (a uint32) [float64]:
-    u is exact in float64; its exponent and mantissa by bit operations, ln of the mantissa by
-    the polynomial above (relative error < 2e-7 of -2 ln u; no branch, no library call, so
-    that loops over members vectorise)."""
-    b = _f64_bits(float(hi) + 0.5) + _LOG_OFFSET
-    e = float(np.int64(b >> _S52) - _EXP_BIAS)
-    x = _bits_f64((b & _MANTISSA) + _SQRTH_BITS) - 1.0
-    z = x * x
-    p = _fma64(_fma64(_fma64(_fma64(_fma64(_fma64(_fma64(_fma64(_LP0, x, _LP1), x, _LP2), x, _LP3), x, _LP4),
-                                    x, _LP5), x, _LP6), x, _LP7), x, _LP8)
-    return -2.0 * _fma64(e, _LN2, _fma64(x * z, p, _fma64(-0.5, z, x)))
 
 
 _U32_SCALE = _F32(2.0 ** -32)
@@ -310,7 +283,7 @@ def normal_pair(k0, k1, step, pair):
 
     The high 32 bits of the hash give u1 = (hi + 0.5) 2^-32 in (0, 1) (so the radius is at
     most sqrt(66 ln 2) = 6.76), the low 32 bits the angle 2 pi lo 2^-32. The kernels evaluate
-    ln, cos and sin by branch-free polynomials, the angle part in float32 (:func:`_radius2`,
+    ln, cos and sin by branch-free polynomials, the angle part in float32 (:func:`_radius2_32`,
     :func:`_cos_sin32`): within 1e-6 of the float64 library values that :func:`normals_numpy`
     uses, and loops over members vectorise (:func:`block_step_terms`).
     """
