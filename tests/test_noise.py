@@ -125,10 +125,9 @@ def test_block_draws_equal_the_scalar_normals_from_any_first_step():
         nz.block_setup(kk, B, p0, npr, k_start, Z, D)
         hi = np.empty(nn, dtype=np.uint32)
         lo = np.empty(nn, dtype=np.uint32)
-        rows = nz.BLOCK_STEPS * nz.N_STEP_ROWS * B
         for fill in range(3):   # consecutive fills continue the stream
-            WA = np.zeros(rows, dtype=np.float32)
-            WB = np.zeros(rows, dtype=np.float32)
+            WA = np.zeros(nn + B, dtype=np.float32)
+            WB = np.zeros(nn + B, dtype=np.float32)
             nz.block_fill(Z, D, hi, lo, WA, WB, p0, npr, B)
             k = k_start + fill * nz.BLOCK_STEPS
             for j in range(B):
@@ -136,7 +135,7 @@ def test_block_draws_equal_the_scalar_normals_from_any_first_step():
                     steps = k + np.arange(nz.BLOCK_STEPS)
                     ref = nz.normals_kernel(int(keys[j, 0]), int(keys[j, 1]), steps,
                                             np.full(nz.BLOCK_STEPS, c))
-                    idx = (np.arange(nz.BLOCK_STEPS) * nz.N_STEP_ROWS + c // 2) * B + j
+                    idx = (np.arange(nz.BLOCK_STEPS) * npr + c // 2 - p0) * B + j
                     got = (WB if c % 2 else WA)[idx].astype(float)
                     np.testing.assert_array_equal(got, ref)
 

@@ -498,43 +498,44 @@ def block_setup(kk, B, p0, npr, k, Z, D):
                 n += 1
 
 
-#: rows of a block's normals of one step in each of :func:`block_fill`'s two arrays: the
-#: pair's first (channel 2 pr) and second (channel 2 pr + 1) normal at row pr
-N_STEP_ROWS = (N_STEP_CHANNELS + 1) // 2
+@njit(cache=True, inline="always")
+def _offset(c, base, p0, npr, B, nn):
+    """The offset in :func:`block_fill`'s arrays of channel c's normals at the step offset
+    base (= s npr B) (WA for c even, WB for c odd); the B zeros at nn for a channel outside
+    the pair range."""
+    pr = c // 2
+    if pr < p0 or pr >= p0 + npr:
+        return nn
+    return base + (pr - p0) * B
 
 
 @njit(cache=True, inline="always")
 def block_fill(Z, D, HI, LO, WA, WB, p0, npr, B):
     """The normals of the next BLOCK_STEPS steps of a block (states Z, advanced by D: see
-    :func:`block_setup`; call once per BLOCK_STEPS steps) into WA and WB (float32,
-    BLOCK_STEPS * N_STEP_ROWS * B each, zeros where no pair is drawn): the first and the
-    second normal of pair pr of step ahead s of member j at (s N_STEP_ROWS + pr) B + j (two
-    arrays: each loop iteration stores once into each, so the loop carries no dependence).
-    HI, LO (Z.size) uint32 work: the hashes' halves.
+    :func:`block_setup`; call once per BLOCK_STEPS steps) into WA and WB (float32, nn + B
+    each, nn = Z.size; the last B stay zero): the first and the second normal of element n =
+    (s npr + i) B + j (step ahead s, pair p0 + i, member j) at n (two arrays: each loop
+    iteration stores once into each, so the loop carries no dependence). HI, LO (nn) uint32
+    work: the hashes' halves.
 
-    Two kinds of flat loops without branches, with trip counts known only at run time (so
-    LLVM vectorises them rather than unrolling them into scalar code): the 64-bit hashing
-    (4 lanes of AVX2; one finaliser per pair, the state advanced by an addition), then per
-    step the transform in float32 (8 lanes) over the adjacent rows of the pairs p0 .. p0 +
-    npr - 1."""
+    Two flat loops over the nn elements without branches, with a trip count known only at run
+    time (so LLVM vectorises them rather than unrolling them into scalar code): the 64-bit
+    hashing (4 lanes of AVX2; one finaliser per pair, the state advanced by an addition),
+    then the transform in float32 (8 lanes)."""
     for n in range(Z.shape[0]):
         z = Z[n]
         h = _mix64(z)
         Z[n] = z + D[n]
         HI[n] = np.uint32(h >> _S32)
         LO[n] = np.uint32(h & _LOW32)
-    L = npr * B
-    for s in range(BLOCK_STEPS):   # the pairs p0 .. p0 + npr - 1 of a step are adjacent rows
-        o = s * npr * B
-        r = (s * N_STEP_ROWS + p0) * B
-        for n in range(L):
-            a, b = _box_muller32(HI[o + n], LO[o + n])
-            WA[r + n] = a
-            WB[r + n] = b
+    for n in range(Z.shape[0]):
+        a, b = _box_muller32(HI[n], LO[n])
+        WA[n] = a
+        WB[n] = b
 
 
 @njit(cache=True, inline="always")
-def block_apply(p, s, WA, WB, xb, B, nm, r_s, r_c, r_d, r_b):
+def block_apply(p, s, p0, npr, WA, WB, xb, B, nm, r_s, r_c, r_d, r_b):
     """:func:`step_terms` for a block of B members whose states live in a flat
     structure-of-arrays buffer xb (row r holds component r of member j at r * B + j), from the
     normals WA, WB of step ahead s (:func:`block_fill`): the noise state in rows r_s .. r_s +
@@ -551,32 +552,46 @@ def block_apply(p, s, WA, WB, xb, B, nm, r_s, r_c, r_d, r_b):
     v0, v1 = p[P_VRW], p[P_VRW + 1]
     h0, h1 = p[P_APHI], p[P_APHI + 1]
     e0, e1 = p[P_AQ], p[P_AQ + 1]
-    w = s * N_STEP_ROWS * B
+    nn = WA.shape[0] - B
+    base = s * npr * B
+    o0 = _offset(CH_ARW, base, p0, npr, B, nn)
+    o1 = _offset(CH_ARW + 1, base, p0, npr, B, nn)
+    o2 = _offset(CH_ARW + 2, base, p0, npr, B, nn)
+    o3 = _offset(CH_GGM, base, p0, npr, B, nn)
+    o4 = _offset(CH_GGM + 1, base, p0, npr, B, nn)
+    o5 = _offset(CH_GGM + 2, base, p0, npr, B, nn)
+    o6 = _offset(CH_RRW, base, p0, npr, B, nn)
+    o7 = _offset(CH_RRW + 1, base, p0, npr, B, nn)
+    o8 = _offset(CH_RRW + 2, base, p0, npr, B, nn)
+    o9 = _offset(CH_VRW, base, p0, npr, B, nn)
+    o10 = _offset(CH_VRW + 1, base, p0, npr, B, nn)
+    o11 = _offset(CH_AGM, base, p0, npr, B, nn)
+    o12 = _offset(CH_AGM + 1, base, p0, npr, B, nn)
     for j in range(nm):
-        # gyro axes: ARW, Gauss-Markov, rate random walk (channel c: row c // 2 of WA for c
-        # even, WB for c odd; the channel numbers CH_* written out)
+        # gyro axes: ARW, Gauss-Markov, rate random walk (channel c at offset oc, in WA for c
+        # even, WB for c odd)
         g = xb[(r_s + S_GGM) * B + j]
         rr = xb[(r_s + S_RRW) * B + j]
-        xb[(r_d + 0) * B + j] = xb[(r_c + 0) * B + j] + (g + rr + a0 * float(WA[w + 0 * B + j]))
-        xb[(r_s + S_GGM) * B + j] = f0 * g + q0 * float(WB[w + 1 * B + j])
-        xb[(r_s + S_RRW) * B + j] = rr + k0 * float(WA[w + 3 * B + j])
+        xb[(r_d + 0) * B + j] = xb[(r_c + 0) * B + j] + (g + rr + a0 * float(WA[o0 + j]))
+        xb[(r_s + S_GGM) * B + j] = f0 * g + q0 * float(WB[o3 + j])
+        xb[(r_s + S_RRW) * B + j] = rr + k0 * float(WA[o6 + j])
         g = xb[(r_s + S_GGM + 1) * B + j]
         rr = xb[(r_s + S_RRW + 1) * B + j]
-        xb[(r_d + 1) * B + j] = xb[(r_c + 1) * B + j] + (g + rr + a1 * float(WB[w + 0 * B + j]))
-        xb[(r_s + S_GGM + 1) * B + j] = f1 * g + q1 * float(WA[w + 2 * B + j])
-        xb[(r_s + S_RRW + 1) * B + j] = rr + k1 * float(WB[w + 3 * B + j])
+        xb[(r_d + 1) * B + j] = xb[(r_c + 1) * B + j] + (g + rr + a1 * float(WB[o1 + j]))
+        xb[(r_s + S_GGM + 1) * B + j] = f1 * g + q1 * float(WA[o4 + j])
+        xb[(r_s + S_RRW + 1) * B + j] = rr + k1 * float(WB[o7 + j])
         g = xb[(r_s + S_GGM + 2) * B + j]
         rr = xb[(r_s + S_RRW + 2) * B + j]
-        xb[(r_d + 2) * B + j] = xb[(r_c + 2) * B + j] + (g + rr + a2 * float(WA[w + 1 * B + j]))
-        xb[(r_s + S_GGM + 2) * B + j] = f2 * g + q2 * float(WB[w + 2 * B + j])
-        xb[(r_s + S_RRW + 2) * B + j] = rr + k2 * float(WA[w + 4 * B + j])
+        xb[(r_d + 2) * B + j] = xb[(r_c + 2) * B + j] + (g + rr + a2 * float(WA[o2 + j]))
+        xb[(r_s + S_GGM + 2) * B + j] = f2 * g + q2 * float(WB[o5 + j])
+        xb[(r_s + S_RRW + 2) * B + j] = rr + k2 * float(WA[o8 + j])
         # accelerometer axes: VRW, Gauss-Markov
         g = xb[(r_s + S_AGM) * B + j]
-        xb[(r_b + 0) * B + j] = xb[(r_c + 3) * B + j] + (g + v0 * float(WB[w + 4 * B + j]))
-        xb[(r_s + S_AGM) * B + j] = h0 * g + e0 * float(WB[w + 5 * B + j])
+        xb[(r_b + 0) * B + j] = xb[(r_c + 3) * B + j] + (g + v0 * float(WB[o9 + j]))
+        xb[(r_s + S_AGM) * B + j] = h0 * g + e0 * float(WB[o11 + j])
         g = xb[(r_s + S_AGM + 1) * B + j]
-        xb[(r_b + 1) * B + j] = xb[(r_c + 4) * B + j] + (g + v1 * float(WA[w + 5 * B + j]))
-        xb[(r_s + S_AGM + 1) * B + j] = h1 * g + e1 * float(WA[w + 6 * B + j])
+        xb[(r_b + 1) * B + j] = xb[(r_c + 4) * B + j] + (g + v1 * float(WA[o10 + j]))
+        xb[(r_s + S_AGM + 1) * B + j] = h1 * g + e1 * float(WA[o12 + j])
 
 
 # -- sequences in NumPy (the twin's input, the Allan tests) -------------------------------------

@@ -45,7 +45,6 @@ somigliana_gravity = _G.somigliana_gravity
 sphere_gravity = _G.sphere_gravity
 trihedron_inverse_radii = _G.trihedron_inverse_radii
 from inslab.noise import N_STATE as N_NOISE_STATE
-from inslab.noise import N_STEP_ROWS as N_NOISE_ROWS
 from inslab.noise import N_STEP_CHANNELS as N_NOISE_CHANNELS
 from inslab.noise import BLOCK_STEPS as NOISE_BLOCK_STEPS
 from inslab.noise import block_apply as noise_block_apply
@@ -628,8 +627,8 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
         nd = np.empty(nn, dtype=np.uint64)
         nhi = np.empty(nn, dtype=np.uint32)
         nlo = np.empty(nn, dtype=np.uint32)
-        nwa = np.zeros(NOISE_BLOCK_STEPS * N_NOISE_ROWS * BLOCK, dtype=np.float32)
-        nwb = np.zeros(NOISE_BLOCK_STEPS * N_NOISE_ROWS * BLOCK, dtype=np.float32)
+        nwa = np.zeros(nn + BLOCK, dtype=np.float32)
+        nwb = np.zeros(nn + BLOCK, dtype=np.float32)
         for j in range(nbm):
             for n in range(N_REAL):
                 x[n * BLOCK + j] = real_x[m0 + j, n]
@@ -658,7 +657,7 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
                 sa = row % NOISE_BLOCK_STEPS
                 if sa == 0:
                     noise_block_fill(nzs, nd, nhi, nlo, nwa, nwb, p0, npr, BLOCK)
-                noise_block_apply(noise_p, sa, nwa, nwb, x, BLOCK, nbm, _NS, _NC, N_REAL + ER_DRIFT, N_REAL + ER_BIAS)
+                noise_block_apply(noise_p, sa, p0, npr, nwa, nwb, x, BLOCK, nbm, _NS, _NC, N_REAL + ER_DRIFT, N_REAL + ER_BIAS)
             ax = stage_buf[row, 0, 0]
             ay = stage_buf[row, 0, 1]
             az = stage_buf[row, 0, 2]
