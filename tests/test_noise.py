@@ -43,9 +43,14 @@ def test_kernel_generator_equals_numpy_implementation():
     out = np.empty(100_000)
     nz.normals_at(keys[1, 0], keys[1, 1], steps, ch, out)
     ref = nz.normals_numpy(int(keys[1, 0]), int(keys[1, 1]), steps, ch)
-    # the kernels' branch-free series for ln, cos, sin against NumPy's library functions:
-    # ~1e-15 (a normal of unit scale; the state's response to 1e-15 of the noise is nil)
-    np.testing.assert_allclose(out, ref, rtol=0, atol=1e-14)
+    # the kernels' float32 polynomials for ln, cos, sin (noise._radius2_32, _cos_sin32)
+    # against NumPy's float64 library functions on the same 64 hash bits: the radius
+    # r <= 6.8 has a relative error < 3e-7 (ln: Cephes' single-precision polynomial, the
+    # square root and products rounded to float32), cos and sin an absolute error < 2e-7,
+    # so |delta| < 6.8 * 5e-7 = 3.4e-6 (measured: 6.5e-7)
+    np.testing.assert_allclose(out, ref, rtol=0, atol=3.4e-6)
+    # a wrong transform (e.g. the pair's normals swapped) is far outside that bound
+    assert np.max(np.abs(out[::2] - ref[1::2])) > 1.0
 
 
 def test_normals_are_standard_normal_and_uncorrelated():
@@ -70,6 +75,71 @@ def test_normals_are_standard_normal_and_uncorrelated():
     assert abs(np.corrcoef(w[:, 0], w2)[0, 1]) < z / math.sqrt(N)
 
 
+def test_kernel_normals_are_standard_normal_and_independent():
+    """The kernels' normals (float32 Box-Muller, what the simulations use), 2^21 draws of one
+    member over steps x channels plus a second member: Kolmogorov-Smirnov; the first four
+    moments against their sampling laws; the frequency beyond 4 sigma (binomial); no
+    correlation between adjacent steps, adjacent channels (the two of a pair and across
+    pairs) and members. Two-sided bounds of total level ALPHA (Bonferroni)."""
+    keys = nz.member_keys(2024, 2)
+    n_steps = 2 ** 17
+    ch = np.arange(16) % nz.N_STEP_CHANNELS   # every per-step channel (3 of them twice)
+    steps = np.repeat(np.arange(n_steps), 16)
+    chs = np.tile(ch, n_steps)
+    w = nz.normals_kernel(int(keys[0, 0]), int(keys[0, 1]), steps, chs)
+    N = w.size
+    tests = 1 + 4 + 1 + 3
+    z = _z(tests)
+    assert stats.kstest(w, "norm").pvalue > ALPHA / tests
+    # moments: E w = 0 (sd 1), E w^2 = 1 (sd sqrt 2), E w^3 = 0 (sd sqrt 15), E w^4 = 3 (sd sqrt 96)
+    for k, mean, sd in ((1, 0.0, 1.0), (2, 1.0, math.sqrt(2.0)), (3, 0.0, math.sqrt(15.0)), (4, 3.0, math.sqrt(96.0))):
+        assert abs(np.mean(w ** k) - mean) < z * sd / math.sqrt(N), k
+    # tails: P(|w| > 4) = 6.334e-5 (the radius reaches 6.76, so the tail is drawn)
+    p4 = 2.0 * stats.norm.sf(4.0)
+    count = int(np.sum(np.abs(w) > 4.0))
+    assert stats.binomtest(count, N, p4).pvalue > ALPHA / tests, count
+    assert np.max(np.abs(w)) > 4.5
+    m = w.reshape(n_steps, 16)
+    r_steps = np.corrcoef(m[:-1].ravel(), m[1:].ravel())[0, 1]        # step k vs k + 1
+    r_chan = np.corrcoef(m[:, :-1].ravel(), m[:, 1:].ravel())[0, 1]   # channel c vs c + 1
+    w2 = nz.normals_kernel(int(keys[1, 0]), int(keys[1, 1]), steps, chs)
+    r_mem = np.corrcoef(w, w2)[0, 1]                                  # member 0 vs 1
+    for r in (r_steps, r_chan, r_mem):
+        assert abs(r) < z / math.sqrt(15 * n_steps), (r_steps, r_chan, r_mem)   # the smallest sample
+
+
+def test_block_draws_equal_the_scalar_normals_from_any_first_step():
+    """noise.block_setup/block_fill (the blocked kernel's draws of BLOCK_STEPS steps for 8
+    members at once) give the normals of noise.normal for every member, step and channel, bit
+    for bit, whatever step a chunk starts at (its states are formed from the step)."""
+    B = 8
+    keys = nz.member_keys(77, B)
+    kk = np.concatenate([keys[:, 0], keys[:, 1]])
+    p = nz.pack(NOISE, 0.1)
+    p0, npr = nz.pair_range(p)
+    assert (p0, npr) == (0, 7)
+    nn = nz.BLOCK_STEPS * npr * B
+    for k_start in (0, 5, 123456):
+        Z = np.empty(nn, dtype=np.uint64)
+        D = np.empty(nn, dtype=np.uint64)
+        nz.block_setup(kk, B, p0, npr, k_start, Z, D)
+        hi = np.empty(nn, dtype=np.uint32)
+        lo = np.empty(nn, dtype=np.uint32)
+        for fill in range(3):   # consecutive fills continue the stream
+            WA = np.zeros(nn + B, dtype=np.float32)
+            WB = np.zeros(nn + B, dtype=np.float32)
+            nz.block_fill(Z, D, hi, lo, WA, WB, p0, npr, B)
+            k = k_start + fill * nz.BLOCK_STEPS
+            for j in range(B):
+                for c in range(nz.N_STEP_CHANNELS):
+                    steps = k + np.arange(nz.BLOCK_STEPS)
+                    ref = nz.normals_kernel(int(keys[j, 0]), int(keys[j, 1]), steps,
+                                            np.full(nz.BLOCK_STEPS, c))
+                    idx = (np.arange(nz.BLOCK_STEPS) * npr + c // 2 - p0) * B + j
+                    got = (WB if c % 2 else WA)[idx].astype(float)
+                    np.testing.assert_array_equal(got, ref)
+
+
 def test_member_keys_follow_the_per_member_seed_sequence():
     keys = nz.member_keys(42, 5)
     again = nz.member_keys(42, 3, first=2)
@@ -82,11 +152,18 @@ def test_member_keys_follow_the_per_member_seed_sequence():
 # -- the discretisation ---------------------------------------------------------------------
 def test_sequence_numpy_equals_kernel_step_function():
     key = nz.member_keys(3, 1)[0]
-    a = nz.sequence(NOISE, 0.1, key, 20_000)
+    a = nz.sequence(NOISE, 0.1, key, 20_000, normals=nz.normals_kernel)
     b = nz.sequence_kernel(NOISE, 0.1, key, 20_000)
     scale = np.abs(a).max(axis=0)
     assert np.all(scale > 0)
     assert np.all(np.max(np.abs(a - b), axis=0) <= 1e-12 * scale)  # two evaluation orders
+    # on the float64 normals of the definition: each normal differs by < 3.4e-6
+    # (test_kernel_generator_equals_numpy_implementation), i.e. < 1e-6 of the largest of
+    # ~1e5 normals; the Gauss-Markov and random-walk sums add such differences of random sign
+    # like their normals, so relative to the term's scale they stay ~1e-6 (measured 1.3e-7);
+    # bound 1e-5 of the scale, far below a wrong discretisation (a coefficient off by 1e-3)
+    c = nz.sequence(NOISE, 0.1, key, 20_000)
+    assert np.all(np.max(np.abs(c - b), axis=0) <= 1e-5 * scale)
 
 
 def test_discrete_statistics_are_exact_at_the_step():
@@ -131,7 +208,7 @@ def test_kernel_with_noise_matches_numpy_twin(integrator):
     sc = _scenario(integrator)
     k = run_direct(sc)
     key = nz.member_keys(NOISE.seed, 1)[0]
-    seq = nz.sequence(NOISE, 0.1, key, 2000)
+    seq = nz.sequence(NOISE, 0.1, key, 2000, normals=nz.normals_kernel)
     n = run_twin(sc, plan_motion(sc).as_dict(), noise_terms=seq)
     r = k.members[0]
     np.testing.assert_allclose(r[:, :6], n.real[:, :6], atol=1e-11, rtol=0)
@@ -175,6 +252,27 @@ def test_member_noise_independent_of_chunks_threads_and_order(monkeypatch):
     monkeypatch.setattr(simulation, "CHUNK_STEPS", 16384)
     e = run_direct(sh, errs[:3], noise_keys=keys[:3]).members
     _assert_same_up_to_truth_chunking(d, e)
+
+
+@pytest.mark.parametrize("noise", [NOISE, NoiseSettings(gyro_arw=NOISE.gyro_arw, gyro_bias_instability=NOISE.gyro_bias_instability,
+                                                    gyro_correlation_time=NOISE.gyro_correlation_time, seed=5)],
+                         ids=["all", "arw_bias_instability"])
+def test_member_alone_equals_the_member_at_any_position_of_a_block(noise):
+    """The blocked rectangle kernel (blocks of 8 members, noise drawn per block in flat
+    vectorised loops): member m run alone gives the same bits as member m at every position
+    of a full block, of a partly filled block and of the second block of a batch."""
+    sc = _scenario("rectangle", noise=noise)
+    errs = np.repeat(sc.errors.packed()[None, :], 12, axis=0)
+    errs[:, 8] += np.linspace(0.0, 1e-8, 12)   # members differ in their constant drift too
+    keys = nz.member_keys(31, 12)
+    m = 4
+    alone = run_direct(sc, errs[m:m + 1], noise_keys=keys[m:m + 1]).members[0]
+    for pos, size in ((0, 8), (3, 8), (7, 8), (2, 5), (9, 12)):
+        order = [i for i in range(12) if i != m][:size - 1]
+        order.insert(pos, m)
+        batch = run_direct(sc, errs[order], noise_keys=keys[order]).members
+        np.testing.assert_array_equal(batch[pos], alone)
+    assert np.max(np.abs(batch[0] - alone)) > 0   # another member differs
 
 
 def test_noise_off_is_the_noise_free_path():
@@ -281,7 +379,7 @@ def test_geographic_kernel_with_noise_matches_its_numpy_twin(integrator):
 
     sc = _scenario(integrator)
     k = run_geographic(sc)
-    seq = nz.sequence(NOISE, 0.1, nz.member_keys(NOISE.seed, 1)[0], 2000)
+    seq = nz.sequence(NOISE, 0.1, nz.member_keys(NOISE.seed, 1)[0], 2000, normals=nz.normals_kernel)
     n = run_geographic_twin(sc, plan_motion(sc).as_dict(), noise_terms=seq)
     r = k.members[0]
     np.testing.assert_allclose(r[:, :2], n.real[:, :2], atol=1e-12, rtol=0)
