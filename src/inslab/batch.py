@@ -608,7 +608,11 @@ MEMBER_STEP_S = 8e-9
 #: estimated per-member cost besides the steps [s] (its random draws, output columns, statistics)
 MEMBER_OVERHEAD_S = 3e-5
 MIN_TASK_S = 0.5
-MAX_CHUNK = 65536
+#: largest task [members]: a task's result (block moments, the sketch's non-zero bins, the
+#: members' table rows: ~27 MB at 16384 members x 361 outputs, measured) stays in the client's
+#: memory until merged, and a cluster keeps up to 2 x workers + 1 tasks in flight
+#: (distributed.DaskExecutor.window); at 65536 members a 10^6-member run peaked at 511 MB
+MAX_CHUNK = 16384
 #: target memory of one kernel batch inside a task [bytes]
 BATCH_BYTES = 64 * 2 ** 20
 
