@@ -124,7 +124,12 @@ ASSUMPTIONS = {
 
 def covers(kind: str, errors) -> bool:
     """Whether ``kind`` has a closed form for every nonzero factor of ``errors``."""
-    excl = _NOT_COVERED[kind]
+    return covered_by(_NOT_COVERED[kind], errors)
+
+
+def covered_by(excl: dict, errors) -> bool:
+    """Whether no nonzero factor of ``errors`` is in ``excl`` ({factor: None (all components)
+    or the indices of the components a closed form does not cover})."""
     for key in errors.nonzero():
         if key not in excl:
             continue

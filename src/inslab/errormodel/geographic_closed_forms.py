@@ -84,15 +84,7 @@ ASSUMPTIONS = {
 
 def covers(kind: str, errors) -> bool:
     """Whether ``kind`` has a closed form for every nonzero factor of ``errors``."""
-    excl = _NOT_COVERED[kind]
-    for key in errors.nonzero():
-        if key not in excl:
-            continue
-        comps = excl[key]
-        v = np.atleast_1d(getattr(errors, key))
-        if comps is None or np.any(v[list(comps)] != 0.0):
-            return False
-    return True
+    return CF.covered_by(_NOT_COVERED[kind], errors)
 
 
 class _Parked:
