@@ -210,7 +210,8 @@ def scaling_model(speed: dict, workers=(2, 10, 100, 1000), members=(100_000, 1_0
     """
     import math
 
-    from inslab.batch import default_chunk
+    from inslab.batch import EXACT_TASKS_PER_SLOT, default_chunk
+    from inslab.stats import quantile_mode
 
     c2 = speed["cluster2"]
     c = c2["task_s_median"] / c2["chunk"]  # s per member on one worker
@@ -221,7 +222,9 @@ def scaling_model(speed: dict, workers=(2, 10, 100, 1000), members=(100_000, 1_0
     rows = []
     for n in members:
         for w in workers:
-            chunk = default_chunk(n, steps, w)
+            # as run_members chooses it: fewer, larger tasks with the exact quantile
+            per_slot = EXACT_TASKS_PER_SLOT if quantile_mode(n, "auto") == "exact" else 4
+            chunk = default_chunk(n, steps, w, per_slot)
             tasks = math.ceil(n / chunk)
             compute = n * c / min(w, tasks)
             serial = tasks * o + n * tc_per_member + n * b_per_member / bandwidth_bps
@@ -241,9 +244,13 @@ def measurements_markdown(res: dict) -> str:
     load = res.get("machine", {}).get("load_avg_at_end")
     if sp:
         ip, c2 = sp["in_process"], sp["cluster2"]
+        busy = load[0] > res["machine"]["cores"]
+        cond = (f"shared: load average {load[0]:.1f} at the end of the run, so absolute rates are low and noisy; "
+                "the ratio is the figure of merit" if busy else
+                f"otherwise idle: load average {load[0]:.1f} at the end of the run, i.e. the two processes of the "
+                "benchmark itself")
         lines += [f"Measured by `python3 bench/dask_cluster.py` on this machine ({res['machine']['cores']} cores, "
-                  f"shared: load average {load[0]:.1f} at the end of the run, so absolute rates are low and noisy; "
-                  "the ratio is the figure of merit).", "",
+                  f"{cond}).", "",
                   f"**Speed**, {sp['members']} members, {sp['scenario']} (whole streamed run: kernels, output columns, "
                   "statistics, Parquet table; warm numba caches, cluster start excluded):", "",
                   "| | member-steps/s | wall | tasks x members | median task | client time |",
