@@ -1,50 +1,18 @@
 """Batches of a scenario with an [alignment] table align every member first, as `inslab run` does
 for one run: Monte Carlo and sweeps navigate from each member's own alignment end state."""
-import math
-
 import numpy as np
 import pytest
 
 from inslab.alignment.closed_forms import gyrocompass_azimuth
 from inslab.batch import monte_carlo, monte_carlo_members, run_members, sweep
 from inslab.config import load_scenario
-from inslab.errors import ErrorFactors
+from inslab.errors import ErrorFactors, flat_index
 from inslab.simulation import simulate
 
-from conftest import run_cli, write_file
+from conftest import ARCMIN, DEG_H, run_cli, write_file
+from test_alignment_cli import CFG  # 10 min of navigation after normal_10 (20 min gyrocompassing)
 
-ARCMIN = math.radians(1.0 / 60.0)
-DEG_H = math.radians(1.0) / 3600.0
-
-CFG = """
-[run]
-duration = "10 min"
-step = "0.5 s"
-output_interval = "60 s"
-
-[start]
-latitude = "50 deg"
-longitude = "10 deg"
-track = "20 deg"
-
-[errors]
-gyro_drift = ["0.01 deg/h", "-0.01 deg/h", "0.05 deg/h"]
-accel_bias = ["100 ug", "50 ug"]
-
-[alignment]
-mode = "normal_10"
-initial_tilt = ["30 arcmin", "-20 arcmin"]
-initial_azimuth = "3 deg"
-
-[alignment.stages.gyrocompass]
-duration = "1800 s"
-"""
-
-def _drift_y_index():
-    from inslab.errors import flat_index
-
-    return flat_index("gyro_drift", 1)
-
+DRIFT_Y = flat_index("gyro_drift", 1)
 
 COLS = ("err_north_m", "err_east_m", "alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin")
 
@@ -61,7 +29,7 @@ def test_sweep_member_equals_inslab_run_of_that_member(sc):
     b = sweep(sc, "gyro_drift", 1, values)
     for k, v in enumerate(values):
         e = sc.errors.packed()
-        e[_drift_y_index()] = v
+        e[DRIFT_Y] = v
         one = simulate(sc.replace(errors=ErrorFactors.from_packed(e)))
         for c in COLS:
             tol = 1e-9 if c.endswith("arcmin") else 1e-6

@@ -19,8 +19,7 @@ from inslab.motion import plan_motion
 from inslab.scenario import ComputerModel, EarthSettings, RunSettings, Scenario, StartPoint
 from inslab.simulation import run_direct, simulate
 
-from conftest import G0, R_SPHERE, sphere_parked
-from test_kernel_vs_numpy import ALL_FACTORS, LEGS
+from conftest import ALL_FACTORS, G0, LEGS, R_SPHERE, sphere_parked
 
 DEG = math.radians(1.0)
 DEG_H = DEG / 3600.0

@@ -853,39 +853,26 @@ def _build_alignment(a: _AlignmentIn, start: StartPoint, errors_in) -> Alignment
     return settings
 
 
-def _system_models(kind: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """(platform models, platform models taking [noise]) of the registered system ``kind``
-    (:class:`inslab.mechanization.contract.System`); the small-angle model only when the
-    registry is not importable."""
+def _system_models(kind: str) -> tuple[tuple[str, ...], tuple[str, ...], tuple]:
+    """(platform models, platform models taking [noise], ``[model] coriolis`` values) of the
+    registered system ``kind`` (:class:`inslab.mechanization.contract.System`); the small-angle
+    model and every coriolis value when the registry is not importable."""
     try:
         from inslab.mechanization.systems import SYSTEMS
     except ModuleNotFoundError as exc:
         if not (exc.name or "").startswith("inslab.mechanization"):
             raise
-        return ("small_angle",), ("small_angle",)
+        return ("small_angle",), ("small_angle",), (True, False, "transport_only")
     s = SYSTEMS[kind]
-    return tuple(s.platform_models), tuple(s.noise_platform_models)
-
-
-def _system_coriolis(kind: str) -> tuple:
-    """The ``[model] coriolis`` values the registered system ``kind`` models (all three when the
-    registry is not importable)."""
-    try:
-        from inslab.mechanization.systems import SYSTEMS
-    except ModuleNotFoundError as exc:
-        if not (exc.name or "").startswith("inslab.mechanization"):
-            raise
-        return (True, False, "transport_only")
-    return tuple(SYSTEMS[kind].coriolis_models)
+    return tuple(s.platform_models), tuple(s.noise_platform_models), tuple(s.coriolis_models)
 
 
 def _build_system(s: _SystemIn, model: ComputerModel) -> SystemSettings:
     kind = _name(s.kind, "system.kind", system_names()) if s.kind is not None else "orthodromic"
-    models, _ = _system_models(kind)
+    models, _, cors = _system_models(kind)
     if model.platform not in models:
         raise ConfigError("model.platform", model.platform,
                           " or ".join(f'"{m}"' for m in models) + f' with system.kind = "{kind}"')
-    cors = _system_coriolis(kind)
     if model.coriolis not in cors:
         shown = {True: "true", False: "false", "transport_only": '"transport_only"'}
         raise ConfigError("model.coriolis", model.coriolis,

@@ -50,6 +50,7 @@ import numpy as np
 from numba import njit
 from numba import types as nbt
 
+from inslab._kernels.geodesy import fma_intrinsic
 from inslab.scenario import NoiseSettings
 
 # -- channels of the generator ----------------------------------------------------------------
@@ -166,26 +167,8 @@ def _bitcast(src, dst, width, is_float):
     return bitcast
 
 
-def _fused(t):
-    """An intrinsic a * b + c rounded once (llvm.fma) of the float type t: the same result in
-    scalar and in vectorised code."""
-    from llvmlite import ir
-    from numba.extending import intrinsic
-
-    lt = ir.DoubleType() if t == nbt.float64 else ir.FloatType()
-
-    @intrinsic
-    def fma(typingctx, a, b, c):
-        def codegen(context, builder, signature, args):
-            fn = builder.module.declare_intrinsic("llvm.fma", [lt], ir.FunctionType(lt, [lt, lt, lt]))
-            return builder.call(fn, args)
-
-        return t(t, t, t), codegen
-
-    return fma
-
-
-_fma32 = _fused(nbt.float32)
+# a * b + c rounded once in float32 (llvm.fma): the same result in scalar and vectorised code
+_fma32 = fma_intrinsic(nbt.float32)
 _f32_bits = _bitcast(nbt.float32, nbt.uint32, 32, False)
 _bits_f32 = _bitcast(nbt.uint32, nbt.float32, 32, True)
 

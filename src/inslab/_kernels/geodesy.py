@@ -125,19 +125,23 @@ def fma(a, b, c):
     return a * b + c
 
 
-def _fma_intrinsic():
+def fma_intrinsic(float_type=None):
+    """A numba intrinsic ``fma(a, b, c)``: llvm.fma of ``float_type`` (numba float64, the
+    default, or float32), a * b + c rounded once, the arguments cast to that type."""
     from llvmlite import ir
     from numba import types as nt
     from numba.extending import intrinsic
 
+    ft = nt.float64 if float_type is None else float_type
+    lt = ir.DoubleType() if ft == nt.float64 else ir.FloatType()
+
     @intrinsic
     def fma_(typingctx, a, b, c):
-        sig = nt.float64(nt.float64, nt.float64, nt.float64)
+        sig = ft(ft, ft, ft)
 
         def codegen(context, builder, signature, args):
-            args = [context.cast(builder, v, t, nt.float64) for v, t in zip(args, signature.args)]
-            d = ir.DoubleType()
-            fn = builder.module.declare_intrinsic("llvm.fma", [d], ir.FunctionType(d, [d, d, d]))
+            args = [context.cast(builder, v, t, ft) for v, t in zip(args, signature.args)]
+            fn = builder.module.declare_intrinsic("llvm.fma", [lt], ir.FunctionType(lt, [lt, lt, lt]))
             return builder.call(fn, args)
 
         return sig, codegen
@@ -163,7 +167,7 @@ def jitted():
         from numba import njit
 
         ns = dict(globals())
-        out = {"fma": _fma_intrinsic()}
+        out = {"fma": fma_intrinsic()}
         for name in _FUNCTIONS:
             f = globals()[name]
             g = types.FunctionType(f.__code__, ns, name, f.__defaults__, f.__closure__)

@@ -38,7 +38,6 @@ def aligned_errors(scenario, errs):
 
     from inslab.alignment.run import run_members
     from inslab.earth import earth_model
-    from inslab.errors import flat_index
 
     errs = np.array(np.atleast_2d(errs), dtype=float)
     st = scenario.alignment
@@ -48,10 +47,17 @@ def aligned_errors(scenario, errs):
     run = run_members(st, errs, start.latitude, lon=start.longitude, track=start.track,
                       earth=earth_model(scenario.earth.model, scenario.earth.radius),
                       gravity=scenario.earth.gravity, decimation="stages")
-    fin = run.alpha[:, -1, :]
-    errs[:, flat_index("tilt", 0)] = fin[:, 0]
-    errs[:, flat_index("tilt", 1)] = fin[:, 1]
-    errs[:, flat_index("azimuth", None)] = fin[:, 2]
+    return with_initial_angles(errs, run.alpha[:, -1, :])
+
+
+def with_initial_angles(errs, alpha):
+    """``errs`` (members, n_err) [SI] with its ``tilt`` and ``azimuth`` columns set to the
+    platform angles ``alpha`` (members, 3) [rad] (an alignment's end state), in place; returned."""
+    from inslab.errors import flat_index
+
+    errs[:, flat_index("tilt", 0)] = alpha[:, 0]
+    errs[:, flat_index("tilt", 1)] = alpha[:, 1]
+    errs[:, flat_index("azimuth", None)] = alpha[:, 2]
     return errs
 
 

@@ -29,6 +29,7 @@ import numpy as np
 from inslab import lang as L
 from inslab.alignment import MODES
 from inslab.alignment.closed_forms import double_gyrocompass_residual
+from inslab.alignment.handoff import with_initial_angles
 from inslab.alignment.run import run_members
 from inslab.earth import earth_model
 from inslab.errors import FACTORS, N_ERROR_PARAMS, ErrorFactors, flat_index
@@ -507,7 +508,4 @@ def with_alignment(sc, errs, seed: int, mode: str = "double_gyrocompassing", *, 
     fin = final_alpha(st, errs, sc.start.latitude, lon=sc.start.longitude, track=sc.start.track, earth=ell,
                       gravity=sc.earth.gravity, initial=init, turn_error=eps, drift_change=dd, executor=executor,
                       progress=progress)
-    errs[:, flat_index("tilt", 0)] = fin[:, 0]
-    errs[:, flat_index("tilt", 1)] = fin[:, 1]
-    errs[:, flat_index("azimuth", None)] = fin[:, 2]
-    return errs, fin[:, 2] + errs[:, TRACK_J]
+    return with_initial_angles(errs, fin), fin[:, 2] + errs[:, TRACK_J]

@@ -490,16 +490,16 @@ def run(base, ctx: Context) -> StudyResult:
     return res
 
 
-def _verify_with_alignment(res, sc, spec, sigmas, members, seed, verification, ctx, aligning=None):
+def _verify_with_alignment(res, sc, spec, sigmas, members, seed, verification, ctx, aligning):
     """The Monte Carlo again, the initial tilt and azimuth of every member now what a simulated
-    double gyrocompassing leaves with that member's own sensor factors (inslab.studies.alignment)."""
+    double gyrocompassing leaves with that member's own sensor factors (inslab.studies.alignment),
+    with the ``[alignment]`` settings of ``aligning`` (``sc`` itself navigates without one)."""
     from inslab.batch import monte_carlo_errors
     from inslab.studies.alignment import with_alignment
 
     errs = sc.errors.packed()[None, :] + monte_carlo_errors(sigmas, members, seed)
     with ctx.members_progress("requirements: alignment of the members", members) as bar:
-        errs, heading = with_alignment(sc if aligning is None else aligning, errs, seed + 1,
-                                       executor=ctx.executor, progress=bar)
+        errs, heading = with_alignment(aligning, errs, seed + 1, executor=ctx.executor, progress=bar)
     with ctx.members_progress("requirements: Monte Carlo after alignment", members) as bar:
         b = run_batch(sc, errs, executor=ctx.executor, progress=bar)
     ratio = {f.key: float(np.nanmax(mc_ratio_series(f, b.t_s, b.columns)[1])) for f in spec.figures}
