@@ -126,17 +126,16 @@ def test_block_draws_equal_the_scalar_normals_from_any_first_step():
         hi = np.empty(nn, dtype=np.uint32)
         lo = np.empty(nn, dtype=np.uint32)
         for fill in range(3):   # consecutive fills continue the stream
-            WA = np.zeros(nn + B, dtype=np.float32)
-            WB = np.zeros(nn + B, dtype=np.float32)
-            nz.block_fill(Z, D, hi, lo, WA, WB, p0, npr, B)
+            WA = np.zeros(nz.w_size(npr, B), dtype=np.float32)
+            WB = np.zeros(nz.w_size(npr, B), dtype=np.float32)
+            nz.block_fill(Z, D, hi, lo, WA, WB, B)
             k = k_start + fill * nz.BLOCK_STEPS
-            for j in range(B):
+            for s in range(nz.BLOCK_STEPS):
+                wa, wb = nz.block_rows(WA, WB, s, p0, npr, B)   # the views block_apply reads
                 for c in range(nz.N_STEP_CHANNELS):
-                    steps = k + np.arange(nz.BLOCK_STEPS)
-                    ref = nz.normals_kernel(int(keys[j, 0]), int(keys[j, 1]), steps,
-                                            np.full(nz.BLOCK_STEPS, c))
-                    idx = (np.arange(nz.BLOCK_STEPS) * npr + c // 2 - p0) * B + j
-                    got = (WB if c % 2 else WA)[idx].astype(float)
+                    ref = np.array([nz.normals_kernel(int(keys[j, 0]), int(keys[j, 1]), [k + s], [c])[0]
+                                    for j in range(B)])
+                    got = (wb if c % 2 else wa)[c // 2 * B:c // 2 * B + B].astype(float)
                     np.testing.assert_array_equal(got, ref)
 
 
@@ -201,21 +200,40 @@ def _scenario(integrator, noise=NOISE, errors=ErrorFactors(gyro_drift=(0.01 * DE
                     motion=LEGS, errors=errors, noise=noise)
 
 
-@pytest.mark.parametrize("integrator", ["rectangle", "heun", "rk4"])
-def test_kernel_with_noise_matches_numpy_twin(integrator):
+#: noise sets that switch the blocked kernel's groups (noise.groups_on) on and off: gyro
+#: ARW + bias instability without the rate random walk, the rate random walk alone, the
+#: accelerometers alone (a pair range that does not start at pair 0)
+GROUP_SETS = {
+    "arw_bias_instability": NoiseSettings(gyro_arw=NOISE.gyro_arw, gyro_bias_instability=NOISE.gyro_bias_instability,
+                                          gyro_correlation_time=NOISE.gyro_correlation_time, seed=NOISE.seed),
+    "rrw": NoiseSettings(gyro_rrw=NOISE.gyro_rrw, seed=NOISE.seed),
+    "accel": NoiseSettings(accel_vrw=NOISE.accel_vrw, accel_bias_instability=NOISE.accel_bias_instability,
+                           accel_correlation_time=NOISE.accel_correlation_time, seed=NOISE.seed),
+}
+
+
+@pytest.mark.parametrize("integrator,group", [("rectangle", None), ("heun", None), ("rk4", None)]
+                         + [("rectangle", g) for g in GROUP_SETS])
+def test_kernel_with_noise_matches_numpy_twin(integrator, group):
     """The kernels and the NumPy twin given the same noise sequence agree to round-off
-    (tolerances as in tests/test_kernel_vs_numpy.py); the noise moves the state."""
-    sc = _scenario(integrator)
+    (tolerances as in tests/test_kernel_vs_numpy.py); the noise moves the state. Every
+    channel on, and (blocked rectangle kernel) each group of channels alone."""
+    noise = NOISE if group is None else GROUP_SETS[group]
+    sc = _scenario(integrator, noise=noise)
     k = run_direct(sc)
-    key = nz.member_keys(NOISE.seed, 1)[0]
-    seq = nz.sequence(NOISE, 0.1, key, 2000, normals=nz.normals_kernel)
+    key = nz.member_keys(noise.seed, 1)[0]
+    seq = nz.sequence(noise, 0.1, key, 2000, normals=nz.normals_kernel)
     n = run_twin(sc, plan_motion(sc).as_dict(), noise_terms=seq)
     r = k.members[0]
     np.testing.assert_allclose(r[:, :6], n.real[:, :6], atol=1e-11, rtol=0)
     np.testing.assert_allclose(r[:, 6:8], n.real[:, 6:8], atol=1e-8, rtol=0)
     np.testing.assert_allclose(r[:, 8:11], n.real[:, 8:11], atol=1e-12, rtol=0)
     quiet = run_direct(sc.replace(noise=NoiseSettings())).members[0]
-    assert np.max(np.abs(r[:, 8:11] - quiet[:, 8:11])) > 1e-6
+    moved = r - quiet
+    if group in (None, "arw_bias_instability", "rrw"):   # the gyros move the platform angles
+        assert np.max(np.abs(moved[:, 8:11])) > (1e-6 if group != "rrw" else 1e-9)
+    else:   # the accelerometers move the velocity
+        assert np.max(np.abs(moved[:, 6:8])) > 1e-5
 
 
 def _assert_same_up_to_truth_chunking(x, y):

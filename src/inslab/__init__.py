@@ -23,6 +23,10 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+from inslab._kernels import target as _target  # noqa: E402  (before any numba kernel is compiled)
+
+_target.configure()
+
 __all__ = ["load_scenario", "simulate", "Result", "Scenario", "ErrorFactors", "covariance", "__version__"]
 
 

@@ -159,6 +159,10 @@ def _common(max_memory: Optional[str] = typer.Option(
                 help="limit of integration steps x members of a run (default 1e10); may be "
                      "written after the command")):
     """Simulate a platform INS with an orthodromic trihedron and study its errors."""
+    from inslab._kernels import target
+
+    if target.env_error():
+        raise UsageError(target.env_error())
     from inslab.simulation import _LIMITS, current_limits
 
     lim = current_limits()

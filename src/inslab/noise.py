@@ -183,13 +183,14 @@ _SP1, _SP2, _SP3 = _F32(-1.6666654611e-1), _F32(8.3321608736e-3), _F32(-1.951529
 _CP1, _CP2, _CP3 = _F32(4.166664568298827e-2), _F32(-1.388731625493765e-3), _F32(2.443315711809948e-5)
 _ANG30 = _F32(0.5 * math.pi * 2.0 ** -30)   # radians per unit of the angle's low 30 bits
 _QUARTER_PI32 = _F32(0.25 * math.pi)
-_HALF_SQRT2_32 = _F32(0.5 * math.sqrt(2.0))
 _ONE32 = _F32(1.0)
 _MHALF32 = _F32(-0.5)
 _LOW30_32 = np.uint32(0x3FFFFFFF)
 _Q1_32 = np.uint32(0x40000000)
 _Q2_32 = np.uint32(0x80000000)
 _ZERO32 = np.uint32(0)
+_ONE_32 = np.uint32(1)
+_OCTANT32 = np.uint32(1 << 29)                         # pi/4 in units of 2 pi 2^-32
 
 
 _U32_SCALE = _F32(2.0 ** -32)
@@ -201,7 +202,7 @@ _ALL32 = np.uint32(0xFFFFFFFF)
 _S23_32 = np.uint32(23)
 _BIAS32 = np.int32(127)
 _LOGP32 = tuple(_F32(c) for c in _LOGP)
-_LQ0, _LQ1, _LQ2, _LQ3, _LQ4, _LQ5, _LQ6, _LQ7, _LQ8 = _LOGP32
+_LR0, _LR1, _LR2, _LR3, _LR4, _LR5, _LR6, _LR7, _LR8 = (_F32(-2.0) * c for c in _LOGP32)
 _M2LN2_32 = _F32(-2.0 * math.log(2.0))
 _MTWO32 = _F32(-2.0)
 
@@ -220,28 +221,31 @@ def _radius2_32(hi):
     v = _fma32(_F32(np.uint32(hi ^ _ALL32)), _U32_SCALE, _U32_HALF)
     x = -v if e == 0 else x
     z = x * x
-    p = _fma32(_fma32(_fma32(_fma32(_fma32(_fma32(_fma32(_fma32(_LQ0, x, _LQ1), x, _LQ2), x, _LQ3), x, _LQ4),
-                                    x, _LQ5), x, _LQ6), x, _LQ7), x, _LQ8)
-    return _fma32(_F32(e), _M2LN2_32, _MTWO32 * _fma32(x * z, p, _fma32(_MHALF32, z, x)))
+    # -2 ln(1 + x) = -2 x + x^2 - 2 x^3 P(x): the factor -2 in the coefficients (exact)
+    p = _fma32(_fma32(_fma32(_fma32(_fma32(_fma32(_fma32(_fma32(_LR0, x, _LR1), x, _LR2), x, _LR3), x, _LR4),
+                                    x, _LR5), x, _LR6), x, _LR7), x, _LR8)
+    return _fma32(_F32(e), _M2LN2_32, _fma32(x * z, p, _fma32(_MTWO32, x, z)))
 
 
 @njit(cache=True, inline="always")
 def _cos_sin32(lo):
-    """cos and sin of 2 pi lo 2^-32 for a uint32 lo [float32]: the quadrant from the top 2
-    bits, the polynomials above about pi/4 within it (absolute error < 3e-7)."""
+    """cos and sin of theta = 2 pi lo 2^-32 for a uint32 lo [float32]: with t = lo + 2^29 (mod
+    2^32), theta = q pi/2 + x for the quadrant q = t >> 30 and x = (t mod 2^30) pi/2 2^-30 -
+    pi/4 in [-pi/4, pi/4); cos x and sin x by the polynomials above (absolute error < 3e-7),
+    then the quadrant's rotation: swapped for q odd, signs flipped by bit operations (the sign
+    of cos for q = 1, 2: bit 30 xor bit 31 of t; of sin for q = 2, 3: bit 31)."""
     # (numba widens uint32 operations to 64 bits: the np.uint32 casts keep the lanes 32-bit)
-    x = _fma32(_F32(np.uint32(lo & _LOW30_32)), _ANG30, -_QUARTER_PI32)   # [-pi/4, pi/4)
+    t = np.uint32(lo + _OCTANT32)
+    x = _fma32(_F32(np.uint32(t & _LOW30_32)), _ANG30, -_QUARTER_PI32)   # [-pi/4, pi/4)
     x2 = x * x
     s = _fma32(x * x2, _fma32(_fma32(_SP3, x2, _SP2), x2, _SP1), x)
     c = _fma32(x2 * x2, _fma32(_fma32(_CP3, x2, _CP2), x2, _CP1), _fma32(_MHALF32, x2, _ONE32))
-    # angle pi/4 + x within the quadrant, then the quadrant's rotation
-    c0 = _HALF_SQRT2_32 * (c - s)
-    s0 = _HALF_SQRT2_32 * (c + s)
-    odd = np.uint32(lo & _Q1_32) != _ZERO32
-    c1 = -s0 if odd else c0
-    s1 = c0 if odd else s0
-    neg = np.uint32(lo & _Q2_32) != _ZERO32
-    return (-c1 if neg else c1), (-s1 if neg else s1)
+    odd = np.uint32(t & _Q1_32) != _ZERO32
+    c1 = s if odd else c
+    s1 = c if odd else s
+    sign_c = np.uint32(np.uint32(t ^ np.uint32(t << _ONE_32)) & _Q2_32)
+    sign_s = np.uint32(t & _Q2_32)
+    return _bits_f32(np.uint32(_f32_bits(c1) ^ sign_c)), _bits_f32(np.uint32(_f32_bits(s1) ^ sign_s))
 
 
 @njit(cache=True, inline="always")
@@ -440,7 +444,7 @@ def step_terms(p, k0, k1, k, state, out, w):
 
 
 #: steps of normals that the block kernels draw at once (:func:`block_fill`)
-BLOCK_STEPS = 8
+BLOCK_STEPS = 16
 
 
 @njit(cache=True)
@@ -481,100 +485,136 @@ def block_setup(kk, B, p0, npr, k, Z, D):
                 n += 1
 
 
-@njit(cache=True, inline="always")
-def _offset(c, base, p0, npr, B, nn):
-    """The offset in :func:`block_fill`'s arrays of channel c's normals at the step offset
-    base (= s npr B) (WA for c even, WB for c odd); the B zeros at nn for a channel outside
-    the pair range."""
-    pr = c // 2
-    if pr < p0 or pr >= p0 + npr:
-        return nn
-    return base + (pr - p0) * B
+#: channel pairs of a step (pair p holds channels 2p and 2p + 1)
+W_PAIRS = (N_STEP_CHANNELS + 1) // 2
+
+
+def w_size(npr: int, B: int) -> int:
+    """The length of each of :func:`block_fill`'s normal arrays WA, WB for the pair count npr
+    and blocks of B members: the BLOCK_STEPS npr B normals between two pads of W_PAIRS B
+    zeros (so that :func:`block_apply`'s view of any step stays inside)."""
+    return (BLOCK_STEPS * npr + 2 * W_PAIRS) * B
 
 
 @njit(cache=True, inline="always")
-def block_fill(Z, D, HI, LO, WA, WB, p0, npr, B):
+def block_fill(Z, D, HI, LO, WA, WB, B):
     """The normals of the next BLOCK_STEPS steps of a block (states Z, advanced by D: see
-    :func:`block_setup`; call once per BLOCK_STEPS steps) into WA and WB (float32, nn + B
-    each, nn = Z.size; the last B stay zero): the first and the second normal of element n =
-    (s npr + i) B + j (step ahead s, pair p0 + i, member j) at n (two arrays: each loop
-    iteration stores once into each, so the loop carries no dependence). HI, LO (nn) uint32
-    work: the hashes' halves.
+    :func:`block_setup`; call once per BLOCK_STEPS steps) into WA and WB (float32,
+    :func:`w_size` each; the pads stay zero): the first and the second normal of element n =
+    (s npr + i) B + j (step ahead s, pair p0 + i, member j) at W_PAIRS B + n. HI, LO (Z.size)
+    uint32 work: the hashes' halves.
 
-    Two flat loops over the nn elements without branches, with a trip count known only at run
-    time (so LLVM vectorises them rather than unrolling them into scalar code): the 64-bit
-    hashing (4 lanes of AVX2; one finaliser per pair, the state advanced by an addition),
-    then the transform in float32 (8 lanes)."""
+    Two flat loops over the Z.size elements without branches, with a trip count known only
+    at run time (so LLVM vectorises them rather than unrolling them into scalar code; and
+    long, so that the transform's long dependency chains overlap): the 64-bit hashing (4
+    lanes of AVX2; one finaliser per pair, the state advanced by an addition), then the
+    transform in float32 (8 lanes)."""
     for n in range(Z.shape[0]):
         z = Z[n]
         h = _mix64(z)
         Z[n] = z + D[n]
         HI[n] = np.uint32(h >> _S32)
         LO[n] = np.uint32(h & _LOW32)
+    wa = WA[W_PAIRS * B:W_PAIRS * B + Z.shape[0]]   # views: loop-counter indices, no wraparound
+    wb = WB[W_PAIRS * B:W_PAIRS * B + Z.shape[0]]
     for n in range(Z.shape[0]):
         a, b = _box_muller32(HI[n], LO[n])
-        WA[n] = a
-        WB[n] = b
+        wa[n] = a
+        wb[n] = b
 
 
 @njit(cache=True, inline="always")
-def block_apply(p, s, p0, npr, WA, WB, xb, B, nm, r_s, r_c, r_d, r_b):
+def block_rows(WA, WB, s, p0, npr, B):
+    """Views (W_PAIRS B long) of the normals of step ahead s in :func:`block_fill`'s arrays WA,
+    WB: channel c of member j at (c // 2) B + j of the first view for c even, of the second
+    for c odd, whatever the drawn range, so that :func:`block_apply` reads every channel at
+    a fixed offset.
+    Pairs outside the drawn range (p0, npr) read a pad or a neighbouring step's normals: their
+    channels are off, so their zero coefficients cancel them."""
+    o = (W_PAIRS + s * npr - p0) * B
+    return WA[o:o + W_PAIRS * B], WB[o:o + W_PAIRS * B]
+
+
+@njit(cache=True)
+def groups_on(p):
+    """(gyro, rate random walk, accelerometer): whether any gyro channel, any gyro rate random
+    walk, any accelerometer channel (or initial state) is on, from the packed coefficients
+    (:func:`block_apply` skips the groups that are off)."""
+    gyro = False
+    rrw = False
+    for i in range(3):
+        gyro = gyro or p[P_ARW + i] != 0.0 or p[P_GQ + i] != 0.0 or p[P_GSIG + i] != 0.0
+        rrw = rrw or p[P_RRW + i] != 0.0
+    accel = False
+    for i in range(2):
+        accel = accel or p[P_VRW + i] != 0.0 or p[P_AQ + i] != 0.0 or p[P_ASIG + i] != 0.0
+    return gyro or rrw, rrw, accel
+
+
+@njit(cache=True, inline="always")
+def block_apply(p, s, p0, npr, WA, WB, xb, B, nm, r_s, r_c, r_d, r_b, gyro, rrw, accel):
     """:func:`step_terms` for a block of B members whose states live in a flat
     structure-of-arrays buffer xb (row r holds component r of member j at r * B + j), from the
-    normals WA, WB of step ahead s (:func:`block_fill`): the noise state in rows r_s .. r_s +
+    normals WA, WB of step ahead s (:func:`block_fill`, pair range p0, npr): the noise state in rows r_s .. r_s +
     N_STATE - 1 (advanced to the next step), the constant drift and bias in rows r_c .. r_c +
     4, the constant plus the step's noise term into rows r_d .. r_d + 2 (gyro drift) and r_b,
-    r_b + 1 (accelerometer bias). One loop over the block's first nm members (run-time trip
-    count: vectorised with one run-time alias check). The same numbers as :func:`step_terms`
-    member by member, then added to the constants (a channel that is off has a zero
-    coefficient, or a zero normal)."""
-    a0, a1, a2 = p[P_ARW], p[P_ARW + 1], p[P_ARW + 2]
-    f0, f1, f2 = p[P_GPHI], p[P_GPHI + 1], p[P_GPHI + 2]
-    q0, q1, q2 = p[P_GQ], p[P_GQ + 1], p[P_GQ + 2]
-    k0, k1, k2 = p[P_RRW], p[P_RRW + 1], p[P_RRW + 2]
-    v0, v1 = p[P_VRW], p[P_VRW + 1]
-    h0, h1 = p[P_APHI], p[P_APHI + 1]
-    e0, e1 = p[P_AQ], p[P_AQ + 1]
-    nn = WA.shape[0] - B
-    base = s * npr * B
-    o0 = _offset(CH_ARW, base, p0, npr, B, nn)
-    o1 = _offset(CH_ARW + 1, base, p0, npr, B, nn)
-    o2 = _offset(CH_ARW + 2, base, p0, npr, B, nn)
-    o3 = _offset(CH_GGM, base, p0, npr, B, nn)
-    o4 = _offset(CH_GGM + 1, base, p0, npr, B, nn)
-    o5 = _offset(CH_GGM + 2, base, p0, npr, B, nn)
-    o6 = _offset(CH_RRW, base, p0, npr, B, nn)
-    o7 = _offset(CH_RRW + 1, base, p0, npr, B, nn)
-    o8 = _offset(CH_RRW + 2, base, p0, npr, B, nn)
-    o9 = _offset(CH_VRW, base, p0, npr, B, nn)
-    o10 = _offset(CH_VRW + 1, base, p0, npr, B, nn)
-    o11 = _offset(CH_AGM, base, p0, npr, B, nn)
-    o12 = _offset(CH_AGM + 1, base, p0, npr, B, nn)
-    for j in range(nm):
-        # gyro axes: ARW, Gauss-Markov, rate random walk (channel c at offset oc, in WA for c
-        # even, WB for c odd)
-        g = xb[(r_s + S_GGM) * B + j]
-        rr = xb[(r_s + S_RRW) * B + j]
-        xb[(r_d + 0) * B + j] = xb[(r_c + 0) * B + j] + (g + rr + a0 * float(WA[o0 + j]))
-        xb[(r_s + S_GGM) * B + j] = f0 * g + q0 * float(WB[o3 + j])
-        xb[(r_s + S_RRW) * B + j] = rr + k0 * float(WA[o6 + j])
-        g = xb[(r_s + S_GGM + 1) * B + j]
-        rr = xb[(r_s + S_RRW + 1) * B + j]
-        xb[(r_d + 1) * B + j] = xb[(r_c + 1) * B + j] + (g + rr + a1 * float(WB[o1 + j]))
-        xb[(r_s + S_GGM + 1) * B + j] = f1 * g + q1 * float(WA[o4 + j])
-        xb[(r_s + S_RRW + 1) * B + j] = rr + k1 * float(WB[o7 + j])
-        g = xb[(r_s + S_GGM + 2) * B + j]
-        rr = xb[(r_s + S_RRW + 2) * B + j]
-        xb[(r_d + 2) * B + j] = xb[(r_c + 2) * B + j] + (g + rr + a2 * float(WA[o2 + j]))
-        xb[(r_s + S_GGM + 2) * B + j] = f2 * g + q2 * float(WB[o5 + j])
-        xb[(r_s + S_RRW + 2) * B + j] = rr + k2 * float(WA[o8 + j])
-        # accelerometer axes: VRW, Gauss-Markov
-        g = xb[(r_s + S_AGM) * B + j]
-        xb[(r_b + 0) * B + j] = xb[(r_c + 3) * B + j] + (g + v0 * float(WB[o9 + j]))
-        xb[(r_s + S_AGM) * B + j] = h0 * g + e0 * float(WB[o11 + j])
-        g = xb[(r_s + S_AGM + 1) * B + j]
-        xb[(r_b + 1) * B + j] = xb[(r_c + 4) * B + j] + (g + v1 * float(WA[o10 + j]))
-        xb[(r_s + S_AGM + 1) * B + j] = h1 * g + e1 * float(WA[o12 + j])
+    r_b + 1 (accelerometer bias), for the first nm members.
+
+    The groups that are off (``gyro``, ``rrw``, ``accel`` of :func:`groups_on`) are skipped:
+    their rows keep the constants, and their states stay zero. Each group is one loop over the
+    members (a run-time trip count, every access at a fixed offset from xb or from the step's
+    step's views of WA, WB: it vectorises with run-time alias checks). The same numbers as
+    :func:`step_terms` member by member, then added to the constants (a channel that is off
+    has a zero coefficient, or a zero normal; a rate random walk that is off adds an exact
+    0.0)."""
+    wa, wb = block_rows(WA, WB, s, p0, npr, B)
+    if gyro:
+        a0, a1, a2 = p[P_ARW], p[P_ARW + 1], p[P_ARW + 2]
+        f0, f1, f2 = p[P_GPHI], p[P_GPHI + 1], p[P_GPHI + 2]
+        q0, q1, q2 = p[P_GQ], p[P_GQ + 1], p[P_GQ + 2]
+        if rrw:
+            k0, k1, k2 = p[P_RRW], p[P_RRW + 1], p[P_RRW + 2]
+            for j in range(nm):
+                # gyro axes: ARW, Gauss-Markov, rate random walk
+                g = xb[(r_s + S_GGM) * B + j]
+                rr = xb[(r_s + S_RRW) * B + j]
+                xb[(r_d + 0) * B + j] = xb[(r_c + 0) * B + j] + (g + rr + a0 * float(wa[CH_ARW // 2 * B + j]))
+                xb[(r_s + S_GGM) * B + j] = f0 * g + q0 * float(wb[CH_GGM // 2 * B + j])
+                xb[(r_s + S_RRW) * B + j] = rr + k0 * float(wa[CH_RRW // 2 * B + j])
+                g = xb[(r_s + S_GGM + 1) * B + j]
+                rr = xb[(r_s + S_RRW + 1) * B + j]
+                xb[(r_d + 1) * B + j] = xb[(r_c + 1) * B + j] + (g + rr + a1 * float(wb[(CH_ARW + 1) // 2 * B + j]))
+                xb[(r_s + S_GGM + 1) * B + j] = f1 * g + q1 * float(wa[(CH_GGM + 1) // 2 * B + j])
+                xb[(r_s + S_RRW + 1) * B + j] = rr + k1 * float(wb[(CH_RRW + 1) // 2 * B + j])
+                g = xb[(r_s + S_GGM + 2) * B + j]
+                rr = xb[(r_s + S_RRW + 2) * B + j]
+                xb[(r_d + 2) * B + j] = xb[(r_c + 2) * B + j] + (g + rr + a2 * float(wa[(CH_ARW + 2) // 2 * B + j]))
+                xb[(r_s + S_GGM + 2) * B + j] = f2 * g + q2 * float(wb[(CH_GGM + 2) // 2 * B + j])
+                xb[(r_s + S_RRW + 2) * B + j] = rr + k2 * float(wa[(CH_RRW + 2) // 2 * B + j])
+        else:
+            for j in range(nm):
+                # gyro axes: ARW, Gauss-Markov (the rate random walk states stay zero)
+                g = xb[(r_s + S_GGM) * B + j]
+                xb[(r_d + 0) * B + j] = xb[(r_c + 0) * B + j] + (g + a0 * float(wa[CH_ARW // 2 * B + j]))
+                xb[(r_s + S_GGM) * B + j] = f0 * g + q0 * float(wb[CH_GGM // 2 * B + j])
+                g = xb[(r_s + S_GGM + 1) * B + j]
+                xb[(r_d + 1) * B + j] = xb[(r_c + 1) * B + j] + (g + a1 * float(wb[(CH_ARW + 1) // 2 * B + j]))
+                xb[(r_s + S_GGM + 1) * B + j] = f1 * g + q1 * float(wa[(CH_GGM + 1) // 2 * B + j])
+                g = xb[(r_s + S_GGM + 2) * B + j]
+                xb[(r_d + 2) * B + j] = xb[(r_c + 2) * B + j] + (g + a2 * float(wa[(CH_ARW + 2) // 2 * B + j]))
+                xb[(r_s + S_GGM + 2) * B + j] = f2 * g + q2 * float(wb[(CH_GGM + 2) // 2 * B + j])
+    if accel:
+        v0, v1 = p[P_VRW], p[P_VRW + 1]
+        h0, h1 = p[P_APHI], p[P_APHI + 1]
+        e0, e1 = p[P_AQ], p[P_AQ + 1]
+        for j in range(nm):
+            # accelerometer axes: VRW, Gauss-Markov
+            g = xb[(r_s + S_AGM) * B + j]
+            xb[(r_b + 0) * B + j] = xb[(r_c + 3) * B + j] + (g + v0 * float(wb[CH_VRW // 2 * B + j]))
+            xb[(r_s + S_AGM) * B + j] = h0 * g + e0 * float(wb[CH_AGM // 2 * B + j])
+            g = xb[(r_s + S_AGM + 1) * B + j]
+            xb[(r_b + 1) * B + j] = xb[(r_c + 4) * B + j] + (g + v1 * float(wa[(CH_VRW + 1) // 2 * B + j]))
+            xb[(r_s + S_AGM + 1) * B + j] = h1 * g + e1 * float(wa[(CH_AGM + 1) // 2 * B + j])
 
 
 # -- sequences in NumPy (the twin's input, the Allan tests) -------------------------------------

@@ -222,4 +222,16 @@ MUTANTS = (
       (("inslab/errormodel/models.py", None, '"geographic", GL.STATE, (4, 5, 6), (2, 3),',
         '"geographic", GL.STATE, (4, 5, 6), (0, 1),'),),
       ("tests/test_geographic_errormodel.py::test_geographic_covariance_against_monte_carlo",)),
+    # -- the noise generator and the blocked kernel's noise (inslab/noise.py, inlined into twin)
+    M("noise_cos_quadrant_sign", "sign",
+      (("inslab/noise.py", "_cos_sin32", "sign_c = np.uint32(np.uint32(t ^ np.uint32(t << _ONE_32)) & _Q2_32)",
+        "sign_c = np.uint32(t & _Q2_32)"),),
+      ("tests/test_noise.py::test_kernel_generator_equals_numpy_implementation",)),
+    M("noise_block_arw_wrong_normal", "swapped axis",
+      (("inslab/noise.py", "block_apply", "(g + a0 * float(wa[CH_ARW // 2 * B + j]))",
+        "(g + a0 * float(wb[CH_ARW // 2 * B + j]))"),),
+      ("tests/test_noise.py::test_kernel_with_noise_matches_numpy_twin",)),
+    M("noise_block_rows_ignore_first_pair", "off by one",
+      (("inslab/noise.py", "block_rows", "o = (W_PAIRS + s * npr - p0) * B", "o = (W_PAIRS + s * npr) * B"),),
+      ("tests/test_noise.py::test_kernel_with_noise_matches_numpy_twin",)),
 )

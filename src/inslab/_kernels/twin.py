@@ -47,9 +47,11 @@ trihedron_inverse_radii = _G.trihedron_inverse_radii
 from inslab.noise import N_STATE as N_NOISE_STATE
 from inslab.noise import N_STEP_CHANNELS as N_NOISE_CHANNELS
 from inslab.noise import BLOCK_STEPS as NOISE_BLOCK_STEPS
+from inslab.noise import W_PAIRS as NOISE_W_PAIRS
 from inslab.noise import block_apply as noise_block_apply
 from inslab.noise import block_fill as noise_block_fill
 from inslab.noise import block_setup as noise_block_setup
+from inslab.noise import groups_on as noise_groups_on
 from inslab.noise import pair_range as noise_pair_range
 from inslab.noise import step_terms as noise_step_terms
 
@@ -615,6 +617,7 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
     h0 = stage_buf[0, 0, 4]
     noisy = noise_p.shape[0] > 0
     p0, npr = noise_pair_range(noise_p) if noisy else (0, 0)
+    n_gyro, n_rrw, n_accel = noise_groups_on(noise_p) if noisy else (False, False, False)
     for blk in prange(nb):
         m0 = blk * BLOCK
         nbm = min(m0 + BLOCK, nm) - m0
@@ -627,8 +630,9 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
         nd = np.empty(nn, dtype=np.uint64)
         nhi = np.empty(nn, dtype=np.uint32)
         nlo = np.empty(nn, dtype=np.uint32)
-        nwa = np.zeros(nn + BLOCK, dtype=np.float32)
-        nwb = np.zeros(nn + BLOCK, dtype=np.float32)
+        nwl = (NOISE_BLOCK_STEPS * npr + 2 * NOISE_W_PAIRS) * BLOCK if noisy else 0   # noise.w_size
+        nwa = np.zeros(nwl, dtype=np.float32)
+        nwb = np.zeros(nwl, dtype=np.float32)
         for j in range(nbm):
             for n in range(N_REAL):
                 x[n * BLOCK + j] = real_x[m0 + j, n]
@@ -656,8 +660,9 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
             if noisy:
                 sa = row % NOISE_BLOCK_STEPS
                 if sa == 0:
-                    noise_block_fill(nzs, nd, nhi, nlo, nwa, nwb, p0, npr, BLOCK)
-                noise_block_apply(noise_p, sa, p0, npr, nwa, nwb, x, BLOCK, nbm, _NS, _NC, N_REAL + ER_DRIFT, N_REAL + ER_BIAS)
+                    noise_block_fill(nzs, nd, nhi, nlo, nwa, nwb, BLOCK)
+                noise_block_apply(noise_p, sa, p0, npr, nwa, nwb, x, BLOCK, nbm, _NS, _NC, N_REAL + ER_DRIFT, N_REAL + ER_BIAS,
+                                  n_gyro, n_rrw, n_accel)
             ax = stage_buf[row, 0, 0]
             ay = stage_buf[row, 0, 1]
             az = stage_buf[row, 0, 2]
