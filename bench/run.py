@@ -461,7 +461,7 @@ NOTES = """\
 - **Batch**: the truth and the ideal solution once per step (`shared_chunk`), then the
   members (`members_chunk_rect`) in blocks of 8, each block's states, factors and Newton
   pairs in one flat structure-of-arrays buffer: LLVM vectorises the loop over the block's
-  members (4 members per AVX2 instruction). Throughput-bound; members equal single runs bit
+  members (4 members per AVX2 instruction, 8 with 512-bit vectors: "Vector width"). Throughput-bound; members equal single runs bit
   for bit (the same operations, explicit fused multiply-adds in both).
 - Schemes other than the rectangle use the generic per-member kernel (`members_chunk`)."""
 

@@ -607,7 +607,7 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
     one-stage tableau. A block's states, factors and Newton pairs live in one flat
     structure-of-arrays buffer (component n of member j at n * BLOCK + j): with a single base
     pointer and constant offsets LLVM can prove the accesses independent and vectorises the
-    loop over the block's members (AVX2: 4 members per instruction). Noise arguments as in
+    loop over the block's members (AVX2: 4 members per instruction; 8 with 512-bit vectors). Noise arguments as in
     :func:`_members_chunk`: the step's noise terms are written over the block's drift and
     bias slots (constant + noise) before the right-hand side.
     """
