@@ -36,6 +36,22 @@ def _z(m):
 
 
 # -- the generator ----------------------------------------------------------------------------
+def test_log_polynomial_against_numpy_log1p():
+    """The kernels' ln(1 + x) = x - x^2/2 + x^3 P(x) with the float32 coefficients of
+    noise._LOGP, evaluated in float64 on a fine grid of [1/sqrt 2 - 1, sqrt 2 - 1]: within
+    6e-8 of numpy.log1p (the fit's error; float32 rounding of the argument is ~6e-8 too), and
+    the bound is tight enough to fail with a coefficient perturbed in its 4th digit."""
+    x = np.linspace(math.sqrt(0.5) - 1.0, math.sqrt(2.0) - 1.0, 200001)
+
+    def err(coefs):
+        return np.max(np.abs(x - x * x / 2 + x ** 3 * np.polyval(np.float32(coefs).astype(float), x) - np.log1p(x)))
+
+    assert err(nz._LOGP) < 6e-8
+    bad = list(nz._LOGP)
+    bad[-3] *= 1.001
+    assert err(bad) > 6e-8
+
+
 def test_kernel_generator_equals_numpy_implementation():
     keys = nz.member_keys(7, 2)
     steps = np.arange(100_000, dtype=np.int64) * 7919 % 1000003

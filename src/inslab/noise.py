@@ -174,10 +174,12 @@ _bits_f32 = _bitcast(nbt.uint32, nbt.float32, 32, True)
 
 _F32 = np.float32
 #: ln(1 + x) = x - x^2 / 2 + x^3 P(x) on [1/sqrt 2 - 1, sqrt 2 - 1]: the coefficients of P
-#: (highest first) of Cephes' logf (S. L. Moshier, Cephes Math Library, single precision:
-#: relative error < 1e-7 on that interval)
-_LOGP = (7.0376836292e-2, -1.1514610310e-1, 1.1676998740e-1, -1.2420140846e-1, 1.4249322787e-1,
-         -1.6668057665e-1, 2.0000714765e-1, -2.4999993993e-1, 3.3333331174e-1)
+#: (degree 6, highest first), a least-squares fit of (ln(1 + x) - x + x^2/2) / x^3 at 20001
+#: Chebyshev nodes of the interval (numpy.polynomial.Chebyshev.fit, rounded to float32):
+#: |error| < 6e-8 in ln(1 + x), tested against numpy.log1p (test_noise.py). (Cephes' logf
+#: uses degree 8 for 1e-7 relative; two terms fewer here, at the accuracy float32 gives.)
+_LOGP = (9.2722080648e-02, -1.4118456841e-01, 1.4676409960e-01, -1.6592854261e-01, 1.9985127449e-01,
+         -2.5000920892e-01, 3.3333408833e-01)
 # sin, cos on [-pi/4, pi/4]: Cephes' sinf and cosf polynomials (absolute error < 1e-7)
 _SP1, _SP2, _SP3 = _F32(-1.6666654611e-1), _F32(8.3321608736e-3), _F32(-1.9515295891e-4)
 _CP1, _CP2, _CP3 = _F32(4.166664568298827e-2), _F32(-1.388731625493765e-3), _F32(2.443315711809948e-5)
@@ -202,7 +204,7 @@ _ALL32 = np.uint32(0xFFFFFFFF)
 _S23_32 = np.uint32(23)
 _BIAS32 = np.int32(127)
 _LOGP32 = tuple(_F32(c) for c in _LOGP)
-_LR0, _LR1, _LR2, _LR3, _LR4, _LR5, _LR6, _LR7, _LR8 = (_F32(-2.0) * c for c in _LOGP32)
+_LR0, _LR1, _LR2, _LR3, _LR4, _LR5, _LR6 = (_F32(-2.0) * c for c in _LOGP32)
 _M2LN2_32 = _F32(-2.0 * math.log(2.0))
 _MTWO32 = _F32(-2.0)
 
@@ -222,8 +224,7 @@ def _radius2_32(hi):
     x = -v if e == 0 else x
     z = x * x
     # -2 ln(1 + x) = -2 x + x^2 - 2 x^3 P(x): the factor -2 in the coefficients (exact)
-    p = _fma32(_fma32(_fma32(_fma32(_fma32(_fma32(_fma32(_fma32(_LR0, x, _LR1), x, _LR2), x, _LR3), x, _LR4),
-                                    x, _LR5), x, _LR6), x, _LR7), x, _LR8)
+    p = _fma32(_fma32(_fma32(_fma32(_fma32(_fma32(_LR0, x, _LR1), x, _LR2), x, _LR3), x, _LR4), x, _LR5), x, _LR6)
     return _fma32(_F32(e), _M2LN2_32, _fma32(x * z, p, _fma32(_MTWO32, x, z)))
 
 

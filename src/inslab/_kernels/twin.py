@@ -655,14 +655,12 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
             x[(_RQ + 1) * BLOCK + j] = q0
         if noisy:
             noise_block_setup(nkey, BLOCK, p0, npr, k0, nzs, nd)
+        if noisy and k1 > k0:   # the first step's terms (the others: at the end of the step before)
+            noise_block_fill(nzs, nd, nhi, nlo, nwa, nwb, BLOCK)
+            noise_block_apply(noise_p, 0, p0, npr, nwa, nwb, x, BLOCK, nbm, _NS, _NC, N_REAL + ER_DRIFT,
+                              N_REAL + ER_BIAS, n_gyro, n_rrw, n_accel)
         for k in range(k0, k1):
             row = k - k0
-            if noisy:
-                sa = row % NOISE_BLOCK_STEPS
-                if sa == 0:
-                    noise_block_fill(nzs, nd, nhi, nlo, nwa, nwb, BLOCK)
-                noise_block_apply(noise_p, sa, p0, npr, nwa, nwb, x, BLOCK, nbm, _NS, _NC, N_REAL + ER_DRIFT, N_REAL + ER_BIAS,
-                                  n_gyro, n_rrw, n_accel)
             ax = stage_buf[row, 0, 0]
             ay = stage_buf[row, 0, 1]
             az = stage_buf[row, 0, 2]
@@ -693,6 +691,14 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
                 x[8 * BLOCK + j] = fma(tau, d[8], x[8 * BLOCK + j])
                 x[9 * BLOCK + j] = fma(tau, d[9], x[9 * BLOCK + j])
                 x[10 * BLOCK + j] = fma(tau, d[10], x[10 * BLOCK + j])
+            if noisy and k + 1 < k1:
+                # the next step's noise terms (and the noise state advanced), after this step's
+                # right-hand side: independent of it, they overlap its dependency chain
+                sa = (row + 1) % NOISE_BLOCK_STEPS
+                if sa == 0:
+                    noise_block_fill(nzs, nd, nhi, nlo, nwa, nwb, BLOCK)
+                noise_block_apply(noise_p, sa, p0, npr, nwa, nwb, x, BLOCK, nbm, _NS, _NC, N_REAL + ER_DRIFT,
+                                  N_REAL + ER_BIAS, n_gyro, n_rrw, n_accel)
             if (k + 1) % decim == 0:
                 r = (k + 1) // decim
                 for j in range(nbm):
