@@ -5,8 +5,8 @@ LLVM vectorises for 256-bit registers on most CPUs with AVX-512 (the tuning feat
 AVX-512 server parts). For the batch kernels it costs speed: the noise generator's 64-bit
 hash (``vpmullq``) and float32 transform do twice the lanes per instruction in 512-bit
 registers, and a block of 8 members' float64 states is one register. Measured on the
-development machine (docs/stochastic.md, "Speed"): the noise-free batch 7-16 % faster, with
-noise on 2-30 % faster.
+development machine (docs/stochastic.md, "Speed"): the batch rates up to 10-20 % higher, with
+and without noise.
 
 :func:`configure` asks numba for the host's CPU features without ``prefer-256-bit`` through
 ``NUMBA_CPU_FEATURES``, before numba builds its code generator (the first ``@njit`` of the
