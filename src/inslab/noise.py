@@ -536,6 +536,16 @@ def block_rows(WA, WB, s, p0, npr, B):
     return WA[o:o + W_PAIRS * B], WB[o:o + W_PAIRS * B]
 
 
+@njit(cache=True, inline="always")
+def _white_and_gm(xb, B, j, r_out, r_const, r_gm, a, w, f, q, w_gm):
+    """One axis of :func:`block_apply` without a random walk, for member j: the constant of row
+    r_const plus the Gauss-Markov state g (row r_gm) plus the white term a w into row r_out,
+    then g <- f g + q w_gm (the order of :func:`step_terms`' operations; w, w_gm float32)."""
+    g = xb[r_gm * B + j]
+    xb[r_out * B + j] = xb[r_const * B + j] + (g + a * float(w))
+    xb[r_gm * B + j] = f * g + q * float(w_gm)
+
+
 @njit(cache=True)
 def groups_on(p):
     """(gyro, rate random walk, accelerometer): whether any gyro channel, any gyro rate random
@@ -595,27 +605,22 @@ def block_apply(p, s, p0, npr, WA, WB, xb, B, nm, r_s, r_c, r_d, r_b, gyro, rrw,
         else:
             for j in range(nm):
                 # gyro axes: ARW, Gauss-Markov (the rate random walk states stay zero)
-                g = xb[(r_s + S_GGM) * B + j]
-                xb[(r_d + 0) * B + j] = xb[(r_c + 0) * B + j] + (g + a0 * float(wa[CH_ARW // 2 * B + j]))
-                xb[(r_s + S_GGM) * B + j] = f0 * g + q0 * float(wb[CH_GGM // 2 * B + j])
-                g = xb[(r_s + S_GGM + 1) * B + j]
-                xb[(r_d + 1) * B + j] = xb[(r_c + 1) * B + j] + (g + a1 * float(wb[(CH_ARW + 1) // 2 * B + j]))
-                xb[(r_s + S_GGM + 1) * B + j] = f1 * g + q1 * float(wa[(CH_GGM + 1) // 2 * B + j])
-                g = xb[(r_s + S_GGM + 2) * B + j]
-                xb[(r_d + 2) * B + j] = xb[(r_c + 2) * B + j] + (g + a2 * float(wa[(CH_ARW + 2) // 2 * B + j]))
-                xb[(r_s + S_GGM + 2) * B + j] = f2 * g + q2 * float(wb[(CH_GGM + 2) // 2 * B + j])
+                _white_and_gm(xb, B, j, r_d, r_c, r_s + S_GGM, a0, wa[CH_ARW // 2 * B + j], f0, q0,
+                              wb[CH_GGM // 2 * B + j])
+                _white_and_gm(xb, B, j, r_d + 1, r_c + 1, r_s + S_GGM + 1, a1, wb[(CH_ARW + 1) // 2 * B + j],
+                              f1, q1, wa[(CH_GGM + 1) // 2 * B + j])
+                _white_and_gm(xb, B, j, r_d + 2, r_c + 2, r_s + S_GGM + 2, a2, wa[(CH_ARW + 2) // 2 * B + j],
+                              f2, q2, wb[(CH_GGM + 2) // 2 * B + j])
     if accel:
         v0, v1 = p[P_VRW], p[P_VRW + 1]
         h0, h1 = p[P_APHI], p[P_APHI + 1]
         e0, e1 = p[P_AQ], p[P_AQ + 1]
         for j in range(nm):
             # accelerometer axes: VRW, Gauss-Markov
-            g = xb[(r_s + S_AGM) * B + j]
-            xb[(r_b + 0) * B + j] = xb[(r_c + 3) * B + j] + (g + v0 * float(wb[CH_VRW // 2 * B + j]))
-            xb[(r_s + S_AGM) * B + j] = h0 * g + e0 * float(wb[CH_AGM // 2 * B + j])
-            g = xb[(r_s + S_AGM + 1) * B + j]
-            xb[(r_b + 1) * B + j] = xb[(r_c + 4) * B + j] + (g + v1 * float(wa[(CH_VRW + 1) // 2 * B + j]))
-            xb[(r_s + S_AGM + 1) * B + j] = h1 * g + e1 * float(wa[(CH_AGM + 1) // 2 * B + j])
+            _white_and_gm(xb, B, j, r_b, r_c + 3, r_s + S_AGM, v0, wb[CH_VRW // 2 * B + j], h0, e0,
+                          wb[CH_AGM // 2 * B + j])
+            _white_and_gm(xb, B, j, r_b + 1, r_c + 4, r_s + S_AGM + 1, v1, wa[(CH_VRW + 1) // 2 * B + j], h1, e1,
+                          wa[(CH_AGM + 1) // 2 * B + j])
 
 
 # -- sequences in NumPy (the twin's input, the Allan tests) -------------------------------------
