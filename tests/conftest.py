@@ -3,6 +3,7 @@ import math
 import os
 
 import matplotlib
+import numpy as np
 import pytest
 
 matplotlib.use("Agg")
@@ -96,3 +97,11 @@ def sigint_default():
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def oscillation_period(t, a):
+    """(period, zero-crossing times) of an oscillating series a(t): the crossings linearly
+    interpolated between samples, the period twice their mean spacing [units of t]."""
+    i = np.nonzero(np.sign(a[:-1]) != np.sign(a[1:]))[0]
+    tz = t[i] - a[i] * (t[i + 1] - t[i]) / (a[i + 1] - a[i])
+    return 2 * np.mean(np.diff(tz)), tz

@@ -22,25 +22,14 @@ import pytest
 from inslab.errors import ErrorFactors
 from inslab.mechanization.numpy_twin import run_twin
 from inslab.motion import plan_motion
-from inslab.scenario import Leg, Motion, RunSettings, Scenario, StartPoint
+from inslab.scenario import RunSettings, Scenario, StartPoint
 from inslab.simulation import run_direct
 
-from conftest import ARCMIN, DEG_H, UG
+from conftest import ALL_FACTORS, LEGS
 
-LEGS = Motion("legs", initial_speed=200.0,
-              legs=(Leg(40.0, speed=250.0), Leg(60.0, turn=math.radians(60), climb_rate=5.0),
-                    Leg(50.0, speed=180.0, turn=-math.radians(30)), Leg(50.0)))
-
-#: three members: all factors, the negated half of them, and a second set (9 members would
-#: also exercise a partly filled block of the rectangle kernel: BLOCK = 8)
-BASE = ErrorFactors(
-    tilt=(1 * ARCMIN, -0.7 * ARCMIN), azimuth=5 * ARCMIN, track_input=-2 * ARCMIN,
-    velocity=(0.1, -0.05), position=(1 * ARCMIN / 60, -0.5 * ARCMIN / 60),
-    gyro_drift=(0.01 * DEG_H, -0.02 * DEG_H, 0.05 * DEG_H), accel_bias=(100 * UG, -50 * UG),
-    integrator1_offset=(30 * UG, 20 * UG), integrator2_offset=(0.01 * DEG_H, -0.01 * DEG_H),
-    accel_scale=(100e-6, -80e-6), integrator1_gain=(50e-6, 60e-6), integrator2_gain=(70e-6, -40e-6),
-    correction_gain=(100e-6, -100e-6, 200e-6),
-).packed()
+#: three members: all factors (conftest.ALL_FACTORS), the negated half of them, and a second
+#: set (9 members would also exercise a partly filled block of the rectangle kernel: BLOCK = 8)
+BASE = ALL_FACTORS.packed()
 
 
 def _members(n):

@@ -19,7 +19,7 @@ from inslab.motion import plan_motion
 from inslab.scenario import ComputerModel, EarthSettings, RunSettings, Scenario, StartPoint
 from inslab.simulation import run_direct, simulate
 
-from conftest import ALL_FACTORS, G0, LEGS, R_SPHERE, sphere_parked
+from conftest import ALL_FACTORS, G0, LEGS, R_SPHERE, oscillation_period, sphere_parked
 
 DEG = math.radians(1.0)
 DEG_H = DEG / 3600.0
@@ -130,11 +130,7 @@ def test_thirty_degree_tilt_is_a_pendulum_with_the_elliptic_period():
     exact = simulate(sc.replace(model=EXACT))
 
     def period(res):
-        a = res["alpha_x_arcmin"]
-        t = res.t_s
-        i = np.nonzero(np.sign(a[:-1]) != np.sign(a[1:]))[0]
-        tz = t[i] - a[i] * (t[i + 1] - t[i]) / (a[i + 1] - a[i])  # linear interpolation
-        return 2 * np.mean(np.diff(tz)), tz
+        return oscillation_period(res.t_s, res["alpha_x_arcmin"])
 
     t0 = 2 * math.pi * math.sqrt(R_SPHERE / G0)
     t_pend = 4 * math.sqrt(R_SPHERE / G0) * ellipk(math.sin(a0 / 2) ** 2)

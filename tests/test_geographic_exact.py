@@ -41,7 +41,7 @@ from inslab.scenario import (
 )
 from inslab.simulation import check_chunk, run_direct, simulate
 
-from conftest import ALL_FACTORS, G0, LEGS, R_SPHERE, run_cli, sphere_parked
+from conftest import ALL_FACTORS, G0, LEGS, R_SPHERE, oscillation_period, run_cli, sphere_parked
 
 DEG = math.radians(1.0)
 DEG_H = DEG / 3600.0
@@ -298,11 +298,7 @@ def test_thirty_degree_tilt_is_a_pendulum_with_the_elliptic_period():
     assert small["err_ve_mps"][1] == pytest.approx(-G0 * a0 * 10.0, rel=1e-4)
 
     def period(res):
-        a = res["alpha_y_arcmin"]
-        t = res.t_s
-        i = np.nonzero(np.sign(a[:-1]) != np.sign(a[1:]))[0]
-        tz = t[i] - a[i] * (t[i + 1] - t[i]) / (a[i + 1] - a[i])  # linear interpolation
-        return 2 * np.mean(np.diff(tz)), tz
+        return oscillation_period(res.t_s, res["alpha_y_arcmin"])
 
     t0 = 2 * math.pi * math.sqrt(R_SPHERE / G0)
     t_pend = 4 * math.sqrt(R_SPHERE / G0) * ellipk(math.sin(a0 / 2) ** 2)

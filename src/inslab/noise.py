@@ -490,7 +490,8 @@ def block_setup(kk, B, p0, npr, k, Z, D):
 W_PAIRS = (N_STEP_CHANNELS + 1) // 2
 
 
-def w_size(npr: int, B: int) -> int:
+@njit(cache=True)
+def w_size(npr, B):
     """The length of each of :func:`block_fill`'s normal arrays WA, WB for the pair count npr
     and blocks of B members: the BLOCK_STEPS npr B normals between two pads of W_PAIRS B
     zeros (so that :func:`block_apply`'s view of any step stays inside)."""

@@ -88,8 +88,9 @@ def configure() -> str:
     returns and records what was done in :data:`status`."""
     global status
     width = os.environ.get(ENV, "512").strip() or "512"
-    if env_error():
-        status = env_error() + ": LLVM's default width"
+    bad = env_error()
+    if bad:
+        status = bad + ": LLVM's default width"
     elif width == "256":
         status = f"{ENV}=256: LLVM's default width"
     elif os.environ.get("NUMBA_CPU_FEATURES"):

@@ -47,13 +47,13 @@ trihedron_inverse_radii = _G.trihedron_inverse_radii
 from inslab.noise import N_STATE as N_NOISE_STATE
 from inslab.noise import N_STEP_CHANNELS as N_NOISE_CHANNELS
 from inslab.noise import BLOCK_STEPS as NOISE_BLOCK_STEPS
-from inslab.noise import W_PAIRS as NOISE_W_PAIRS
 from inslab.noise import block_apply as noise_block_apply
 from inslab.noise import block_fill as noise_block_fill
 from inslab.noise import block_setup as noise_block_setup
 from inslab.noise import groups_on as noise_groups_on
 from inslab.noise import pair_range as noise_pair_range
 from inslab.noise import step_terms as noise_step_terms
+from inslab.noise import w_size as noise_w_size
 
 # Earth vector indices
 E_A, E_E2, E_EPS, E_F, E_GKIND, E_GCONST, E_GAMMA_E, E_K, E_M, E_GM, E_U, E_CORIOLIS, E_GPROJ = range(13)
@@ -630,7 +630,7 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
         nd = np.empty(nn, dtype=np.uint64)
         nhi = np.empty(nn, dtype=np.uint32)
         nlo = np.empty(nn, dtype=np.uint32)
-        nwl = (NOISE_BLOCK_STEPS * npr + 2 * NOISE_W_PAIRS) * BLOCK if noisy else 0   # noise.w_size
+        nwl = noise_w_size(npr, BLOCK) if noisy else 0
         nwa = np.zeros(nwl, dtype=np.float32)
         nwb = np.zeros(nwl, dtype=np.float32)
         for j in range(nbm):
