@@ -6,7 +6,8 @@
 - covariance of 8 h of cruise with turns (with and without building the reference trajectory,
   which is one noise-free direct run of the ideal computer);
 - the batch kernel (1000 members x 1 h at 0.1 s, rectangle scheme, all cores) without noise,
-  with every noise channel on, and with the common ARW + bias-instability set: interleaved
+  with every noise channel on, with the gyros' ARW + bias instability (the 802M set), and
+  with every sensor's white noise and bias instability (no rate random walk): interleaved
   rounds, the ratio to the noise-free rate as the median of the per-round ratios (wall and
   process CPU time; the spread as min/max), with the load average at the start and the end.
 
@@ -17,6 +18,7 @@ import os
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import dataclasses  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
@@ -44,6 +46,8 @@ NOISE = NoiseSettings(gyro_arw=(math.radians(0.002) / 60,) * 3, gyro_bias_instab
                       accel_correlation_time=(600.0, 600.0))
 COMMON = NoiseSettings(gyro_arw=NOISE.gyro_arw, gyro_bias_instability=NOISE.gyro_bias_instability,
                        gyro_correlation_time=NOISE.gyro_correlation_time)
+#: every sensor's white noise and bias instability, without the gyros' rate random walk
+NO_RRW = dataclasses.replace(NOISE, gyro_rrw=(0.0, 0.0, 0.0))
 
 
 CPU = {}
@@ -92,7 +96,8 @@ def main(quick=False):
     errs = monte_carlo_errors(SIGMAS, members, 1)
     keys = member_keys(1, members)
     steps = members * int(round(dur / 0.1))
-    sets = (("noise_free", NoiseSettings()), ("all_noise", NOISE), ("arw_bias_instability", COMMON))
+    sets = (("noise_free", NoiseSettings()), ("all_noise", NOISE), ("arw_bias_instability", COMMON),
+            ("white_and_bias_instability", NO_RRW))
     for name, ns in sets:
         run_batch(sc.replace(noise=ns), errs[:16], noise_keys=keys[:16])   # compile
     # interleaved rounds (each round runs the three sets back to back), so that a change of
@@ -111,7 +116,7 @@ def main(quick=False):
     for name, _ in sets:
         out[f"batch_{name}_member_steps_per_s"] = steps / min(wall[name])
         out[f"batch_{name}_member_steps_per_cpu_s"] = steps / min(cpu[name])
-    for name in ("all_noise", "arw_bias_instability"):
+    for name in ("all_noise", "arw_bias_instability", "white_and_bias_instability"):
         rw = np.array(wall["noise_free"]) / np.array(wall[name])
         rc = np.array(cpu["noise_free"]) / np.array(cpu[name])
         out[f"batch_{name}_ratio"] = float(np.median(rw))

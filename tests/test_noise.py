@@ -124,35 +124,111 @@ def test_kernel_normals_are_standard_normal_and_independent():
         assert abs(r) < z / math.sqrt(15 * n_steps), (r_steps, r_chan, r_mem)   # the smallest sample
 
 
+#: noise sets that switch the blocked kernel's groups (noise.groups_on) on and off: gyro
+#: ARW + bias instability without the rate random walk, the rate random walk alone, the
+#: accelerometers alone (a pair range that does not start at pair 0)
+GROUP_SETS = {
+    "arw_bias_instability": NoiseSettings(gyro_arw=NOISE.gyro_arw, gyro_bias_instability=NOISE.gyro_bias_instability,
+                                          gyro_correlation_time=NOISE.gyro_correlation_time, seed=NOISE.seed),
+    "rrw": NoiseSettings(gyro_rrw=NOISE.gyro_rrw, seed=NOISE.seed),
+    "accel": NoiseSettings(accel_vrw=NOISE.accel_vrw, accel_bias_instability=NOISE.accel_bias_instability,
+                           accel_correlation_time=NOISE.accel_correlation_time, seed=NOISE.seed),
+}
+
+
 def test_block_draws_equal_the_scalar_normals_from_any_first_step():
     """noise.block_setup/block_fill (the blocked kernel's draws of BLOCK_STEPS steps for 8
     members at once) give the normals of noise.normal for every member, step and channel, bit
-    for bit, whatever step a chunk starts at (its states are formed from the step)."""
+    for bit, whatever step a chunk starts at (its states are formed from the step), at the
+    place block_terms reads; the pairs outside the drawn range stay zero."""
     B = 8
     keys = nz.member_keys(77, B)
     kk = np.concatenate([keys[:, 0], keys[:, 1]])
-    p = nz.pack(NOISE, 0.1)
-    p0, npr = nz.pair_range(p)
-    assert (p0, npr) == (0, 7)
-    nn = nz.BLOCK_STEPS * npr * B
-    for k_start in (0, 5, 123456):
-        Z = np.empty(nn, dtype=np.uint64)
-        D = np.empty(nn, dtype=np.uint64)
-        nz.block_setup(kk, B, p0, npr, k_start, Z, D)
-        hi = np.empty(nn, dtype=np.uint32)
-        lo = np.empty(nn, dtype=np.uint32)
-        for fill in range(3):   # consecutive fills continue the stream
-            WA = np.zeros(nz.w_size(npr, B), dtype=np.float32)
-            WB = np.zeros(nz.w_size(npr, B), dtype=np.float32)
-            nz.block_fill(Z, D, hi, lo, WA, WB, B)
-            k = k_start + fill * nz.BLOCK_STEPS
-            for s in range(nz.BLOCK_STEPS):
-                wa, wb = nz.block_rows(WA, WB, s, p0, npr, B)   # the views block_apply reads
+    L = nz.BLOCK_STEPS * B
+    for noise, drawn in ((NOISE, range(4)), (GROUP_SETS["accel"], range(1, 3))):
+        p = nz.pack(noise, 0.1)
+        p0, npr = nz.pair_range(p)
+        assert (p0, npr) == (drawn[0], len(drawn))
+        nn = nz.BLOCK_STEPS * npr * B
+        for k_start in (0, 5, 123456):
+            Z = np.empty(nn, dtype=np.uint64)
+            D = np.empty(nn, dtype=np.uint64)
+            nz.block_setup(kk, B, p0, npr, k_start, Z, D)
+            hi = np.empty(nn, dtype=np.uint32)
+            lo = np.empty(nn, dtype=np.uint32)
+            WA = np.zeros(nz.w_size(B), dtype=np.float32)
+            WB = np.zeros(nz.w_size(B), dtype=np.float32)
+            for fill in range(2 if k_start else 3):   # consecutive fills continue the stream
+                nz.block_fill(Z, D, hi, lo, WA, WB, p0, B)
+                k = k_start + fill * nz.BLOCK_STEPS
                 for c in range(nz.N_STEP_CHANNELS):
-                    ref = np.array([nz.normals_kernel(int(keys[j, 0]), int(keys[j, 1]), [k + s], [c])[0]
-                                    for j in range(B)])
-                    got = (wb if c % 2 else wa)[c // 2 * B:c // 2 * B + B].astype(float)
-                    np.testing.assert_array_equal(got, ref)
+                    got = (WB if c % 2 else WA)[c // 2 * L:c // 2 * L + L].reshape(nz.BLOCK_STEPS, B)
+                    if c // 2 not in drawn:
+                        assert not got.any()
+                        continue
+                    for j in range(B):
+                        ref = nz.normals_kernel(int(keys[j, 0]), int(keys[j, 1]), k + np.arange(nz.BLOCK_STEPS),
+                                                np.full(nz.BLOCK_STEPS, c))
+                        np.testing.assert_array_equal(got[:, j].astype(float), ref)
+
+
+@pytest.mark.parametrize("group", [None] + list(GROUP_SETS))
+def test_block_terms_equal_the_member_step_terms(group):
+    """noise.block_terms (a fill's noise terms and states for a block of 8 members, written as
+    constant + term where the blocked kernel reads its drift and bias) equals the constant
+    plus noise.step_terms member by member and step by step, bit for bit, over consecutive
+    fills and a last fill of fewer steps (the end of a chunk), and returns the state after
+    the fill's last step."""
+    noise = NOISE if group is None else GROUP_SETS[group]
+    B, NB = 8, nz.BLOCK_STEPS
+    p = nz.pack(noise, 0.1)
+    p0, npr = nz.pair_range(p)
+    gyro, rrw, accel = nz.groups_on(p)
+    keys = nz.member_keys(5, B)
+    kk = np.concatenate([keys[:, 0], keys[:, 1]])
+    states = np.empty((B, nz.N_STATE))
+    nz.init_states(p, keys, states)
+    nn = NB * npr * B
+    Z, D = np.empty(nn, dtype=np.uint64), np.empty(nn, dtype=np.uint64)
+    hi, lo = np.empty(nn, dtype=np.uint32), np.empty(nn, dtype=np.uint32)
+    WA, WB = np.zeros(nz.w_size(B), dtype=np.float32), np.zeros(nz.w_size(B), dtype=np.float32)
+    # rows of the buffer: the states, the constants, the gyro drifts, the accelerometer biases
+    r_s = 3
+    r_c = r_s + nz.N_STATE * nz.STATE_ROWS
+    r_d = r_c + 5 * NB + 2
+    r_b = r_d + 3 * NB + 1
+    xb = np.zeros((r_b + 2 * NB + 2) * B)
+    for k in range(nz.N_STATE):
+        xb[(r_s + k * nz.STATE_ROWS) * B:(r_s + k * nz.STATE_ROWS) * B + B] = states[:, k]
+    const = np.random.default_rng(3).normal(0.0, 1e-7, (5, B))
+    rep = np.repeat(const[:, None, :], NB, axis=1)
+    xb[r_c * B:(r_c + 5 * NB) * B] = rep.ravel()
+    # as in the kernel, the drift and bias rows start at the constants (a group that is off
+    # leaves them so)
+    xb[r_d * B:(r_d + 3 * NB) * B] = rep[:3].ravel()
+    xb[r_b * B:(r_b + 2 * NB) * B] = rep[3:].ravel()
+    untouched = np.ones(xb.size, dtype=bool)
+    untouched[r_s * B:(r_c + 5 * NB) * B] = False
+    untouched[r_d * B:(r_d + 3 * NB) * B] = False
+    untouched[r_b * B:(r_b + 2 * NB) * B] = False
+    k0 = 40
+    nz.block_setup(kk, B, p0, npr, k0, Z, D)
+    ref_states = states.copy()
+    out, w = np.empty(5), np.zeros(nz.N_STEP_CHANNELS)
+    k = k0
+    for ns in (NB, NB, 5):
+        nz.block_fill(Z, D, hi, lo, WA, WB, p0, B)
+        nz.block_terms(p, WA, WB, xb, B, ns, r_s, r_c, r_d, r_b, gyro, rrw, accel)
+        got = np.concatenate([xb[r_d * B:(r_d + 3 * NB) * B], xb[r_b * B:(r_b + 2 * NB) * B]]).reshape(5, NB, B)
+        for s in range(ns):
+            for j in range(B):
+                nz.step_terms(p, keys[j, 0], keys[j, 1], k + s, ref_states[j], out, w)
+                np.testing.assert_array_equal(got[:, s, j], const[:, j] + out)
+        k += ns
+        st = xb[r_s * B:(r_s + nz.N_STATE * nz.STATE_ROWS) * B].reshape(nz.N_STATE, nz.STATE_ROWS, B)[:, 0]
+        np.testing.assert_array_equal(st, ref_states.T)
+    assert not xb[untouched].any()   # nothing outside its rows
+    assert np.abs(got[:, :5] - const[:, None, :]).max() > 0
 
 
 def test_member_keys_follow_the_per_member_seed_sequence():
@@ -206,6 +282,65 @@ def test_discrete_statistics_are_exact_at_the_step():
     assert abs(np.arctanh(r) - np.arctanh(rho)) < z / math.sqrt(members - 3)  # Fisher z
 
 
+def test_innovations_form_solves_the_riccati_equation_and_its_limits():
+    """noise.innovations: P = s^2 - a^2 is the positive root of the prediction Riccati equation
+    P = phi^2 P a^2 / (P + a^2) + q^2 (residual at round-off, for white noise far above,
+    equal to and far below the Gauss-Markov part); without white noise it is the AR(1)
+    recursion itself (s = q, g = phi q, v = phi sigma); without the Gauss-Markov part, white
+    noise alone (g = v = 0, s = a)."""
+    tau, T = 0.1, 1800.0
+    phi = math.exp(-tau / T)
+    for white, sigma in ((5.8e-7, 2.4e-8), (2.4e-8 * math.sqrt(tau), 2.4e-8), (1e-12, 2.4e-8), (20 * UG, 20 * UG)):
+        f, sd, g, v = nz.innovations(white, sigma, T, tau)
+        a2, q2 = white ** 2 / tau, sigma ** 2 * (1 - phi ** 2)
+        P = sd * sd - a2
+        assert f == phi and P > 0
+        assert abs(phi ** 2 * P * a2 / (P + a2) + q2 - P) < 1e-9 * P
+        assert g == pytest.approx(phi * P / sd, rel=1e-15)
+        assert v * v == pytest.approx(sigma ** 2 - P, rel=1e-6)
+    f, sd, g, v = nz.innovations(0.0, 2.4e-8, T, tau)
+    q = 2.4e-8 * math.sqrt(-math.expm1(-2 * tau / T))
+    assert (sd, g, v) == pytest.approx((q, phi * q, phi * 2.4e-8), rel=1e-12)
+    assert nz.innovations(5.8e-7, 0.0, T, tau)[1:] == pytest.approx((5.8e-7 / math.sqrt(tau), 0.0, 0.0), rel=1e-15)
+    assert nz.innovations(0.0, 0.0, T, tau)[1:] == (0.0, 0.0, 0.0)
+
+
+def test_innovations_form_has_the_law_of_white_plus_gauss_markov_plus_random_walk():
+    """The kernels draw white noise + Gauss-Markov of one axis as one innovations sequence
+    (noise.innovations): across 20000 members its covariances are those of the sum of the
+    separate exact processes, Var d_k = N^2 / tau + sigma^2 (+ K^2 k tau with a rate random
+    walk), Cov(d_k, d_m) = sigma^2 exp(-|k - m| tau / T) (+ K^2 min(k, m) tau), from the first
+    step on (the predictor starts in its stationary law), at lags 1 and 40; the white and the
+    Gauss-Markov parts of comparable size, so that a wrong gain or start shows. Gyro axis 0
+    without, axis 1 with the random walk, axis 2 with a correlation time of two steps (where
+    the predictor's gain decides the lag-1 covariance), accelerometer axis 0."""
+    tau, T, s = 0.5, 20.0, 2.0e-7
+    N, K = s * math.sqrt(tau), 3e-9
+    sa, Ta, Na = 30 * UG, 10.0, 30 * UG * math.sqrt(tau) * 0.7
+    ns = NoiseSettings(gyro_arw=(N, N, N), gyro_bias_instability=(s, s, s), gyro_correlation_time=(T, T, 2 * tau),
+                       gyro_rrw=(0, K, 0), accel_vrw=(Na, 0), accel_bias_instability=(sa, 0),
+                       accel_correlation_time=(Ta, 1))
+    members, n = 20_000, 100
+    keys = nz.member_keys(8, members)
+    seqs = np.stack([nz.sequence_kernel(ns, tau, k, n) for k in keys])  # (members, n, 5)
+
+    def cov_theory(col, k, m):
+        if col == 3:
+            return (Na * Na / tau if k == m else 0.0) + sa * sa * math.exp(-abs(k - m) * tau / Ta)
+        c = (N * N / tau if k == m else 0.0) + s * s * math.exp(-abs(k - m) * tau / (T if col < 2 else 2 * tau))
+        return c + (K * K * min(k, m) * tau if col == 1 else 0.0)
+
+    pairs = [(k, m) for k in (0, 60) for m in (k, k + 1, k + 39)]
+    z = _z(4 * len(pairs))
+    for col in (0, 1, 2, 3):
+        for k, m in pairs:
+            x, y = seqs[:, k, col], seqs[:, m, col]
+            c = np.mean(x * y)   # zero-mean processes
+            vx, vy, c0 = cov_theory(col, k, k), cov_theory(col, m, m), cov_theory(col, k, m)
+            sd = math.sqrt((vx * vy + c0 * c0) / members)   # the sampling sd of a product moment
+            assert abs(c - c0) < z * sd, (col, k, m, c / c0)
+
+
 # -- the direct kernels -----------------------------------------------------------------------
 def _scenario(integrator, noise=NOISE, errors=ErrorFactors(gyro_drift=(0.01 * DEG_H, 0, 0.02 * DEG_H),
                                                            accel_bias=(50 * UG, -30 * UG))):
@@ -214,18 +349,6 @@ def _scenario(integrator, noise=NOISE, errors=ErrorFactors(gyro_drift=(0.01 * DE
     return Scenario(run=RunSettings(200.0, 0.1, 5.0, integrator),
                     start=StartPoint(math.radians(60.0), math.radians(30.0), math.radians(20.0), 500.0),
                     motion=LEGS, errors=errors, noise=noise)
-
-
-#: noise sets that switch the blocked kernel's groups (noise.groups_on) on and off: gyro
-#: ARW + bias instability without the rate random walk, the rate random walk alone, the
-#: accelerometers alone (a pair range that does not start at pair 0)
-GROUP_SETS = {
-    "arw_bias_instability": NoiseSettings(gyro_arw=NOISE.gyro_arw, gyro_bias_instability=NOISE.gyro_bias_instability,
-                                          gyro_correlation_time=NOISE.gyro_correlation_time, seed=NOISE.seed),
-    "rrw": NoiseSettings(gyro_rrw=NOISE.gyro_rrw, seed=NOISE.seed),
-    "accel": NoiseSettings(accel_vrw=NOISE.accel_vrw, accel_bias_instability=NOISE.accel_bias_instability,
-                           accel_correlation_time=NOISE.accel_correlation_time, seed=NOISE.seed),
-}
 
 
 @pytest.mark.parametrize("integrator,group", [("rectangle", None), ("heun", None), ("rk4", None)]

@@ -19,16 +19,20 @@ accelerometer processes to the accelerometer zero offset (``docs/model.md`` step
 Exact discretisation at the step tau (``docs/stochastic.md``): within step k the term is held
 constant at
 
-    d_k = N / sqrt(tau) w_k^ARW + b_k + r_k,
+    d_k = N / sqrt(tau) w_k + b_k + r_k,
 
 (the white part has the variance N^2 / tau, so its integral over the step has exactly the
 variance N^2 tau of the continuous angle random walk), with
 
-    b_(k+1) = exp(-tau/T) b_k + sigma sqrt(1 - exp(-2 tau/T)) w_k^GM,   b_0 = sigma w^0,
-    r_(k+1) = r_k + K sqrt(tau) w_k^RRW,                                r_0 = 0,
+    b_(k+1) = exp(-tau/T) b_k + sigma sqrt(1 - exp(-2 tau/T)) w'_k,   b_0 ~ N(0, sigma^2),
+    r_(k+1) = r_k + K sqrt(tau) w''_k,                               r_0 = 0,
 
 the exact transition of the Gauss-Markov and the random-walk states over tau (the Gauss-Markov
-state starts in its stationary distribution).
+state starts in its stationary distribution). The kernels draw the sum of the white and the
+Gauss-Markov parts, a stationary ARMA(1, 1) sequence, through its steady-state innovations
+form (:func:`innovations`): x_k + s e_k with x_(k+1) = phi x_k + g e_k, started in its
+stationary law, which has exactly the same joint distribution with one normal per axis and
+step instead of two.
 
 The unit normals w come from a counter-based generator: :func:`normal_pair` takes output
 number 16 step + pair of the member's SplitMix64 stream (seed and increment from its key:
@@ -36,8 +40,8 @@ number 16 step + pair of the member's SplitMix64 stream (seed and increment from
 by branch-free polynomials so that loops over members vectorise (within 3.4e-6 of the
 float64 definition, :func:`normals_numpy`). A member's sequence is a pure function of its
 key, so it is the same whatever the chunking, the number of threads or the order of the
-members; the batch kernel draws 8 steps for a block of 8 members at once
-(:func:`block_setup`, :func:`block_fill`, :func:`block_apply`), the same bits as
+members; the batch kernel draws 16 steps for a block of 8 members at once
+(:func:`block_setup`, :func:`block_fill`, :func:`block_terms`), the same bits as
 :func:`step_terms`. Member keys come from :class:`numpy.random.SeedSequence`:
 :func:`member_keys`.
 """
@@ -55,33 +59,31 @@ from inslab.scenario import NoiseSettings
 
 # -- channels of the generator ----------------------------------------------------------------
 #: channel numbers: a normal is (key, step, channel); channels 2p and 2p+1 share one hash
-CH_ARW = 0          # 3: gyro ARW x, y, z
-CH_GGM = 3          # 3: gyro Gauss-Markov drive
-CH_RRW = 6          # 3: gyro rate random walk drive
-CH_VRW = 9          # 2: accel VRW x, y
-CH_AGM = 11         # 2: accel Gauss-Markov drive
-CH_GGM0 = 13        # 3: gyro Gauss-Markov initial state (step 0)
-CH_AGM0 = 16        # 2: accel Gauss-Markov initial state (step 0)
-N_CHANNELS = 18
+CH_GYRO = 0         # 3: gyro innovation x, y, z (white noise + Gauss-Markov, innovations form)
+CH_ACCEL = 3        # 2: accel innovation x, y (white noise + Gauss-Markov, innovations form)
+CH_RRW = 5          # 3: gyro rate random walk drive (last: the sets without it draw fewer pairs)
+CH_GYRO0 = 8        # 3: gyro predictor initial state (step 0)
+CH_ACCEL0 = 11      # 2: accel predictor initial state (step 0)
+N_CHANNELS = 13
 #: channel pairs per step (the counter is step * PAIRS_PER_STEP + pair)
 PAIRS_PER_STEP = 16
 
-# -- packed coefficients (kernel layout) ------------------------------------------------------
-P_ARW = 0       # 3: N / sqrt(tau)
-P_GPHI = 3      # 3: exp(-tau / T)
-P_GQ = 6        # 3: sigma sqrt(1 - exp(-2 tau / T))
-P_GSIG = 9      # 3: sigma (stationary, initial state)
+# -- packed coefficients (kernel layout): per axis, of innovations() --------------------------
+P_GPHI = 0      # 3: exp(-tau / T)
+P_GS = 3        # 3: innovation standard deviation sqrt(P + N^2 / tau)
+P_GG = 6        # 3: predictor gain phi P / sqrt(P + N^2 / tau)
+P_GV = 9        # 3: predictor standard deviation sqrt(sigma^2 - P) (initial state)
 P_RRW = 12      # 3: K sqrt(tau)
-P_VRW = 15      # 2: N_v / sqrt(tau)
-P_APHI = 17     # 2
-P_AQ = 19       # 2
-P_ASIG = 21     # 2
+P_APHI = 15     # 2: as P_GPHI .. P_GV for the accelerometers
+P_AS = 17       # 2
+P_AG = 19       # 2
+P_AV = 21       # 2
 N_PACKED = 23
 
 # -- per-member noise state -------------------------------------------------------------------
-S_GGM = 0       # 3: gyro Gauss-Markov state [rad/s]
+S_GYRO = 0      # 3: gyro predictor [rad/s]
 S_RRW = 3       # 3: gyro rate random walk state [rad/s]
-S_AGM = 6       # 2: accel Gauss-Markov state [m/s^2]
+S_ACCEL = 6     # 2: accel predictor [m/s^2]
 N_STATE = 8
 
 #: the noise kinds (sources of the error budget): name -> (settings key, axes)
@@ -368,40 +370,62 @@ def run_noise(scenario, tau: float, members: int, keys=None):
 
 
 # -- coefficients ----------------------------------------------------------------------------
+def innovations(white: float, sigma: float, corr_time: float, tau: float):
+    """The steady-state innovations form of one axis's held white noise plus Gauss-Markov term
+    at step tau [s] (``docs/stochastic.md``, "The innovations form"): (phi, s, g, v).
+
+    d_k = N / sqrt(tau) w_k + b_k (white density N [unit s^0.5], Gauss-Markov b of standard
+    deviation sigma and correlation time T [s], stationary) is an ARMA(1, 1) sequence; it has
+    the same joint law as d_k = x_k + s e_k, x_(k+1) = phi x_k + g e_k with e_k independent
+    unit normals and x_0 ~ N(0, v^2), where P is the stationary prediction-error variance of
+    b (the positive root of the Riccati equation P = phi^2 P a^2 / (P + a^2) + q^2, a^2 =
+    N^2 / tau, q^2 = sigma^2 (1 - phi^2)), s^2 = P + a^2, g = phi P / s, v^2 = sigma^2 - P.
+    One normal per step instead of two. Axis off (N = sigma = 0): all zero.
+    """
+    a2 = white * white / tau
+    one_m_phi2 = -math.expm1(-2.0 * tau / corr_time)
+    phi = math.exp(-tau / corr_time)
+    q2 = sigma * sigma * one_m_phi2
+    # P^2 + b P - c / 4 = 0 with b = a^2 (1 - phi^2) - q^2 = (1 - phi^2)(a^2 - sigma^2), c = 4 q^2 a^2:
+    # the positive root, by the form without cancellation
+    b = one_m_phi2 * (a2 - sigma * sigma)
+    c = 4.0 * q2 * a2
+    root = math.sqrt(b * b + c)
+    P = c / (2.0 * (b + root)) if b > 0.0 else 0.5 * (root - b)
+    s2 = P + a2
+    if s2 <= 0.0:
+        return phi, 0.0, 0.0, 0.0
+    sd = math.sqrt(s2)
+    return phi, sd, phi * P / sd, math.sqrt(max(sigma * sigma - P, 0.0))
+
+
 def pack(noise: NoiseSettings, tau: float) -> np.ndarray:
     """The kernel coefficients (:data:`N_PACKED`) of the exact discretisation at step tau [s];
     an empty array when the noise is off (the kernels then take their noise-free path)."""
     if not noise.enabled:
         return np.zeros(0)
     p = np.zeros(N_PACKED)
-    sq = math.sqrt(tau)
     for i in range(3):
-        p[P_ARW + i] = noise.gyro_arw[i] / sq
-        phi = math.exp(-tau / noise.gyro_correlation_time[i])
-        s = noise.gyro_bias_instability[i]
-        p[P_GPHI + i] = phi
-        p[P_GQ + i] = s * math.sqrt(-math.expm1(-2.0 * tau / noise.gyro_correlation_time[i]))
-        p[P_GSIG + i] = s
-        p[P_RRW + i] = noise.gyro_rrw[i] * sq
+        (p[P_GPHI + i], p[P_GS + i], p[P_GG + i],
+         p[P_GV + i]) = innovations(noise.gyro_arw[i], noise.gyro_bias_instability[i],
+                                    noise.gyro_correlation_time[i], tau)
+        p[P_RRW + i] = noise.gyro_rrw[i] * math.sqrt(tau)
     for i in range(2):
-        p[P_VRW + i] = noise.accel_vrw[i] / sq
-        phi = math.exp(-tau / noise.accel_correlation_time[i])
-        s = noise.accel_bias_instability[i]
-        p[P_APHI + i] = phi
-        p[P_AQ + i] = s * math.sqrt(-math.expm1(-2.0 * tau / noise.accel_correlation_time[i]))
-        p[P_ASIG + i] = s
+        (p[P_APHI + i], p[P_AS + i], p[P_AG + i],
+         p[P_AV + i]) = innovations(noise.accel_vrw[i], noise.accel_bias_instability[i],
+                                    noise.accel_correlation_time[i], tau)
     return p
 
 
 @njit(cache=True, inline="always")
 def init_state(p, k0, k1, state):
-    """The noise state at step 0: Gauss-Markov states drawn from their stationary law, random
+    """The noise state at step 0: the predictors drawn from their stationary law, the random
     walks zero."""
     for i in range(3):
-        state[S_GGM + i] = p[P_GSIG + i] * normal(k0, k1, 0, CH_GGM0 + i) if p[P_GSIG + i] != 0.0 else 0.0
+        state[S_GYRO + i] = p[P_GV + i] * normal(k0, k1, 0, CH_GYRO0 + i) if p[P_GV + i] != 0.0 else 0.0
         state[S_RRW + i] = 0.0
     for i in range(2):
-        state[S_AGM + i] = p[P_ASIG + i] * normal(k0, k1, 0, CH_AGM0 + i) if p[P_ASIG + i] != 0.0 else 0.0
+        state[S_ACCEL + i] = p[P_AV + i] * normal(k0, k1, 0, CH_ACCEL0 + i) if p[P_AV + i] != 0.0 else 0.0
 
 
 @njit(cache=True)
@@ -411,10 +435,10 @@ def init_states(p, keys, states):
         init_state(p, keys[m, 0], keys[m, 1], states[m])
 
 
-#: the packed coefficient of each per-step channel 0..12 (zero: the channel is off)
-CHANNEL_COEF = np.array([P_ARW, P_ARW + 1, P_ARW + 2, P_GQ, P_GQ + 1, P_GQ + 2, P_RRW, P_RRW + 1,
-                         P_RRW + 2, P_VRW, P_VRW + 1, P_AQ, P_AQ + 1], dtype=np.int64)
-N_STEP_CHANNELS = 13
+#: the packed coefficient of each per-step channel 0..7 (zero: the channel is off)
+CHANNEL_COEF = np.array([P_GS, P_GS + 1, P_GS + 2, P_AS, P_AS + 1, P_RRW, P_RRW + 1, P_RRW + 2],
+                        dtype=np.int64)
+N_STEP_CHANNELS = 8
 
 
 @njit(cache=True, inline="always")
@@ -422,26 +446,25 @@ def step_terms(p, k0, k1, k, state, out, w):
     """The noise terms held during step k into out[0:3] (gyro drift [rad/s]) and out[3:5]
     (accelerometer bias [m/s^2]); then advance ``state`` to step k + 1 (exact transition).
 
-    One hash gives both normals of a channel pair, so a pair is drawn when either of its
-    channels is on. ``w`` is a work array of at least :data:`N_STEP_CHANNELS` + 1 zeros (the
-    channels that are off stay zero).
+    Per axis: the predictor x plus the innovation s e (white noise plus Gauss-Markov, in the
+    innovations form of :func:`innovations`), plus the rate random walk r; then x <- phi x +
+    g e, r <- r + K sqrt(tau) w. One hash gives both normals of a channel pair, so a pair is
+    drawn when either of its channels is on. ``w`` is a work array of at least
+    :data:`N_STEP_CHANNELS` zeros (the channels that are off stay zero).
     """
-    for pr in range((N_STEP_CHANNELS + 1) // 2):
+    for pr in range(N_STEP_CHANNELS // 2):
         c0 = 2 * pr
-        on = p[CHANNEL_COEF[c0]] != 0.0
-        if c0 + 1 < N_STEP_CHANNELS:
-            on = on or p[CHANNEL_COEF[c0 + 1]] != 0.0
-        if on:
+        if p[CHANNEL_COEF[c0]] != 0.0 or p[CHANNEL_COEF[c0 + 1]] != 0.0:
             a, b = normal_pair(k0, k1, k, pr)
             w[c0] = a
             w[c0 + 1] = b
     for i in range(3):
-        out[i] = state[S_GGM + i] + state[S_RRW + i] + p[P_ARW + i] * w[CH_ARW + i]
-        state[S_GGM + i] = p[P_GPHI + i] * state[S_GGM + i] + p[P_GQ + i] * w[CH_GGM + i]
+        out[i] = state[S_GYRO + i] + state[S_RRW + i] + p[P_GS + i] * w[CH_GYRO + i]
+        state[S_GYRO + i] = p[P_GPHI + i] * state[S_GYRO + i] + p[P_GG + i] * w[CH_GYRO + i]
         state[S_RRW + i] += p[P_RRW + i] * w[CH_RRW + i]
     for i in range(2):
-        out[3 + i] = state[S_AGM + i] + p[P_VRW + i] * w[CH_VRW + i]
-        state[S_AGM + i] = p[P_APHI + i] * state[S_AGM + i] + p[P_AQ + i] * w[CH_AGM + i]
+        out[3 + i] = state[S_ACCEL + i] + p[P_AS + i] * w[CH_ACCEL + i]
+        state[S_ACCEL + i] = p[P_APHI + i] * state[S_ACCEL + i] + p[P_AG + i] * w[CH_ACCEL + i]
 
 
 #: steps of normals that the block kernels draw at once (:func:`block_fill`)
@@ -470,14 +493,14 @@ def pair_range(p):
 @njit(cache=True, inline="always")
 def block_setup(kk, B, p0, npr, k, Z, D):
     """The flat work arrays of :func:`block_fill` for a block of B members with keys kk (2 B;
-    k0 then k1), the pair range (p0, npr) and the first step k: element n = (s npr + i) B + j
-    (step ahead s < :data:`BLOCK_STEPS`, pair p0 + i, member j) holds the SplitMix64 state
-    k0_j + (16 (k + s) + p0 + i) gamma_j of :func:`hash64` in Z[n] and the advance of one fill,
-    16 BLOCK_STEPS gamma_j, in D[n] (uint64, BLOCK_STEPS npr B each). The product is formed
-    mod 2^64 from k, so Z is the same whatever step a chunk starts at."""
+    k0 then k1), the pair range (p0, npr) and the first step k: element n = (i BLOCK_STEPS +
+    s) B + j (pair p0 + i, step ahead s < :data:`BLOCK_STEPS`, member j) holds the SplitMix64
+    state k0_j + (16 (k + s) + p0 + i) gamma_j of :func:`hash64` in Z[n] and the advance of
+    one fill, 16 BLOCK_STEPS gamma_j, in D[n] (uint64, BLOCK_STEPS npr B each). The product is
+    formed mod 2^64 from k, so Z is the same whatever step a chunk starts at."""
     n = 0
-    for s in range(BLOCK_STEPS):
-        for i in range(npr):
+    for i in range(npr):
+        for s in range(BLOCK_STEPS):
             c = np.uint64(k + s) * np.uint64(PAIRS_PER_STEP) + np.uint64(p0 + i)
             for j in range(B):
                 g = gamma(kk[B + j])
@@ -491,137 +514,152 @@ W_PAIRS = (N_STEP_CHANNELS + 1) // 2
 
 
 @njit(cache=True)
-def w_size(npr, B):
-    """The length of each of :func:`block_fill`'s normal arrays WA, WB for the pair count npr
-    and blocks of B members: the BLOCK_STEPS npr B normals between two pads of W_PAIRS B
-    zeros (so that :func:`block_apply`'s view of any step stays inside)."""
-    return (BLOCK_STEPS * npr + 2 * W_PAIRS) * B
+def w_size(B):
+    """The length of each of :func:`block_fill`'s normal arrays WA, WB for blocks of B
+    members: BLOCK_STEPS B normals for each of the W_PAIRS channel pairs (the pairs outside
+    the drawn range stay zero)."""
+    return W_PAIRS * BLOCK_STEPS * B
 
 
 @njit(cache=True, inline="always")
-def block_fill(Z, D, HI, LO, WA, WB, B):
+def block_fill(Z, D, HI, LO, WA, WB, p0, B):
     """The normals of the next BLOCK_STEPS steps of a block (states Z, advanced by D: see
     :func:`block_setup`; call once per BLOCK_STEPS steps) into WA and WB (float32,
-    :func:`w_size` each; the pads stay zero): the first and the second normal of element n =
-    (s npr + i) B + j (step ahead s, pair p0 + i, member j) at W_PAIRS B + n. HI, LO (Z.size)
-    uint32 work: the hashes' halves.
+    :func:`w_size` each): the first and the second normal of channel pair q at step ahead s
+    for member j at (q BLOCK_STEPS + s) B + j, so that a channel's normals over the steps are
+    contiguous (:func:`block_terms`). HI, LO (Z.size) uint32 work: the hashes' halves.
 
     Two flat loops over the Z.size elements without branches, with a trip count known only
     at run time (so LLVM vectorises them rather than unrolling them into scalar code; and
-    long, so that the transform's long dependency chains overlap): the 64-bit hashing (4
-    lanes of AVX2; one finaliser per pair, the state advanced by an addition), then the
-    transform in float32 (8 lanes)."""
+    long, so that the transform's long dependency chains overlap): the 64-bit hashing (8
+    lanes of AVX-512), then the transform in float32 (16 lanes)."""
     for n in range(Z.shape[0]):
         z = Z[n]
         h = _mix64(z)
         Z[n] = z + D[n]
         HI[n] = np.uint32(h >> _S32)
         LO[n] = np.uint32(h & _LOW32)
-    wa = WA[W_PAIRS * B:W_PAIRS * B + Z.shape[0]]   # views: loop-counter indices, no wraparound
-    wb = WB[W_PAIRS * B:W_PAIRS * B + Z.shape[0]]
+    o = p0 * BLOCK_STEPS * B
+    wa = WA[o:o + Z.shape[0]]   # views: loop-counter indices, no wraparound
+    wb = WB[o:o + Z.shape[0]]
     for n in range(Z.shape[0]):
         a, b = _box_muller32(HI[n], LO[n])
         wa[n] = a
         wb[n] = b
 
 
-@njit(cache=True, inline="always")
-def block_rows(WA, WB, s, p0, npr, B):
-    """Views (W_PAIRS B long) of the normals of step ahead s in :func:`block_fill`'s arrays WA,
-    WB: channel c of member j at (c // 2) B + j of the first view for c even, of the second
-    for c odd, whatever the drawn range, so that :func:`block_apply` reads every channel at
-    a fixed offset.
-    Pairs outside the drawn range (p0, npr) read a pad or a neighbouring step's normals: their
-    channels are off, so their zero coefficients cancel them."""
-    o = (W_PAIRS + s * npr - p0) * B
-    return WA[o:o + W_PAIRS * B], WB[o:o + W_PAIRS * B]
-
-
-@njit(cache=True, inline="always")
-def _white_and_gm(xb, B, j, r_out, r_const, r_gm, a, w, f, q, w_gm):
-    """One axis of :func:`block_apply` without a random walk, for member j: the constant of row
-    r_const plus the Gauss-Markov state g (row r_gm) plus the white term a w into row r_out,
-    then g <- f g + q w_gm (the order of :func:`step_terms`' operations; w, w_gm float32)."""
-    g = xb[r_gm * B + j]
-    xb[r_out * B + j] = xb[r_const * B + j] + (g + a * float(w))
-    xb[r_gm * B + j] = f * g + q * float(w_gm)
-
-
 @njit(cache=True)
 def groups_on(p):
     """(gyro, rate random walk, accelerometer): whether any gyro channel, any gyro rate random
     walk, any accelerometer channel (or initial state) is on, from the packed coefficients
-    (:func:`block_apply` skips the groups that are off)."""
+    (:func:`block_terms` skips the groups that are off)."""
     gyro = False
     rrw = False
     for i in range(3):
-        gyro = gyro or p[P_ARW + i] != 0.0 or p[P_GQ + i] != 0.0 or p[P_GSIG + i] != 0.0
+        gyro = gyro or p[P_GS + i] != 0.0 or p[P_GV + i] != 0.0
         rrw = rrw or p[P_RRW + i] != 0.0
     accel = False
     for i in range(2):
-        accel = accel or p[P_VRW + i] != 0.0 or p[P_AQ + i] != 0.0 or p[P_ASIG + i] != 0.0
+        accel = accel or p[P_AS + i] != 0.0 or p[P_AV + i] != 0.0
     return gyro or rrw, rrw, accel
 
 
-@njit(cache=True, inline="always")
-def block_apply(p, s, p0, npr, WA, WB, xb, B, nm, r_s, r_c, r_d, r_b, gyro, rrw, accel):
-    """:func:`step_terms` for a block of B members whose states live in a flat
-    structure-of-arrays buffer xb (row r holds component r of member j at r * B + j), from the
-    normals WA, WB of step ahead s (:func:`block_fill`, pair range p0, npr): the noise state in rows r_s .. r_s +
-    N_STATE - 1 (advanced to the next step), the constant drift and bias in rows r_c .. r_c +
-    4, the constant plus the step's noise term into rows r_d .. r_d + 2 (gyro drift) and r_b,
-    r_b + 1 (accelerometer bias), for the first nm members.
+#: rows of one noise state in a block's buffer: its value at the steps ahead 0 .. BLOCK_STEPS
+STATE_ROWS = BLOCK_STEPS + 1
 
-    The groups that are off (``gyro``, ``rrw``, ``accel`` of :func:`groups_on`) are skipped:
-    their rows keep the constants, and their states stay zero. Each group is one loop over the
-    members (a run-time trip count, every access at a fixed offset from xb or from the step's
-    step's views of WA, WB: it vectorises with run-time alias checks). The same numbers as
-    :func:`step_terms` member by member, then added to the constants (a channel that is off
-    has a zero coefficient, or a zero normal; a rate random walk that is off adds an exact
-    0.0)."""
-    wa, wb = block_rows(WA, WB, s, p0, npr, B)
+
+@njit(cache=True, inline="always")
+def _w(WA, WB, c, L, n):
+    """The normal of channel c at element n (step ahead s, member j: n = s B + j) of
+    :func:`block_fill`'s arrays: WA holds the even, WB the odd channels, a pair's BLOCK_STEPS B
+    normals (L) after the other (c is a constant in the kernels: the choice is made at compile
+    time)."""
+    return WA[c // 2 * L + n] if c % 2 == 0 else WB[c // 2 * L + n]
+
+
+@njit(cache=True, inline="always")
+def _innovation(xb, B, i_out, i_c, i_x, n, sd, e, f, g):
+    """One axis of :func:`block_terms` without a random walk at element n: the constant
+    (xb[i_c + n]) plus the predictor x (xb[i_x + n]) plus the innovation sd e into
+    xb[i_out + n], then x <- f x + g e at the next step, B elements on (the order of
+    :func:`step_terms`' operations; e float32)."""
+    x = xb[i_x + n]
+    xb[i_out + n] = xb[i_c + n] + (x + sd * float(e))
+    xb[i_x + n + B] = f * x + g * float(e)
+
+
+@njit(cache=True, inline="always")
+def block_terms(p, WA, WB, xb, B, ns, r_s, r_c, r_d, r_b, gyro, rrw, accel):
+    """:func:`step_terms` for the next ns <= BLOCK_STEPS steps of a block of B members, from the
+    normals WA, WB of :func:`block_fill`, in the block's flat structure-of-arrays buffer xb
+    (row r holds member j at r B + j): noise state k at step ahead s in row r_s + k
+    STATE_ROWS + s (row s = 0 holds the state at the first step on entry, and the state
+    after the ns steps on return). The constant plus the noise term of step ahead s go to
+    row r_d + i BLOCK_STEPS + s for the gyro drift of axis i [rad/s], r_b + i BLOCK_STEPS + s
+    for the accelerometer bias [m/s^2]; the constants are read from rows r_c + t
+    BLOCK_STEPS + s (t: gyro 0-2, accelerometer 3-4; the same value at every s).
+
+    The noise does not depend on the motion, so a whole fill's terms are formed at once:
+    with n = s B + j every access is at a fixed offset from xb or from WA, WB plus n, and
+    each state's recursion reads at n what the element B earlier wrote at n + B, so each
+    group (``gyro``, ``rrw``, ``accel`` of :func:`groups_on`; the groups that are off are
+    skipped, their terms and states stay zero) is one loop that vectorises with vectors of
+    up to B members. The same numbers as :func:`step_terms` member by member (a channel that
+    is off has a zero coefficient or reads a zero normal; a rate random walk that is off
+    adds an exact 0.0)."""
+    m = ns * B
+    L = BLOCK_STEPS * B
+    S = STATE_ROWS * B
+    x0 = r_s * B + S_GYRO * S
+    r0 = r_s * B + S_RRW * S
+    e0 = r_s * B + S_ACCEL * S
+    d0 = r_d * B
+    b0 = r_b * B
+    c0 = r_c * B
     if gyro:
-        a0, a1, a2 = p[P_ARW], p[P_ARW + 1], p[P_ARW + 2]
         f0, f1, f2 = p[P_GPHI], p[P_GPHI + 1], p[P_GPHI + 2]
-        q0, q1, q2 = p[P_GQ], p[P_GQ + 1], p[P_GQ + 2]
+        s0, s1, s2 = p[P_GS], p[P_GS + 1], p[P_GS + 2]
+        g0, g1, g2 = p[P_GG], p[P_GG + 1], p[P_GG + 2]
         if rrw:
             k0, k1, k2 = p[P_RRW], p[P_RRW + 1], p[P_RRW + 2]
-            for j in range(nm):
-                # gyro axes: ARW, Gauss-Markov, rate random walk
-                g = xb[(r_s + S_GGM) * B + j]
-                rr = xb[(r_s + S_RRW) * B + j]
-                xb[(r_d + 0) * B + j] = xb[(r_c + 0) * B + j] + (g + rr + a0 * float(wa[CH_ARW // 2 * B + j]))
-                xb[(r_s + S_GGM) * B + j] = f0 * g + q0 * float(wb[CH_GGM // 2 * B + j])
-                xb[(r_s + S_RRW) * B + j] = rr + k0 * float(wa[CH_RRW // 2 * B + j])
-                g = xb[(r_s + S_GGM + 1) * B + j]
-                rr = xb[(r_s + S_RRW + 1) * B + j]
-                xb[(r_d + 1) * B + j] = xb[(r_c + 1) * B + j] + (g + rr + a1 * float(wb[(CH_ARW + 1) // 2 * B + j]))
-                xb[(r_s + S_GGM + 1) * B + j] = f1 * g + q1 * float(wa[(CH_GGM + 1) // 2 * B + j])
-                xb[(r_s + S_RRW + 1) * B + j] = rr + k1 * float(wb[(CH_RRW + 1) // 2 * B + j])
-                g = xb[(r_s + S_GGM + 2) * B + j]
-                rr = xb[(r_s + S_RRW + 2) * B + j]
-                xb[(r_d + 2) * B + j] = xb[(r_c + 2) * B + j] + (g + rr + a2 * float(wa[(CH_ARW + 2) // 2 * B + j]))
-                xb[(r_s + S_GGM + 2) * B + j] = f2 * g + q2 * float(wb[(CH_GGM + 2) // 2 * B + j])
-                xb[(r_s + S_RRW + 2) * B + j] = rr + k2 * float(wa[(CH_RRW + 2) // 2 * B + j])
+            for n in range(m):
+                # gyro axes: the innovations form of the white noise + Gauss-Markov, rate random walk
+                x = xb[x0 + n]
+                rr = xb[r0 + n]
+                e = float(_w(WA, WB, CH_GYRO, L, n))
+                xb[d0 + n] = xb[c0 + n] + (x + rr + s0 * e)
+                xb[x0 + n + B] = f0 * x + g0 * e
+                xb[r0 + n + B] = rr + k0 * float(_w(WA, WB, CH_RRW, L, n))
+                x = xb[x0 + S + n]
+                rr = xb[r0 + S + n]
+                e = float(_w(WA, WB, CH_GYRO + 1, L, n))
+                xb[d0 + L + n] = xb[c0 + L + n] + (x + rr + s1 * e)
+                xb[x0 + S + n + B] = f1 * x + g1 * e
+                xb[r0 + S + n + B] = rr + k1 * float(_w(WA, WB, CH_RRW + 1, L, n))
+                x = xb[x0 + 2 * S + n]
+                rr = xb[r0 + 2 * S + n]
+                e = float(_w(WA, WB, CH_GYRO + 2, L, n))
+                xb[d0 + 2 * L + n] = xb[c0 + 2 * L + n] + (x + rr + s2 * e)
+                xb[x0 + 2 * S + n + B] = f2 * x + g2 * e
+                xb[r0 + 2 * S + n + B] = rr + k2 * float(_w(WA, WB, CH_RRW + 2, L, n))
         else:
-            for j in range(nm):
-                # gyro axes: ARW, Gauss-Markov (the rate random walk states stay zero)
-                _white_and_gm(xb, B, j, r_d, r_c, r_s + S_GGM, a0, wa[CH_ARW // 2 * B + j], f0, q0,
-                              wb[CH_GGM // 2 * B + j])
-                _white_and_gm(xb, B, j, r_d + 1, r_c + 1, r_s + S_GGM + 1, a1, wb[(CH_ARW + 1) // 2 * B + j],
-                              f1, q1, wa[(CH_GGM + 1) // 2 * B + j])
-                _white_and_gm(xb, B, j, r_d + 2, r_c + 2, r_s + S_GGM + 2, a2, wa[(CH_ARW + 2) // 2 * B + j],
-                              f2, q2, wb[(CH_GGM + 2) // 2 * B + j])
+            for n in range(m):
+                # gyro axes (the rate random walk states stay zero)
+                _innovation(xb, B, d0, c0, x0, n, s0, _w(WA, WB, CH_GYRO, L, n), f0, g0)
+                _innovation(xb, B, d0 + L, c0 + L, x0 + S, n, s1, _w(WA, WB, CH_GYRO + 1, L, n), f1, g1)
+                _innovation(xb, B, d0 + 2 * L, c0 + 2 * L, x0 + 2 * S, n, s2, _w(WA, WB, CH_GYRO + 2, L, n),
+                            f2, g2)
     if accel:
-        v0, v1 = p[P_VRW], p[P_VRW + 1]
         h0, h1 = p[P_APHI], p[P_APHI + 1]
-        e0, e1 = p[P_AQ], p[P_AQ + 1]
-        for j in range(nm):
-            # accelerometer axes: VRW, Gauss-Markov
-            _white_and_gm(xb, B, j, r_b, r_c + 3, r_s + S_AGM, v0, wb[CH_VRW // 2 * B + j], h0, e0,
-                          wb[CH_AGM // 2 * B + j])
-            _white_and_gm(xb, B, j, r_b + 1, r_c + 4, r_s + S_AGM + 1, v1, wa[(CH_VRW + 1) // 2 * B + j], h1, e1,
-                          wa[(CH_AGM + 1) // 2 * B + j])
+        v0, v1 = p[P_AS], p[P_AS + 1]
+        a0, a1 = p[P_AG], p[P_AG + 1]
+        for n in range(m):
+            # accelerometer axes
+            _innovation(xb, B, b0, c0 + 3 * L, e0, n, v0, _w(WA, WB, CH_ACCEL, L, n), h0, a0)
+            _innovation(xb, B, b0 + L, c0 + 4 * L, e0 + S, n, v1, _w(WA, WB, CH_ACCEL + 1, L, n), h1, a1)
+    for k in range(N_STATE):   # the states after the ns steps: the next fill's first step
+        for j in range(B):
+            xb[r_s * B + k * S + j] = xb[r_s * B + k * S + m + j]
 
 
 # -- sequences in NumPy (the twin's input, the Allan tests) -------------------------------------
@@ -640,8 +678,8 @@ def sequence(noise: NoiseSettings, tau: float, key, n_steps: int, normals=None) 
     """The noise terms of one member over steps 0..n_steps-1, computed with NumPy:
     (n_steps, 5): gyro drift x, y, z [rad/s], accelerometer bias x, y [m/s^2].
 
-    An independent implementation of the discretisation (scipy's lfilter, cumulative sums) on
-    the unit normals ``normals(k0, k1, steps, channels)``: by default :func:`normals_numpy`
+    A second implementation of the kernels' recursions (scipy's lfilter, cumulative sums; the
+    coefficients of :func:`innovations`) on the unit normals ``normals(k0, k1, steps, channels)``: by default :func:`normals_numpy`
     (the generator's float64 definition; then within ~1e-6 relative of the kernels' terms);
     with :func:`normals_kernel` (the kernels' own normals) the same numbers as the kernels'
     :func:`step_terms` to round-off, which is what the twins of the direct kernels are fed.
@@ -661,22 +699,20 @@ def sequence(noise: NoiseSettings, tau: float, key, n_steps: int, normals=None) 
         return float(normals(k0, k1, np.zeros(1, dtype=np.uint64), np.array([ch]))[0])
 
     for i in range(3):
-        if noise.gyro_arw[i]:
-            out[:, i] += noise.gyro_arw[i] / math.sqrt(tau) * w(CH_ARW + i)
-        s, T = noise.gyro_bias_instability[i], noise.gyro_correlation_time[i]
-        if s:
-            out[:, i] += _gm_filter(math.exp(-tau / T), s * math.sqrt(-math.expm1(-2 * tau / T)),
-                                    s * w0(CH_GGM0 + i), w(CH_GGM + i))
+        phi, sd, g, v = innovations(noise.gyro_arw[i], noise.gyro_bias_instability[i],
+                                    noise.gyro_correlation_time[i], tau)
+        if sd:
+            e = w(CH_GYRO + i)
+            out[:, i] += _gm_filter(phi, g, v * w0(CH_GYRO0 + i), e) + sd * e
         if noise.gyro_rrw[i]:
             inc = noise.gyro_rrw[i] * math.sqrt(tau) * w(CH_RRW + i)
             out[1:, i] += np.cumsum(inc[:-1])
     for i in range(2):
-        if noise.accel_vrw[i]:
-            out[:, 3 + i] += noise.accel_vrw[i] / math.sqrt(tau) * w(CH_VRW + i)
-        s, T = noise.accel_bias_instability[i], noise.accel_correlation_time[i]
-        if s:
-            out[:, 3 + i] += _gm_filter(math.exp(-tau / T), s * math.sqrt(-math.expm1(-2 * tau / T)),
-                                        s * w0(CH_AGM0 + i), w(CH_AGM + i))
+        phi, sd, g, v = innovations(noise.accel_vrw[i], noise.accel_bias_instability[i],
+                                    noise.accel_correlation_time[i], tau)
+        if sd:
+            e = w(CH_ACCEL + i)
+            out[:, 3 + i] += _gm_filter(phi, g, v * w0(CH_ACCEL0 + i), e) + sd * e
     return out
 
 

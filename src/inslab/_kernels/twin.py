@@ -47,8 +47,9 @@ trihedron_inverse_radii = _G.trihedron_inverse_radii
 from inslab.noise import N_STATE as N_NOISE_STATE
 from inslab.noise import N_STEP_CHANNELS as N_NOISE_CHANNELS
 from inslab.noise import BLOCK_STEPS as NOISE_BLOCK_STEPS
-from inslab.noise import block_apply as noise_block_apply
+from inslab.noise import STATE_ROWS as NOISE_STATE_ROWS
 from inslab.noise import block_fill as noise_block_fill
+from inslab.noise import block_terms as noise_block_terms
 from inslab.noise import block_setup as noise_block_setup
 from inslab.noise import groups_on as noise_groups_on
 from inslab.noise import pair_range as noise_pair_range
@@ -594,9 +595,53 @@ def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_mem
 #: members per block of the blocked rectangle-scheme kernel
 BLOCK = 8
 _RQ = N_REAL + N_ERR  # rows of the Newton pair (r, 1/R_E) in a block's buffer
-_NC = _RQ + 2  # rows of the constant drift (3) and bias (2) in a block's buffer (noise on)
-_NS = _NC + 5  # rows of the noise state (noise.N_STATE)
-_NW = _NS + N_NOISE_STATE  # rows of a block's buffer
+# noise on: the rows below follow (a block's buffer has _NW rows; without noise _NS)
+_NS = _RQ + 2  # the noise states over a fill's steps (noise.block_terms)
+_NC = _NS + N_NOISE_STATE * NOISE_STATE_ROWS  # the constant drift (3) and bias (2), each for BLOCK_STEPS steps
+_NE = _NC + 5 * NOISE_BLOCK_STEPS  # the factors of each step ahead: factor n, step s in row _NE + n BLOCK_STEPS + s
+_NW = _NE + N_ERR * NOISE_BLOCK_STEPS
+
+
+@njit(cache=True, inline="always")
+def _block_member_step(x, j, eo, es, tau, a, e2, h, ax, ay, az, hd, ox, oy, oz, eps, U, cw, ca, cb, cc):
+    """One rectangle step of member j of a block (the loop body of :func:`_members_chunk_rect`:
+    the Newton pair of the Earth radius, the right-hand side, the state update), with the
+    factors read at x[eo + n es] for factor n."""
+    re, r, q = earth_radius_newton(a, e2, x[2 * BLOCK + j], h, x[_RQ * BLOCK + j],
+                                   x[(_RQ + 1) * BLOCK + j])
+    x[_RQ * BLOCK + j] = r
+    x[(_RQ + 1) * BLOCK + j] = q
+    d = rhs_core(x[j], x[BLOCK + j], x[2 * BLOCK + j], x[3 * BLOCK + j], x[4 * BLOCK + j],
+                 x[5 * BLOCK + j], x[6 * BLOCK + j], x[7 * BLOCK + j], x[8 * BLOCK + j],
+                 x[9 * BLOCK + j], x[10 * BLOCK + j], ax, ay, az, hd, re, q,
+                 eps, U, cw, ca, cb, cc, x, eo, es, ox, oy, oz, True)
+    # written out (not a loop over the tuple) so that the loop over j vectorises;
+    # fma as in twin_chunk_rect (the same results bit for bit)
+    x[j] = fma(tau, d[0], x[j])
+    x[BLOCK + j] = fma(tau, d[1], x[BLOCK + j])
+    x[2 * BLOCK + j] = fma(tau, d[2], x[2 * BLOCK + j])
+    x[3 * BLOCK + j] = fma(tau, d[3], x[3 * BLOCK + j])
+    x[4 * BLOCK + j] = fma(tau, d[4], x[4 * BLOCK + j])
+    x[5 * BLOCK + j] = fma(tau, d[5], x[5 * BLOCK + j])
+    x[6 * BLOCK + j] = fma(tau, d[6], x[6 * BLOCK + j])
+    x[7 * BLOCK + j] = fma(tau, d[7], x[7 * BLOCK + j])
+    x[8 * BLOCK + j] = fma(tau, d[8], x[8 * BLOCK + j])
+    x[9 * BLOCK + j] = fma(tau, d[9], x[9 * BLOCK + j])
+    x[10 * BLOCK + j] = fma(tau, d[10], x[10 * BLOCK + j])
+
+
+@njit(cache=True)
+def _block_noise(Z, D, HI, LO, WA, WB, p0, p, x, ns, gyro, rrw, accel):
+    """A fill of a block's noise for :func:`_members_chunk_rect`: the normals of the next
+    BLOCK_STEPS steps (:func:`inslab.noise.block_fill`), then the noise terms and states of the
+    next ns steps in the block's buffer x (:func:`inslab.noise.block_terms`), written as the
+    constant plus the step's term into the drift and bias rows of each step's copy of the
+    factors. Called, not inlined, so that its loops do not take registers from the kernel's
+    step loop (inlined, they slowed the noise-free path by 15 %); the block size and rows are
+    constants here, so the loops vectorise."""
+    noise_block_fill(Z, D, HI, LO, WA, WB, p0, BLOCK)
+    noise_block_terms(p, WA, WB, x, BLOCK, ns, _NS, _NC, _NE + ER_DRIFT * NOISE_BLOCK_STEPS,
+                      _NE + ER_BIAS * NOISE_BLOCK_STEPS, gyro, rrw, accel)
 
 
 def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_members, decim,
@@ -608,8 +653,11 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
     structure-of-arrays buffer (component n of member j at n * BLOCK + j): with a single base
     pointer and constant offsets LLVM can prove the accesses independent and vectorises the
     loop over the block's members (AVX2: 4 members per instruction; 8 with 512-bit vectors). Noise arguments as in
-    :func:`_members_chunk`: the step's noise terms are written over the block's drift and
-    bias slots (constant + noise) before the right-hand side.
+    :func:`_members_chunk`: with noise the buffer holds a copy of the factors for each of
+    BLOCK_STEPS steps ahead (factor n of step ahead s in row _NE + n BLOCK_STEPS + s, read with
+    the stride BLOCK_STEPS BLOCK), and every BLOCK_STEPS steps the block draws the normals of
+    those steps and writes constant + noise term into their drift and bias rows
+    (:func:`_block_noise`), so the step loop is the noise-free one reading another copy.
     """
     nm = errs.shape[0]
     nb = (nm + BLOCK - 1) // BLOCK
@@ -623,14 +671,14 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
         nbm = min(m0 + BLOCK, nm) - m0
         # states, factors, Newton pairs, the constant drift and bias, the noise state, the
         # step's normals
-        x = np.zeros(_NW * BLOCK)
+        x = np.zeros((_NW if noisy else _NS) * BLOCK)
         nkey = np.zeros(2 * BLOCK, dtype=np.uint64)
         nn = NOISE_BLOCK_STEPS * npr * BLOCK           # normals of BLOCK_STEPS steps (noise.block_fill)
         nzs = np.empty(nn, dtype=np.uint64)
         nd = np.empty(nn, dtype=np.uint64)
         nhi = np.empty(nn, dtype=np.uint32)
         nlo = np.empty(nn, dtype=np.uint32)
-        nwl = noise_w_size(npr, BLOCK) if noisy else 0
+        nwl = noise_w_size(BLOCK) if noisy else 0
         nwa = np.zeros(nwl, dtype=np.float32)
         nwb = np.zeros(nwl, dtype=np.float32)
         for j in range(nbm):
@@ -640,13 +688,18 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
                 x[(N_REAL + n) * BLOCK + j] = errs[m0 + j, n]
             for n in GAIN_ENTRIES:  # gain form (gain_form)
                 x[(N_REAL + n) * BLOCK + j] += 1.0
-            for n in range(3):  # drift and bias are not gain entries: the constants as in errs
-                x[(_NC + n) * BLOCK + j] = errs[m0 + j, ER_DRIFT + n]
-            x[(_NC + 3) * BLOCK + j] = errs[m0 + j, ER_BIAS]
-            x[(_NC + 4) * BLOCK + j] = errs[m0 + j, ER_BIAS + 1]
             if noisy:
+                for n in range(N_ERR):   # a copy of the factors for every step ahead
+                    for s in range(NOISE_BLOCK_STEPS):
+                        x[(_NE + n * NOISE_BLOCK_STEPS + s) * BLOCK + j] = x[(N_REAL + n) * BLOCK + j]
+                for s in range(NOISE_BLOCK_STEPS):
+                    # drift and bias are not gain entries: the constants as in errs
+                    for n in range(3):
+                        x[(_NC + n * NOISE_BLOCK_STEPS + s) * BLOCK + j] = errs[m0 + j, ER_DRIFT + n]
+                    for n in range(2):
+                        x[(_NC + (3 + n) * NOISE_BLOCK_STEPS + s) * BLOCK + j] = errs[m0 + j, ER_BIAS + n]
                 for n in range(N_NOISE_STATE):
-                    x[(_NS + n) * BLOCK + j] = noise_state[m0 + j, n]
+                    x[(_NS + n * NOISE_STATE_ROWS) * BLOCK + j] = noise_state[m0 + j, n]
                 nkey[j] = noise_keys[m0 + j, 0]
                 nkey[BLOCK + j] = noise_keys[m0 + j, 1]
         for j in range(BLOCK):
@@ -655,12 +708,12 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
             x[(_RQ + 1) * BLOCK + j] = q0
         if noisy:
             noise_block_setup(nkey, BLOCK, p0, npr, k0, nzs, nd)
-        if noisy and k1 > k0:   # the first step's terms (the others: at the end of the step before)
-            noise_block_fill(nzs, nd, nhi, nlo, nwa, nwb, BLOCK)
-            noise_block_apply(noise_p, 0, p0, npr, nwa, nwb, x, BLOCK, nbm, _NS, _NC, N_REAL + ER_DRIFT,
-                              N_REAL + ER_BIAS, n_gyro, n_rrw, n_accel)
         for k in range(k0, k1):
             row = k - k0
+            sa = row % NOISE_BLOCK_STEPS   # the step ahead in the noise terms
+            if noisy and sa == 0:
+                _block_noise(nzs, nd, nhi, nlo, nwa, nwb, p0, noise_p, x, min(NOISE_BLOCK_STEPS, k1 - k),
+                             n_gyro, n_rrw, n_accel)
             ax = stage_buf[row, 0, 0]
             ay = stage_buf[row, 0, 1]
             az = stage_buf[row, 0, 2]
@@ -669,36 +722,14 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
             ox = stage_buf[row, 0, 5]
             oy = stage_buf[row, 0, 6]
             oz = stage_buf[row, 0, 7]
-            for j in range(BLOCK):
-                re, r, q = earth_radius_newton(a, e2, x[2 * BLOCK + j], h, x[_RQ * BLOCK + j],
-                                               x[(_RQ + 1) * BLOCK + j])
-                x[_RQ * BLOCK + j] = r
-                x[(_RQ + 1) * BLOCK + j] = q
-                d = rhs_core(x[j], x[BLOCK + j], x[2 * BLOCK + j], x[3 * BLOCK + j], x[4 * BLOCK + j],
-                             x[5 * BLOCK + j], x[6 * BLOCK + j], x[7 * BLOCK + j], x[8 * BLOCK + j],
-                             x[9 * BLOCK + j], x[10 * BLOCK + j], ax, ay, az, hd, re, q,
-                             eps, U, cw, ca, cb, cc, x, N_REAL * BLOCK + j, BLOCK, ox, oy, oz, True)
-                # written out (not a loop over the tuple) so that the loop over j vectorises;
-                # fma as in twin_chunk_rect (the same results bit for bit)
-                x[j] = fma(tau, d[0], x[j])
-                x[BLOCK + j] = fma(tau, d[1], x[BLOCK + j])
-                x[2 * BLOCK + j] = fma(tau, d[2], x[2 * BLOCK + j])
-                x[3 * BLOCK + j] = fma(tau, d[3], x[3 * BLOCK + j])
-                x[4 * BLOCK + j] = fma(tau, d[4], x[4 * BLOCK + j])
-                x[5 * BLOCK + j] = fma(tau, d[5], x[5 * BLOCK + j])
-                x[6 * BLOCK + j] = fma(tau, d[6], x[6 * BLOCK + j])
-                x[7 * BLOCK + j] = fma(tau, d[7], x[7 * BLOCK + j])
-                x[8 * BLOCK + j] = fma(tau, d[8], x[8 * BLOCK + j])
-                x[9 * BLOCK + j] = fma(tau, d[9], x[9 * BLOCK + j])
-                x[10 * BLOCK + j] = fma(tau, d[10], x[10 * BLOCK + j])
-            if noisy and k + 1 < k1:
-                # the next step's noise terms (and the noise state advanced), after this step's
-                # right-hand side: independent of it, they overlap its dependency chain
-                sa = (row + 1) % NOISE_BLOCK_STEPS
-                if sa == 0:
-                    noise_block_fill(nzs, nd, nhi, nlo, nwa, nwb, BLOCK)
-                noise_block_apply(noise_p, sa, p0, npr, nwa, nwb, x, BLOCK, nbm, _NS, _NC, N_REAL + ER_DRIFT,
-                                  N_REAL + ER_BIAS, n_gyro, n_rrw, n_accel)
+            if noisy:   # the factors of this step ahead (its drift and bias with the noise)
+                for j in range(BLOCK):
+                    _block_member_step(x, j, (_NE + sa) * BLOCK + j, NOISE_BLOCK_STEPS * BLOCK, tau, a, e2, h,
+                                       ax, ay, az, hd, ox, oy, oz, eps, U, cw, ca, cb, cc)
+            else:
+                for j in range(BLOCK):
+                    _block_member_step(x, j, N_REAL * BLOCK + j, BLOCK, tau, a, e2, h, ax, ay, az, hd, ox, oy, oz,
+                                       eps, U, cw, ca, cb, cc)
             if (k + 1) % decim == 0:
                 r = (k + 1) // decim
                 for j in range(nbm):
@@ -709,7 +740,7 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
                 real_x[m0 + j, n] = x[n * BLOCK + j]
             if noisy:
                 for n in range(N_NOISE_STATE):
-                    noise_state[m0 + j, n] = x[(_NS + n) * BLOCK + j]
+                    noise_state[m0 + j, n] = x[(_NS + n * NOISE_STATE_ROWS) * BLOCK + j]
 
 
 def _twin_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, err, truth_u, ileg_arr,
