@@ -171,6 +171,7 @@ def _bitcast(src, dst, width, is_float):
 
 # a * b + c rounded once in float32 (llvm.fma): the same result in scalar and vectorised code
 _fma32 = fma_intrinsic(nbt.float32)
+_fma64 = fma_intrinsic()   # float64
 _f32_bits = _bitcast(nbt.float32, nbt.uint32, 32, False)
 _bits_f32 = _bitcast(nbt.uint32, nbt.float32, 32, True)
 
@@ -459,12 +460,12 @@ def step_terms(p, k0, k1, k, state, out, w):
             w[c0] = a
             w[c0 + 1] = b
     for i in range(3):
-        out[i] = state[S_GYRO + i] + state[S_RRW + i] + p[P_GS + i] * w[CH_GYRO + i]
-        state[S_GYRO + i] = p[P_GPHI + i] * state[S_GYRO + i] + p[P_GG + i] * w[CH_GYRO + i]
-        state[S_RRW + i] += p[P_RRW + i] * w[CH_RRW + i]
+        out[i] = _fma64(p[P_GS + i], w[CH_GYRO + i], state[S_GYRO + i] + state[S_RRW + i])
+        state[S_GYRO + i] = _fma64(p[P_GPHI + i], state[S_GYRO + i], p[P_GG + i] * w[CH_GYRO + i])
+        state[S_RRW + i] = _fma64(p[P_RRW + i], w[CH_RRW + i], state[S_RRW + i])
     for i in range(2):
-        out[3 + i] = state[S_ACCEL + i] + p[P_AS + i] * w[CH_ACCEL + i]
-        state[S_ACCEL + i] = p[P_APHI + i] * state[S_ACCEL + i] + p[P_AG + i] * w[CH_ACCEL + i]
+        out[3 + i] = _fma64(p[P_AS + i], w[CH_ACCEL + i], state[S_ACCEL + i])
+        state[S_ACCEL + i] = _fma64(p[P_APHI + i], state[S_ACCEL + i], p[P_AG + i] * w[CH_ACCEL + i])
 
 
 #: steps of normals that the block kernels draw at once (:func:`block_fill`)
@@ -584,8 +585,9 @@ def _innovation(xb, B, i_out, i_c, i_x, n, sd, e, f, g):
     xb[i_out + n], then x <- f x + g e at the next step, B elements on (the order of
     :func:`step_terms`' operations; e float32)."""
     x = xb[i_x + n]
-    xb[i_out + n] = xb[i_c + n] + (x + sd * float(e))
-    xb[i_x + n + B] = f * x + g * float(e)
+    e = float(e)
+    xb[i_out + n] = xb[i_c + n] + _fma64(sd, e, x)
+    xb[i_x + n + B] = _fma64(f, x, g * e)
 
 
 @njit(cache=True, inline="always")
@@ -627,21 +629,21 @@ def block_terms(p, WA, WB, xb, B, ns, r_s, r_c, r_d, r_b, gyro, rrw, accel):
                 x = xb[x0 + n]
                 rr = xb[r0 + n]
                 e = float(_w(WA, WB, CH_GYRO, L, n))
-                xb[d0 + n] = xb[c0 + n] + (x + rr + s0 * e)
-                xb[x0 + n + B] = f0 * x + g0 * e
-                xb[r0 + n + B] = rr + k0 * float(_w(WA, WB, CH_RRW, L, n))
+                xb[d0 + n] = xb[c0 + n] + _fma64(s0, e, x + rr)
+                xb[x0 + n + B] = _fma64(f0, x, g0 * e)
+                xb[r0 + n + B] = _fma64(k0, float(_w(WA, WB, CH_RRW, L, n)), rr)
                 x = xb[x0 + S + n]
                 rr = xb[r0 + S + n]
                 e = float(_w(WA, WB, CH_GYRO + 1, L, n))
-                xb[d0 + L + n] = xb[c0 + L + n] + (x + rr + s1 * e)
-                xb[x0 + S + n + B] = f1 * x + g1 * e
-                xb[r0 + S + n + B] = rr + k1 * float(_w(WA, WB, CH_RRW + 1, L, n))
+                xb[d0 + L + n] = xb[c0 + L + n] + _fma64(s1, e, x + rr)
+                xb[x0 + S + n + B] = _fma64(f1, x, g1 * e)
+                xb[r0 + S + n + B] = _fma64(k1, float(_w(WA, WB, CH_RRW + 1, L, n)), rr)
                 x = xb[x0 + 2 * S + n]
                 rr = xb[r0 + 2 * S + n]
                 e = float(_w(WA, WB, CH_GYRO + 2, L, n))
-                xb[d0 + 2 * L + n] = xb[c0 + 2 * L + n] + (x + rr + s2 * e)
-                xb[x0 + 2 * S + n + B] = f2 * x + g2 * e
-                xb[r0 + 2 * S + n + B] = rr + k2 * float(_w(WA, WB, CH_RRW + 2, L, n))
+                xb[d0 + 2 * L + n] = xb[c0 + 2 * L + n] + _fma64(s2, e, x + rr)
+                xb[x0 + 2 * S + n + B] = _fma64(f2, x, g2 * e)
+                xb[r0 + 2 * S + n + B] = _fma64(k2, float(_w(WA, WB, CH_RRW + 2, L, n)), rr)
         else:
             for n in range(m):
                 # gyro axes (the rate random walk states stay zero)
