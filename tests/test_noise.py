@@ -98,9 +98,10 @@ def test_kernel_normals_are_standard_normal_and_independent():
     correlation between adjacent steps, adjacent channels (the two of a pair and across
     pairs) and members. Two-sided bounds of total level ALPHA (Bonferroni)."""
     keys = nz.member_keys(2024, 2)
-    n_steps = 2 ** 17
-    ch = np.arange(16) % nz.N_STEP_CHANNELS   # every per-step channel (3 of them twice)
-    steps = np.repeat(np.arange(n_steps), 16)
+    nc = nz.N_STEP_CHANNELS
+    n_steps = 2 ** 21 // nc
+    ch = np.arange(nc)   # every per-step channel once: 2^21 distinct draws
+    steps = np.repeat(np.arange(n_steps), nc)
     chs = np.tile(ch, n_steps)
     w = nz.normals_kernel(int(keys[0, 0]), int(keys[0, 1]), steps, chs)
     N = w.size
@@ -115,13 +116,13 @@ def test_kernel_normals_are_standard_normal_and_independent():
     count = int(np.sum(np.abs(w) > 4.0))
     assert stats.binomtest(count, N, p4).pvalue > ALPHA / tests, count
     assert np.max(np.abs(w)) > 4.5
-    m = w.reshape(n_steps, 16)
+    m = w.reshape(n_steps, nc)
     r_steps = np.corrcoef(m[:-1].ravel(), m[1:].ravel())[0, 1]        # step k vs k + 1
     r_chan = np.corrcoef(m[:, :-1].ravel(), m[:, 1:].ravel())[0, 1]   # channel c vs c + 1
     w2 = nz.normals_kernel(int(keys[1, 0]), int(keys[1, 1]), steps, chs)
     r_mem = np.corrcoef(w, w2)[0, 1]                                  # member 0 vs 1
     for r in (r_steps, r_chan, r_mem):
-        assert abs(r) < z / math.sqrt(15 * n_steps), (r_steps, r_chan, r_mem)   # the smallest sample
+        assert abs(r) < z / math.sqrt((nc - 1) * n_steps), (r_steps, r_chan, r_mem)   # the smallest sample
 
 
 #: noise sets that switch the blocked kernel's groups (noise.groups_on) on and off: gyro
@@ -282,26 +283,53 @@ def test_discrete_statistics_are_exact_at_the_step():
     assert abs(np.arctanh(r) - np.arctanh(rho)) < z / math.sqrt(members - 3)  # Fisher z
 
 
+ARW_802M = math.radians(0.002) / 60.0   # 0.002 deg/h^0.5 [rad/s^0.5]
+BI_802M = math.radians(0.005) / 3600.0  # 0.005 deg/h [rad/s]
+
+
+@pytest.mark.parametrize("white,sigma", [(ARW_802M, BI_802M), (BI_802M * math.sqrt(0.1), BI_802M), (1e-12, BI_802M),
+                                         (0.0, BI_802M), (ARW_802M, 0.0), (0.0, 0.0), (20 * UG, 20 * UG)])
+@pytest.mark.parametrize("T,tau", [(1800.0, 0.1), (1800.0, 0.01), (1e-3, 0.1), (1e12, 0.1), (1e300, 0.1)])
+def test_innovations_form_has_exactly_the_autocovariance_of_white_plus_gauss_markov(white, sigma, T, tau):
+    """noise.innovations: the recursion d_k = x_k + s e_k, x_(k+1) = phi x_k + g e_k, x_0 ~
+    N(0, v^2) has, computed exactly (Var x_k = phi^(2k) v^2 + g^2 (1 - phi^(2k)) / (1 - phi^2),
+    Cov(d_k, d_(k+m)) = phi^m Var x_k + phi^(m-1) g s), the autocovariance of white noise of
+    variance a^2 = N^2 / tau plus a stationary Gauss-Markov sequence, a^2 delta_m + sigma^2
+    phi^m, at every step k (so, being Gaussian, the same law), to 1e-12 relative: for white
+    noise far above, equal to, far below and without the Gauss-Markov part, neither, and
+    correlation times of 1800 s, far below the step and far above it (to 1e300 s, where
+    1 - phi^2 is 2e-301)."""
+    phi, sd, g, v = nz.innovations(white, sigma, T, tau)
+    assert phi == math.exp(-tau / T)
+    a2 = white * white / tau
+    r = -math.expm1(-2.0 * tau / T)          # 1 - phi^2
+    for k in (0, 3, 1000):
+        fk = -math.expm1(-2.0 * k * tau / T)  # 1 - phi^(2k)
+        var_x = (1.0 - fk) * v * v + (g * g * (fk / r) if r > 0.0 else 0.0)
+        for m in (0, 1, 7):
+            cov = var_x + sd * sd if m == 0 else phi ** m * var_x + phi ** (m - 1) * g * sd
+            theory = (a2 if m == 0 else 0.0) + sigma * sigma * phi ** m
+            assert cov == pytest.approx(theory, rel=1e-12, abs=0.0), (k, m)
+
+
 def test_innovations_form_solves_the_riccati_equation_and_its_limits():
-    """noise.innovations: P = s^2 - a^2 is the positive root of the prediction Riccati equation
-    P = phi^2 P a^2 / (P + a^2) + q^2 (residual at round-off, for white noise far above,
-    equal to and far below the Gauss-Markov part); without white noise it is the AR(1)
-    recursion itself (s = q, g = phi q, v = phi sigma); without the Gauss-Markov part, white
-    noise alone (g = v = 0, s = a)."""
+    """P = s^2 - a^2 is the positive root of the prediction Riccati equation P = phi^2 P a^2 /
+    (P + a^2) + q^2 (residual at round-off); without white noise the recursion is the AR(1)
+    itself (s = q, g = phi q, v = phi sigma); without the Gauss-Markov part white noise alone
+    (g = v = 0, s = a); with neither all zero."""
     tau, T = 0.1, 1800.0
     phi = math.exp(-tau / T)
-    for white, sigma in ((5.8e-7, 2.4e-8), (2.4e-8 * math.sqrt(tau), 2.4e-8), (1e-12, 2.4e-8), (20 * UG, 20 * UG)):
+    for white, sigma in ((ARW_802M, BI_802M), (BI_802M * math.sqrt(tau), BI_802M), (1e-12, BI_802M)):
         f, sd, g, v = nz.innovations(white, sigma, T, tau)
         a2, q2 = white ** 2 / tau, sigma ** 2 * (1 - phi ** 2)
-        P = sd * sd - a2
-        assert f == phi and P > 0
+        P = sd * sd - a2   # loses log10(a^2 / P) digits (up to ~5 here): bounds of 1e-9
+        assert P > 0
         assert abs(phi ** 2 * P * a2 / (P + a2) + q2 - P) < 1e-9 * P
-        assert g == pytest.approx(phi * P / sd, rel=1e-15)
-        assert v * v == pytest.approx(sigma ** 2 - P, rel=1e-6)
-    f, sd, g, v = nz.innovations(0.0, 2.4e-8, T, tau)
-    q = 2.4e-8 * math.sqrt(-math.expm1(-2 * tau / T))
-    assert (sd, g, v) == pytest.approx((q, phi * q, phi * 2.4e-8), rel=1e-12)
-    assert nz.innovations(5.8e-7, 0.0, T, tau)[1:] == pytest.approx((5.8e-7 / math.sqrt(tau), 0.0, 0.0), rel=1e-15)
+        assert g == pytest.approx(phi * P / sd, rel=1e-9, abs=0.0)
+        assert v * v == pytest.approx(sigma ** 2 - P, rel=1e-9, abs=0.0)
+    q = BI_802M * math.sqrt(-math.expm1(-2 * tau / T))
+    assert nz.innovations(0.0, BI_802M, T, tau)[1:] == pytest.approx((q, phi * q, phi * BI_802M), rel=1e-12, abs=0.0)
+    assert nz.innovations(ARW_802M, 0.0, T, tau)[1:] == (ARW_802M / math.sqrt(tau), 0.0, 0.0)
     assert nz.innovations(0.0, 0.0, T, tau)[1:] == (0.0, 0.0, 0.0)
 
 
@@ -315,7 +343,7 @@ def test_innovations_form_has_the_law_of_white_plus_gauss_markov_plus_random_wal
     without, axis 1 with the random walk, axis 2 with a correlation time of two steps (where
     the predictor's gain decides the lag-1 covariance), accelerometer axis 0."""
     tau, T, s = 0.5, 20.0, 2.0e-7
-    N, K = s * math.sqrt(tau), 3e-9
+    N, K = s * math.sqrt(tau), 3e-8   # the random walk's variance at step 60 about 30 % of the rest
     sa, Ta, Na = 30 * UG, 10.0, 30 * UG * math.sqrt(tau) * 0.7
     ns = NoiseSettings(gyro_arw=(N, N, N), gyro_bias_instability=(s, s, s), gyro_correlation_time=(T, T, 2 * tau),
                        gyro_rrw=(0, K, 0), accel_vrw=(Na, 0), accel_bias_instability=(sa, 0),
@@ -411,9 +439,7 @@ def test_member_noise_independent_of_chunks_threads_and_order(monkeypatch):
     _assert_same_up_to_truth_chunking(d, e)
 
 
-@pytest.mark.parametrize("noise", [NOISE, NoiseSettings(gyro_arw=NOISE.gyro_arw, gyro_bias_instability=NOISE.gyro_bias_instability,
-                                                    gyro_correlation_time=NOISE.gyro_correlation_time, seed=5)],
-                         ids=["all", "arw_bias_instability"])
+@pytest.mark.parametrize("noise", [NOISE, GROUP_SETS["arw_bias_instability"]], ids=["all", "arw_bias_instability"])
 def test_member_alone_equals_the_member_at_any_position_of_a_block(noise):
     """The blocked rectangle kernel (blocks of 8 members, noise drawn per block in flat
     vectorised loops): member m run alone gives the same bits as member m at every position
@@ -430,6 +456,44 @@ def test_member_alone_equals_the_member_at_any_position_of_a_block(noise):
         batch = run_direct(sc, errs[order], noise_keys=keys[order]).members
         np.testing.assert_array_equal(batch[pos], alone)
     assert np.max(np.abs(batch[0] - alone)) > 0   # another member differs
+
+
+@pytest.mark.parametrize("group", [None] + list(GROUP_SETS))
+def test_blocked_kernel_equals_the_member_kernel_bit_for_bit(group):
+    """The blocked rectangle kernel (members_chunk_rect: blocks of 8, a fill's noise formed
+    every 16 steps into per-step copies of the factors) against the generic member kernel
+    (members_chunk with the one-stage tableau: step_terms member by member), bit for bit:
+    11 members (a partly filled second block), chunks of 37 steps (fills cut at a chunk's
+    end, chunks starting off the 16-step grid); the outputs, the final states and the noise
+    states carried to the next chunk."""
+    from inslab.batch import compute_truth, initial_states
+    from inslab._kernels import twin as K
+
+    sc = _scenario("rectangle", noise=NOISE if group is None else GROUP_SETS[group])
+    tr = compute_truth(sc)
+    g = tr.grid
+    assert g.tab.stages == 1
+    M = 11
+    errs = np.repeat(sc.errors.packed()[None, :], M, axis=0)
+    errs[:, 8] += np.linspace(0.0, 1e-8, M)
+    keys = nz.member_keys(4, M)
+    bounds = list(range(0, g.n_steps, 37)) + [g.n_steps]
+    res = []
+    for blocked in (True, False):
+        _, _, real = initial_states(sc, g.plan, errs, g.E_true, g.E_comp)
+        p, kk, st = nz.run_noise(sc, g.tau, M, keys)
+        out = np.zeros((M, g.n_out, K.N_REAL))
+        for k0, k1 in zip(bounds[:-1], bounds[1:]):
+            b = np.ascontiguousarray(tr.stage_buf[k0:k1])
+            if blocked:
+                K.members_chunk_rect(k0, k1, g.tau, b, g.E_comp, errs, real, out, g.decim, p, kk, st)
+            else:
+                K.members_chunk(k0, k1, g.tau, np.ascontiguousarray(g.tab.a), np.ascontiguousarray(g.tab.b), b,
+                                g.E_comp, errs, real, out, g.decim, p, kk, st)
+        res.append((out, real, st))
+    for a, b in zip(*res):
+        np.testing.assert_array_equal(a, b)
+    assert np.abs(res[0][2]).max() > 0   # the noise states moved
 
 
 def test_noise_off_is_the_noise_free_path():

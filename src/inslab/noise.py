@@ -275,8 +275,8 @@ def normal_pair(k0, k1, step, pair):
     The high 32 bits of the hash give u1 = (hi + 0.5) 2^-32 in (0, 1) (so the radius is at
     most sqrt(66 ln 2) = 6.76), the low 32 bits the angle 2 pi lo 2^-32. The kernels evaluate
     ln, cos and sin by branch-free polynomials, the angle part in float32 (:func:`_radius2_32`,
-    :func:`_cos_sin32`): within 1e-6 of the float64 library values that :func:`normals_numpy`
-    uses, and loops over members vectorise (:func:`block_step_terms`).
+    :func:`_cos_sin32`): within 3.4e-6 of the float64 library values that :func:`normals_numpy`
+    uses, and loops over members vectorise (:func:`block_fill`).
     """
     h = hash64(k0, k1, np.uint64(step) * np.uint64(PAIRS_PER_STEP) + np.uint64(pair))
     return _box_muller(np.uint32(h >> _S32), np.uint32(h & _LOW32))
@@ -308,7 +308,7 @@ def normals_kernel(k0: int, k1: int, steps, channels) -> np.ndarray:
 def normals_numpy(k0: int, k1: int, steps, channels) -> np.ndarray:
     """The normals of the generator's definition, computed with NumPy's uint64 arithmetic and
     float64 library functions (an independent implementation, for the tests and the twin):
-    the kernels' values (:func:`normal`, float32 polynomials) are within 1e-6 of these
+    the kernels' values (:func:`normal`, float32 polynomials) are within 3.4e-6 of these
     (tests/test_noise.py states the bound)."""
     steps = np.asarray(steps, dtype=np.uint64)
     channels = np.asarray(channels, dtype=np.int64)
@@ -386,18 +386,25 @@ def innovations(white: float, sigma: float, corr_time: float, tau: float):
     a2 = white * white / tau
     one_m_phi2 = -math.expm1(-2.0 * tau / corr_time)
     phi = math.exp(-tau / corr_time)
-    q2 = sigma * sigma * one_m_phi2
-    # P^2 + b P - c / 4 = 0 with b = a^2 (1 - phi^2) - q^2 = (1 - phi^2)(a^2 - sigma^2), c = 4 q^2 a^2:
-    # the positive root, by the form without cancellation
-    b = one_m_phi2 * (a2 - sigma * sigma)
-    c = 4.0 * q2 * a2
-    root = math.sqrt(b * b + c)
-    P = c / (2.0 * (b + root)) if b > 0.0 else 0.5 * (root - b)
-    s2 = P + a2
-    if s2 <= 0.0:
+    total = a2 + sigma * sigma
+    if total == 0.0:   # the axis is off
         return phi, 0.0, 0.0, 0.0
-    sd = math.sqrt(s2)
-    return phi, sd, phi * P / sd, math.sqrt(max(sigma * sigma - P, 0.0))
+    if one_m_phi2 <= 0.0:   # a bias that does not move within the step: a constant
+        return phi, math.sqrt(a2), 0.0, sigma
+    # in units of the total variance (so that nothing underflows for long correlation times):
+    # P^2 + b P - (q a)^2 = 0 with b = (1 - phi^2)(a^2 - sigma^2), q^2 = sigma^2 (1 - phi^2); the
+    # positive root by the form without cancellation
+    an, sn = a2 / total, sigma * sigma / total
+    b = one_m_phi2 * (an - sn)
+    qa = math.sqrt(sn * an * one_m_phi2)
+    root = math.hypot(b, 2.0 * qa)
+    pn = qa * (2.0 * qa / (b + root)) if b > 0.0 else 0.5 * (root - b)
+    unit = math.sqrt(total)
+    sdn = math.sqrt(pn + an)
+    gn = phi * pn / sdn
+    # s = sqrt(P + a^2), g = phi P / s; the stationary predictor's Var x = g^2 / (1 - phi^2)
+    # (= sigma^2 - P, without its cancellation)
+    return phi, sdn * unit, gn * unit, gn / math.sqrt(one_m_phi2) * unit
 
 
 def pack(noise: NoiseSettings, tau: float) -> np.ndarray:
@@ -440,6 +447,8 @@ def init_states(p, keys, states):
 CHANNEL_COEF = np.array([P_GS, P_GS + 1, P_GS + 2, P_AS, P_AS + 1, P_RRW, P_RRW + 1, P_RRW + 2],
                         dtype=np.int64)
 N_STEP_CHANNELS = 8
+#: channel pairs of a step (pair p holds channels 2p and 2p + 1)
+W_PAIRS = N_STEP_CHANNELS // 2
 
 
 @njit(cache=True, inline="always")
@@ -453,7 +462,7 @@ def step_terms(p, k0, k1, k, state, out, w):
     drawn when either of its channels is on. ``w`` is a work array of at least
     :data:`N_STEP_CHANNELS` zeros (the channels that are off stay zero).
     """
-    for pr in range(N_STEP_CHANNELS // 2):
+    for pr in range(W_PAIRS):
         c0 = 2 * pr
         if p[CHANNEL_COEF[c0]] != 0.0 or p[CHANNEL_COEF[c0 + 1]] != 0.0:
             a, b = normal_pair(k0, k1, k, pr)
@@ -479,12 +488,9 @@ def pair_range(p):
     are both off gets normals that its zero coefficients cancel)."""
     first = -1
     last = -1
-    for pr in range((N_STEP_CHANNELS + 1) // 2):
+    for pr in range(W_PAIRS):
         c0 = 2 * pr
-        on = p[CHANNEL_COEF[c0]] != 0.0
-        if c0 + 1 < N_STEP_CHANNELS:
-            on = on or p[CHANNEL_COEF[c0 + 1]] != 0.0
-        if on:
+        if p[CHANNEL_COEF[c0]] != 0.0 or p[CHANNEL_COEF[c0 + 1]] != 0.0:
             if first < 0:
                 first = pr
             last = pr
@@ -508,10 +514,6 @@ def block_setup(kk, B, p0, npr, k, Z, D):
                 Z[n] = kk[j] + c * g
                 D[n] = np.uint64(BLOCK_STEPS * PAIRS_PER_STEP) * g
                 n += 1
-
-
-#: channel pairs of a step (pair p holds channels 2p and 2p + 1)
-W_PAIRS = (N_STEP_CHANNELS + 1) // 2
 
 
 @njit(cache=True)
@@ -681,8 +683,9 @@ def sequence(noise: NoiseSettings, tau: float, key, n_steps: int, normals=None) 
     (n_steps, 5): gyro drift x, y, z [rad/s], accelerometer bias x, y [m/s^2].
 
     A second implementation of the kernels' recursions (scipy's lfilter, cumulative sums; the
-    coefficients of :func:`innovations`) on the unit normals ``normals(k0, k1, steps, channels)``: by default :func:`normals_numpy`
-    (the generator's float64 definition; then within ~1e-6 relative of the kernels' terms);
+    coefficients of :func:`innovations`) on the unit normals ``normals(k0, k1, steps,
+    channels)``: by default :func:`normals_numpy` (the generator's float64 definition; then
+    within ~1e-6 relative of the kernels' terms);
     with :func:`normals_kernel` (the kernels' own normals) the same numbers as the kernels'
     :func:`step_terms` to round-off, which is what the twins of the direct kernels are fed.
     """
@@ -703,7 +706,7 @@ def sequence(noise: NoiseSettings, tau: float, key, n_steps: int, normals=None) 
     for i in range(3):
         phi, sd, g, v = innovations(noise.gyro_arw[i], noise.gyro_bias_instability[i],
                                     noise.gyro_correlation_time[i], tau)
-        if sd:
+        if sd or v:
             e = w(CH_GYRO + i)
             out[:, i] += _gm_filter(phi, g, v * w0(CH_GYRO0 + i), e) + sd * e
         if noise.gyro_rrw[i]:
@@ -712,7 +715,7 @@ def sequence(noise: NoiseSettings, tau: float, key, n_steps: int, normals=None) 
     for i in range(2):
         phi, sd, g, v = innovations(noise.accel_vrw[i], noise.accel_bias_instability[i],
                                     noise.accel_correlation_time[i], tau)
-        if sd:
+        if sd or v:
             e = w(CH_ACCEL + i)
             out[:, 3 + i] += _gm_filter(phi, g, v * w0(CH_ACCEL0 + i), e) + sd * e
     return out
@@ -723,7 +726,7 @@ def _sequence_kernel(p, k0, k1, n_steps, out):
     state = np.empty(N_STATE)
     init_state(p, k0, k1, state)
     buf = np.empty(5)
-    w = np.zeros(N_STEP_CHANNELS + 1)
+    w = np.zeros(N_STEP_CHANNELS)
     for k in range(n_steps):
         step_terms(p, k0, k1, k, state, buf, w)
         for n in range(5):

@@ -179,7 +179,7 @@ def geo_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, errs, trut
     noisy = noise_p.shape[0] > 0
     nerr = errs.copy()
     nbuf = np.empty(5)
-    nw = np.zeros(N_NOISE_CHANNELS + 1)
+    nw = np.zeros(N_NOISE_CHANNELS)
     ns = tb.shape[0]
     nm = errs.shape[0]
     k1v = np.empty(6)

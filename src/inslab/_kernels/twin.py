@@ -562,7 +562,7 @@ def _members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, out_mem
         err = gain_form(errs[mbr])
         nst = noise_state[mbr].copy() if noisy else np.empty(0)
         nbuf = np.empty(5)
-        nw = np.zeros(N_NOISE_CHANNELS + 1)
+        nw = np.zeros(N_NOISE_CHANNELS)
         K = np.empty((ns, N_REAL))
         xs = np.empty(N_REAL)
         om = np.empty(3)
@@ -669,8 +669,8 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
     for blk in prange(nb):
         m0 = blk * BLOCK
         nbm = min(m0 + BLOCK, nm) - m0
-        # states, factors, Newton pairs, the constant drift and bias, the noise state, the
-        # step's normals
+        # states, factors, Newton pairs; with noise the noise states, the constant drift and
+        # bias, the per-step copies of the factors (rows _NS, _NC, _NE)
         x = np.zeros((_NW if noisy else _NS) * BLOCK)
         nkey = np.zeros(2 * BLOCK, dtype=np.uint64)
         nn = NOISE_BLOCK_STEPS * npr * BLOCK           # normals of BLOCK_STEPS steps (noise.block_fill)
