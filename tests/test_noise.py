@@ -150,15 +150,10 @@ def test_block_draws_equal_the_scalar_normals_from_any_first_step():
         p = nz.pack(noise, 0.1)
         p0, npr = nz.pair_range(p)
         assert (p0, npr) == (drawn[0], len(drawn))
-        nn = nz.BLOCK_STEPS * npr * B
         for k_start in (0, 5, 123456):
-            Z = np.empty(nn, dtype=np.uint64)
-            D = np.empty(nn, dtype=np.uint64)
+            Z, D, hi, lo, WA, WB = nz.block_work(npr, B)
+            assert Z.size == nz.BLOCK_STEPS * npr * B and WA.size == nz.W_PAIRS * L
             nz.block_setup(kk, B, p0, npr, k_start, Z, D)
-            hi = np.empty(nn, dtype=np.uint32)
-            lo = np.empty(nn, dtype=np.uint32)
-            WA = np.zeros(nz.w_size(B), dtype=np.float32)
-            WB = np.zeros(nz.w_size(B), dtype=np.float32)
             for fill in range(2 if k_start else 3):   # consecutive fills continue the stream
                 nz.block_fill(Z, D, hi, lo, WA, WB, p0, B)
                 k = k_start + fill * nz.BLOCK_STEPS
@@ -189,10 +184,7 @@ def test_block_terms_equal_the_member_step_terms(group):
     kk = np.concatenate([keys[:, 0], keys[:, 1]])
     states = np.empty((B, nz.N_STATE))
     nz.init_states(p, keys, states)
-    nn = NB * npr * B
-    Z, D = np.empty(nn, dtype=np.uint64), np.empty(nn, dtype=np.uint64)
-    hi, lo = np.empty(nn, dtype=np.uint32), np.empty(nn, dtype=np.uint32)
-    WA, WB = np.zeros(nz.w_size(B), dtype=np.float32), np.zeros(nz.w_size(B), dtype=np.float32)
+    Z, D, hi, lo, WA, WB = nz.block_work(npr, B)
     # rows of the buffer: the states, the constants, the gyro drifts, the accelerometer biases
     r_s = 3
     r_c = r_s + nz.N_STATE * nz.STATE_ROWS
@@ -289,7 +281,8 @@ BI_802M = math.radians(0.005) / 3600.0  # 0.005 deg/h [rad/s]
 
 @pytest.mark.parametrize("white,sigma", [(ARW_802M, BI_802M), (BI_802M * math.sqrt(0.1), BI_802M), (1e-12, BI_802M),
                                          (0.0, BI_802M), (ARW_802M, 0.0), (0.0, 0.0), (20 * UG, 20 * UG)])
-@pytest.mark.parametrize("T,tau", [(1800.0, 0.1), (1800.0, 0.01), (1e-3, 0.1), (1e12, 0.1), (1e300, 0.1)])
+@pytest.mark.parametrize("T,tau", [(1800.0, 0.1), (1800.0, 0.01), (1e-3, 0.1), (1e12, 0.1), (1e300, 0.1),
+                                   (math.inf, 0.1)])
 def test_innovations_form_has_exactly_the_autocovariance_of_white_plus_gauss_markov(white, sigma, T, tau):
     """noise.innovations: the recursion d_k = x_k + s e_k, x_(k+1) = phi x_k + g e_k, x_0 ~
     N(0, v^2) has, computed exactly (Var x_k = phi^(2k) v^2 + g^2 (1 - phi^(2k)) / (1 - phi^2),
@@ -298,7 +291,7 @@ def test_innovations_form_has_exactly_the_autocovariance_of_white_plus_gauss_mar
     phi^m, at every step k (so, being Gaussian, the same law), to 1e-12 relative: for white
     noise far above, equal to, far below and without the Gauss-Markov part, neither, and
     correlation times of 1800 s, far below the step and far above it (to 1e300 s, where
-    1 - phi^2 is 2e-301)."""
+    1 - phi^2 is 2e-301, and infinite: a constant bias)."""
     phi, sd, g, v = nz.innovations(white, sigma, T, tau)
     assert phi == math.exp(-tau / T)
     a2 = white * white / tau

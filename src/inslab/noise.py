@@ -452,22 +452,28 @@ W_PAIRS = N_STEP_CHANNELS // 2
 
 
 @njit(cache=True, inline="always")
+def _pair_on(p, pr):
+    """Whether either channel of pair pr is on (its packed coefficient non-zero): one hash
+    gives both normals of a pair, so a pair is drawn when either of its channels is on."""
+    return p[CHANNEL_COEF[2 * pr]] != 0.0 or p[CHANNEL_COEF[2 * pr + 1]] != 0.0
+
+
+@njit(cache=True, inline="always")
 def step_terms(p, k0, k1, k, state, out, w):
     """The noise terms held during step k into out[0:3] (gyro drift [rad/s]) and out[3:5]
     (accelerometer bias [m/s^2]); then advance ``state`` to step k + 1 (exact transition).
 
     Per axis: the predictor x plus the innovation s e (white noise plus Gauss-Markov, in the
     innovations form of :func:`innovations`), plus the rate random walk r; then x <- phi x +
-    g e, r <- r + K sqrt(tau) w. One hash gives both normals of a channel pair, so a pair is
-    drawn when either of its channels is on. ``w`` is a work array of at least
-    :data:`N_STEP_CHANNELS` zeros (the channels that are off stay zero).
+    g e, r <- r + K sqrt(tau) w. The pairs that are on (:func:`_pair_on`) are drawn; ``w`` is
+    a work array of at least :data:`N_STEP_CHANNELS` zeros (the channels that are off stay
+    zero).
     """
     for pr in range(W_PAIRS):
-        c0 = 2 * pr
-        if p[CHANNEL_COEF[c0]] != 0.0 or p[CHANNEL_COEF[c0 + 1]] != 0.0:
+        if _pair_on(p, pr):
             a, b = normal_pair(k0, k1, k, pr)
-            w[c0] = a
-            w[c0 + 1] = b
+            w[2 * pr] = a
+            w[2 * pr + 1] = b
     for i in range(3):
         out[i] = _fma64(p[P_GS + i], w[CH_GYRO + i], state[S_GYRO + i] + state[S_RRW + i])
         state[S_GYRO + i] = _fma64(p[P_GPHI + i], state[S_GYRO + i], p[P_GG + i] * w[CH_GYRO + i])
@@ -489,8 +495,7 @@ def pair_range(p):
     first = -1
     last = -1
     for pr in range(W_PAIRS):
-        c0 = 2 * pr
-        if p[CHANNEL_COEF[c0]] != 0.0 or p[CHANNEL_COEF[c0 + 1]] != 0.0:
+        if _pair_on(p, pr):
             if first < 0:
                 first = pr
             last = pr
@@ -516,19 +521,24 @@ def block_setup(kk, B, p0, npr, k, Z, D):
                 n += 1
 
 
-@njit(cache=True)
-def w_size(B):
-    """The length of each of :func:`block_fill`'s normal arrays WA, WB for blocks of B
-    members: BLOCK_STEPS B normals for each of the W_PAIRS channel pairs (the pairs outside
-    the drawn range stay zero)."""
-    return W_PAIRS * BLOCK_STEPS * B
+@njit(cache=True, inline="always")
+def block_work(npr, B):
+    """The work arrays of :func:`block_setup` and :func:`block_fill` for npr drawn pairs and
+    blocks of B members: (Z, D, HI, LO, WA, WB), Z and D uint64 and HI and LO uint32 of
+    BLOCK_STEPS npr B elements, WA and WB float32 zeros of BLOCK_STEPS B normals for each of
+    the W_PAIRS channel pairs (the pairs outside the drawn range stay zero); all empty when
+    npr is 0 (no noise)."""
+    nn = BLOCK_STEPS * npr * B
+    nw = W_PAIRS * BLOCK_STEPS * B if npr > 0 else 0
+    return (np.empty(nn, dtype=np.uint64), np.empty(nn, dtype=np.uint64), np.empty(nn, dtype=np.uint32),
+            np.empty(nn, dtype=np.uint32), np.zeros(nw, dtype=np.float32), np.zeros(nw, dtype=np.float32))
 
 
 @njit(cache=True, inline="always")
 def block_fill(Z, D, HI, LO, WA, WB, p0, B):
     """The normals of the next BLOCK_STEPS steps of a block (states Z, advanced by D: see
-    :func:`block_setup`; call once per BLOCK_STEPS steps) into WA and WB (float32,
-    :func:`w_size` each): the first and the second normal of channel pair q at step ahead s
+    :func:`block_setup`; call once per BLOCK_STEPS steps) into WA and WB (float32, of
+    :func:`block_work`): the first and the second normal of channel pair q at step ahead s
     for member j at (q BLOCK_STEPS + s) B + j, so that a channel's normals over the steps are
     contiguous (:func:`block_terms`). HI, LO (Z.size) uint32 work: the hashes' halves.
 
@@ -703,21 +713,23 @@ def sequence(noise: NoiseSettings, tau: float, key, n_steps: int, normals=None) 
     def w0(ch):
         return float(normals(k0, k1, np.zeros(1, dtype=np.uint64), np.array([ch]))[0])
 
+    def innovation_terms(white, sigma, corr_time, ch, ch0):
+        """White noise + Gauss-Markov of one axis: x + s e, x from its stationary start."""
+        phi, sd, g, v = innovations(white, sigma, corr_time, tau)
+        if not (sd or v):
+            return 0.0
+        e = w(ch)
+        return _gm_filter(phi, g, v * w0(ch0), e) + sd * e
+
     for i in range(3):
-        phi, sd, g, v = innovations(noise.gyro_arw[i], noise.gyro_bias_instability[i],
-                                    noise.gyro_correlation_time[i], tau)
-        if sd or v:
-            e = w(CH_GYRO + i)
-            out[:, i] += _gm_filter(phi, g, v * w0(CH_GYRO0 + i), e) + sd * e
+        out[:, i] += innovation_terms(noise.gyro_arw[i], noise.gyro_bias_instability[i],
+                                      noise.gyro_correlation_time[i], CH_GYRO + i, CH_GYRO0 + i)
         if noise.gyro_rrw[i]:
             inc = noise.gyro_rrw[i] * math.sqrt(tau) * w(CH_RRW + i)
             out[1:, i] += np.cumsum(inc[:-1])
     for i in range(2):
-        phi, sd, g, v = innovations(noise.accel_vrw[i], noise.accel_bias_instability[i],
-                                    noise.accel_correlation_time[i], tau)
-        if sd or v:
-            e = w(CH_ACCEL + i)
-            out[:, 3 + i] += _gm_filter(phi, g, v * w0(CH_ACCEL0 + i), e) + sd * e
+        out[:, 3 + i] += innovation_terms(noise.accel_vrw[i], noise.accel_bias_instability[i],
+                                          noise.accel_correlation_time[i], CH_ACCEL + i, CH_ACCEL0 + i)
     return out
 
 

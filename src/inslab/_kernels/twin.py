@@ -50,11 +50,11 @@ from inslab.noise import BLOCK_STEPS as NOISE_BLOCK_STEPS
 from inslab.noise import STATE_ROWS as NOISE_STATE_ROWS
 from inslab.noise import block_fill as noise_block_fill
 from inslab.noise import block_terms as noise_block_terms
+from inslab.noise import block_work as noise_block_work
 from inslab.noise import block_setup as noise_block_setup
 from inslab.noise import groups_on as noise_groups_on
 from inslab.noise import pair_range as noise_pair_range
 from inslab.noise import step_terms as noise_step_terms
-from inslab.noise import w_size as noise_w_size
 
 # Earth vector indices
 E_A, E_E2, E_EPS, E_F, E_GKIND, E_GCONST, E_GAMMA_E, E_K, E_M, E_GM, E_U, E_CORIOLIS, E_GPROJ = range(13)
@@ -673,14 +673,7 @@ def _members_chunk_rect(k0, k1, tau, stage_buf, E_comp, errs, real_x, out_member
         # bias, the per-step copies of the factors (rows _NS, _NC, _NE)
         x = np.zeros((_NW if noisy else _NS) * BLOCK)
         nkey = np.zeros(2 * BLOCK, dtype=np.uint64)
-        nn = NOISE_BLOCK_STEPS * npr * BLOCK           # normals of BLOCK_STEPS steps (noise.block_fill)
-        nzs = np.empty(nn, dtype=np.uint64)
-        nd = np.empty(nn, dtype=np.uint64)
-        nhi = np.empty(nn, dtype=np.uint32)
-        nlo = np.empty(nn, dtype=np.uint32)
-        nwl = noise_w_size(BLOCK) if noisy else 0
-        nwa = np.zeros(nwl, dtype=np.float32)
-        nwb = np.zeros(nwl, dtype=np.float32)
+        nzs, nd, nhi, nlo, nwa, nwb = noise_block_work(npr, BLOCK)   # the normals' work (noise.block_fill)
         for j in range(nbm):
             for n in range(N_REAL):
                 x[n * BLOCK + j] = real_x[m0 + j, n]
