@@ -144,24 +144,28 @@ def run_batch(scenario: Scenario, member_errors, *, labels=None,
         check_columns(columns, t_s, scenario, plan_motion(scenario))
         return BatchResult(scenario, errs, t_s, columns, list(labels))
     steps = None if progress is None else (lambda k, total: progress(n * k // max(total, 1), n))
-    states = run_direct(scenario, navigation_errors(scenario, errs), progress=steps, parallel=parallel,
-                        noise_keys=noise_keys)
+    nav, noise_states = navigation_start(scenario, errs, noise_keys)
+    states = run_direct(scenario, nav, progress=steps, parallel=parallel, noise_keys=noise_keys,
+                        noise_states=noise_states)
     cols = output_columns(scenario, states, member=None)
     columns = {name: np.atleast_2d(cols[name]) for name in ERROR_COLUMNS}
     check_columns(columns, states.t, scenario, states.plan)
     return BatchResult(scenario, errs, states.t.copy(), columns, list(labels))
 
 
-def navigation_errors(scenario: Scenario, errs) -> np.ndarray:
-    """The factors the members navigate with: ``errs`` itself, or, when the scenario has an
-    ``[alignment]`` table, ``errs`` with each member's initial tilt and azimuth replaced by what
-    its own alignment leaves (:func:`inslab.alignment.handoff.aligned_errors`), as ``inslab run``
-    does for one run. The members' tables keep the drawn factors."""
+def navigation_start(scenario: Scenario, errs, noise_keys=None):
+    """(factors, noise states) the members navigate from: ``errs`` itself and None (the
+    stationary noise start), or, when the scenario has an ``[alignment]`` table, what each
+    member's own alignment with its factors and noise stream hands over
+    (:func:`inslab.alignment.handoff.navigation_start`: end angles, the second position's
+    compensated drifts, the noise states), as ``inslab run`` does for one run. The members'
+    tables keep the drawn factors."""
     if scenario.alignment is None:
-        return errs
-    from inslab.alignment.handoff import aligned_errors
+        return errs, None
+    from inslab.alignment.handoff import navigation_start as start
 
-    return aligned_errors(scenario, errs)
+    s = start(scenario, errs, noise_keys)
+    return s.errors, s.noise_states
 
 
 def batch_columns(scenario: Scenario, errs, noise_keys=None, numba_threads: int | None = None):
@@ -173,13 +177,13 @@ def batch_columns(scenario: Scenario, errs, noise_keys=None, numba_threads: int 
     either way each member's states, hence columns, are the bits of the in-process batch.
     """
     with _numba_threads(numba_threads):
-        errs = navigation_errors(scenario, np.atleast_2d(np.asarray(errs, dtype=float)))
+        errs, noise_states = navigation_start(scenario, np.atleast_2d(np.asarray(errs, dtype=float)), noise_keys)
         if truth_is_shared(scenario):
             truth, _ = shared_truth(scenario)
-            states = DirectStates(truth.shared, integrate_members(scenario, truth, errs, noise_keys),
+            states = DirectStates(truth.shared, integrate_members(scenario, truth, errs, noise_keys, noise_states),
                                   truth.grid.plan, "orthodromic")
         else:
-            states = run_direct(scenario, errs, parallel=True, noise_keys=noise_keys)
+            states = run_direct(scenario, errs, parallel=True, noise_keys=noise_keys, noise_states=noise_states)
         cols = output_columns(scenario, states, member=None)
         return states.shared[:, 0].copy(), {name: np.array(np.atleast_2d(cols[name])) for name in ERROR_COLUMNS}
 
@@ -559,20 +563,21 @@ def shared_truth(scenario: Scenario) -> tuple[SharedTruth, bool]:
     return truth, True
 
 
-def integrate_members(scenario: Scenario, truth: SharedTruth, errs, noise_keys=None) -> np.ndarray:
+def integrate_members(scenario: Scenario, truth: SharedTruth, errs, noise_keys=None,
+                      noise_states=None) -> np.ndarray:
     """Real computers of members ``errs`` (m, n_err) on a shared truth -> (m, n_out, 11).
 
     Same kernels and choice of kernel as :func:`inslab.simulation.run_direct`, so a member's
     states are the same bits as in any other batch (members do not interact). With
     ``scenario.noise`` on, member j's noise stream has key ``noise_keys[j]`` (as in
-    :func:`inslab.simulation.run_direct`).
+    :func:`inslab.simulation.run_direct`), starting from ``noise_states`` when given.
     """
     from inslab.noise import run_noise
 
     g = truth.grid
     errs = np.ascontiguousarray(np.atleast_2d(errs), dtype=float)
     _, _, real = initial_states(scenario, g.plan, errs, g.E_true, g.E_comp)
-    noise_p, keys, noise_state = run_noise(scenario, g.tau, errs.shape[0], noise_keys)
+    noise_p, keys, noise_state = run_noise(scenario, g.tau, errs.shape[0], noise_keys, noise_states)
     members = np.empty((errs.shape[0], g.n_out, _k.N_REAL))
     members[:, 0, :] = real
     tab = g.tab
@@ -677,13 +682,13 @@ def run_chunk(scenario: Scenario, source, i0: int, i1: int, plan: ReducePlan) ->
         for j0 in range(i0, i1, plan.batch):
             j1 = min(j0 + plan.batch, i1)
             errs = source.errors(j0, j1)
-            nav = navigation_errors(scenario, errs)
             # each member's own noise stream, from the seed and its index only
             keys = source.noise_keys(scenario, j0, j1) if scenario.noise.enabled else None
+            nav, noise_states = navigation_start(scenario, errs, keys)
             if truth is None:
-                states = run_direct(scenario, nav, parallel=True, noise_keys=keys)
+                states = run_direct(scenario, nav, parallel=True, noise_keys=keys, noise_states=noise_states)
             else:
-                states = DirectStates(truth.shared, integrate_members(scenario, truth, nav, keys),
+                states = DirectStates(truth.shared, integrate_members(scenario, truth, nav, keys, noise_states),
                                       truth.grid.plan, "orthodromic")
             cols = output_columns(scenario, states, member=None)
             x = np.concatenate([np.atleast_2d(cols[n]) for n in ERROR_COLUMNS], axis=1)

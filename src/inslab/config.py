@@ -218,6 +218,7 @@ class _AlignmentIn(_Section):
     initial_azimuth: Any = None
     turn_error: Any = None
     drift_change: Any = None
+    compensate_drift: Optional[StrictBool] = None
     sway: Optional[_SwayIn] = None
     stages: Optional[dict[str, Any]] = None
 
@@ -793,6 +794,8 @@ def _build_alignment(a: _AlignmentIn, start: StartPoint, errors_in) -> Alignment
         kw["turn_error"] = parse_quantity(a.turn_error, "angle", "alignment.turn_error")
     if a.drift_change is not None:
         kw["drift_change"] = _quantity_list(a.drift_change, "alignment.drift_change", 3, "angular_rate")
+    if a.compensate_drift is not None:
+        kw["compensate_drift"] = a.compensate_drift
     if a.sway is not None:
         if a.sway.amplitude is not None:
             kw["sway_amplitude"] = _positive(a.sway.amplitude, "angle", "alignment.sway.amplitude", allow_zero=True)

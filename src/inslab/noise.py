@@ -67,6 +67,10 @@ CH_ACCEL0 = 11      # 2: accel predictor initial state (step 0)
 N_CHANNELS = 13
 #: channel pairs per step (the counter is step * PAIRS_PER_STEP + pair)
 PAIRS_PER_STEP = 16
+#: the generator's step of alignment step 0: a member's alignment draws come from the same
+#: stream (key) as its navigation draws, at steps ALIGNMENT_STEP0 + k (k = 0, 1, ... the
+#: alignment's steps), which no navigation reaches (2^40 steps)
+ALIGNMENT_STEP0 = 1 << 40
 
 # -- packed coefficients (kernel layout): per axis, of innovations() --------------------------
 P_GPHI = 0      # 3: exp(-tau / T)
@@ -352,11 +356,13 @@ def member_keys(seed, members: int, first: int = 0) -> np.ndarray:
     return out
 
 
-def run_noise(scenario, tau: float, members: int, keys=None):
+def run_noise(scenario, tau: float, members: int, keys=None, states=None):
     """The noise arguments of the direct kernels for a run: (packed coefficients, keys
     (members, 2) uint64, states (members, N_STATE) at step 0); empty arrays when the noise
     is off (the kernels' noise-free path). ``keys`` default: members 0.. of
-    ``scenario.noise.seed``."""
+    ``scenario.noise.seed``; ``states`` default: drawn from the stationary law
+    (:func:`init_states`), else these (e.g. what an alignment hands over,
+    :func:`continue_states`; copied)."""
     p = pack(scenario.noise, tau)
     if not p.size:
         return p, np.zeros((0, 2), dtype=np.uint64), np.zeros((0, N_STATE))
@@ -365,8 +371,13 @@ def run_noise(scenario, tau: float, members: int, keys=None):
     keys = np.ascontiguousarray(keys, dtype=np.uint64)
     if keys.shape != (members, 2):
         raise ValueError(f"noise_keys: expected shape ({members}, 2), got {keys.shape}")
-    states = np.empty((members, N_STATE))
-    init_states(p, keys, states)
+    if states is None:
+        states = np.empty((members, N_STATE))
+        init_states(p, keys, states)
+    else:
+        states = np.array(states, dtype=float, order="C")
+        if states.shape != (members, N_STATE):
+            raise ValueError(f"noise_states: expected shape ({members}, {N_STATE}), got {states.shape}")
     return p, keys, states
 
 
@@ -383,14 +394,26 @@ def innovations(white: float, sigma: float, corr_time: float, tau: float):
     N^2 / tau, q^2 = sigma^2 (1 - phi^2)), s^2 = P + a^2, g = phi P / s, v^2 = sigma^2 - P.
     One normal per step instead of two. Axis off (N = sigma = 0): all zero.
     """
+    return _innovations(white, sigma, corr_time, tau)[:4]
+
+
+def prediction_variance(white: float, sigma: float, corr_time: float, tau: float) -> float:
+    """P [unit^2]: the variance of b_k - x_k, the Gauss-Markov state's error about the
+    innovations form's predictor x_k at step tau (:func:`innovations`); 0 when the predictor
+    is the state itself (no white noise, a constant bias, or the axis off)."""
+    return _innovations(white, sigma, corr_time, tau)[4]
+
+
+def _innovations(white, sigma, corr_time, tau):
+    """(phi, s, g, v, P) of :func:`innovations` and :func:`prediction_variance`."""
     a2 = white * white / tau
     one_m_phi2 = -math.expm1(-2.0 * tau / corr_time)
     phi = math.exp(-tau / corr_time)
     total = a2 + sigma * sigma
     if total == 0.0:   # the axis is off
-        return phi, 0.0, 0.0, 0.0
+        return phi, 0.0, 0.0, 0.0, 0.0
     if one_m_phi2 <= 0.0:   # a bias that does not move within the step: a constant
-        return phi, math.sqrt(a2), 0.0, sigma
+        return phi, math.sqrt(a2), 0.0, sigma, 0.0
     # in units of the total variance (so that nothing underflows for long correlation times):
     # P^2 + b P - (q a)^2 = 0 with b = (1 - phi^2)(a^2 - sigma^2), q^2 = sigma^2 (1 - phi^2); the
     # positive root by the form without cancellation
@@ -404,7 +427,56 @@ def innovations(white: float, sigma: float, corr_time: float, tau: float):
     gn = phi * pn / sdn
     # s = sqrt(P + a^2), g = phi P / s; the stationary predictor's Var x = g^2 / (1 - phi^2)
     # (= sigma^2 - P, without its cancellation)
-    return phi, sdn * unit, gn * unit, gn / math.sqrt(one_m_phi2) * unit
+    return phi, sdn * unit, gn * unit, gn / math.sqrt(one_m_phi2) * unit, pn * total
+
+
+def continue_states(noise: NoiseSettings, tau_from: float, tau_to: float, keys, states,
+                    normals=None) -> np.ndarray:
+    """The noise states (members, N_STATE) that continue, at step ``tau_to`` [s], the
+    processes whose states at step ``tau_from`` are ``states`` (the hand-off from alignment to
+    navigation: one bias instability and one rate random walk per axis through both).
+
+    The rate random walk is the state itself (copied). The innovations form's predictor x
+    depends on the step: b ~ N(x, P1) given the past; the predictor at the new step needs
+    b ~ N(x', P2) given the past and x'. With one fresh unit normal z per axis (the keys'
+    navigation step 0, channels CH_GYRO0 + i, CH_ACCEL0 + i, which a navigation started from
+    its stationary law would have used): x' = x + sqrt(P1 - P2) z when P2 <= P1, else
+    x' = lam x + sqrt(lam (1 - lam)) v1 z with lam = v2^2 / v1^2 (v^2 = sigma^2 - P the
+    predictor's variance); both give exactly the joint law of the continuous process.
+    ``normals`` (k0, k1, steps, channels) -> unit normals: default the kernels' own
+    (:func:`normals_kernel`).
+    """
+    if normals is None:
+        normals = normals_kernel
+    keys = np.asarray(keys, dtype=np.uint64)
+    out = np.array(states, dtype=float)
+    n = out.shape[0]
+
+    def z(ch):
+        return np.array([float(normals(int(k[0]), int(k[1]), np.zeros(1, dtype=np.int64), np.array([ch]))[0])
+                         for k in keys])
+
+    def axis(col, white, sigma, corr_time, ch):
+        p1 = _innovations(white, sigma, corr_time, tau_from)
+        p2 = _innovations(white, sigma, corr_time, tau_to)
+        P1, P2, v1, v2 = p1[4], p2[4], p1[3], p2[3]
+        if P1 == P2 or v1 == 0.0:
+            return
+        x = out[:, col]
+        if P2 <= P1:
+            out[:, col] = x + math.sqrt(P1 - P2) * z(ch)
+        else:
+            lam = (v2 / v1) ** 2
+            out[:, col] = lam * x + math.sqrt(max(lam * (1.0 - lam), 0.0)) * v1 * z(ch)
+
+    if n and noise.enabled:
+        for i in range(3):
+            axis(S_GYRO + i, noise.gyro_arw[i], noise.gyro_bias_instability[i], noise.gyro_correlation_time[i],
+                 CH_GYRO0 + i)
+        for i in range(2):
+            axis(S_ACCEL + i, noise.accel_vrw[i], noise.accel_bias_instability[i], noise.accel_correlation_time[i],
+                 CH_ACCEL0 + i)
+    return out
 
 
 def pack(noise: NoiseSettings, tau: float) -> np.ndarray:
@@ -426,21 +498,32 @@ def pack(noise: NoiseSettings, tau: float) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def init_state(p, k0, k1, state):
-    """The noise state at step 0: the predictors drawn from their stationary law, the random
-    walks zero."""
+def init_state_at(p, k0, k1, step, state):
+    """The noise state at generator step ``step``: the predictors drawn from their stationary
+    law (channels CH_GYRO0, CH_ACCEL0 of that step), the random walks zero."""
     for i in range(3):
-        state[S_GYRO + i] = p[P_GV + i] * normal(k0, k1, 0, CH_GYRO0 + i) if p[P_GV + i] != 0.0 else 0.0
+        state[S_GYRO + i] = p[P_GV + i] * normal(k0, k1, step, CH_GYRO0 + i) if p[P_GV + i] != 0.0 else 0.0
         state[S_RRW + i] = 0.0
     for i in range(2):
-        state[S_ACCEL + i] = p[P_AV + i] * normal(k0, k1, 0, CH_ACCEL0 + i) if p[P_AV + i] != 0.0 else 0.0
+        state[S_ACCEL + i] = p[P_AV + i] * normal(k0, k1, step, CH_ACCEL0 + i) if p[P_AV + i] != 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
+def init_state(p, k0, k1, state):
+    """The noise state at step 0 (:func:`init_state_at`)."""
+    init_state_at(p, k0, k1, 0, state)
 
 
 @njit(cache=True)
+def init_states_at(p, keys, step, states):
+    """:func:`init_state_at` of every member: keys (members, 2), states (members, N_STATE)."""
+    for m in range(keys.shape[0]):
+        init_state_at(p, keys[m, 0], keys[m, 1], step, states[m])
+
+
 def init_states(p, keys, states):
     """:func:`init_state` of every member: keys (members, 2), states (members, N_STATE)."""
-    for m in range(keys.shape[0]):
-        init_state(p, keys[m, 0], keys[m, 1], states[m])
+    init_states_at(p, keys, 0, states)
 
 
 #: the packed coefficient of each per-step channel 0..7 (zero: the channel is off)
@@ -688,9 +771,10 @@ def _gm_filter(phi: float, q: float, x0: float, w: np.ndarray) -> np.ndarray:
     return lfilter([1.0], [1.0, -phi], drive)
 
 
-def sequence(noise: NoiseSettings, tau: float, key, n_steps: int, normals=None) -> np.ndarray:
-    """The noise terms of one member over steps 0..n_steps-1, computed with NumPy:
-    (n_steps, 5): gyro drift x, y, z [rad/s], accelerometer bias x, y [m/s^2].
+def sequence(noise: NoiseSettings, tau: float, key, n_steps: int, normals=None, *, step0: int = 0,
+             state0=None, return_state: bool = False):
+    """The noise terms of one member over steps step0 .. step0 + n_steps - 1, computed with
+    NumPy: (n_steps, 5): gyro drift x, y, z [rad/s], accelerometer bias x, y [m/s^2].
 
     A second implementation of the kernels' recursions (scipy's lfilter, cumulative sums; the
     coefficients of :func:`innovations`) on the unit normals ``normals(k0, k1, steps,
@@ -698,39 +782,55 @@ def sequence(noise: NoiseSettings, tau: float, key, n_steps: int, normals=None) 
     within ~1e-6 relative of the kernels' terms);
     with :func:`normals_kernel` (the kernels' own normals) the same numbers as the kernels'
     :func:`step_terms` to round-off, which is what the twins of the direct kernels are fed.
+    ``state0`` (N_STATE,): the noise state at step0 (default: drawn from the stationary law at
+    step0, as :func:`init_state_at`); ``return_state``: also return the state after the last
+    step, as (terms, state).
     """
     if normals is None:
         normals = normals_numpy
     k0, k1 = int(key[0]), int(key[1])
     out = np.zeros((n_steps, 5))
+    end = np.zeros(N_STATE)
     if not noise.enabled:
-        return out
-    steps = np.arange(n_steps, dtype=np.uint64)
+        return (out, end) if return_state else out
+    steps = np.arange(step0, step0 + n_steps, dtype=np.uint64)
 
     def w(ch):
         return normals(k0, k1, steps, np.full(n_steps, ch))
 
     def w0(ch):
-        return float(normals(k0, k1, np.zeros(1, dtype=np.uint64), np.array([ch]))[0])
+        return float(normals(k0, k1, np.full(1, step0, dtype=np.uint64), np.array([ch]))[0])
 
-    def innovation_terms(white, sigma, corr_time, ch, ch0):
-        """White noise + Gauss-Markov of one axis: x + s e, x from its stationary start."""
+    def innovation_terms(white, sigma, corr_time, ch, ch0, col):
+        """White noise + Gauss-Markov of one axis: x + s e, x from its start; the state after."""
         phi, sd, g, v = innovations(white, sigma, corr_time, tau)
         if not (sd or v):
-            return 0.0
+            return 0.0, 0.0
         e = w(ch)
-        return _gm_filter(phi, g, v * w0(ch0), e) + sd * e
+        x0 = v * w0(ch0) if state0 is None else float(state0[col])
+        x = _gm_filter(phi, g, x0, e)
+        return x + sd * e, phi * x[-1] + g * e[-1]
 
     for i in range(3):
-        out[:, i] += innovation_terms(noise.gyro_arw[i], noise.gyro_bias_instability[i],
-                                      noise.gyro_correlation_time[i], CH_GYRO + i, CH_GYRO0 + i)
+        terms, end[S_GYRO + i] = innovation_terms(noise.gyro_arw[i], noise.gyro_bias_instability[i],
+                                                  noise.gyro_correlation_time[i], CH_GYRO + i, CH_GYRO0 + i,
+                                                  S_GYRO + i)
+        out[:, i] += terms
+        r0 = 0.0 if state0 is None else float(state0[S_RRW + i])
+        end[S_RRW + i] = r0
         if noise.gyro_rrw[i]:
             inc = noise.gyro_rrw[i] * math.sqrt(tau) * w(CH_RRW + i)
-            out[1:, i] += np.cumsum(inc[:-1])
+            r = r0 + np.concatenate([[0.0], np.cumsum(inc)])
+            out[:, i] += r[:-1]
+            end[S_RRW + i] = r[-1]
+        elif r0:
+            out[:, i] += r0
     for i in range(2):
-        out[:, 3 + i] += innovation_terms(noise.accel_vrw[i], noise.accel_bias_instability[i],
-                                          noise.accel_correlation_time[i], CH_ACCEL + i, CH_ACCEL0 + i)
-    return out
+        terms, end[S_ACCEL + i] = innovation_terms(noise.accel_vrw[i], noise.accel_bias_instability[i],
+                                                   noise.accel_correlation_time[i], CH_ACCEL + i,
+                                                   CH_ACCEL0 + i, S_ACCEL + i)
+        out[:, 3 + i] += terms
+    return (out, end) if return_state else out
 
 
 @njit(cache=True)

@@ -156,7 +156,10 @@ class AlignmentSettings:
     a quaternion: any initial angles) or "small_angle"; step [s]; output_interval [s];
     initial_tilt [rad] (2) and initial_azimuth [rad]: the platform's misalignment before
     alignment; turn_error [rad]: error of the measured 180 deg turn (double gyrocompassing);
-    drift_change [rad/s] (3): change of the gyro drifts after the turn; sway_amplitude [rad],
+    drift_change [rad/s] (3): change of the gyro drifts after the turn (a deterministic offset;
+    with ``[noise]`` the bias instability also changes the drifts between the positions);
+    compensate_drift: double gyrocompassing subtracts its east-drift estimate from the gyro
+    drift in navigation (navigation continues in the second position); sway_amplitude [rad],
     sway_period [s], sway_lever [m]: base sway (horizontal accelerations of amplitude
     lever * amplitude * (2 pi / period)^2); stages: overrides ``((stage, ((parameter, value),
     ...)), ...)`` of the mode's stages (SI).
@@ -170,6 +173,7 @@ class AlignmentSettings:
     initial_azimuth: float = 0.0
     turn_error: float = 0.0
     drift_change: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    compensate_drift: bool = True
     sway_amplitude: float = 0.0
     sway_period: float = 5.0
     sway_lever: float = 1.0

@@ -395,7 +395,7 @@ def check_columns(columns: dict, t_s: np.ndarray, scenario: Scenario, plan: Moti
 
 # -- the run -------------------------------------------------------------------------------
 def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[int, int], None] | None = None,
-               parallel: bool | None = None, noise_keys=None) -> DirectStates:
+               parallel: bool | None = None, noise_keys=None, noise_states=None) -> DirectStates:
     """Integrate truth, the ideal computer and one real computer per member, for the system
     ``scenario.system.kind``.
 
@@ -412,6 +412,9 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
     noise_keys : array_like, optional
         (members, 2) uint64 keys of the members' noise streams when ``scenario.noise`` is on
         (:func:`inslab.noise.member_keys`); default: members 0.. of ``scenario.noise.seed``.
+    noise_states : array_like, optional
+        (members, N_STATE) the members' noise states at step 0 (what an alignment hands over,
+        :class:`inslab.alignment.handoff.NavigationStart`); default: the stationary start.
 
     Returns
     -------
@@ -432,7 +435,7 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
         parallel = g.errs.shape[0] > 1
     from inslab.noise import run_noise
 
-    noise = run_noise(scenario, g.tau, g.errs.shape[0], noise_keys)
+    noise = run_noise(scenario, g.tau, g.errs.shape[0], noise_keys, noise_states)
     advance = system.stepper(scenario, g, truth, ideal, real, shared, members, parallel=parallel, noise=noise)
     chunk = min(CHUNK_STEPS, max(g.n_steps, 1))
     threads = numba.get_num_threads()
@@ -551,8 +554,9 @@ def simulate(scenario, *, progress: Callable[[int, int], None] | None = None) ->
     -------
     Result
         With an ``[alignment]`` in the scenario, the platform is aligned first
-        (:mod:`inslab.alignment`) and ``Result.alignment`` holds that run; the navigation's
-        initial tilt and azimuth are the alignment's final platform angles.
+        (:mod:`inslab.alignment`) and ``Result.alignment`` holds that run; navigation starts
+        from what it hands over (:mod:`inslab.alignment.handoff`: the final platform angles,
+        the second position's compensated drifts, the noise states).
     """
     if not isinstance(scenario, Scenario):
         from inslab.config import load_scenario
@@ -562,8 +566,10 @@ def simulate(scenario, *, progress: Callable[[int, int], None] | None = None) ->
     if scenario.alignment is not None:  # align first; navigation starts from its end state
         from inslab.alignment.handoff import align_for_navigation
 
-        scenario, alignment = align_for_navigation(scenario)
-    states = run_direct(scenario, progress=progress)
+        scenario, alignment, noise_states = align_for_navigation(scenario)
+    else:
+        noise_states = None
+    states = run_direct(scenario, progress=progress, noise_states=noise_states)
     if scenario.run.duration is None:
         scenario = scenario.replace(run=_with_duration(scenario, states.plan.duration))
     cols = output_columns(scenario, states)

@@ -21,6 +21,7 @@ small: dalpha = omega_p - omega - omega x alpha; exact: dq = q (0, omega_p)/2 - 
 import numpy as np
 from numba import njit, prange
 
+from inslab import noise as nz
 from inslab._kernels.twin import ER_BIAS, ER_CORR_GAIN, ER_DRIFT, ER_I1_GAIN, ER_I1_OFF, ER_SCALE
 
 N_X = 9
@@ -129,9 +130,15 @@ def rk4_step(exact, x, t, tau, P, err, k1, k2, k3, k4, tmp):
 
 
 @njit(cache=True)
-def advance_member(exact, x, m, P, err, t0, tau, n_steps, decim, out, o0):
+def advance_member(exact, x, m, P, err, t0, tau, n_steps, decim, out, o0, noise_p, keys, noise_state, step0):
     """Advance member ``m`` of ``x`` by ``n_steps`` steps; every ``decim`` steps its state is
-    written to ``out[m, o0 + j]`` (j = 1, 2, ...)."""
+    written to ``out[m, o0 + j]`` (j = 1, 2, ...).
+
+    With noise (``noise_p`` the packed coefficients of :func:`inslab.noise.pack` at ``tau``,
+    non-empty): step k holds the terms of generator step ``noise.ALIGNMENT_STEP0 + step0 + k``
+    of the member's key ``keys[m]`` (:func:`inslab.noise.step_terms`) on top of the member's
+    gyro drifts and accelerometer biases, and ``noise_state[m]`` advances with them.
+    """
     xm = x[m].copy()
     k1 = np.empty(N_X)
     k2 = np.empty(N_X)
@@ -140,10 +147,29 @@ def advance_member(exact, x, m, P, err, t0, tau, n_steps, decim, out, o0):
     tmp = np.empty(N_X)
     Pm = P[m]
     em = err[m]
+    noisy = noise_p.size > 0
+    if noisy:
+        el = em.copy()
+        st = noise_state[m].copy()
+        kk0 = keys[m, 0]
+        kk1 = keys[m, 1]
+    else:
+        el = em
+        st = np.empty(0)
+        kk0 = np.uint64(0)
+        kk1 = np.uint64(0)
+    terms = np.empty(5)
+    w = np.zeros(nz.N_STEP_CHANNELS)
     cnt = decim
     j = o0
     for k in range(n_steps):
-        rk4_step(exact, xm, t0 + k * tau, tau, Pm, em, k1, k2, k3, k4, tmp)
+        if noisy:
+            nz.step_terms(noise_p, kk0, kk1, nz.ALIGNMENT_STEP0 + step0 + k, st, terms, w)
+            for i in range(3):
+                el[ER_DRIFT + i] = em[ER_DRIFT + i] + terms[i]
+            for i in range(2):
+                el[ER_BIAS + i] = em[ER_BIAS + i] + terms[3 + i]
+        rk4_step(exact, xm, t0 + k * tau, tau, Pm, el, k1, k2, k3, k4, tmp)
         cnt -= 1
         if cnt == 0:
             j += 1
@@ -152,35 +178,45 @@ def advance_member(exact, x, m, P, err, t0, tau, n_steps, decim, out, o0):
             cnt = decim
     for n in range(N_X):
         x[m, n] = xm[n]
+    if noisy:
+        for n in range(st.shape[0]):
+            noise_state[m, n] = st[n]
 
 
 @njit(cache=True, parallel=True)
-def run_stage_parallel(exact, x, P, err, t0, tau, n_steps, decim, out, o0):
+def run_stage_parallel(exact, x, P, err, t0, tau, n_steps, decim, out, o0, noise_p, keys, noise_state, step0):
     """:func:`run_stage` with the members on all cores (numba ``prange``)."""
     for m in prange(x.shape[0]):
-        advance_member(exact, x, m, P, err, t0, tau, n_steps, decim, out, o0)
+        advance_member(exact, x, m, P, err, t0, tau, n_steps, decim, out, o0, noise_p, keys, noise_state, step0)
 
 
 @njit(cache=True)
-def run_stage_serial(exact, x, P, err, t0, tau, n_steps, decim, out, o0):
+def run_stage_serial(exact, x, P, err, t0, tau, n_steps, decim, out, o0, noise_p, keys, noise_state, step0):
     """:func:`run_stage` on one thread (no thread start-up: for a few members)."""
     for m in range(x.shape[0]):
-        advance_member(exact, x, m, P, err, t0, tau, n_steps, decim, out, o0)
+        advance_member(exact, x, m, P, err, t0, tau, n_steps, decim, out, o0, noise_p, keys, noise_state, step0)
 
 
 #: below this many members a stage runs on one thread
 PARALLEL_MIN_MEMBERS = 16
 
+_NO_P = np.zeros(0)
+_NO_KEYS = np.zeros((0, 2), dtype=np.uint64)
+_NO_STATE = np.zeros((0, nz.N_STATE))
 
-def run_stage(exact, x, P, err, t0, tau, n_steps, decim, out, o0):
+
+def run_stage(exact, x, P, err, t0, tau, n_steps, decim, out, o0, noise=None, step0=0):
     """Advance every member ``n_steps`` steps of ``tau`` [s] from alignment time ``t0``.
 
     ``x`` (members, 9) in place; ``P`` (members, N_P); ``err`` (members, n_err). Every
     ``decim`` steps the state is written to ``out[m, o0 + j]`` (j = 1, 2, ...). Many members run
-    in parallel, a few on one thread.
+    in parallel, a few on one thread. ``noise``: None, or (packed coefficients at ``tau``, keys
+    (members, 2) uint64, states (members, N_STATE), advanced in place) with ``step0`` the
+    alignment step of this stage's first step.
     """
+    noise_p, keys, state = (_NO_P, _NO_KEYS, _NO_STATE) if noise is None or not noise[0].size else noise
     f = run_stage_parallel if x.shape[0] >= PARALLEL_MIN_MEMBERS else run_stage_serial
-    f(exact, x, P, err, t0, tau, n_steps, decim, out, o0)
+    f(exact, x, P, err, t0, tau, n_steps, decim, out, o0, noise_p, keys, state, np.int64(step0))
 
 
 @njit(cache=True)

@@ -70,13 +70,18 @@ def _orthonormal(R):
     return u @ vt
 
 
-def run_stage(exact, att, loops, P, err, t0, tau, n_steps, decim):
+def run_stage(exact, att, loops, P, err, t0, tau, n_steps, decim, noise_terms=None):
     """Advance ``att`` ((members, 3, 3) R, or (members, 3) alpha) and ``loops`` (members, 5)
-    by ``n_steps`` RK4 steps; returns them and the list of (att, loops) every ``decim`` steps."""
-    F = _factors(np.atleast_2d(err))
+    by ``n_steps`` RK4 steps; returns them and the list of (att, loops) every ``decim`` steps.
+    ``noise_terms`` (members, n_steps, 5): the random gyro drifts [rad/s] and accelerometer
+    biases [m/s^2] held during each step, on top of the constants (:func:`inslab.noise.sequence`)."""
+    F0 = _factors(np.atleast_2d(err))
+    F = F0
     rec = []
     for k in range(n_steps):
         t = t0 + k * tau
+        if noise_terms is not None:
+            F = dict(F0, drift=F0["drift"] + noise_terms[:, k, 0:3], bias=F0["bias"] + noise_terms[:, k, 3:5])
         a1, l1 = _deriv(exact, att, loops, t, P, F)
         a2, l2 = _deriv(exact, att + 0.5 * tau * a1, loops + 0.5 * tau * l1, t + 0.5 * tau, P, F)
         a3, l3 = _deriv(exact, att + 0.5 * tau * a2, loops + 0.5 * tau * l2, t + 0.5 * tau, P, F)

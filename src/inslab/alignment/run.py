@@ -57,7 +57,8 @@ class MemberRun:
     stages: :class:`StageRecord` list; double: for a double-gyrocompassing mode, the azimuths at
     the end of the two positions ``alpha_z1``, ``alpha_z2``, the measured difference ``D`` and
     the east-drift estimate ``drift_east`` [rad/s] (members,) each, else None; the last output
-    row is then the state after the correction.
+    row is then the state after the correction. drift_change (members, 3) [rad/s]: the
+    deterministic change of the drifts in the second position.
     """
 
     t_s: np.ndarray
@@ -68,6 +69,10 @@ class MemberRun:
     exact: bool
     double: dict | None = None
     drift_change: np.ndarray | None = None
+    #: with noise: the members' noise states (members, N_STATE) at the end and the step they
+    #: are at [s] (:func:`inslab.noise.continue_states` hands them to navigation); else None
+    noise_state: np.ndarray | None = None
+    noise_step: float | None = None
 
 
 def _member_array(x, n, width=None):
@@ -155,7 +160,7 @@ def _steps(duration, tau, what):
 
 def run_members(settings: AlignmentSettings, errs, lat, *, lon=0.0, track=0.0, earth=None, gravity=None,
                 initial=None, turn_error=None, drift_change=None, backend: str = "kernel",
-                decimation: str | int = "settings") -> MemberRun:
+                decimation: str | int = "settings", noise=None, noise_keys=None) -> MemberRun:
     """Align many members at once.
 
     Parameters
@@ -175,6 +180,14 @@ def run_members(settings: AlignmentSettings, errs, lat, *, lon=0.0, track=0.0, e
     turn_error : (members,), optional  [rad];  drift_change : (members, 3), optional  [rad/s]
     backend : "kernel" (numba) or "numpy" (the twin)
     decimation : "settings" (every ``output_interval``), "stages" (only the stage ends) or an int.
+    noise : NoiseSettings, optional
+        Random sensor errors during the alignment (the processes of navigation, discretised at
+        the alignment step; the bias instability starts in its stationary law); off when None
+        or not enabled.
+    noise_keys : (members, 2) uint64, optional
+        The members' noise-stream keys (:func:`inslab.noise.member_keys`; default: members
+        0.. of ``noise.seed``); the alignment draws the generator's steps
+        ``noise.ALIGNMENT_STEP0 + k`` of the same streams that navigation draws from step 0.
     """
     errs = np.ascontiguousarray(np.atleast_2d(np.asarray(errs, dtype=float)))
     if errs.shape[1] != N_ERROR_PARAMS:
@@ -219,6 +232,15 @@ def run_members(settings: AlignmentSettings, errs, lat, *, lon=0.0, track=0.0, e
         n_rows += ns // dec
     if mode.double:
         n_rows += 1
+    noise_args = _noise_arguments(noise, noise_keys, tau, n)
+    if noise_args is not None and backend == "numpy":
+        from inslab import noise as nz
+
+        n_total = sum(ns for _, ns, _ in plan)
+        terms_all = np.empty((n, n_total, 5))
+        for m in range(n):
+            terms_all[m], noise_args[2][m] = nz.sequence(noise, tau, noise_args[1][m], n_total, nz.normals_kernel,
+                                                         step0=nz.ALIGNMENT_STEP0, return_state=True)
     x = np.zeros((n, K.N_X))
     if exact:
         x[:, 0:4] = quat_from_zyx(initial[:, 0], initial[:, 1], initial[:, 2])
@@ -237,6 +259,7 @@ def run_members(settings: AlignmentSettings, errs, lat, *, lon=0.0, track=0.0, e
     alpha_z1 = None
     sway = (settings.sway_amplitude, settings.sway_period, settings.sway_lever)
     e_run = errs.copy()
+    step0 = 0
     for k, (s, ns, dec) in enumerate(plan):
         if turned_seen:
             e_run[:, FACTOR_OFFSET["gyro_drift"]:FACTOR_OFFSET["gyro_drift"] + 3] = \
@@ -245,9 +268,10 @@ def run_members(settings: AlignmentSettings, errs, lat, *, lon=0.0, track=0.0, e
         if records:
             K.bumpless(x, records[-1].P, P)
         if backend == "kernel":
-            K.run_stage(exact, x, P, e_run, t0, tau, ns, dec, out, row)
+            K.run_stage(exact, x, P, e_run, t0, tau, ns, dec, out, row, noise_args, step0)
         elif backend == "numpy":
-            _numpy_stage(exact, x, P, e_run, t0, tau, ns, dec, out, row)
+            _numpy_stage(exact, x, P, e_run, t0, tau, ns, dec, out, row,
+                         None if noise_args is None else terms_all[:, step0:step0 + ns])
         else:
             raise ValueError(f"backend: expected 'kernel' or 'numpy', got {backend!r}")
         m = ns // dec
@@ -256,6 +280,7 @@ def run_members(settings: AlignmentSettings, errs, lat, *, lon=0.0, track=0.0, e
         records.append(StageRecord(s.name, s.kind, t0, t0 + ns * tau, (row, row + m), P, s.turn_after))
         row += m
         t0 += ns * tau
+        step0 += ns
         if s.turn_after:
             alpha_z1 = _alpha(x, exact)[:, 2]
             _turn(x, exact)
@@ -274,10 +299,29 @@ def run_members(settings: AlignmentSettings, errs, lat, *, lon=0.0, track=0.0, e
         out[:, row] = x
         t_s[row] = t0
         stage_idx[row] = len(plan)
-    return MemberRun(t_s, stage_idx, out, _alpha(out, exact), records, exact, double, dd)
+    run = MemberRun(t_s, stage_idx, out, _alpha(out, exact), records, exact, double, dd)
+    if noise_args is not None:
+        run.noise_state, run.noise_step = noise_args[2], tau
+    return run
 
 
-def _numpy_stage(exact, x, P, err, t0, tau, ns, dec, out, row):
+def _noise_arguments(noise, keys, tau, n):
+    """(packed coefficients, keys, states at the alignment's step 0) of the alignment's noise,
+    or None when it is off."""
+    if noise is None or not noise.enabled:
+        return None
+    from inslab import noise as nz
+
+    p = nz.pack(noise, tau)
+    keys = nz.member_keys(noise.seed, n) if keys is None else np.ascontiguousarray(keys, dtype=np.uint64)
+    if keys.shape != (n, 2):
+        raise ValueError(f"noise_keys: expected shape ({n}, 2), got {keys.shape}")
+    states = np.empty((n, nz.N_STATE))
+    nz.init_states_at(p, keys, np.int64(nz.ALIGNMENT_STEP0), states)
+    return p, keys, states
+
+
+def _numpy_stage(exact, x, P, err, t0, tau, ns, dec, out, row, noise_terms=None):
     from inslab.alignment import numpy_twin as T
     from inslab.alignment.rotations import matrix_zyx
 
@@ -288,7 +332,7 @@ def _numpy_stage(exact, x, P, err, t0, tau, ns, dec, out, row):
         att = matrix_zyx(ax, ay, az)
     else:
         att = x[:, 0:3].copy()
-    att, loops, rec = T.run_stage(exact, att, x[:, 4:9].copy(), P, err, t0, tau, ns, dec)
+    att, loops, rec = T.run_stage(exact, att, x[:, 4:9].copy(), P, err, t0, tau, ns, dec, noise_terms)
 
     def pack(a, lp):
         y = np.zeros((x.shape[0], K.N_X))
@@ -410,7 +454,8 @@ def align(scenario, *, backend: str = "kernel") -> AlignmentResult:
     ell = earth_model(scenario.earth.model, scenario.earth.radius)
     start = scenario.start
     run = run_members(st, scenario.errors.packed()[None, :], start.latitude, lon=start.longitude,
-                      track=start.track, earth=ell, gravity=scenario.earth.gravity, backend=backend)
+                      track=start.track, earth=ell, gravity=scenario.earth.gravity, backend=backend,
+                      noise=scenario.noise)
     mode = mode_of(st)
     lc = loop_columns(run)
     X = run.states[0]
