@@ -437,12 +437,22 @@ def continue_states(noise: NoiseSettings, tau_from: float, tau_to: float, keys, 
     navigation: one bias instability and one rate random walk per axis through both).
 
     The rate random walk is the state itself (copied). The innovations form's predictor x
-    depends on the step: b ~ N(x, P1) given the past; the predictor at the new step needs
-    b ~ N(x', P2) given the past and x'. With one fresh unit normal z per axis (the keys'
-    navigation step 0, channels CH_GYRO0 + i, CH_ACCEL0 + i, which a navigation started from
-    its stationary law would have used): x' = x + sqrt(P1 - P2) z when P2 <= P1, else
-    x' = lam x + sqrt(lam (1 - lam)) v1 z with lam = v2^2 / v1^2 (v^2 = sigma^2 - P the
-    predictor's variance); both give exactly the joint law of the continuous process.
+    depends on the step: b ~ N(x, P1) given the past (P the prediction variance,
+    :func:`prediction_variance`); the stationary form at the new step assumes b ~ N(x', P2)
+    given the past and x'.
+
+    - P2 <= P1 (the new step is the finer one): x' = x + sqrt(P1 - P2) z, with one fresh unit
+      normal z per axis (the keys' navigation step 0, channels CH_GYRO0 + i, CH_ACCEL0 + i,
+      which a navigation started from its stationary law would have used). This is exactly
+      the joint law of the continuous process across the hand-off.
+    - P2 > P1 (the new step is the coarser one, e.g. alignment at 0.1 s, navigation at 0.5 s):
+      no stationary predictor at the new step carries the past's information (it would need
+      Var(x' - x) = P1 - P2 < 0), so x' = x: the conditional mean, hence every covariance with
+      the past, is kept, and the bias's variance about it is overstated by P2 - P1 at the
+      hand-off, decaying as exp(-2 t / T). For navigation-grade sensors, where the white noise
+      hides the bias instability within a step, P1 and P2 both lie within 1e-3 of sigma^2
+      (docs/stochastic.md, "Alignment to navigation").
+
     ``normals`` (k0, k1, steps, channels) -> unit normals: default the kernels' own
     (:func:`normals_kernel`).
     """
@@ -459,15 +469,9 @@ def continue_states(noise: NoiseSettings, tau_from: float, tau_to: float, keys, 
     def axis(col, white, sigma, corr_time, ch):
         p1 = _innovations(white, sigma, corr_time, tau_from)
         p2 = _innovations(white, sigma, corr_time, tau_to)
-        P1, P2, v1, v2 = p1[4], p2[4], p1[3], p2[3]
-        if P1 == P2 or v1 == 0.0:
-            return
-        x = out[:, col]
-        if P2 <= P1:
-            out[:, col] = x + math.sqrt(P1 - P2) * z(ch)
-        else:
-            lam = (v2 / v1) ** 2
-            out[:, col] = lam * x + math.sqrt(max(lam * (1.0 - lam), 0.0)) * v1 * z(ch)
+        P1, P2 = p1[4], p2[4]
+        if P2 < P1:
+            out[:, col] += math.sqrt(P1 - P2) * z(ch)
 
     if n and noise.enabled:
         for i in range(3):
