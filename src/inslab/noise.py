@@ -449,9 +449,10 @@ def continue_states(noise: NoiseSettings, tau_from: float, tau_to: float, keys, 
       no stationary predictor at the new step carries the past's information (it would need
       Var(x' - x) = P1 - P2 < 0), so x' = x: the conditional mean, hence every covariance with
       the past, is kept, and the bias's variance about it is overstated by P2 - P1 at the
-      hand-off, decaying as exp(-2 t / T). For navigation-grade sensors, where the white noise
-      hides the bias instability within a step, P1 and P2 both lie within 1e-3 of sigma^2
-      (docs/stochastic.md, "Alignment to navigation").
+      hand-off, decaying as exp(-2 t / T). Where the white noise hides the bias instability
+      within a step, P hardly depends on the step: (P2 - P1) / sigma^2 = 1.2e-5 from 0.1 s to
+      0.5 s for ARW 0.0059 deg/sqrt(h) with 0.003 deg/h, T = 1 h; 1.2e-3 for a tactical
+      0.15 deg/sqrt(h) with 1 deg/h, T = 100 s (docs/stochastic.md, "Alignment to navigation").
 
     ``normals`` (k0, k1, steps, channels) -> unit normals: default the kernels' own
     (:func:`normals_kernel`).
