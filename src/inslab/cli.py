@@ -254,7 +254,8 @@ def alignment_table(res):
     """A rich table of the platform angles at the end of each alignment stage."""
     from rich.table import Table
 
-    table = Table(title=f"alignment: {res.mode.title_en} ({res.settings.model} model), platform angles [arcmin]")
+    noise = "" if res.noise is None else f", one realisation of the sensor noise (seed {res.noise.seed})"
+    table = Table(title=f"alignment: {res.mode.title_en} ({res.settings.model} model){noise}, platform angles [arcmin]")
     for c in ("stage", "end [s]", "alpha_x", "alpha_y", "alpha_z"):
         table.add_column(c, justify="left" if c == "stage" else "right")
     for rec in res.run.stages:
