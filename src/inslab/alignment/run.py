@@ -397,6 +397,8 @@ class AlignmentResult:
     stage_ends: dict
     double: dict | None
     run: MemberRun = field(repr=False)
+    #: the sensors' noise that acted (``[noise]``), or None: the result is then one realisation
+    noise: object = None
 
     @property
     def alpha_rad(self) -> tuple:
@@ -415,7 +417,8 @@ class AlignmentResult:
                             "level_time_constant_s": s.level_time_constant, "level_damping": s.level_damping,
                             "azimuth_time_constant_s": s.azimuth_time_constant if s.kind == "gyrocompass" else None,
                             "azimuth_damping": s.azimuth_damping if s.kind == "gyrocompass" else None,
-                            "turned": s.turned, "turn_after": s.turn_after} for s in self.mode.stages]}
+                            "turned": s.turned, "turn_after": s.turn_after} for s in self.mode.stages],
+                "noise": None if self.noise is None else {**asdict(self.noise), "realisation": "member 0 of the seed"}}
 
     def write(self, outdir, plots: bool = True) -> dict:
         """Write ``alignment.csv``, ``summary.json`` and ``plots/alignment.png`` into ``outdir``."""
@@ -482,7 +485,8 @@ def align(scenario, *, backend: str = "kernel") -> AlignmentResult:
                   "difference_arcmin": float(d["D"][0] * RAD2ARCMIN),
                   "east_drift_estimate_deg_h": float(d["drift_east"][0] * RAD2DEG_H),
                   "turn_error_arcmin": st.turn_error * RAD2ARCMIN}
-    return AlignmentResult(mode, st, cols, final, ends, double, run)
+    return AlignmentResult(mode, st, cols, final, ends, double, run,
+                           scenario.noise if scenario.noise.enabled else None)
 
 
 def plot_alignment(result: AlignmentResult, path):
