@@ -22,7 +22,7 @@ UNITS_RU = {
 #: identifiers and short English phrases the studies put into table cells -> Russian
 TERMS_RU = {
     "parked": "стоянка", "cruise": "полёт", "cruise_E": "полёт на восток", "cruise with turns": "полёт с разворотами",
-    "route": "маршрут", "legs": "участки движения", "none": "нет", "typical": "типовые", "all": "все",
+    "route": "маршрут", "legs": "участки движения", "flight": "профиль полёта", "none": "нет", "typical": "типовые", "all": "все",
     "coriolis_part": "кориолисова часть", "transport_only": "только переносная часть", "full": "полная",
     "N": "С", "E": "В", "NE": "СВ", "S": "Ю", "W": "З",
     "coordinates": "координаты", "ground_speed": "путевая скорость", "vertical": "вертикаль",

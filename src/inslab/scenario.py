@@ -67,14 +67,53 @@ class Leg:
 
 @dataclass(frozen=True)
 class Motion:
-    """``[motion]``: kind parked | cruise | route | legs; speed [m/s] (cruise, route);
-    destination (lat, lon) [rad] (route); legs (legs); initial_speed [m/s] (legs)."""
+    """``[motion]``: kind parked | cruise | route | legs | flight; speed [m/s] (cruise, route);
+    destination (lat, lon) [rad] (route; flight: cruise to it); legs (legs; flight: the cruise's
+    legs, flown from the cruise speed and altitude); initial_speed [m/s] (legs).
+
+    The other fields are the ``flight`` kind's (SI; docs/config.md, docs/model.md "Flight
+    profile"): an optional taxi (``taxi_speed`` > 0: accelerate at ``taxi_acceleration``,
+    roll, stop; ``taxi_duration`` in all), the take-off roll from rest to ``takeoff_speed`` at
+    ``takeoff_acceleration``, the climb at ``climb_rate`` to ``cruise_altitude`` while
+    accelerating to ``cruise_speed``, the cruise (``cruise_duration`` along the orthodrome
+    from the start track, or to ``destination``, or ``legs``), the descent at
+    ``descent_rate`` to ``landing_altitude`` (None: the start altitude) while decelerating
+    to ``landing_speed``, the landing roll at ``landing_deceleration`` to a stop; then parked.
+    The defaults are typical of a narrow-body jet transport (A320, B737 class):
+
+    - take-off speed 75 m/s (146 kt): rotation and V2 speeds of 135-150 kt at usual weights;
+    - take-off acceleration 2 m/s^2 (0.2 g): thrust/weight about 0.3 less drag and rolling
+      friction; a 1.4 km, 38 s ground roll;
+    - climb rate 10 m/s (about 2000 ft/min): the average of 2500-3000 ft/min after take-off
+      falling to 1000 ft/min near the top of climb, 17 min to cruise altitude;
+    - cruise altitude 10 km (FL330; cruise levels FL310-FL390);
+    - cruise speed 230 m/s (447 kt): Mach 0.77 at 10 km (ISA speed of sound 299.5 m/s), no wind;
+    - cruise duration 1 h (without a destination or legs);
+    - descent rate 7.5 m/s (about 1500 ft/min): a 3 deg path at 280 kt needs 1500 ft/min;
+    - landing speed 70 m/s (136 kt): approach speeds Vref of 130-145 kt;
+    - landing deceleration 2 m/s^2: between the autobrake LO (1.7 m/s^2) and MED (3 m/s^2)
+      settings; a 1.2 km, 35 s landing roll;
+    - no taxi; when one is asked for, taxi acceleration 0.5 m/s^2 (0.05 g, a gentle start).
+    """
 
     kind: str = "parked"
     speed: float = 0.0
     destination: tuple[float, float] | None = None
     legs: tuple[Leg, ...] = ()
     initial_speed: float = 0.0
+    taxi_speed: float = 0.0
+    taxi_duration: float = 0.0
+    taxi_acceleration: float = 0.5
+    takeoff_speed: float = 75.0
+    takeoff_acceleration: float = 2.0
+    climb_rate: float = 10.0
+    cruise_altitude: float = 10.0e3
+    cruise_speed: float = 230.0
+    cruise_duration: float = 3600.0
+    descent_rate: float = 7.5
+    landing_speed: float = 70.0
+    landing_deceleration: float = 2.0
+    landing_altitude: float | None = None
 
 
 @dataclass(frozen=True)
