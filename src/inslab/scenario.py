@@ -13,8 +13,8 @@ from inslab.errors import ErrorFactors
 
 @dataclass(frozen=True)
 class RunSettings:
-    """``[run]``: duration [s] (None: a route's arrival time, else 3600), step tau [s],
-    output interval [s] (a whole multiple of the step), integrator name (see
+    """``[run]``: duration [s] (None: a route's arrival time, a flight's whole duration, else
+    3600), step tau [s], output interval [s] (a whole multiple of the step), integrator name (see
     :data:`inslab.mechanization.schemes.METHODS`)."""
 
     duration: float | None = 3600.0
