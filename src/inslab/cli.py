@@ -506,10 +506,13 @@ def montecarlo(config: Path = typer.Argument(..., help="scenario TOML file"),
 def covariance(config: Path = typer.Argument(..., help="scenario TOML file (its [noise] table gives the sensor noise)"),
                sigma_file: Optional[Path] = typer.Option(None, "--sigma-file", help="TOML with an [errors] table of 1-sigma values"),
                out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder")):
-    """Covariance analysis: 2σ of every error column and each source's share; writes covariance.csv, budget.csv, plots/."""
+    """Covariance analysis: 2σ of every error column and each source's share; writes covariance.csv, budget.csv, plots/
+    (with [alignment] also alignment_covariance.csv, summary.json and plots/alignment_envelopes.png: the alignment,
+    then navigation from its end)."""
     import numpy as np
     from rich.table import Table
 
+    from inslab import io
     from inslab.config import load_scenario, load_sigmas
     from inslab.errormodel.covariance import COLUMNS
     from inslab.errormodel.covariance import covariance as run_covariance
@@ -520,9 +523,24 @@ def covariance(config: Path = typer.Argument(..., help="scenario TOML file (its 
         raise UsageError(f"nothing random: {config.name} has no [noise] table and no --sigma-file sigma is "
                          "non-zero; give one of them")
     t0 = time.perf_counter()
-    res = run_covariance(scenario, sigmas)
+    try:
+        res = run_covariance(scenario, sigmas)
+    except ValueError as exc:
+        raise UsageError(f"{config}: {exc}") from None
     elapsed = time.perf_counter() - t0
     res.write(out)
+    written = "covariance.csv, budget.csv, plots/envelopes.png, plots/budget.png"
+    al = res.alignment
+    if al is not None:
+        io.write_json(out / "summary.json", {
+            "alignment": al.summary(),
+            "navigation": {"method": res.method, "duration_s": float(res.t_s[-1]),
+                           "two_sigma_final": {c: float(res.two_sigma(c)[-1]) for c in COLUMNS}}})
+        written += ", alignment_covariance.csv, summary.json, plots/alignment_envelopes.png"
+        shares = sorted(al.heading_shares().items(), key=lambda kv: -kv[1])
+        top = ", ".join(f"{k} {v:.0%}" for k, v in shares[:3]) or "—"
+        _console().print(f"alignment {al.mode.name}: parking heading 2σ {al.heading_two_sigma_arcmin:.4g} arcmin "
+                         f"at the end ({al.mode.duration:g} s; largest sources: {top})")
     table = Table(title=f"covariance analysis ({res.method}, {elapsed * 1e3:.0f} ms): 2σ and the largest source at the end")
     table.add_column("quantity")
     table.add_column("2σ (final)", justify="right")
@@ -534,7 +552,7 @@ def covariance(config: Path = typer.Argument(..., help="scenario TOML file (its 
         top = max(shares, key=shares.get) if shares else "—"
         table.add_row(c, f"{s2[-1]:.5g}", f"{np.max(s2):.5g}", f"{top} ({shares.get(top, 0.0):.0%})" if shares else "—")
     _console().print(table)
-    _console().print(f"wrote {out}/ (covariance.csv, budget.csv, plots/envelopes.png, plots/budget.png)")
+    _console().print(f"wrote {out}/ ({written})")
 
 
 @app.command()

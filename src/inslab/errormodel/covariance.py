@@ -23,6 +23,14 @@ The kinds are independent of each other and of the constants, so the covariance 
 sum of one covariance per source, and the variance of each output column splits exactly into
 the sources' shares (the error budget).
 
+With ``[alignment]`` (docs/alignment.md, "Alignment covariance and the hand-off") the alignment
+is analysed first (:mod:`inslab.alignment.covariance`) and navigation starts from the joint
+state at its end (:func:`aligned_start`, a :class:`CovarianceStart`): G's platform-angle rows
+are the alignment's sensitivity, each noise group's initial covariance is the joint one of
+(dx, its shaping states, and for double gyrocompassing with ``compensate_drift`` three constant
+states holding the subtracted east-drift estimate), and B becomes B (I + C) for the
+compensation. ``initial_covariance`` adds a source ``"initial"``: a given covariance of dx(0).
+
 Discretisation: parked (F, B constant), exactly on the output interval: the matrix exponential
 of F with B appended, and Van Loan's exponential of [[-A, G Q G^T], [0, A^T]] dt for each noise
 group (one expm per output interval), then every output time from powers of the transition by
@@ -74,14 +82,17 @@ def output_matrix(ref) -> np.ndarray:
 # -- the noise groups ------------------------------------------------------------------------
 @dataclass(frozen=True)
 class NoiseGroup:
-    """One noise kind as linear-model inputs.
+    """One noise kind (or another source of random initial errors) as linear-model inputs.
 
-    name: the source name (:data:`inslab.noise.KINDS`); rows: the dx rows the axes enter
-    (the model's ``gyro_rows``, ``accel_rows``: orthodromic gyro x, y, z -> alpha rows 2, 3, 4,
-    accel x, y -> dV rows 0, 1; geographic alpha rows 4, 5, 6 and dv_E, dv_N rows 2, 3);
-    shaping: False for white noise (q is its PSD on the rows directly), True for a state per
-    axis with s' = lam s + w, PSD(w) = q; p0: initial variance of the shaping states; n: the
-    size of dx.
+    name: the source name (:data:`inslab.noise.KINDS`, or ``"initial"``); rows: the dx rows
+    the axes enter (the model's ``gyro_rows``, ``accel_rows``: orthodromic gyro x, y, z ->
+    alpha rows 2, 3, 4, accel x, y -> dV rows 0, 1; geographic alpha rows 4, 5, 6 and dv_E,
+    dv_N rows 2, 3); shaping: False for white noise (q is its PSD on the rows directly), True
+    for a state per axis with s' = lam s + w, PSD(w) = q; p0: initial variance of the shaping
+    states; n: the size of dx. const_rows: the dx rows entered by further constant states
+    (s' = 0), one per row, after the shaping states (the drift correction an alignment hands
+    over, :mod:`inslab.alignment.covariance`); P0: the full initial covariance (nz x nz) of
+    (dx, shaping states, constant states), or None for the stationary start diag(0, p0, 0).
     """
 
     name: str
@@ -91,10 +102,29 @@ class NoiseGroup:
     q: tuple
     p0: tuple
     n: int = 8
+    const_rows: tuple = ()
+    P0: np.ndarray | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def n_shaping(self) -> int:
+        """The number of shaping states (one per axis, or none for white noise)."""
+        return len(self.rows) if self.shaping else 0
 
     @property
     def nz(self) -> int:
-        return self.n + (len(self.rows) if self.shaping else 0)
+        return self.n + self.n_shaping + len(self.const_rows)
+
+    def states(self) -> tuple[tuple, tuple, tuple]:
+        """(dx rows, rates lam [1/s], intensities q) of the states after dx: the shaping
+        states, then the constant ones."""
+        k = self.n_shaping
+        c = len(self.const_rows)
+        return (tuple(self.rows[:k]) + tuple(self.const_rows), tuple(self.lam[:k]) + (0.0,) * c,
+                tuple(self.q[:k]) + (0.0,) * c)
+
+    def white(self) -> tuple[tuple, tuple]:
+        """(dx rows, PSD) of the white inputs (empty for a group with shaping states)."""
+        return ((), ()) if self.shaping else (tuple(self.rows), tuple(self.q))
 
     def continuous(self, Fm: np.ndarray):
         """A (nz x nz) with the constant F, and the noise intensity G Q G^T (nz x nz)."""
@@ -102,20 +132,21 @@ class NoiseGroup:
         A = np.zeros((nz, nz))
         A[:n, :n] = Fm
         Qc = np.zeros((nz, nz))
-        for i, r in enumerate(self.rows):
-            if self.shaping:
-                A[r, n + i] = 1.0
-                A[n + i, n + i] = self.lam[i]
-                Qc[n + i, n + i] = self.q[i]
-            else:
-                Qc[r, r] += self.q[i]
+        for i, (r, lam, q) in enumerate(zip(*self.states())):
+            A[r, n + i] = 1.0
+            A[n + i, n + i] = lam
+            Qc[n + i, n + i] = q
+        for r, q in zip(*self.white()):
+            Qc[r, r] += q
         return A, Qc
 
     def initial(self) -> np.ndarray:
+        """The initial covariance (nz x nz): ``P0``, or diag(0, p0, 0)."""
+        if self.P0 is not None:
+            return np.array(self.P0, dtype=float)
         P0 = np.zeros((self.nz, self.nz))
-        if self.shaping:
-            for i in range(len(self.rows)):
-                P0[self.n + i, self.n + i] = self.p0[i]
+        for i in range(self.n_shaping):
+            P0[self.n + i, self.n + i] = self.p0[i]
         return P0
 
 
@@ -157,41 +188,12 @@ def constant_sources(sigmas: ErrorFactors) -> dict[str, np.ndarray]:
 
 
 # -- the result ------------------------------------------------------------------------------
-@dataclass
-class CovarianceResult:
-    """The covariance analysis of a scenario.
+class VarianceTable:
+    """Sums and shares of per-source variances: ``variance[source][column]`` (n_out,) on the
+    times ``t_s`` (:class:`CovarianceResult`, :class:`inslab.alignment.covariance.AlignmentCovariance`)."""
 
-    Attributes
-    ----------
-    scenario : Scenario
-    sigmas : ErrorFactors
-        The 1-sigma values of the random constants [SI].
-    t_s : numpy.ndarray
-        (n_out,) the direct run's output times [s].
-    variance : dict of str to dict of str to numpy.ndarray
-        ``variance[source][column]`` (n_out,): the variance of an error column (:data:`ROWS`)
-        due to one source, in the column's unit squared. Sources: factor keys of the constants with a
-        non-zero sigma (``"gyro_drift"``, ...), then the active noise kinds (``"gyro_arw"``,
-        ``"gyro_bias_instability"``, ``"gyro_rrw"``, ``"accel_vrw"``,
-        ``"accel_bias_instability"``).
-    method : str
-        "expm" (parked: exact on the output interval) or "rk4" (along the reference).
-    sensitivity : numpy.ndarray
-        (n_out, n, 26) S = d dx / d e at the output times, n the size of the system model's
-        dx (8 orthodromic, 7 geographic); the columns of constants with a zero sigma are zero
-        (not computed).
-    noise_covariance : dict of str to numpy.ndarray
-        Per noise kind, the (n_out, n, n) covariance of dx it causes (moving method only;
-        empty for "expm").
-    """
-
-    scenario: Scenario
-    sigmas: ErrorFactors
-    t_s: np.ndarray
     variance: dict
-    method: str
-    sensitivity: np.ndarray = field(repr=False, default=None)
-    noise_covariance: dict = field(repr=False, default_factory=dict)
+    t_s: np.ndarray
 
     @property
     def sources(self) -> list[str]:
@@ -214,14 +216,62 @@ class CovarianceResult:
         v = self.variance[source][column]
         return np.divide(v, tot, out=np.zeros_like(v), where=tot > 0)
 
-    def columns(self) -> dict[str, np.ndarray]:
-        """``covariance.csv``: t_s, then ``<column>.std`` and ``<column>.two_sigma``."""
+    def sigma_columns(self, columns) -> dict[str, np.ndarray]:
+        """t_s, then ``<column>.std`` and ``<column>.two_sigma`` of each of ``columns``."""
         out = {"t_s": self.t_s}
-        for c in COLUMNS:
+        for c in columns:
             s = self.std(c)
             out[f"{c}.std"] = s
             out[f"{c}.two_sigma"] = 2.0 * s
         return out
+
+
+@dataclass
+class CovarianceResult(VarianceTable):
+    """The covariance analysis of a scenario.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    sigmas : ErrorFactors
+        The 1-sigma values of the random constants [SI] (with ``[alignment]`` the ``tilt`` and
+        ``azimuth`` ones are zero: the alignment leaves the platform angles).
+    t_s : numpy.ndarray
+        (n_out,) the direct run's output times [s].
+    variance : dict of str to dict of str to numpy.ndarray
+        ``variance[source][column]`` (n_out,): the variance of an error column (:data:`ROWS`)
+        due to one source, in the column's unit squared. Sources: factor keys of the constants with a
+        non-zero sigma (``"gyro_drift"``, ...), then the active noise kinds (``"gyro_arw"``,
+        ``"gyro_bias_instability"``, ``"gyro_rrw"``, ``"accel_vrw"``,
+        ``"accel_bias_instability"``), then ``"initial"`` (``initial_covariance``).
+    method : str
+        "expm" (parked: exact on the output interval) or "rk4" (along the reference).
+    sensitivity : numpy.ndarray
+        (n_out, n, 26) S = d dx / d e at the output times, n the size of the system model's
+        dx (8 orthodromic, 7 geographic); the columns of constants with a zero sigma are zero
+        (not computed).
+    noise_covariance : dict of str to numpy.ndarray
+        Per noise kind (and ``"initial"``), the (n_out, n, n) covariance of dx it causes
+        (moving method only; empty for "expm").
+    alignment : AlignmentCovariance or None
+        With ``[alignment]``: the alignment's part (:class:`inslab.alignment.covariance.
+        AlignmentCovariance`: its 2-sigma series ``t_s``, ``two_sigma(column)``, the parking
+        heading's ``heading_two_sigma_arcmin`` and each source's share); the navigation's t = 0
+        is the end of the alignment. None without.
+    """
+
+    scenario: Scenario
+    sigmas: ErrorFactors
+    t_s: np.ndarray
+    variance: dict
+    method: str
+    sensitivity: np.ndarray = field(repr=False, default=None)
+    noise_covariance: dict = field(repr=False, default_factory=dict)
+    alignment: object = field(repr=False, default=None)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """``covariance.csv``: t_s, then ``<column>.std`` and ``<column>.two_sigma``."""
+        return self.sigma_columns(COLUMNS)
 
     def budget_columns(self) -> dict[str, np.ndarray]:
         """``budget.csv``: t_s, then ``<column>.<source>`` = the source's share of the
@@ -233,7 +283,8 @@ class CovarianceResult:
         return out
 
     def write(self, outdir) -> dict:
-        """Write covariance.csv, budget.csv and plots/ (envelopes, budget) into ``outdir``."""
+        """Write covariance.csv, budget.csv and plots/ (envelopes, budget) into ``outdir``; with
+        an alignment also alignment_covariance.csv and plots/alignment_envelopes.png."""
         from pathlib import Path
 
         from inslab import io
@@ -243,6 +294,9 @@ class CovarianceResult:
         io.write_csv(paths["covariance"], self.columns())
         io.write_csv(paths["budget"], self.budget_columns())
         paths["plots"] = self.plot(outdir / "plots")
+        if self.alignment is not None:
+            paths["alignment"] = io.write_csv(outdir / "alignment_covariance.csv", self.alignment.columns())
+            paths["alignment_plot"] = self.alignment.plot(outdir / "plots" / "alignment_envelopes.png")
         return paths
 
     def plot(self, outdir=None):
@@ -354,9 +408,21 @@ def _psd_factor(P: np.ndarray) -> np.ndarray:
     return V * np.sqrt(np.clip(w, 0.0, None))
 
 
-def _parked(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, model: M.LinearModel):
+def _series_variance(W: np.ndarray, P0: np.ndarray, Qd: np.ndarray) -> np.ndarray:
+    """The variances (n, r) of the rows H at n equal steps of a time-invariant linear system:
+    var_j = diag(H Phi^j P0 Phi^jT H^T + sum_(i<j) H Phi^i Qd Phi^iT H^T), from W[j] = H Phi^j
+    (n, r, m) (:func:`_powers_apply`), P0 the initial covariance and Qd the discrete noise
+    covariance of one step (m x m)."""
+    v = np.sum(_rows_times(W, _psd_factor(P0)) ** 2, axis=2)
+    inc = np.sum(_rows_times(W[:-1], _psd_factor(Qd)) ** 2, axis=2)
+    v[1:] += np.cumsum(inc, axis=0)
+    return v
+
+
+def _parked(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, model: M.LinearModel,
+            start: "CovarianceStart"):
     ref0 = model.reference_initial(scenario)
-    Fm, Bm, G = model.F(ref0), model.B(ref0), model.initial_matrix(ref0)
+    Fm, Bm, G = model.F(ref0), start.input_matrix(model.B(ref0)), start.initial_matrix(model.initial_matrix(ref0))
     Hc = model.output_rows(ref0)
     dt = scenario.run.output_interval
     n = t_out.size
@@ -372,15 +438,12 @@ def _parked(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, model: 
     HS = _rows_times(W, G)
     HS[1:] += np.cumsum(_rows_times(W[:-1], Gam), axis=0)
     variance = _constant_variance(HS, sigmas)
-    for grp in noise_groups(scenario.noise, model):
+    for grp in start.groups:
         Az, Qc = grp.continuous(Fm)
         Phz, Qd = van_loan(Az, Qc, dt)
         Hz = np.zeros((N_COL, grp.nz))
         Hz[:, :m] = Hc
-        Wz = _powers_apply(Hz, Phz, n)
-        v = np.sum(_rows_times(Wz, _psd_factor(grp.initial())) ** 2, axis=2)
-        inc = np.sum(_rows_times(Wz[:-1], _psd_factor(Qd)) ** 2, axis=2)
-        v[1:] += np.cumsum(inc, axis=0)
+        v = _series_variance(_powers_apply(Hz, Phz, n), grp.initial(), Qd)
         variance[grp.name] = {c: v[:, i] for i, c in enumerate(ROWS)}
     # S at the output times (for the API)
     Pw = _powers_apply(np.eye(m), Phi, n)
@@ -392,11 +455,12 @@ def _parked(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, model: 
 
 # -- propagation: moving ----------------------------------------------------------------------
 @njit(cache=True, inline="always")
-def _lyap(Fm, P, nz, shaping, na, rows, lam, q, out):
+def _lyap(Fm, P, nz, na, rows, lam, q, nw, wrows, wq, out):
     """out = A P + P A^T + G Q G^T (P symmetric, nz x nz) for a noise group: A = [[F, E],
-    [0, diag(lam)]] with E[rows[a], a] = 1 (shaping states), or A = F with the white
-    intensities q on the diagonal at ``rows`` (no shaping states). Uses A's structure: the
-    product costs m x m x nz (m the size of dx, F's)."""
+    [0, diag(lam)]] with E[rows[a], a] = 1 for the na states after dx (shaping or constant
+    states, intensities q on their diagonal), and the white intensities wq on the diagonal at
+    the dx rows wrows (nw of them). Uses A's structure: the product costs m x m x nz (m the
+    size of dx, F's)."""
     m = Fm.shape[0]
     for i in range(m):
         for j in range(nz):
@@ -404,22 +468,22 @@ def _lyap(Fm, P, nz, shaping, na, rows, lam, q, out):
             for k in range(m):
                 acc += Fm[i, k] * P[k, j]
             out[i, j] = acc
-    if shaping:
-        for a in range(na):
-            r = rows[a]
-            for j in range(nz):
-                out[r, j] += P[m + a, j]
-                out[m + a, j] = lam[a] * P[m + a, j]
+    for a in range(na):
+        for j in range(nz):
+            out[m + a, j] = lam[a] * P[m + a, j]
+    for a in range(na):
+        r = rows[a]
+        for j in range(nz):
+            out[r, j] += P[m + a, j]
     for i in range(nz):
         for j in range(i, nz):
             v = out[i, j] + out[j, i]
             out[i, j] = v
             out[j, i] = v
     for a in range(na):
-        if shaping:
-            out[m + a, m + a] += q[a]
-        else:
-            out[rows[a], rows[a]] += q[a]
+        out[m + a, m + a] += q[a]
+    for b in range(nw):
+        out[wrows[b], wrows[b]] += wq[b]
 
 
 @njit(cache=True, inline="always")
@@ -454,8 +518,21 @@ def propagate_moving(Fr, Fl, Br, Bl, h, stride, S0, nzs, shaping, nas, rows, lam
     ends (as :func:`.linear.propagate_rk4`). The start uses the right limit, the end the left
     one. Groups: size nzs[g], shaping[g] (1: states, 0: white), nas[g] axes entering dx rows
     rows[g, :], rates lams[g, :], intensities qs[g, :], P(0) = P0s[g]. After every ``every``-th
-    step r, S_out[r] = S and P_out[r, g] = the dx block of P_g.
+    step r, S_out[r] = S and P_out[r, g] = the dx block of P_g. (Groups with both white inputs
+    and states, e.g. the constant states an alignment hands over: :func:`propagate_moving_groups`.)
     """
+    na = np.where(shaping != 0, nas, 0)
+    propagate_moving_groups(Fr, Fl, Br, Bl, h, stride, S0, nzs, na, rows, lams, qs, nas - na, rows, qs, P0s,
+                            every, S_out, P_out)
+
+
+@njit(cache=True)
+def propagate_moving_groups(Fr, Fl, Br, Bl, h, stride, S0, nzs, nas, rows, lams, qs, nws, wrows, wqs, P0s,
+                            every, S_out, P_out):
+    """:func:`propagate_moving` for general groups: group g has nas[g] states after dx (state
+    a enters dx row rows[g, a], rate lams[g, a], intensity qs[g, a]: shaping states, or
+    constant ones with rate and intensity 0) and nws[g] white inputs (dx row wrows[g, b], PSD
+    wqs[g, b]); P(0) = P0s[g, :nzs[g], :nzs[g]], any symmetric positive semi-definite matrix."""
     n = Fr.shape[0]
     ng = nzs.shape[0]
     ne = Br.shape[2]
@@ -507,21 +584,21 @@ def propagate_moving(Fr, Fl, Br, Bl, h, stride, S0, nzs, shaping, nas, rows, lam
         # covariances
         for g in range(ng):
             nz = nzs[g]
-            sh = shaping[g] != 0
             na = nas[g]
+            nw = nws[g]
             Pg = Ps[g, :nz, :nz]
             a = q1[:nz, :nz]
             b = q2[:nz, :nz]
             c = q3[:nz, :nz]
             d = q4[:nz, :nz]
             p = pt[:nz, :nz]
-            _lyap(F0, Pg, nz, sh, na, rows[g], lams[g], qs[g], a)
+            _lyap(F0, Pg, nz, na, rows[g], lams[g], qs[g], nw, wrows[g], wqs[g], a)
             _stage(Pg, a, 0.5 * h, p)
-            _lyap(Fh, p, nz, sh, na, rows[g], lams[g], qs[g], b)
+            _lyap(Fh, p, nz, na, rows[g], lams[g], qs[g], nw, wrows[g], wqs[g], b)
             _stage(Pg, b, 0.5 * h, p)
-            _lyap(Fh, p, nz, sh, na, rows[g], lams[g], qs[g], c)
+            _lyap(Fh, p, nz, na, rows[g], lams[g], qs[g], nw, wrows[g], wqs[g], c)
             _stage(Pg, c, h, p)
-            _lyap(F1, p, nz, sh, na, rows[g], lams[g], qs[g], d)
+            _lyap(F1, p, nz, na, rows[g], lams[g], qs[g], nw, wrows[g], wqs[g], d)
             for i in range(nz):
                 for j in range(nz):
                     Pg[i, j] += h / 6.0 * (a[i, j] + 2.0 * b[i, j] + 2.0 * c[i, j] + d[i, j])
@@ -588,9 +665,35 @@ def covariance_grid(scenario: Scenario, max_interval: float = MAX_INTERVAL) -> t
     return best[0] * run.step, best[1]
 
 
+def kernel_groups(groups, m: int) -> tuple:
+    """The group arguments of :func:`propagate_moving_groups` (nzs, nas, rows, lams, qs, nws,
+    wrows, wqs, P0s) for :class:`NoiseGroup` s on a dx of size m."""
+    ng = max(len(groups), 1)
+    states = [g.states() for g in groups]
+    whites = [g.white() for g in groups]
+    amax = max([len(st[0]) for st in states] + [1])
+    wmax = max([len(w[0]) for w in whites] + [1])
+    nmax = max([g.nz for g in groups], default=m)
+    nzs = np.array([g.nz for g in groups], dtype=np.int64)
+    nas = np.array([len(st[0]) for st in states], dtype=np.int64)
+    nws = np.array([len(w[0]) for w in whites], dtype=np.int64)
+    rows, lams, qs = np.zeros((ng, amax), dtype=np.int64), np.zeros((ng, amax)), np.zeros((ng, amax))
+    wrows, wqs = np.zeros((ng, wmax), dtype=np.int64), np.zeros((ng, wmax))
+    P0s = np.zeros((ng, nmax, nmax))
+    for g, grp in enumerate(groups):
+        k, w = len(states[g][0]), len(whites[g][0])
+        rows[g, :k], lams[g, :k], qs[g, :k] = states[g]
+        wrows[g, :w], wqs[g, :w] = whites[g]
+        P0s[g, :grp.nz, :grp.nz] = grp.initial()
+    return nzs, nas, rows, lams, qs, nws, wrows, wqs, P0s
+
+
 def _moving(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, reference=None,
-            max_interval: float = MAX_INTERVAL, model: M.LinearModel = M.ORTHODROMIC):
+            max_interval: float = MAX_INTERVAL, model: M.LinearModel = M.ORTHODROMIC,
+            start: "CovarianceStart | None" = None):
     h, stride = covariance_grid(scenario, max_interval)
+    if start is None:
+        start = CovarianceStart(tuple(noise_groups(scenario.noise, model)))
     if reference is None:
         reference = model.reference_trajectory(scenario, h / stride)
     ref = reference
@@ -607,29 +710,16 @@ def _moving(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, referen
     cols = np.flatnonzero(sigmas.packed() != 0.0)
     Fr = np.ascontiguousarray(model.F(ref))
     Fl = Fr if refl is ref else np.ascontiguousarray(model.F(refl))
-    Br = np.ascontiguousarray(model.B(ref)[:, :, cols])
-    Bl = Br if refl is ref else np.ascontiguousarray(model.B(refl)[:, :, cols])
-    S0 = np.ascontiguousarray(model.initial_matrix(ref.at(0))[:, cols])
-    groups = noise_groups(scenario.noise, model)
+    Br = np.ascontiguousarray(start.input_matrix(model.B(ref))[:, :, cols])
+    Bl = Br if refl is ref else np.ascontiguousarray(start.input_matrix(model.B(refl))[:, :, cols])
+    S0 = np.ascontiguousarray(start.initial_matrix(model.initial_matrix(ref.at(0)))[:, cols])
+    groups = start.groups
     m = model.n_state
     ng = len(groups)
-    nmax = max([g.nz for g in groups], default=m)
-    nzs = np.array([g.nz for g in groups], dtype=np.int64)
-    shaping = np.array([int(g.shaping) for g in groups], dtype=np.int64)
-    nas = np.array([len(g.rows) for g in groups], dtype=np.int64)
-    rows = np.zeros((max(ng, 1), 3), dtype=np.int64)
-    lams = np.zeros((max(ng, 1), 3))
-    qs = np.zeros((max(ng, 1), 3))
-    P0s = np.zeros((max(ng, 1), nmax, nmax))
-    for g, grp in enumerate(groups):
-        na = len(grp.rows)
-        rows[g, :na], lams[g, :na], qs[g, :na] = grp.rows, grp.lam, grp.q
-        P0s[g, :grp.nz, :grp.nz] = grp.initial()
     n_out = t_out.size
     S_act = np.empty((n_out, m, cols.size))
     P_out = np.empty((n_out, max(ng, 1), m, m))
-    propagate_moving(Fr, Fl, Br, Bl, h, stride, S0, nzs, shaping, nas, rows, lams, qs, P0s, every,
-                     S_act, P_out)
+    propagate_moving_groups(Fr, Fl, Br, Bl, h, stride, S0, *kernel_groups(groups, m), every, S_act, P_out)
     S_out = np.zeros((n_out, m, N_ERROR_PARAMS))
     S_out[:, :, cols] = S_act
     ref_out = ref.at(slice(0, n_need, every * stride))
@@ -644,20 +734,143 @@ def _moving(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, referen
     return variance, S_out, noise_cov
 
 
-def _constant_variance(HS: np.ndarray, sigmas: ErrorFactors) -> dict:
-    """Per factor key, the variance of every column: sum over its components of
-    (H S e_i sigma_i)^2, from HS (n_out, 10, 26)."""
+def _constant_variance(HS: np.ndarray, sigmas: ErrorFactors, rows: tuple = ROWS) -> dict:
+    """Per factor key, the variance of every row: sum over its components of
+    (H S e_i sigma_i)^2, from HS (n_out, len(rows), 26)."""
     variance = {}
     sig = sigmas.packed()
     for key, idx in constant_sources(sigmas).items():
         v = np.sum((HS[:, :, idx] * sig[idx]) ** 2, axis=2)
-        variance[key] = {c: v[:, i] for i, c in enumerate(ROWS)}
+        variance[key] = {c: v[:, i] for i, c in enumerate(rows)}
     return variance
+
+
+# -- where navigation starts -------------------------------------------------------------------
+#: systems whose platform axes are fixed geographic axes, by name: the start track chi [rad]
+#: that makes the alignment's reference trihedron (xi, eta, zeta) those axes (geographic: x
+#: east, y north, so chi = 90 deg: xi = east, eta = north)
+PLATFORM_TRACK = {M.GEOGRAPHIC.name: 0.5 * np.pi}
+
+
+@dataclass(frozen=True)
+class CovarianceStart:
+    """What the navigation covariance starts from.
+
+    groups : tuple of NoiseGroup
+        The noise groups with their initial covariances (the stationary start of
+        :func:`noise_groups`, or the joint state an alignment hands over) and, with
+        ``initial_covariance``, the source ``"initial"``.
+    alpha : (3, 26) or None
+        d(platform angles at t = 0) / d e [rad per SI unit of each packed factor] (an
+        alignment's end): replaces the rows ``rows`` of G.
+    drift : (26, 26) or None
+        C: the navigation runs on the factors (I + C) e (first order): the double-
+        gyrocompassing drift compensation, B (I + C).
+    rows : tuple of int
+        The platform-angle rows of dx (the model's ``gyro_rows``).
+    """
+
+    groups: tuple = ()
+    alpha: np.ndarray | None = field(default=None, repr=False)
+    drift: np.ndarray | None = field(default=None, repr=False)
+    rows: tuple = ()
+
+    def initial_matrix(self, G: np.ndarray) -> np.ndarray:
+        """G (n x 26) with the platform-angle rows of the alignment."""
+        if self.alpha is None:
+            return G
+        G = np.array(G, dtype=float)
+        G[..., list(self.rows), :] = self.alpha
+        return G
+
+    def input_matrix(self, Bm: np.ndarray) -> np.ndarray:
+        """B (... x n x 26) times (I + C)."""
+        return Bm if self.drift is None else Bm + Bm @ self.drift
+
+
+def aligned_start(scenario: Scenario, sigmas: ErrorFactors, model: M.LinearModel):
+    """The alignment covariance of ``scenario`` (its ``[alignment]``) and the navigation start
+    it hands over: (:class:`inslab.alignment.covariance.AlignmentCovariance`,
+    :class:`CovarianceStart`).
+
+    - constants: G's platform-angle rows are the alignment's sensitivity of alpha at its end;
+    - double gyrocompassing with ``compensate_drift``: the navigation's gyro drift is
+      d - d_E (sin chi, -cos chi, 0) (platform axes, chi the start track): C = -east d(d_E)/de
+      for the constants; for each noise group three constant states (one per gyro axis,
+      entering the gyro rows) holding -d_E east;
+    - noise: each group's initial covariance is the joint one at the alignment's end: the
+      platform-angle rows, the shaping states continuing (the same processes), the constant
+      states, with every cross-covariance.
+    """
+    from inslab.alignment.covariance import alignment_covariance
+
+    track = PLATFORM_TRACK.get(model.name)
+    if track is not None and abs(np.angle(np.exp(1j * (scenario.start.track - track)))) > 1e-9:
+        raise ValueError(
+            f"covariance: with [system] kind = {model.name!r} and [alignment] the start track must be "
+            f"{np.degrees(track):g} deg (got {np.degrees(scenario.start.track):g} deg): the alignment levels and "
+            f"gyrocompasses in the trihedron of the start track, and only that track makes it the platform's "
+            f"axes of this system (x east, y north)")
+    acov = alignment_covariance(scenario, sigmas)
+    comp = acov.double and bool(getattr(scenario.alignment, "compensate_drift", True))
+    rows, n = model.gyro_rows, model.n_state
+    drift = None
+    if comp:
+        o = FACTOR_OFFSET["gyro_drift"]
+        drift = np.zeros((N_ERROR_PARAMS, N_ERROR_PARAMS))
+        drift[o:o + 3] = -np.outer(acov.east, acov.sensitivity[3])
+    groups = []
+    for grp in noise_groups(scenario.noise, model):
+        g = replace(grp, const_rows=tuple(rows) if comp else ())
+        ns = g.n_shaping
+        J = np.zeros((g.nz, 4 + ns))          # the group's state from the alignment's end state
+        J[list(rows), [0, 1, 2]] = 1.0
+        J[n:n + ns, 4:] = np.eye(ns)
+        if comp:
+            J[n + ns:, 3] = -acov.east
+        groups.append(replace(g, P0=J @ acov.end_covariance[grp.name] @ J.T))
+    return acov, CovarianceStart(tuple(groups), acov.sensitivity[:3].copy(), drift, tuple(rows))
+
+
+def _initial_covariance(P, model: M.LinearModel) -> np.ndarray | None:
+    """``initial_covariance`` checked: an (n x n) finite symmetric positive semi-definite
+    matrix (tolerances relative to sqrt(P_ii P_jj): the entries have mixed units)."""
+    if P is None:
+        return None
+    n = model.n_state
+    what = f"an ({n} x {n}) covariance of the navigation's initial error state dx(0) = ({', '.join(model.state)})"
+    try:
+        P = np.array(P, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"initial_covariance: expected {what}, got {type(P).__name__}") from None
+    if P.shape != (n, n):
+        raise ValueError(f"initial_covariance: expected {what}, got shape {P.shape}")
+    if not np.all(np.isfinite(P)):
+        raise ValueError(f"initial_covariance: expected {what} with finite entries")
+    d = np.diag(P).copy()
+    if np.any(d < 0.0):
+        raise ValueError(f"initial_covariance: expected {what}: positive semi-definite, but the variance of "
+                         f"{model.state[int(np.argmin(d))]} is negative ({d.min():g})")
+    s = np.sqrt(d)
+    scale = np.outer(s, s)
+    if np.any(np.abs(P - P.T) > 1e-10 * scale + 1e-300):
+        i, j = np.unravel_index(np.argmax(np.abs(P - P.T) - 1e-10 * scale), P.shape)
+        raise ValueError(f"initial_covariance: expected {what}: symmetric, but entry [{i}, {j}] = {P[i, j]:g} "
+                         f"and [{j}, {i}] = {P[j, i]:g}")
+    on = s > 0.0
+    if np.any(P[~on] != 0.0) or np.any(P[:, ~on] != 0.0):
+        raise ValueError(f"initial_covariance: expected {what}: positive semi-definite, but a state with zero "
+                         "variance has a non-zero covariance")
+    w = np.linalg.eigvalsh(P[np.ix_(on, on)] / scale[np.ix_(on, on)]) if on.any() else np.zeros(1)
+    if w.min() < -1e-9:
+        raise ValueError(f"initial_covariance: expected {what}: positive semi-definite, but its correlation "
+                         f"matrix has the eigenvalue {w.min():.3g}")
+    return 0.5 * (P + P.T)
 
 
 # -- the API -----------------------------------------------------------------------------------
 def covariance(scenario, sigmas: ErrorFactors | None = None, *, method: str = "auto",
-               reference=None, max_interval: float = MAX_INTERVAL) -> CovarianceResult:
+               reference=None, max_interval: float = MAX_INTERVAL, initial_covariance=None) -> CovarianceResult:
     """The covariance analysis of a scenario: the 1-sigma and 2-sigma of every error column of
     the direct run at its output times, and each source's share of the variance.
 
@@ -666,7 +879,10 @@ def covariance(scenario, sigmas: ErrorFactors | None = None, *, method: str = "a
     scenario : Scenario, dict, str or Path
         Anything :func:`inslab.load_scenario` accepts; its ``noise`` gives the random sensor
         errors, its ``errors`` only shift the mean (they do not change the covariance of the
-        linear model).
+        linear model). With ``[alignment]`` the analysis covers the alignment
+        (:mod:`inslab.alignment.covariance`) and navigation starts from the joint state at its
+        end (:func:`aligned_start`; the ``tilt`` and ``azimuth`` sigmas are then not used:
+        the platform angles are what the alignment leaves).
     sigmas : ErrorFactors, optional
         1-sigma of the random constants [SI] (a ``--sigma-file``); default: none.
     method : {"auto", "expm", "rk4"}
@@ -677,6 +893,10 @@ def covariance(scenario, sigmas: ErrorFactors | None = None, *, method: str = "a
         :func:`.linear.reference_trajectory`, :func:`.geographic_linear.reference_trajectory`).
     max_interval : float
         Largest RK4 step of the ``rk4`` propagation [s] (:func:`covariance_grid`).
+    initial_covariance : array_like (n, n), optional
+        A covariance of the navigation's initial error state dx(0) (the system model's state,
+        n = 8 orthodromic, 7 geographic; SI): any symmetric positive semi-definite matrix, a
+        source of its own, ``"initial"``, independent of the constants and the noise.
 
     Returns
     -------
@@ -688,20 +908,33 @@ def covariance(scenario, sigmas: ErrorFactors | None = None, *, method: str = "a
         scenario = load_scenario(scenario)
     if sigmas is None:
         sigmas = ErrorFactors()
+    model = M.linear_model(scenario)
+    P_init = _initial_covariance(initial_covariance, model)
     plan = plan_motion(scenario)
     if scenario.run.duration is None:
         scenario = scenario.replace(run=replace(scenario.run, duration=plan.duration))
-    model = M.linear_model(scenario)
-    t_out = L._output_grid(scenario, plan)
+    aligned = None
+    nav = scenario
+    if scenario.alignment is not None:
+        # the platform angles at t = 0 are what the alignment leaves (their sigmas are not used)
+        sigmas = replace(sigmas, tilt=(0.0, 0.0), azimuth=0.0)
+        aligned, start = aligned_start(scenario, sigmas, model)
+        nav = scenario.replace(alignment=None)
+    else:
+        start = CovarianceStart(tuple(noise_groups(scenario.noise, model)))
+    if P_init is not None:
+        start = replace(start, groups=start.groups + (
+            NoiseGroup("initial", (), False, (), (), (), model.n_state, P0=P_init),))
+    t_out = L._output_grid(nav, plan)
     parked = L._is_parked(plan)
     if method == "auto":
         method = "expm" if parked else "rk4"
     if method == "expm":
         if not parked:
             raise ValueError("covariance: method 'expm' needs a parked scenario (constant F)")
-        variance, S, ncov = _parked(scenario, sigmas, t_out, model)
+        variance, S, ncov = _parked(nav, sigmas, t_out, model, start)
     elif method == "rk4":
-        variance, S, ncov = _moving(scenario, sigmas, t_out, reference, max_interval, model)
+        variance, S, ncov = _moving(nav, sigmas, t_out, reference, max_interval, model, start)
     else:
         raise ValueError(f"covariance: unknown method {method!r}; expected auto, expm or rk4")
-    return CovarianceResult(scenario, sigmas, t_out, variance, method, S, ncov)
+    return CovarianceResult(scenario, sigmas, t_out, variance, method, S, ncov, aligned)
