@@ -9,7 +9,7 @@ import pytest
 
 from inslab import cli
 from inslab.config import load_scenario
-from inslab.simulation import COLUMNS, simulate
+from inslab.simulation import ATTITUDE_COLUMNS, COLUMNS, simulate
 
 from conftest import run_cli, write_file
 
@@ -36,9 +36,9 @@ def test_run_writes_timeseries_summary_and_plots(tmp_path, capsys):
     code, stdout, _ = run_cli(["run", str(cfg), "--out", str(out)], capsys)
     assert code == 0
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
-    assert header == list(COLUMNS)
+    assert header == list(COLUMNS) + list(ATTITUDE_COLUMNS)
     data = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
-    assert data.shape == (21, len(COLUMNS))
+    assert data.shape == (21, len(COLUMNS) + len(ATTITUDE_COLUMNS))
     np.testing.assert_allclose(data[:, 0], np.arange(0, 601, 30))
     # the file holds exactly what the API computes
     r = simulate(load_scenario(cfg))
@@ -228,4 +228,4 @@ def test_result_plot_api(tmp_path):
             r.to_pandas()
     else:
         df = r.to_pandas()
-        assert list(df.columns) == list(COLUMNS)
+        assert list(df.columns) == list(COLUMNS) + list(ATTITUDE_COLUMNS)

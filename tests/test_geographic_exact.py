@@ -39,7 +39,7 @@ from inslab.scenario import (
     StartPoint,
     SystemSettings,
 )
-from inslab.simulation import check_chunk, run_direct, simulate
+from inslab.simulation import ATTITUDE_COLUMNS, check_chunk, run_direct, simulate
 
 from conftest import ALL_FACTORS, G0, LEGS, R_SPHERE, oscillation_period, run_cli, sphere_parked
 
@@ -378,7 +378,7 @@ def test_run_and_montecarlo_through_the_cli(tmp_path, capsys):
     assert code == 0, err
     assert "geographic system" in out and "warning:" not in out  # 5 deg: no warning in the exact model
     header = (tmp_path / "run" / "timeseries.csv").read_text().splitlines()[0].split(",")
-    assert header == list(get_system("geographic").columns)
+    assert header == list(get_system("geographic").columns) + list(ATTITUDE_COLUMNS)
     summ = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summ["scenario"]["system"]["kind"] == "geographic" and summ["scenario"]["model"]["platform"] == "exact"
     r = simulate(load_scenario(cfg))

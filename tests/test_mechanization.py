@@ -7,7 +7,7 @@ import pytest
 
 from inslab.mechanization.schemes import METHODS, get_method
 from inslab.scenario import Leg, Motion, RunSettings, Scenario, StartPoint
-from inslab.simulation import COLUMNS, ERROR_COLUMNS, run_direct, simulate
+from inslab.simulation import ATTITUDE_COLUMNS, COLUMNS, ERROR_COLUMNS, run_direct, simulate
 
 from conftest import cruise_with_turns
 
@@ -82,7 +82,7 @@ def test_columns_contract():
         "t_s", "lat_deg", "lon_deg", "track_deg", "alt_m", "vn_mps", "ve_mps",
         "err_lat_arcmin", "err_lon_arcmin", "err_north_m", "err_east_m", "err_track_arcmin",
         "err_vn_mps", "err_ve_mps", "alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin"]
-    assert tuple(r.columns) == COLUMNS
+    assert tuple(r.columns) == COLUMNS + ATTITUDE_COLUMNS
     np.testing.assert_allclose(r.t_s, np.arange(0.0, 61.0, 10.0))
     assert r["lat_deg"][0] == pytest.approx(55.75)
     assert r["track_deg"][0] == pytest.approx(45.0)

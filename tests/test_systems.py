@@ -14,7 +14,7 @@ from inslab.errors import ErrorFactors, flat_index
 from inslab.mechanization.contract import COLUMNS, ERROR_COLUMNS, System
 from inslab.mechanization.geographic import COLUMN_NOTES, EXTRA_COLUMNS, errors_from_orthodromic
 from inslab.mechanization.systems import SYSTEMS, get_system
-from inslab.simulation import on_system, simulate
+from inslab.simulation import ATTITUDE_COLUMNS, on_system, simulate
 
 from conftest import DEG_H, UG, sphere_parked  # noqa: E402
 
@@ -80,7 +80,7 @@ def test_same_scenario_file_runs_both_systems_through_simulate():
     for c in COLUMNS:
         np.testing.assert_array_equal(o[c], o2[c])
     g = simulate(on_system(sc.replace(errors=errors_from_orthodromic(sc.errors)), "geographic"))
-    assert g.scenario.system.kind == "geographic" and set(g.columns) == set(SYSTEMS["geographic"].columns)
+    assert g.scenario.system.kind == "geographic" and set(g.columns) == set(SYSTEMS["geographic"].columns) | set(ATTITUDE_COLUMNS)
     assert g.states.system == "geographic" and g.states.members.shape[2] == 7
     # north/east position and velocity errors are frame independent: at rest, chi = 0, the two
     # systems' trihedra coincide; they differ only through the geographic computer's azimuth
@@ -132,7 +132,7 @@ def test_every_command_runs_each_system_from_one_file(kind, tmp_path, capsys):
     assert code == 0, err
     assert f"{kind} system" in out
     header = (tmp_path / "run" / "timeseries.csv").read_text().splitlines()[0].split(",")
-    assert header == list(SYSTEMS[kind].columns)
+    assert header == list(SYSTEMS[kind].columns) + list(ATTITUDE_COLUMNS)
     summ = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summ["system"] == kind and summ["scenario"]["system"]["kind"] == kind
     r = simulate(load_scenario(cfg))

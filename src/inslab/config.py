@@ -27,6 +27,7 @@ from inslab.earth import ELLIPSOIDS, earth_model
 from inslab.errors import FACTORS, ErrorFactors
 from inslab.scenario import (
     AlignmentSettings,
+    AttitudeOutput,
     ComputerModel,
     EarthSettings,
     Leg,
@@ -49,6 +50,7 @@ __all__ = [
     "INVERSE_RADII",
     "COMPUTER_EARTHS",
     "integrator_names",
+    "load_attitude_sigmas",
 ]
 
 #: the built-in demo scenario shipped with the package
@@ -238,6 +240,12 @@ class _AlignmentIn(_Section):
     stages: Optional[dict[str, Any]] = None
 
 
+class _AttitudeIn(_Section):
+    roll_pickoff: Any = None
+    pitch_pickoff: Any = None
+    heading_pickoff: Any = None
+
+
 class _ScenarioIn(_Section):
     run: _RunIn = _RunIn()
     earth: _EarthIn = _EarthIn()
@@ -248,6 +256,7 @@ class _ScenarioIn(_Section):
     noise: _NoiseIn = _NoiseIn()
     system: _SystemIn = _SystemIn()
     alignment: Optional[_AlignmentIn] = None
+    attitude: _AttitudeIn = _AttitudeIn()
 
 
 # --------------------------------------------------------------------------------------------
@@ -1023,6 +1032,29 @@ def _build_alignment(a: _AlignmentIn, start: StartPoint, errors_in) -> Alignment
     return settings
 
 
+#: the ``[attitude]`` keys: the pick-off errors (analogue, digital) of each output channel
+ATTITUDE_KEYS = ("roll_pickoff", "pitch_pickoff", "heading_pickoff")
+
+
+def _build_attitude(a: _AttitudeIn, *, sigmas: bool = False) -> AttitudeOutput:
+    """``[attitude]`` (docs/config.md): each key a list of 2 angles [analogue, digital];
+    ``sigmas``: 1-sigma values (a sigma file), which must not be negative."""
+    kw: dict[str, Any] = {}
+    for key in ATTITUDE_KEYS:
+        raw = getattr(a, key)
+        if raw is None:
+            continue
+        dotted = f"attitude.{key}"
+        vals = _quantity_list(raw, dotted, 2, "angle")
+        if sigmas:
+            for i, (v, x) in enumerate(zip(raw, vals)):
+                if x < 0:
+                    raise ConfigError(f"{dotted}[{i}]", v, "a non-negative angle (a 1-sigma)",
+                                      got="a negative value")
+        kw[key] = vals
+    return AttitudeOutput(**kw)
+
+
 def _system_models(kind: str) -> tuple[tuple[str, ...], tuple[str, ...], tuple]:
     """(platform models, platform models taking [noise], ``[model] coriolis`` values) of the
     registered system ``kind`` (:class:`inslab.mechanization.contract.System`); the small-angle
@@ -1070,8 +1102,9 @@ def _build(data) -> Scenario:
                           f'platform kernel of the {system.kind} system has no noise terms)')
     alignment = (None if raw.alignment is None
                  else _build_alignment(raw.alignment, start, raw.errors))
+    attitude = _build_attitude(raw.attitude)
     return Scenario(run=run, earth=earth, start=start, motion=motion, errors=errors,
-                    model=model, noise=noise, system=system, alignment=alignment)
+                    model=model, noise=noise, system=system, alignment=alignment, attitude=attitude)
 
 
 def _read_toml(path: Path) -> dict:
@@ -1103,7 +1136,7 @@ def load_scenario(source) -> Scenario:
     ----------
     source : str, os.PathLike, dict or Scenario
         A path to a TOML file; a dict with the same structure (sections ``run``, ``earth``,
-        ``start``, ``motion``, ``errors``, ``model``, ``alignment``; quantities as strings with units); or a
+        ``start``, ``motion``, ``errors``, ``model``, ``alignment``, ``attitude``; quantities as strings with units); or a
         ready :class:`Scenario`, returned as is. Every section and key is optional; missing
         ones take the defaults of :mod:`inslab.scenario` (``docs/config.md``).
 
@@ -1173,19 +1206,47 @@ def parse_factor_value(text, key: str, index: int | None, scenario: Scenario) ->
     return parse_quantity(text, info.dimension, dotted)
 
 
+#: the tables a sigma file may hold
+SIGMA_TABLES = ("errors", "attitude")
+
+
+def _sigma_file(path) -> tuple[Path, dict]:
+    """The path and TOML data of a sigma file, whose tables are :data:`SIGMA_TABLES`."""
+    path = Path(path)
+    data = _read_toml(path)
+    extra = [k for k in data if k not in SIGMA_TABLES]
+    if extra:
+        raise ConfigError(extra[0], message=f"unknown table {extra[0]!r} in a sigma file: "
+                          "expected only an [errors] and an [attitude] table", path=str(path))
+    return path, data
+
+
 def load_sigmas(path) -> ErrorFactors:
     """The ``[errors]`` table of a sigma file (Monte Carlo 1-sigma values), in SI.
 
     The file holds an ``[errors]`` table with the config's keys (any subset); each value is
-    a 1-sigma. Other tables are not allowed.
+    a 1-sigma. It may also hold an ``[attitude]`` table, the pick-offs' 1-sigma, which this
+    function leaves to :func:`load_attitude_sigmas`. Other tables are not allowed.
     """
-    path = Path(path)
-    data = _read_toml(path)
-    extra = [k for k in data if k != "errors"]
-    if extra:
-        raise ConfigError(extra[0], message=f"unknown table {extra[0]!r} in a sigma file: "
-                          "expected only an [errors] table", path=str(path))
+    path, data = _sigma_file(path)
     try:
         return load_scenario({"errors": data.get("errors", {})}).errors
+    except ConfigError as exc:
+        raise exc.with_path(path) from None
+
+
+def load_attitude_sigmas(path) -> AttitudeOutput:
+    """The ``[attitude]`` table of a sigma file: the 1-sigma [rad] of the pick-off errors
+    (analogue, digital) of the roll, pitch and heading outputs, as an
+    :class:`~inslab.scenario.AttitudeOutput` of sigmas (zeros where the file has none; see
+    :func:`inslab.gimbals.channel_pickoff_sigmas` for each output channel's). Values must not be
+    negative; the keys are those of a scenario's ``[attitude]`` (docs/config.md)."""
+    path, data = _sigma_file(path)
+    try:
+        try:
+            raw = _ScenarioIn.model_validate({"attitude": data.get("attitude", {})}).attitude
+        except ValidationError as exc:
+            raise _translate(exc) from None
+        return _build_attitude(raw, sigmas=True)
     except ConfigError as exc:
         raise exc.with_path(path) from None

@@ -220,6 +220,30 @@ class AlignmentSettings:
 
 
 @dataclass(frozen=True)
+class AttitudeOutput:
+    """``[attitude]``: the pick-off errors of the roll, pitch and heading outputs [rad]
+    (docs/model.md "Gimbals and attitude output"); each a pair (analogue, digital): the
+    synchro/SKT resolver error e_a of the gimbal's pick-off, which the analogue output carries,
+    and the digital converter's error e_d, which the digital output adds (it digitises the
+    same pick-off's signal: e_a + e_d). All zero by default. The pick-offs act on the output
+    channel only, not on navigation, so they are not error factors (:mod:`inslab.errors`). As
+    1-sigma values (a ``--sigma-file``'s ``[attitude]``,
+    :func:`inslab.config.load_attitude_sigmas`) the same fields hold the sigmas."""
+
+    roll_pickoff: tuple[float, float] = (0.0, 0.0)
+    pitch_pickoff: tuple[float, float] = (0.0, 0.0)
+    heading_pickoff: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self):
+        for name in ("roll_pickoff", "pitch_pickoff", "heading_pickoff"):
+            v = getattr(self, name)
+            vals = tuple(float(x) for x in v) if isinstance(v, (tuple, list)) else ()
+            if len(vals) != 2 or not all(math.isfinite(x) for x in vals):
+                raise ValueError(f"attitude.{name}: expected 2 finite angles (analogue, digital) [rad], got {v!r}")
+            object.__setattr__(self, name, vals)
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A complete run description (SI)."""
 
@@ -233,6 +257,8 @@ class Scenario:
     system: SystemSettings = field(default_factory=SystemSettings)
     #: ``[alignment]``: align the parked platform first (None: navigation starts from ``errors``)
     alignment: AlignmentSettings | None = None
+    #: ``[attitude]``: pick-off errors of the roll, pitch and heading outputs (no effect on navigation)
+    attitude: AttitudeOutput = field(default_factory=AttitudeOutput)
 
     def to_dict(self) -> dict:
         """The scenario as plain data (SI units, radians), for ``summary.json``."""

@@ -46,6 +46,7 @@ from inslab.mechanization.contract import (  # noqa: F401
 from inslab.mechanization.orthodromic import initial_states, navigation_outputs  # noqa: F401
 from inslab.mechanization.systems import SYSTEMS, get_system, system_of  # noqa: F401
 from inslab.earth import Ellipsoid
+from inslab.gimbals import ATTITUDE_COLUMNS, OUTPUT_ERROR_COLUMNS, attitude_columns, gimbal_lock_warning  # noqa: F401
 from inslab.mechanization.schemes import get_method
 from inslab.motion import MotionPlan, plan_motion
 from inslab.scenario import Scenario, SystemSettings
@@ -87,8 +88,9 @@ DEFAULT_MAX_STEPS = 1e10
 #: memory per output row [bytes] = 8 x (ROW_SHARED_FLOATS + ROW_MEMBER_FLOATS x members):
 #: the shared (18) and member (11) state rows plus the output columns and their
 #: temporaries, measured with tracemalloc (peak 528 B/row for one member, 26.6 kB/row for
-#: 100; the figures here round up)
-ROW_SHARED_FLOATS = 32
+#: 100; the figures here round up), plus the 12 attitude-output columns of a run's member
+#: (inslab.gimbals, computed in blocks of bounded size: 616 B/row for one member)
+ROW_SHARED_FLOATS = 44
 ROW_MEMBER_FLOATS = 34
 #: throughput used for the time estimate [stage-steps/s]: the truth and the ideal computer
 #: (once per run) and each member's real computer; conservative figures of this machine
@@ -457,17 +459,26 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
 
 
 def output_columns(scenario: Scenario, states: DirectStates, member: int | None = 0) -> dict[str, np.ndarray]:
-    """The output columns of one member (the system's ``columns``), engineering units as named.
+    """The output columns of one member: the system's ``columns``, then the attitude output
+    :data:`ATTITUDE_COLUMNS` (true attitude, gimbal angles, output errors), engineering units
+    as named.
 
-    With ``member=None`` the error columns of all members at once, shape (members, n_out);
-    the navigation and method columns (shared by all members) stay (n_out,).
+    With ``member=None`` the system's error columns of all members at once, shape (members,
+    n_out); the navigation and method columns (shared by all members) stay (n_out,). The
+    members' output errors are :func:`inslab.gimbals.output_errors` of those columns.
     """
-    return get_system(states.system).output_columns(scenario, states, member)
+    cols = get_system(states.system).output_columns(scenario, states, member)
+    if member is not None:
+        # the attitude output, post-processing of this member's own alpha and err_track and the
+        # truth (docs/model.md, "Gimbals and attitude output"); the kernels know no gimbals
+        cols.update(attitude_columns(scenario, states, cols))
+    return cols
 
 
 def validity_warnings(scenario: Scenario, columns: dict) -> list[str]:
     """Warnings about a run whose results the chosen models do not describe well: the
-    small-angle platform model beyond :data:`SMALL_ANGLE_LIMIT_RAD`."""
+    small-angle platform model beyond :data:`SMALL_ANGLE_LIMIT_RAD`; a pitch within
+    :data:`inslab.gimbals.GIMBAL_LOCK_MARGIN` of 90 deg (gimbal lock; with the attitude columns)."""
     out = []
     if scenario.model.platform == "small_angle":
         peak = max(float(np.nanmax(np.abs(columns[c]))) for c in ALPHA_COLUMNS) / RAD2ARCMIN
@@ -476,6 +487,9 @@ def validity_warnings(scenario: Scenario, columns: dict) -> list[str]:
                        f"(linearised cosines, error ~ alpha/2 = {50 * peak:.2g} % of the angle terms) is "
                        f"outside its range above {math.degrees(SMALL_ANGLE_LIMIT_RAD):g} deg; "
                        f'use [model] platform = "exact"')
+    lock = gimbal_lock_warning(columns)
+    if lock is not None:
+        out.append(lock)
     return out
 
 
@@ -488,8 +502,9 @@ class Result:
     scenario : Scenario
         The scenario as run (SI).
     columns : dict of str to numpy.ndarray
-        Time series at the output samples, keys :data:`COLUMNS` (units in the names:
-        ``_deg``, ``_arcmin``, ``_m``, ``_mps``, ``_s``).
+        Time series at the output samples: the system's columns (:data:`COLUMNS` and the
+        system's own), then :data:`ATTITUDE_COLUMNS` (units in the names: ``_deg``,
+        ``_arcmin``, ``_m``, ``_mps``, ``_s``).
     states : DirectStates
         Raw states (truth, ideal, real) for analysis.
     warnings : list of str
@@ -513,8 +528,8 @@ class Result:
 
     def summary(self) -> dict:
         """``{"final": {col: v}, "max_abs": {col: v}, "system": name, "warnings": [...]}`` over
-        the error and method columns."""
-        names = ERROR_COLUMNS + METHOD_COLUMNS
+        the error and method columns and the attitude output errors."""
+        names = ERROR_COLUMNS + METHOD_COLUMNS + tuple(n for n in OUTPUT_ERROR_COLUMNS if n in self.columns)
         return {
             "final": {n: float(self.columns[n][-1]) for n in names},
             "max_abs": {n: float(np.max(np.abs(self.columns[n]))) for n in names},
