@@ -30,8 +30,8 @@ def test_outputs_and_registry(study):
     res, out = study
     st = STUDIES["alignment"]
     assert st.task == () and st.title_ru and st.summary_en
-    assert [p.name for p in res.figures] == ["alignment_latitude.png"]
-    assert res.figures[0].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert [p.name for p in res.figures] == ["alignment_latitude.png", "alignment_time_constants.png"]
+    assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in res.figures)
     for tname, cols in res.tables.items():
         with open(out / f"{tname}.csv", newline="", encoding="utf-8") as fh:
             rows = list(csv.reader(fh))
@@ -74,8 +74,10 @@ def test_contributions_of_the_turn_and_drift_change_are_the_closed_forms(study):
     track = A.default_scenario(True).start.track
     # the turn error at +2 sigma gives half of it
     assert d["turn_error"] == pytest.approx(A.TURN_2S / 2 / ARCMIN, abs=2e-3)
-    sig = res.data["sigma_1"]
-    dd = A.DRIFT_CHANGE_FRACTION * 2 * sig["gyro_drift[0]"]
+    # the drift change: what the bias instability gives between the two estimates (780 s apart),
+    # 2 sigma sqrt(2 (1 - exp(-780 s / T))), computed here from the study's noise
+    nz = res.data["noise"]
+    dd = 2 * nz["gyro_bias_instability_deg_h"] * DEG / 3600.0 * math.sqrt(2 * (1 - math.exp(-780.0 / nz["correlation_time_s"])))
     want = double_gyrocompass_residual(phi, track, 0.0, (dd, 0.0, 0.0)) / ARCMIN
     assert d["drift_change[0]"] == pytest.approx(want, rel=5e-3, abs=2e-3)
     # a constant drift is cancelled by the double mode, not by the single one
@@ -83,20 +85,74 @@ def test_contributions_of_the_turn_and_drift_change_are_the_closed_forms(study):
     assert abs(d["gyro_drift[0]"]) < 0.02 * abs(s["gyro_drift[0]"])
 
 
-def test_monte_carlo_two_sigma_against_rss_of_single_inputs(study):
-    """Where the response is linear (settled modes), the Monte Carlo 2 sigma equals the root sum
-    of squares of the single-input responses at 2 sigma. With n members the estimate of 2 sigma
-    has a relative standard deviation 1/sqrt(2 n) (5 % for 200): 25 % is 5 standard deviations
-    (a correct implementation fails < 1e-6)."""
+def test_monte_carlo_two_sigma_against_the_covariance(study):
+    """With the sensors' noise, the Monte Carlo of the direct model (each member's noise from its
+    own stream) against the covariance of the linearised alignment, at every latitude of the
+    settled modes. With n members the estimate of 2 sigma has a relative standard deviation
+    1/sqrt(2 n) (5 % for 200): 5 standard deviations (a correct implementation fails < 1e-5 over
+    the 12 comparisons). The noise dominates there (the test would fail with the noise dropped
+    from either side: the constants alone give a few percent of it)."""
     res, _ = study
     lats = res.data["latitudes_deg"]
-    i = lats.index(70.0)
     n = res.data["members_per_latitude"]
     tol = 5.0 / math.sqrt(2 * n)
     for mode in ("normal_15", "double_gyrocompassing"):
-        mc = res.data["two_sigma"][mode]["azimuth_rad"][i] / ARCMIN
-        rss = res.data["contributions_at_70deg_arcmin"][mode]["RSS"]
-        assert mc == pytest.approx(rss, rel=tol), mode
+        cov = res.data["covariance_two_sigma"][mode]
+        for i, lat in enumerate(lats):
+            if lat > 70.0:
+                continue
+            mc = res.data["two_sigma"][mode]["azimuth_rad"][i]
+            assert mc == pytest.approx(cov["total"][i], rel=tol), (mode, lat)
+            assert cov["noise"][i] > 5 * cov["constants"][i]
+
+
+def test_noise_allowables_give_the_limit(study):
+    """The allowable gyro noise at 70 deg: a covariance run at the allowable value alone gives
+    0.25 deg (the linear model's variance is proportional to the noise's square; checked here
+    by a run at that value, not by the scaling), and beside the rest of the budget the total
+    is 0.25 deg."""
+    from inslab.errors import ErrorFactors
+    from inslab.scenario import NoiseSettings
+
+    res, _ = study
+    a = res.data["noise_allowable_at_70deg"]["double_gyrocompassing"]["gyro_arw"]
+    base = A.default_scenario(True)
+    st = A._settings(base, "double_gyrocompassing")
+    noise = NoiseSettings(gyro_arw=(a["alone"] * DEG / 60.0,) * 3)
+    h = A.heading_budget(base, st, math.radians(70.0), ErrorFactors().packed(), noise)
+    assert math.degrees(h["noise"]) == pytest.approx(0.25, rel=1e-6)
+    assert h["constants"] == 0.0 and h["total"] >= h["noise"]
+
+
+def test_optimum_azimuth_time_constant_is_a_minimum(study):
+    """The time constant found minimises the heading 2 sigma at 70 deg: the objective there is
+    below the preset's and not above its value 25 % to either side (within the search's
+    tolerance, 0.1 in log T: 1 % of the objective near the flat minimum)."""
+    from inslab.scenario import NoiseSettings
+
+    res, _ = study
+    nzd = res.data["noise"]
+    noise = NoiseSettings(gyro_arw=(nzd["gyro_arw_deg_sqrt_h"] * DEG / 60.0,) * 3,
+                          gyro_bias_instability=(nzd["gyro_bias_instability_deg_h"] * DEG / 3600.0,) * 3,
+                          gyro_correlation_time=(nzd["correlation_time_s"],) * 3)
+    base = A.default_scenario(True)
+    s1 = np.zeros(len(A._component_sigmas(A.ErrorFactors()).tolist()))
+    from inslab.errors import flat_index as fi
+
+    for name, v in res.data["sigma_1"].items():
+        key, _, idx = name.partition("[")
+        s1[fi(key, int(idx[:-1]) if idx else None)] = v
+    o = res.data["optimum_azimuth_time_constant"]["double_gyrocompassing"]
+    st = A._settings(base, "double_gyrocompassing")
+    lat = math.radians(70.0)
+
+    def f(T):
+        return math.degrees(A.heading_budget(base, A._with_azimuth_time_constant(st, T), lat, s1, noise)["total"])
+
+    best = f(o["optimum_s"])
+    assert best == pytest.approx(o["optimum_heading_2sigma_deg"], rel=1e-9)
+    assert best < o["preset_heading_2sigma_deg"]
+    assert best <= 1.01 * f(1.25 * o["optimum_s"]) and best <= 1.01 * f(0.8 * o["optimum_s"])
 
 
 def test_emergency_keeps_the_stored_heading(study):
@@ -121,12 +177,10 @@ def test_with_alignment_puts_the_alignment_end_state_into_the_members():
     rng2 = np.random.default_rng(11)
     init = rng2.standard_normal((4, 3)) * np.array([A.PRE_TILT_2S, A.PRE_TILT_2S, A.PRE_AZIMUTH_2S]) / 2.0
     eps = rng2.standard_normal(4) * A.TURN_2S / 2.0
-    o = flat_index("gyro_drift", 0)
-    dd = rng2.standard_normal((4, 3)) * A.DRIFT_CHANGE_FRACTION * np.abs(errs[:, o:o + 3])
     st = AlignmentSettings(mode="double_gyrocompassing", step=sc.alignment.step,
                            output_interval=sc.alignment.output_interval)
     r = run_members(st, errs, sc.start.latitude, lon=sc.start.longitude, track=sc.start.track, initial=init,
-                    turn_error=eps, drift_change=dd, decimation="stages")
+                    turn_error=eps, decimation="stages")
     fin = r.alpha[:, -1]
     assert np.array_equal(new[:, flat_index("tilt", 0)], fin[:, 0])
     assert np.array_equal(new[:, flat_index("azimuth", None)], fin[:, 2])

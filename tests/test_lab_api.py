@@ -673,6 +673,34 @@ def test_align_returns_the_library_numbers(client, mode):
     assert doc["rows"] == len(res.columns["t_s"]) and doc["steps"] == round(res.mode.duration / 0.1)
 
 
+def test_align_with_noise_returns_the_covariance_band(client):
+    """With [noise] the answer carries the +-2 sigma band of each angle: the noise-free alignment
+    (the library's run without the noise) -+ the alignment covariance's 2 sigma (the library's
+    alignment_covariance), to the last bit; without noise no band."""
+    from inslab.alignment.covariance import alignment_covariance
+    from inslab.alignment.run import align
+    from inslab.scenario import NoiseSettings
+
+    raw = aligned_raw("normal_10")
+    assert client.post("/api/align", json=raw).json()["band"] is None
+    raw["noise"] = {"gyro_arw": ["0.005 deg/h**0.5"] * 3, "gyro_bias_instability": ["0.005 deg/h"] * 3}
+    r = client.post("/api/align", json=raw)
+    assert r.status_code == 200, r.text
+    doc = r.json()
+    sc = load_scenario(raw)
+    quiet = align(sc.replace(noise=NoiseSettings()))
+    cov = alignment_covariance(sc)
+    for c in ("alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin"):
+        b = doc["band"][c]
+        np.testing.assert_array_equal(as_array(b["mean"]), quiet.columns[c], err_msg=c)
+        np.testing.assert_array_equal(as_array(b["two_sigma"]), cov.two_sigma(c), err_msg=c)
+        np.testing.assert_array_equal(as_array(b["hi"]), quiet.columns[c] + cov.two_sigma(c), err_msg=c)
+        np.testing.assert_array_equal(as_array(b["lo"]), quiet.columns[c] - cov.two_sigma(c), err_msg=c)
+    # the realisation differs from the noise-free run (the noise acted) and the summary says so
+    assert doc["columns"]["alpha_z_arcmin"][-1] != quiet.columns["alpha_z_arcmin"][-1]
+    assert doc["summary"]["noise"]["gyro_arw"][0] > 0
+
+
 def test_align_mode_parameter_is_the_cli_mode_option(client):
     """?mode= overrides [alignment] mode like `inslab align --mode` (same numbers as the library
     run of the scenario with that mode written in its table); without a table it makes one."""

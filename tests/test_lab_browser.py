@@ -364,6 +364,33 @@ def test_alignment_view_plots_the_api_numbers(page, server):
     assert page.inner_text("#align-error") == message
 
 
+def test_alignment_view_draws_the_two_sigma_band_with_noise(page, server):
+    """With a sensor noise set (the Covariance tab's noise panel), the Alignment tab draws the
+    +-2 sigma band of each angle around the noise-free alignment: the band's lines are
+    /api/align's band for the same scenario, and the realisation is drawn with it."""
+    open_lab(page, server)
+    page.click('[data-view="cov"]')
+    page.fill('[data-key="noise.gyro_arw[0]"]', "0.005")
+    page.fill('[data-key="noise.gyro_arw[1]"]', "0.005")
+    page.click('[data-view="align"]')
+    page.select_option("#align-mode", "normal_10")
+    page.click('[data-action="align"]')
+    page.wait_for_function("document.getElementById('view-align').dataset.state === 'done'", timeout=60000)
+    sent = page.evaluate("window.inslabLab.lastAlign")
+    assert sent["noise"]["gyro_arw"][:2] == ["0.005 deg/h**0.5", "0.005 deg/h**0.5"]
+    doc = api(server, "/api/align", sent).json()
+    assert doc["band"] is not None
+    tr = traces(page, "plot-align")
+    for n in ("alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin"):
+        for side in ("lo", "hi"):
+            np.testing.assert_array_equal(as_array(tr[f"{n}.{side}"]["y"]), as_array(doc["band"][n][side]), err_msg=n)
+        np.testing.assert_array_equal(as_array(tr[n]["y"]), as_array(doc["columns"][n]), err_msg=n)
+    # the azimuth's band is open (the noise moves it), the realisation mostly inside it
+    two = as_array(doc["band"]["alpha_z_arcmin"]["two_sigma"])
+    assert two[-1] > 0.1
+    shot(page, "lab-alignment-band.png")
+
+
 def cov_id(pg):
     return pg.evaluate("document.getElementById('view-cov').dataset.runId || '0'")
 

@@ -173,6 +173,18 @@ class AlignSummary(BaseModel):
     double_gyrocompassing: Optional[dict[str, float]] = Field(
         description="the two positions' azimuths, their difference, the east-drift estimate (double mode only)")
     stages: list[AlignStage]
+    noise: Optional[dict[str, Any]] = Field(
+        None, description="the [noise] that acted during the alignment (SI; the result is one realisation), or null")
+
+
+class AlignBand(BaseModel):
+    """The +-2 sigma band of one angle column [arcmin]: the noise-free alignment (the mean of the
+    linear model) -+ the 2 sigma of the alignment covariance with the noise."""
+
+    mean: Series
+    lo: Series
+    hi: Series
+    two_sigma: Series
 
 
 class AlignMode(BaseModel):
@@ -194,6 +206,9 @@ class AlignResponse(BaseModel):
     mode: AlignMode
     steps: int
     rows: int
+    band: Optional[dict[str, AlignBand]] = Field(
+        None, description="with [noise]: the +-2 sigma band (alignment covariance) of alpha_x/y/z_arcmin and "
+        "heading_arcmin at the rows' times; null without noise")
 
 
 class ValidateResponse(BaseModel):

@@ -346,6 +346,23 @@ def _time(x: float) -> str:
     return _q(x, "s")
 
 
+def _flight_raw(m) -> dict:
+    """The ``flight`` keys of a :class:`~inslab.scenario.Motion` (the taxi only when there is
+    one, the landing altitude only when set, the cruise duration only for a straight cruise)."""
+    units = {"taxi_speed": "m/s", "taxi_duration": None, "taxi_acceleration": "m/s^2", "takeoff_speed": "m/s",
+             "takeoff_acceleration": "m/s^2", "climb_rate": "m/s", "cruise_altitude": "m", "cruise_speed": "m/s",
+             "cruise_duration": None, "descent_rate": "m/s", "landing_speed": "m/s", "landing_deceleration": "m/s^2",
+             "landing_altitude": "m"}
+    out = {}
+    for key, unit in units.items():
+        v = getattr(m, key)
+        if (key.startswith("taxi_") and not m.taxi_speed) or v is None or \
+                (key == "cruise_duration" and (m.destination is not None or m.legs)):
+            continue
+        out[key] = _time(v) if unit is None else _q(v, unit)
+    return out
+
+
 def scenario_to_raw(sc) -> dict:
     """A :class:`~inslab.scenario.Scenario` in the TOML's structure (quantities as strings
     with units, 13 significant digits); :func:`inslab.load_scenario` reads it back."""
@@ -364,10 +381,13 @@ def scenario_to_raw(sc) -> dict:
     motion: dict = {"kind": m.kind}
     if m.kind in ("cruise", "route"):
         motion["speed"] = _q(m.speed, "m/s")
-    if m.kind == "route":
+    if m.kind in ("route", "flight") and m.destination is not None:
         motion["to"] = {"latitude": _q(m.destination[0], "deg"), "longitude": _q(m.destination[1], "deg")}
     if m.kind == "legs":
         motion["initial_speed"] = _q(m.initial_speed, "m/s")
+    if m.kind == "flight":
+        motion.update(_flight_raw(m))
+    if m.kind == "legs" or (m.kind == "flight" and m.legs):
         legs = []
         for leg in m.legs:
             d = {"duration": _time(leg.duration)}
@@ -544,7 +564,10 @@ def align(raw: Any, limits: Limits = DEFAULT_LIMITS, mode: str | None = None) ->
         alpha_x/y/z [arcmin], the loop states and signals; units in the names), ``final`` (the
         three angles at the end and the heading error [arcmin]), ``summary``
         (:meth:`~inslab.alignment.run.AlignmentResult.summary`), ``warnings``, ``mode``
-        (name and titles), ``steps`` and ``rows``.
+        (name and titles), ``steps`` and ``rows``; with ``[noise]``, ``band``: per angle column
+        and the heading [arcmin] the noise-free alignment's values (``mean``), the alignment
+        covariance's 2 sigma with the noise (``two_sigma``) and ``lo``/``hi`` = mean -+ 2 sigma
+        (:func:`inslab.alignment.covariance.alignment_covariance`); else None.
     """
     from inslab.alignment.run import align as run
 
@@ -561,12 +584,30 @@ def align(raw: Any, limits: Limits = DEFAULT_LIMITS, mode: str | None = None) ->
             raise LabError(str(exc)) from None
     _check_finite(res.columns["t_s"], res.columns, ("alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin"))
     summary = json.loads(json.dumps(res.summary(), default=_jsonable))
-    return {"columns": {n: series(v) for n, v in res.columns.items()},
+    band = _align_band(sc, run) if sc.noise.enabled else None
+    return {"band": band, "columns": {n: series(v) for n, v in res.columns.items()},
             "final": {k: float(v) for k, v in res.final.items()}, "summary": summary,
             "warnings": _run_warnings(caught),
             "mode": {"name": res.mode.name, "title_en": res.mode.title_en, "title_ru": res.mode.title_ru,
                      "duration_s": float(res.mode.duration)},
             "steps": steps, "rows": rows}
+
+
+def _align_band(sc, run) -> dict:
+    """The +-2 sigma band of the alignment with the noise (see :func:`align`)."""
+    from inslab.alignment.covariance import alignment_covariance
+    from inslab.scenario import NoiseSettings
+
+    quiet = run(sc.replace(noise=NoiseSettings()))
+    cov = alignment_covariance(sc)
+    track_input = sc.errors.track_input * (180.0 * 60.0 / math.pi)
+    means = {c: np.asarray(quiet.columns[c]) for c in ("alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin")}
+    means["heading_arcmin"] = means["alpha_z_arcmin"] + track_input
+    out = {}
+    for c, mean in means.items():
+        s2 = cov.two_sigma(c)
+        out[c] = {"mean": series(mean), "lo": series(mean - s2), "hi": series(mean + s2), "two_sigma": series(s2)}
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -602,10 +643,12 @@ def covariance_sigmas(raw: Any):
     if raw is None:
         return None
     if isinstance(raw, dict) and "errors" in raw:
-        extra = [k for k in raw if k != "errors"]
+        from inslab.config import SIGMA_TABLES
+
+        extra = [k for k in raw if k not in SIGMA_TABLES]
         if extra:  # the message of load_sigmas (without a file's path)
-            raise LabError(f"unknown table {extra[0]!r} in a sigma file: expected only an [errors] table",
-                           key=f"sigmas.{extra[0]}")
+            raise LabError(f"unknown table {extra[0]!r} in a sigma file: expected only an [errors] and an "
+                           "[attitude] table", key=f"sigmas.{extra[0]}")
         raw = raw["errors"]
     return sigmas(raw)
 

@@ -433,7 +433,7 @@
     const c = res.columns;
     const traces = [{ x: c.lon_deg, y: c.lat_deg, name: T.track_ideal, meta: "track", type: "scatter", mode: "lines", line: { color: COLORS.a } },
       { x: [c.lon_deg[0]], y: [c.lat_deg[0]], name: T.start_pt, meta: "start", mode: "markers", type: "scatter", marker: { size: 10, color: COLORS.c } }];
-    if (kind === "route" && raw.motion.to) {
+    if ((kind === "route" || kind === "flight") && raw.motion.to) {
       const lat = parseFloat(raw.motion.to.latitude), lon = parseFloat(raw.motion.to.longitude);
       if (isFinite(lat) && isFinite(lon)) traces.push({ x: [lon], y: [lat], name: T.dest_pt, meta: "destination", mode: "markers", type: "scatter", marker: { size: 10, color: COLORS.lim, symbol: "x" } });
     }
@@ -651,6 +651,16 @@
       const c = res.columns, x = c.t_s.map((t) => t / 60);
       const names = ["alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin"], labels = ["α_x", "α_y", "α_z"];
       const data = names.map((n, i) => ({ x, y: c[n], name: labels[i], meta: n, mode: "lines", type: "scatter" }));
+      if (res.band) {  // with [noise]: the noise-free alignment -+ 2 sigma of the alignment covariance
+        names.forEach((n, i) => {
+          const b = res.band[n];
+          data.push({ x, y: b.hi, name: `${labels[i]} +2σ`, meta: `${n}.hi`, mode: "lines", type: "scatter",
+            line: { width: 0 }, showlegend: false, hoverinfo: "skip" });
+          data.push({ x, y: b.lo, name: `${labels[i]} ±2σ`, meta: `${n}.lo`, mode: "lines", type: "scatter",
+            line: { width: 0 }, fill: "tonexty", fillcolor: ["rgba(31,119,180,0.15)", "rgba(255,127,14,0.15)",
+              "rgba(44,160,44,0.15)"][i] });
+        });
+      }
       Plotly.react("plot-align", data, layout(`${T.align_title}: ${LANG === "ru" ? res.mode.title_ru : res.mode.title_en}`,
         T.align_x, T.align_y), CONFIG);
       const body = $("#align-final tbody");
