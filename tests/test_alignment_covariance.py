@@ -621,12 +621,14 @@ def test_compensation_of_noise_matches_the_monte_carlo_with_compensation_off(mc_
 
 
 # -- the geographic system ------------------------------------------------------------------
-def test_geographic_handoff_at_track_90_and_refused_elsewhere():
-    """The alignment works in the trihedron of the start track; the geographic platform is x
-    east, y north: the hand-off is the same trihedron only at track 90 deg. There the levelled
-    bias cancels as for the orthodromic system (against inslab.simulate, 2 %); any other
-    track is refused with a message."""
-    sc = _scenario("normal_15", lat=45.0, track=90.0).replace(system=SystemSettings("geographic"))
+@pytest.mark.parametrize("track", [90.0, 45.0])
+def test_geographic_handoff_in_the_platform_axes(track):
+    """The geographic platform holds east, north, up whatever the vehicle's track: the
+    alignment levels and gyrocompasses in those axes (System.platform_track: 90 deg) in the
+    direct model and in the covariance alike. The levelled bias cancels as for the orthodromic
+    system: the covariance's radial error against inslab.simulate with the bias set, 2 %, at
+    the start track 90 deg and 45 deg."""
+    sc = _scenario("normal_15", lat=45.0, track=track).replace(system=SystemSettings("geographic"))
     sig = ErrorFactors(accel_bias=(0.0, 100 * UG))
     res = cv.covariance(sc, sig)
     rad = np.sqrt(res.total_variance("err_north_m") + res.total_variance("err_east_m"))
@@ -635,8 +637,6 @@ def test_geographic_handoff_at_track_90_and_refused_elsewhere():
     big = rad > 1.0
     assert big.sum() > 40 and rad[-1] < 200.0
     np.testing.assert_allclose(r_sim[big], rad[big], rtol=0.02)
-    with pytest.raises(ValueError, match=r"geographic.*start track must be 90 deg \(got 45 deg\)"):
-        cv.covariance(sc.replace(start=replace(sc.start, track=math.radians(45.0))), sig)
 
 
 # -- the alignment series, the CLI -------------------------------------------------------------
@@ -668,7 +668,7 @@ def test_alignment_series_and_cli(tmp_path, capsys):
     assert set(al["heading_shares"]) == {"track_input", "gyro_drift", "gyro_arw"}
     assert "alignment" in out and "heading" in out
     assert (tmp_path / "o" / "plots" / "alignment_envelopes.png").stat().st_size > 1000
-    # a refusal of the covariance (here: the geographic system off track 90 deg) exits 2 with its message
+    # the geographic system aligns in its platform's axes (east, north) at any start track
     geo = write_file(tmp_path, text + '[system]\nkind = "geographic"\n', "geo.toml")
     code, out, err = run_cli(["covariance", str(geo), "--out", str(tmp_path / "g")], capsys)
-    assert code == 2 and "start track must be 90 deg" in err and "Traceback" not in err
+    assert code == 0 and (tmp_path / "g" / "summary.json").exists(), err

@@ -32,6 +32,16 @@ class NavigationStart:
     run: object
 
 
+def platform_track(scenario) -> float:
+    """The track chi [rad] of the trihedron the scenario's platform holds at the start
+    (:meth:`inslab.mechanization.contract.System.platform_track`: the start track for the
+    orthodromic system, 90 deg (east, north) for the geographic one): the alignment levels and
+    gyrocompasses in those axes."""
+    from inslab.mechanization.systems import get_system
+
+    return get_system(scenario.system.kind).platform_track(scenario)
+
+
 def navigation_start(scenario, errs, noise_keys=None) -> NavigationStart:
     """Align each member by the scenario's ``[alignment]`` with its own factors and noise
     stream, and return what its navigation starts from.
@@ -64,10 +74,11 @@ def navigation_start(scenario, errs, noise_keys=None) -> NavigationStart:
         from inslab.noise import member_keys
 
         noise_keys = member_keys(noise.seed, errs.shape[0])
-    run = run_members(st, errs, start.latitude, lon=start.longitude, track=start.track,
+    track = platform_track(scenario)
+    run = run_members(st, errs, start.latitude, lon=start.longitude, track=track,
                       earth=earth_model(scenario.earth.model, scenario.earth.radius),
                       gravity=scenario.earth.gravity, decimation="stages", noise=noise, noise_keys=noise_keys)
-    nav = navigation_errors_after(run, errs, start.track, st.compensate_drift)
+    nav = navigation_errors_after(run, errs, track, st.compensate_drift)
     states = None
     if noise is not None:
         from inslab.noise import continue_states
@@ -103,7 +114,7 @@ def navigation_scenario(scenario, result):
     at 0 when the alignment ends)."""
     from inslab.errors import ErrorFactors
 
-    nav = navigation_errors_after(result.run, scenario.errors.packed()[None, :], scenario.start.track,
+    nav = navigation_errors_after(result.run, scenario.errors.packed()[None, :], platform_track(scenario),
                                   scenario.alignment.compensate_drift)
     return scenario.replace(errors=ErrorFactors.from_packed(nav[0]), alignment=None)
 

@@ -454,10 +454,12 @@ def align(scenario, *, backend: str = "kernel") -> AlignmentResult:
     st = scenario.alignment
     if st is None:
         raise ValueError("the scenario has no [alignment] table")
+    from inslab.alignment.handoff import platform_track
+
     ell = earth_model(scenario.earth.model, scenario.earth.radius)
     start = scenario.start
     run = run_members(st, scenario.errors.packed()[None, :], start.latitude, lon=start.longitude,
-                      track=start.track, earth=ell, gravity=scenario.earth.gravity, backend=backend,
+                      track=platform_track(scenario), earth=ell, gravity=scenario.earth.gravity, backend=backend,
                       noise=scenario.noise)
     mode = mode_of(st)
     lc = loop_columns(run)

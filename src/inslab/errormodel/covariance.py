@@ -746,12 +746,6 @@ def _constant_variance(HS: np.ndarray, sigmas: ErrorFactors, rows: tuple = ROWS)
 
 
 # -- where navigation starts -------------------------------------------------------------------
-#: systems whose platform axes are fixed geographic axes, by name: the start track chi [rad]
-#: that makes the alignment's reference trihedron (xi, eta, zeta) those axes (geographic: x
-#: east, y north, so chi = 90 deg: xi = east, eta = north)
-PLATFORM_TRACK = {M.GEOGRAPHIC.name: 0.5 * np.pi}
-
-
 @dataclass(frozen=True)
 class CovarianceStart:
     """What the navigation covariance starts from.
@@ -804,14 +798,10 @@ def aligned_start(scenario: Scenario, sigmas: ErrorFactors, model: M.LinearModel
     """
     from inslab.alignment.covariance import alignment_covariance
 
-    track = PLATFORM_TRACK.get(model.name)
-    if track is not None and abs(np.angle(np.exp(1j * (scenario.start.track - track)))) > 1e-9:
-        raise ValueError(
-            f"covariance: with [system] kind = {model.name!r} and [alignment] the start track must be "
-            f"{np.degrees(track):g} deg (got {np.degrees(scenario.start.track):g} deg): the alignment levels and "
-            f"gyrocompasses in the trihedron of the start track, and only that track makes it the platform's "
-            f"axes of this system (x east, y north)")
-    acov = alignment_covariance(scenario, sigmas)
+    from inslab.alignment.handoff import platform_track
+
+    # the alignment levels and gyrocompasses in the axes the platform holds (geographic: east, north)
+    acov = alignment_covariance(scenario.replace(start=replace(scenario.start, track=platform_track(scenario))), sigmas)
     comp = acov.double and bool(getattr(scenario.alignment, "compensate_drift", True))
     rows, n = model.gyro_rows, model.n_state
     drift = None

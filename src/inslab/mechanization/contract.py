@@ -60,6 +60,12 @@ class System(ABC):
     #: ``[model] coriolis`` values this system's computer models
     coriolis_models: tuple = (True, False, "transport_only")
 
+    def platform_track(self, scenario) -> float:
+        """The track chi [rad] of the trihedron (xi, eta, zeta up) whose axes the platform holds
+        at the start: where the parked platform is aligned (levelling and gyrocompassing in those
+        axes, :mod:`inslab.alignment`). The orthodromic platform follows the start track."""
+        return scenario.start.track
+
     def real_state(self, scenario) -> tuple[str, ...]:
         """Names of the real state's components for this scenario (its platform model)."""
         raise NotImplementedError

@@ -265,6 +265,11 @@ class GeographicSystem(System):
     platform_models = ("small_angle", "exact")
     #: both platform models' kernel (geo_chunk) takes the [noise] terms
     noise_platform_models = ("small_angle", "exact")
+
+    def platform_track(self, scenario) -> float:
+        """pi/2: the platform's axes are east, north, up (xi = east, eta = north for chi = 90 deg),
+        whatever the vehicle's track."""
+        return 0.5 * math.pi
     #: the computer's (2U + rho) x V has no separate "transport only" form here: the kernel, its
     #: twin and the linear model have the full term or none
     coriolis_models = (True, False)
