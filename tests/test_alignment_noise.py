@@ -309,3 +309,49 @@ def test_single_alignment_uses_the_scenario_noise():
     r = run_members(sc.alignment, sc.errors.packed()[None, :], sc.start.latitude, lon=sc.start.longitude,
                     track=sc.start.track, noise=sc.noise, noise_keys=nz.member_keys(sc.noise.seed, 1))
     assert res.alpha_rad[2] == r.alpha[0, -1, 2]
+
+
+CLI_SCENARIO = """
+[run]
+duration = "20 min"
+step = "0.5 s"
+output_interval = "60 s"
+[start]
+latitude = "50 deg"
+[alignment]
+mode = "normal_10"
+model = "small_angle"
+[noise]
+gyro_arw = ["0.003 deg/h^0.5", "0.003 deg/h^0.5", "0.003 deg/h^0.5"]
+gyro_bias_instability = ["0.003 deg/h", "0.003 deg/h", "0.003 deg/h"]
+"""
+
+
+def test_cli_align_run_and_montecarlo_carry_the_noise_through_the_alignment(tmp_path, capsys):
+    """inslab align says the result is one realisation of the noise; inslab run starts navigation
+    from that realisation's end (the same azimuth); inslab montecarlo aligns every member with its
+    own noise (the members' initial azimuths differ with no constant sigma at all)."""
+    import csv
+    import json
+
+    from conftest import run_cli, write_file
+
+    cfg = write_file(tmp_path, CLI_SCENARIO)
+    code, out, err = run_cli(["align", str(cfg), "--out", str(tmp_path / "al")], capsys)
+    assert code == 0, err
+    assert "one realisation of the sensor noise" in " ".join(out.split())
+    summ = json.loads((tmp_path / "al" / "summary.json").read_text())["alignment"]
+    assert summ["noise"]["gyro_arw"][0] > 0
+    code, out, err = run_cli(["run", str(cfg), "--out", str(tmp_path / "run")], capsys)
+    assert code == 0, err
+    with open(tmp_path / "run" / "timeseries.csv") as f:
+        first = next(csv.DictReader(f))
+    assert float(first["alpha_z_arcmin"]) == pytest.approx(summ["final"]["alpha_z_arcmin"], rel=1e-9)
+    sig = write_file(tmp_path, "[errors]\n", "sig.toml")
+    code, out, err = run_cli(["montecarlo", str(cfg), "--members", "8", "--sigma-file", str(sig), "--seed", "3",
+                              "--out", str(tmp_path / "mc")], capsys)
+    assert code == 0, err
+    with open(tmp_path / "mc" / "members.csv") as f:
+        rows = list(csv.DictReader(f))
+    az0 = {r[k] for r in rows for k in r if k.startswith("alpha_z") and "final" in k}
+    assert len(rows) == 8 and len(az0) > 1
