@@ -354,3 +354,43 @@ def test_sway_response_is_the_loops_frequency_response():
     # sensed acceleration is second order (alpha_z ~ 1e-8 rad here): 1e-4 relative
     assert got == pytest.approx(abs(G[1]) * A, rel=1e-4)
     assert got > 1e-3 * ARCMIN  # the check is not vacuous
+
+
+# -- the tilt limit of gyrocompassing (exact model) ---------------------------------------------
+def test_exact_gyrocompass_tilt_limit_and_its_warning():
+    """The exact platform's gyrocompass loop has a nonlinear limit: its azimuth gain K4 times the
+    levelled east tilt da_E / g (kappa, run.tilt_coupling). Normal 15 min at 55 deg, track 90 deg
+    (an x bias is an east bias): below kappa = 0.5 the azimuth is the closed form's
+    (tg phi da_E / g, 0.3 % with the second-order terms of a 0.1 deg tilt), at kappa = 1 it is
+    far from it (> 10 x, step-independent: the same at 0.1 s and 0.05 s, the loop's own
+    instability); the small-angle model, which drops the coupling, stays on the closed form. A
+    GyrocompassStabilityWarning names kappa above 0.25."""
+    import warnings
+
+    from inslab.alignment.run import GyrocompassStabilityWarning, tilt_coupling
+
+    lat, track = math.radians(55.0), math.pi / 2
+    g = _g(55.0)
+    st = AlignmentSettings(mode="normal_15", model="exact", step=0.1, output_interval=60.0)
+    base = run_members(st, _errs(), lat, track=track)
+    k4 = max(rec.P[0, 12] for rec in base.stages if rec.kind == "gyrocompass")
+    for kappa, ok in ((0.2, True), (0.45, True), (1.0, False)):
+        b = kappa * g / k4
+        errs = _errs(accel_bias=(b, 0.0))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            r = run_members(st, errs, lat, track=track)
+        assert tilt_coupling(r, errs, np.array([g])) == pytest.approx([kappa], rel=1e-3)
+        assert any(issubclass(w.category, GyrocompassStabilityWarning) for w in caught) == (kappa > 0.25)
+        want = gyrocompass_azimuth(lat, track, (0.0, 0.0, 0.0), (b, 0.0), g)
+        got = r.alpha[0, -1, 2]
+        if ok:
+            assert got == pytest.approx(want, rel=3e-3), kappa
+        else:
+            assert abs(got - want) > 10 * abs(want), kappa
+            fine = run_members(AlignmentSettings(mode="normal_15", model="exact", step=0.05, output_interval=60.0),
+                               errs, lat, track=track)
+            assert abs(fine.alpha[0, -1, 2] - want) > 10 * abs(want)
+        small = run_members(AlignmentSettings(mode="normal_15", model="small_angle", step=0.1, output_interval=60.0),
+                            errs, lat, track=track)
+        assert small.alpha[0, -1, 2] == pytest.approx(want, rel=1e-3)
