@@ -89,11 +89,11 @@ def test_requirements_study_on_a_cluster_gives_the_same_files(client, tmp_path, 
     assert set(here) == set(dask) and "verification.csv" in here
     for name in here:
         assert here[name] == dask[name], name
-    # the Monte Carlo runs (200 members each) went out as several tasks, not one
-    assert ex.tasks >= 3 * 8
-    # progress: the three member runs of the study, each up to all its members
-    assert [b.total for b in bars] == [200, 200, 200]
-    assert all(b.closed and b.last == (200, 200) for b in bars)
+    # the verification Monte Carlo of the whole chain went out as several tasks, not one
+    assert ex.tasks >= 8
+    # progress: the study's member run, up to all its members
+    assert len(bars) == 1 and bars[0].total >= 1000
+    assert all(b.closed and b.last == (b.total, b.total) for b in bars)
 
 
 class Bar:

@@ -1,5 +1,5 @@
-"""The covariance-based requirements on the sensor noise (802M), verified by Monte Carlo of
-the direct model: at the allowable ARW (alone) and for the equal-share budget of ARW and bias
+"""The covariance-based requirements on the sensor noise alone (802M, the requirements' flight
+after double gyrocompassing), verified by Monte Carlo of the direct model (alignment and flight): at the allowable ARW (alone) and for the equal-share budget of ARW and bias
 instability, the members' 2σ of every figure lies within its sampling band around the
 covariance's, and the covariance puts the binding figure exactly at its limit."""
 import math
@@ -12,7 +12,7 @@ from inslab.batch import monte_carlo
 from inslab.errormodel.covariance import covariance
 from inslab.errors import ErrorFactors
 from inslab.studies import noise_budget as nb
-from inslab.studies.requirements import SPEC_802M, default_scenario, mc_ratio_series
+from inslab.studies.requirements import SPEC_802M, default_scenario, figure_columns, mc_ratio_series
 
 ALPHA = 1e-5
 MEMBERS = 600
@@ -47,11 +47,11 @@ def test_monte_carlo_verifies_the_covariance_figures(allowance, case):
     cov = covariance(run)
     mc = monte_carlo(run, ErrorFactors(), MEMBERS, seed=31 if case == "arw_alone" else 32)
     t = cov.t_s
+    cols = figure_columns(run, mc.t_s, mc.columns)
     checks = []
     for fig in SPEC_802M.figures:
-        if fig.t_to == 0.0:
-            continue   # at t = 0 the noise has not acted: both are zero
-        q2_mc, _ = mc_ratio_series(fig, mc.t_s, mc.columns)
+        # with [alignment] the noise acts in the alignment: the parking heading is compared too
+        q2_mc, _ = mc_ratio_series(fig, mc.t_s, cols)
         q2_cov = nb.figure_two_sigma(cov, fig)
         w = fig.window(t) & (q2_cov > 0)
         checks += [(fig.key, j, q2_mc[j] / q2_cov[j]) for j in np.flatnonzero(w)]

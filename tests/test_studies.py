@@ -164,66 +164,38 @@ def test_factors(runs):
 
 
 # -- task 2 ------------------------------------------------------------------------------------
-def _figures_802m(cols, t):
-    """The 802M figures as fractions of their limits, computed here from the output columns."""
-    am = math.radians(1 / 60)
-    pos = np.hypot(cols["err_north_m"], cols["err_east_m"])
-    spd = np.hypot(cols["err_vn_mps"], cols["err_ve_mps"])
-    tilt = np.maximum(np.abs(cols["alpha_x_arcmin"]), np.abs(cols["alpha_y_arcmin"])) * am
-    head = (cols["err_track_arcmin"] + cols["alpha_z_arcmin"]) * am
-    grow = np.maximum(t, 3600.0) / 3600.0
-    first = t <= 3600.0 + 1e-9
-    return {
-        "coordinates": np.max(pos / (3700.0 * grow)),
-        "ground_speed": np.max(spd[first]) / 4.0,
-        "vertical": np.max(tilt) / math.radians(0.1),
-        "heading_drift": np.max(np.abs(head - head[0]) / (math.radians(0.1) * grow)),
-        "parking_heading": abs(head[0]) / math.radians(0.25),
-        "attitude_output": max(np.max(tilt), np.max(np.abs(head))) / math.radians(0.5),
-    }
-
-
 def test_requirements_structure_and_budget(runs):
+    """The one budget for every error on the 8 h flight (quick: 2 h) after double
+    gyrocompassing: every factor component but the alignment's tilt and azimuth, the noise kinds
+    and the six pick-offs allocated; the covariance at the allocation meets every figure, the
+    binding ones at their limit; the whole chain's Monte Carlo agrees with it inside the band
+    (chi-square, 1e-4 over the 6 figures) and the equal split leaves every figure below."""
     res, out = runs("requirements")
     doc = _check_outputs(res, out, "requirements")
-    assert set(doc) >= {"spec", "allowable", "budget", "verification"}
+    assert set(doc) >= {"spec", "allocation", "verification", "binding", "solver"}
     assert doc["spec"]["name"] == "802M"
     assert set(doc["spec"]["figures"]) == {"coordinates", "ground_speed", "vertical", "heading_drift",
                                            "parking_heading", "attitude_output"}
     expected = {k if FACTORS[k].size == 1 else f"{k}[{i}]" for k in FACTORS for i in range(FACTORS[k].size)}
-    assert set(doc["allowable"]) == expected and set(doc["budget"]) == expected
-    for key, a in doc["allowable"].items():
-        base = key.split("[")[0]
-        assert a["unit"] == FACTORS[base].display_unit == doc["budget"][key]["unit"]
-        assert a["value"] > 0 and doc["budget"][key]["sigma"] > 0
-        if a["limited_by"] is not None:
-            assert 0.95 <= a["verified_ratio"] <= 1.0
-    mc = doc["verification"]["monte_carlo"]
-    assert mc["members"] == (2000 if FULL else 200) and mc["within_spec"] is True
-    assert all(v <= 1.0 for v in mc["ratio_to_limit"].values())
-    # equal share of variance: 2 sigma = A / sqrt(N)
-    n = len(expected)
-    a, b = doc["allowable"]["azimuth"], doc["budget"]["azimuth"]
-    assert 2 * b["sigma"] == pytest.approx(a["value"] / math.sqrt(n), rel=1e-9)
-
-
-@pytest.mark.parametrize("key", ["gyro_drift[1]", "accel_bias[0]", "azimuth", "velocity[0]"])
-def test_requirements_allowable_value_alone_gives_95_to_100_percent(runs, key):
-    """A fresh run of the allowable value alone (both signs), the figures computed here."""
-    res, _ = runs("requirements")
-    a = res.data["allowable"][key]
-    name = key.split("[")[0]
-    idx = int(key[key.index("[") + 1]) if "[" in key else None
-    val = parse_quantity(f"{a['value']!r} {a['unit']}", FACTORS[name].dimension, key)
-    sc = STUDIES["requirements"].default_scenario(True)
-    worst = {}
-    for sign in (1.0, -1.0):
-        r = simulate(sc.replace(errors=ErrorFactors().with_component(name, idx, sign * val)))
-        for f, v in _figures_802m(r.columns, r.t_s).items():
-            worst[f] = max(worst.get(f, 0.0), v)
-    limiting = max(worst, key=worst.get)
-    assert limiting == a["limited_by"]
-    assert 0.95 <= worst[limiting] <= 1.0 + 1e-9
+    expected -= {"tilt[0]", "tilt[1]", "azimuth"}
+    expected |= {"gyro_arw", "gyro_bias_instability", "accel_vrw", "accel_bias_instability"}
+    expected |= {f"{c}_pickoff_{k}" for c in ("roll", "pitch", "heading") for k in ("analogue", "digital")}
+    assert set(doc["allocation"]) == expected
+    for a in doc["allocation"].values():
+        assert a["sigma"] > 0 and a["equal_split"] > 0
+    assert doc["solver"]["success"] and doc["solver"]["kkt_residual"] < 1e-5
+    assert doc["binding"]
+    for k, r in doc["covariance_ratio"].items():
+        assert r <= 1.0 + 1e-9
+        # a fresh covariance run at the allocation gives the same ratios (linearity)
+        assert doc["covariance_ratio_rerun"][k] == pytest.approx(r, rel=1e-6)
+        assert doc["equal_split_ratio"][k] < 1.0
+    for k in doc["binding"]:
+        assert doc["covariance_ratio"][k] == pytest.approx(1.0, abs=1e-6)
+    ver = doc["verification"]
+    assert ver["members"] == (4000 if FULL else 2000) and ver["agrees"] is True and ver["within_spec"] is True
+    t = res.tables["verification"]
+    assert t["figure"] == list(doc["spec"]["figures"]) and all(t["within_band"])
 
 
 def test_requirements_user_spec():

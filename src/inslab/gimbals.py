@@ -65,7 +65,7 @@ __all__ = [
     "rotation_x", "rotation_y", "rotation_z", "rotation_from_vector", "body_rotation", "gimbal_angles",
     "reference_alpha", "read_gimbals", "true_attitude", "true_track", "channel_pickoffs",
     "channel_pickoff_sigmas", "exact_output_errors", "error_jacobian", "output_errors",
-    "attitude_columns", "gimbal_lock_warning",
+    "attitude_columns", "gimbal_lock_warning", "draw_pickoffs", "add_pickoffs",
 ]
 
 RAD2DEG = 180.0 / math.pi
@@ -395,3 +395,25 @@ def gimbal_lock_warning(columns: dict) -> str | None:
     return (f"the pitch gimbal reaches {peak:.3g} deg, within {math.degrees(GIMBAL_LOCK_MARGIN):g} deg of "
             f"90 deg: the 3-gimbal platform nears gimbal lock (its roll and azimuth axes line up), so the "
             f"roll and heading outputs lose their meaning (their errors grow as 1/cos(pitch) and tan(pitch))")
+
+
+def draw_pickoffs(sigmas, members: int, seed: int) -> np.ndarray:
+    """Per-member pick-off errors (members, 2, 3) [rad] for a Monte Carlo: row 0 the analogue
+    pick-off e_a ~ N(0, sigmas[0]^2), row 1 the digital converter e_d ~ N(0, sigmas[1]^2) of
+    (roll, pitch, heading); ``sigmas`` (2, 3) [rad] (e_a and e_d, not the digital channel's
+    total); constant over the run, independent of the navigation errors (their own stream
+    ``seed``)."""
+    s = np.asarray(sigmas, dtype=float).reshape(2, 3)
+    return np.random.default_rng(seed).standard_normal((members, 2, 3)) * s[None]
+
+
+def add_pickoffs(errors: dict, draws) -> dict:
+    """The output-error columns of :func:`output_errors` (members, n_out) [arcmin] plus the
+    members' pick-off errors ``draws`` (members, 2, 3) [rad] of :func:`draw_pickoffs`: the
+    analogue channel carries e_a, the digital one e_a + e_d."""
+    d = np.asarray(draws, dtype=float) * RAD2ARCMIN
+    out = dict(errors)
+    for i, name in enumerate(("err_roll", "err_pitch", "err_heading_output")):
+        out[f"{name}_arcmin"] = np.asarray(errors[f"{name}_arcmin"]) + d[:, 0, i, None]
+        out[f"{name}_digital_arcmin"] = np.asarray(errors[f"{name}_digital_arcmin"]) + (d[:, 0, i] + d[:, 1, i])[:, None]
+    return out

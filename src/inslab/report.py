@@ -293,7 +293,7 @@ QUESTIONS = {
 }
 
 #: (study, conclusion index) pairs that make the overall conclusions, in task order
-OVERALL = (("factors", 0), ("factors", 2), ("requirements", 4), ("sphere", 0), ("sphere", 2), ("day", 0),
+OVERALL = (("factors", 0), ("factors", 2), ("requirements", 0), ("sphere", 0), ("sphere", 2), ("day", 0),
            ("day", 3), ("coriolis", 0), ("gravity", 1), ("i21", -1), ("refined", 1), ("refined", 2),
            ("alignment", 0))
 

@@ -252,7 +252,19 @@ class CovarianceResult(VarianceTable):
         (not computed).
     noise_covariance : dict of str to numpy.ndarray
         Per noise kind (and ``"initial"``), the (n_out, n, n) covariance of dx it causes
-        (moving method only; empty for "expm").
+        (moving method only; empty for "expm": :attr:`dx_covariance` has both).
+    output_rows : numpy.ndarray
+        (n_out, len(ROWS), n) the rows H(t) that give :data:`ROWS` (their units) from dx at
+        the output times (:func:`output_matrix`), for combinations of rows the columns do not
+        hold (:meth:`row_variance`).
+    dx_covariance : dict of str to numpy.ndarray
+        As :attr:`noise_covariance`, for both methods (the parked one from the powers of the
+        transition).
+    start_cross : dict of str to numpy.ndarray
+        Per noise group, the (n_out, n, n) cross-covariance Cov(dx(t), dx(0)) = [Phi(t, 0)
+        P0] of its joint state (dx, shaping and constant states) restricted to dx (zero without
+        an initial covariance: the noise has not acted at t = 0): what Var(r(t) dx(t) - r0
+        dx(0)) needs (:meth:`row_variance` with ``start_rows``).
     alignment : AlignmentCovariance or None
         With ``[alignment]``: the alignment's part (:class:`inslab.alignment.covariance.
         AlignmentCovariance`: its 2-sigma series ``t_s``, ``two_sigma(column)``, the parking
@@ -268,6 +280,39 @@ class CovarianceResult(VarianceTable):
     sensitivity: np.ndarray = field(repr=False, default=None)
     noise_covariance: dict = field(repr=False, default_factory=dict)
     alignment: object = field(repr=False, default=None)
+    output_rows: np.ndarray = field(repr=False, default=None)
+    start_cross: dict = field(repr=False, default_factory=dict)
+    dx_covariance: dict = field(repr=False, default_factory=dict)
+
+    def row_sensitivity(self, rows, start_rows=None) -> np.ndarray:
+        """(n_out, r, 26): d(rows(t) dx(t) - start_rows dx(0)) / d e of the random constants, for
+        rows (n_out, r, n) or (r, n) on dx and optional start_rows (r, n) applied to dx(0)
+        (the columns of constants with a zero sigma are zero, as :attr:`sensitivity`)."""
+        R = np.broadcast_to(np.asarray(rows, dtype=float), (self.t_s.size,) + np.shape(rows)[-2:])
+        out = np.einsum("trm,tmk->trk", R, self.sensitivity)
+        if start_rows is not None:
+            out = out - (np.asarray(start_rows, dtype=float) @ self.sensitivity[0])[None]
+        return out
+
+    def row_variance(self, rows, start_rows=None) -> dict:
+        """Per source, the variance (n_out, r) of each combination rows(t) dx(t) (rows (n_out,
+        r, n) or (r, n), the units they give), minus start_rows dx(0) when given (r, n):
+        Var(a(t) - a0) = Var a(t) + Var a0 - 2 Cov(a(t), a0), the noise groups' cross term
+        from :attr:`start_cross`. Sources as :attr:`variance`."""
+        R = np.broadcast_to(np.asarray(rows, dtype=float), (self.t_s.size,) + np.shape(rows)[-2:])
+        out = {}
+        sig = self.sigmas.packed()
+        HS = self.row_sensitivity(R, start_rows)
+        for key, idx in constant_sources(self.sigmas).items():
+            out[key] = np.sum((HS[:, :, idx] * sig[idx]) ** 2, axis=2)
+        for name, P in self.dx_covariance.items():
+            v = np.einsum("tri,tij,trj->tr", R, P, R)
+            if start_rows is not None:
+                R0 = np.asarray(start_rows, dtype=float)
+                v = v + np.einsum("ri,ij,rj->r", R0, P[0], R0)[None]
+                v = v - 2.0 * np.einsum("tri,tij,rj->tr", R, self.start_cross[name], R0)
+            out[name] = np.clip(v, 0.0, None)
+        return out
 
     def columns(self) -> dict[str, np.ndarray]:
         """``covariance.csv``: t_s, then ``<column>.std`` and ``<column>.two_sigma``."""
@@ -420,7 +465,7 @@ def _series_variance(W: np.ndarray, P0: np.ndarray, Qd: np.ndarray) -> np.ndarra
 
 
 def _parked(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, model: M.LinearModel,
-            start: "CovarianceStart"):
+            start: "CovarianceStart", extras: dict | None = None):
     ref0 = model.reference_initial(scenario)
     Fm, Bm, G = model.F(ref0), start.input_matrix(model.B(ref0)), start.initial_matrix(model.initial_matrix(ref0))
     Hc = model.output_rows(ref0)
@@ -445,11 +490,23 @@ def _parked(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, model: 
         Hz[:, :m] = Hc
         v = _series_variance(_powers_apply(Hz, Phz, n), grp.initial(), Qd)
         variance[grp.name] = {c: v[:, i] for i, c in enumerate(ROWS)}
+        if extras is not None:
+            # the full dx covariance and Cov(dx(t), dx(0)) = [Phi^j P0] on dx
+            Wm = _powers_apply(np.eye(grp.nz)[:m], Phz, n)          # (n, m, nz): the dx rows of Phi^j
+            P0 = grp.initial()
+            X = _rows_times(Wm, _psd_factor(P0))
+            P = np.einsum("tik,tjk->tij", X, X)
+            Xq = _rows_times(Wm[:-1], _psd_factor(Qd))
+            P[1:] += np.cumsum(np.einsum("tik,tjk->tij", Xq, Xq), axis=0)
+            extras.setdefault("noise_covariance", {})[grp.name] = 0.5 * (P + P.transpose(0, 2, 1))
+            extras.setdefault("cross", {})[grp.name] = _rows_times(Wm, P0[:, :m])
     # S at the output times (for the API)
     Pw = _powers_apply(np.eye(m), Phi, n)
     S = _rows_times(Pw, G)
     S[1:] += np.cumsum(_rows_times(Pw[:-1], Gam), axis=0)
     S[:, :, sigmas.packed() == 0.0] = 0.0   # as the moving method: only the random constants
+    if extras is not None:
+        extras["rows"] = np.broadcast_to(Hc, (n,) + Hc.shape).copy()
     return variance, S, {}
 
 
@@ -690,7 +747,7 @@ def kernel_groups(groups, m: int) -> tuple:
 
 def _moving(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, reference=None,
             max_interval: float = MAX_INTERVAL, model: M.LinearModel = M.ORTHODROMIC,
-            start: "CovarianceStart | None" = None):
+            start: "CovarianceStart | None" = None, extras: dict | None = None):
     h, stride = covariance_grid(scenario, max_interval)
     if start is None:
         start = CovarianceStart(tuple(noise_groups(scenario.noise, model)))
@@ -731,7 +788,53 @@ def _moving(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, referen
         v = np.einsum("tci,tij,tcj->tc", Hc, P, Hc)
         variance[grp.name] = {c: np.clip(v[:, i], 0.0, None) for i, c in enumerate(ROWS)}
         noise_cov[grp.name] = P
+    if extras is not None:
+        extras["rows"] = Hc
+        extras["cross"] = start_cross_moving(Fr, Fl, h, stride, groups, every, n_out)
     return variance, S_out, noise_cov
+
+
+def start_cross_moving(Fr, Fl, h, stride, groups, every, n_out) -> dict:
+    """Per noise group, Cov(dx(t), dx(0)) (n_out, m, m) at every ``every``-th RK4 step: X(t) =
+    Phi(t, 0) P0[:, :m] of the group's joint state, X' = A(t) X (the noise after t = 0 does
+    not correlate with the start), by the same classical RK4 stages on the reference samples
+    as :func:`propagate_moving_groups` (F at the step's ends and the mean of the middle limits)."""
+    m = Fr.shape[1]
+    out = {}
+    n_steps = (Fr.shape[0] - 1) // stride
+    for grp in groups:
+        P0 = grp.initial()
+        X = P0[:, :m].copy()
+        res = np.zeros((n_out, m, m))
+        res[0] = X[:m]
+        if not np.any(P0):
+            out[grp.name] = res
+            continue
+        st_rows, st_lam, _ = grp.states()
+        lam = np.asarray(st_lam, dtype=float)[:, None]
+        rows = list(st_rows)
+
+        def deriv(Fm, Y):
+            d = np.empty_like(Y)
+            d[:m] = Fm @ Y[:m]
+            if rows:
+                np.add.at(d, rows, Y[m:])
+                d[m:] = lam * Y[m:]
+            return d
+
+        for k in range(n_steps):
+            i0, i1 = k * stride, k * stride + stride
+            im, jm = (i0 + 1, i0 + 1) if stride == 2 else (i0, i1)
+            Fh = 0.5 * (Fr[im] + Fl[jm])
+            k1 = deriv(Fr[i0], X)
+            k2 = deriv(Fh, X + 0.5 * h * k1)
+            k3 = deriv(Fh, X + 0.5 * h * k2)
+            k4 = deriv(Fl[i1], X + h * k3)
+            X = X + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            if (k + 1) % every == 0:
+                res[(k + 1) // every] = X[:m]
+        out[grp.name] = res
+    return out
 
 
 def _constant_variance(HS: np.ndarray, sigmas: ErrorFactors, rows: tuple = ROWS) -> dict:
@@ -919,12 +1022,14 @@ def covariance(scenario, sigmas: ErrorFactors | None = None, *, method: str = "a
     parked = L._is_parked(plan)
     if method == "auto":
         method = "expm" if parked else "rk4"
+    extras: dict = {}
     if method == "expm":
         if not parked:
             raise ValueError("covariance: method 'expm' needs a parked scenario (constant F)")
-        variance, S, ncov = _parked(nav, sigmas, t_out, model, start)
+        variance, S, ncov = _parked(nav, sigmas, t_out, model, start, extras)
     elif method == "rk4":
-        variance, S, ncov = _moving(nav, sigmas, t_out, reference, max_interval, model, start)
+        variance, S, ncov = _moving(nav, sigmas, t_out, reference, max_interval, model, start, extras)
     else:
         raise ValueError(f"covariance: unknown method {method!r}; expected auto, expm or rk4")
-    return CovarianceResult(scenario, sigmas, t_out, variance, method, S, ncov, aligned)
+    return CovarianceResult(scenario, sigmas, t_out, variance, method, S, ncov, aligned,
+                            extras["rows"], extras.get("cross", {}), extras.get("noise_covariance", ncov))

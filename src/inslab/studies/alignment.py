@@ -345,9 +345,14 @@ def heading_budget(base, st: AlignmentSettings, lat: float, s1, noise) -> dict:
     alignment, 2 sigma PRE_TILT_2S / PRE_AZIMUTH_2S, as a random initial state) and ``turn`` (the
     turn error, 2 sigma TURN_2S), and their root sum of squares ``total``. The emergency mode's
     heading is the stored one (its misalignment stays)."""
-    from inslab.alignment.covariance import alignment_covariance
+    from dataclasses import replace
 
-    sc = _at(base, st, lat, noise)
+    from inslab.alignment.covariance import alignment_covariance
+    from inslab.alignment.run import mode_of
+
+    # only the end counts: the coarsest output grid that divides every stage
+    steps = [int(round(s.duration / st.step)) for s in mode_of(st).stages]
+    sc = _at(base, replace(st, output_interval=math.gcd(*steps) * st.step), lat, noise)
     cov = alignment_covariance(sc, ErrorFactors.from_packed(s1))
     kinds = {"gyro_arw", "gyro_bias_instability", "gyro_rrw", "accel_vrw", "accel_bias_instability"}
     var_c = sum(float(v["heading_arcmin"][-1]) for k, v in cov.variance.items() if k not in kinds) * C.ARCMIN ** 2

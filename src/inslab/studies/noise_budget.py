@@ -1,10 +1,13 @@
-"""Requirements on the random sensor errors from the covariance analysis (task 2, faster).
+"""Requirements on the random sensor errors from the covariance analysis (task 2, faster):
+what the noise *alone* allows. The study of the whole budget, every error at once (constants,
+noise, pick-offs, one allocation), is :mod:`.requirements` with :mod:`.budget`.
 
 For an accuracy specification (:mod:`.requirements`, the built-in 802M by default) the 2σ of
 each figure follows from the covariance of the linear error model
 (:mod:`inslab.errormodel.covariance`) instead of Monte Carlo: 2DRMS = 2 sqrt(var_N + var_E)
 for the position and speed vectors, 2σ of each component for the tilts and the heading error
-H = δχ + α_z (the noise does not act at t = 0, so the 2σ of H(t) − H(0) is that of H(t)). A
+H = δχ + α_z, and of H(t) − H(0) with the cross-covariance of the two (with [alignment] the
+noise acts in the alignment: H(0) is not zero), the figure definitions of :mod:`.budget`. A
 noise kind's variances scale with the square of its intensity, so one covariance run at a
 reference intensity gives the largest value that alone keeps every figure within its limit:
 x_allow = x_ref / max_figures max_t (2σ / limit). The budget gives each of K kinds an equal
@@ -19,45 +22,41 @@ import numpy as np
 
 from inslab.errormodel.covariance import covariance
 from inslab.scenario import NoiseSettings, Scenario
-from inslab.studies.requirements import QUANTITIES, SPEC_802M, Spec
+from inslab.studies.requirements import SPEC_802M, Spec
 
 ARCMIN = math.radians(1.0 / 60.0)
-#: per figure component: the covariance row and its factor to SI
-_ROW = {"err_north_m": ("err_north_m", 1.0), "err_east_m": ("err_east_m", 1.0),
-        "err_vn_mps": ("err_vn_mps", 1.0), "err_ve_mps": ("err_ve_mps", 1.0),
-        "alpha_x": ("alpha_x_arcmin", ARCMIN), "alpha_y": ("alpha_y_arcmin", ARCMIN),
-        "heading": ("err_heading_arcmin", ARCMIN), "heading_change": ("err_heading_arcmin", ARCMIN)}
 
 #: the noise kinds a budget can hold: name -> the NoiseSettings field of its intensity
 NOISE_KINDS = ("gyro_arw", "gyro_bias_instability", "gyro_rrw", "accel_vrw", "accel_bias_instability")
 
 
-def figure_two_sigma(res, fig) -> np.ndarray:
-    """2σ of a figure's quantity (SI, n_out,) from a covariance result (all its sources)."""
-    names, combine, _, _ = QUANTITIES[fig.quantity]
-    var = []
-    for n in names:
-        row, k = _ROW[n]
-        v = res.total_variance(row) * k * k
-        if n == "heading_change":
-            noise = [s for s in res.sources if s in NOISE_KINDS]
-            if len(noise) != len(res.sources):
-                raise ValueError("figure_two_sigma: the heading change needs noise sources only")
-        var.append(v)
-    if combine == "norm":
-        return 2.0 * np.sqrt(sum(var))
-    return np.max(2.0 * np.sqrt(np.stack(var)), axis=0)
+def figure_two_sigma(res, fig, tr=None) -> np.ndarray:
+    """2σ of a figure's quantity (SI, n_out,) from a covariance result (all its sources), the
+    definitions of :func:`inslab.studies.budget.figure_components` (the heading drift with the
+    cross-covariance of H(t) and H(0); the attitude output without pick-offs); ``tr`` the
+    navigation's :class:`inslab.studies.budget.Truth` (computed when None)."""
+    from inslab.studies import budget as B
+
+    tr = B.truth(res.scenario) if tr is None else tr
+    out = np.zeros(res.t_s.size)
+    for comp in B.figure_components(fig, res, tr):
+        v = sum(np.sum(x, axis=1) for x in res.row_variance(comp.rows, comp.start_rows).values())
+        out = np.maximum(out, 2.0 * np.sqrt(np.asarray(v) + 0.0))
+    return out
 
 
 def figure_ratios(res, spec: Spec) -> dict:
     """Per figure, max over its window of 2σ / limit."""
+    from inslab.studies import budget as B
+
     t = res.t_s
+    tr = B.truth(res.scenario)
     out = {}
     for fig in spec.figures:
         w = fig.window(t)
         if not np.any(w):
             continue
-        out[fig.key] = float(np.max(figure_two_sigma(res, fig)[w] / fig.limit_at(t[w])))
+        out[fig.key] = float(np.max(figure_two_sigma(res, fig, tr)[w] / fig.limit_at(t[w])))
     return out
 
 
@@ -121,8 +120,8 @@ def _run(base, ctx):
 
     spec = load_spec(ctx.options.get("spec"))
     res = StudyResult("noise_budget")
-    # no [alignment]: the budget's initial errors stand for it (a batch would align each member)
-    sc = C.with_duration(base.replace(errors=ErrorFactors(), noise=NoiseSettings(), alignment=None), spec.duration)
+    # with the requirements' [alignment]: every member aligns with its own noise stream
+    sc = C.with_duration(base.replace(errors=ErrorFactors(), noise=NoiseSettings()), spec.duration)
     d_en, d_ru = C.describe(sc)
     res.method(f"Scenario: {d_en}. Covariance analysis of the linear error model with the noise states "
                "(docs/stochastic.md); Gauss-Markov correlation time 1 h; every gyro axis alike.",
@@ -149,10 +148,13 @@ def _run(base, ctx):
         mc = monte_carlo(run, ErrorFactors(), members, seed=2, executor=ctx.executor, progress=bar)
     t = cov.t_s
     ratio_cov = figure_ratios(cov, spec)
+    from inslab.studies.requirements import figure_columns
+
+    mcols = figure_columns(run, mc.t_s, mc.columns)
     ratio_mc = {}
     for fig in spec.figures:
         if fig.key in ratio_cov:
-            _, r = mc_ratio_series(fig, mc.t_s, mc.columns)
+            _, r = mc_ratio_series(fig, mc.t_s, mcols)
             ratio_mc[fig.key] = float(np.nanmax(r)) if np.any(np.isfinite(r)) else 0.0
     res.data = {"allowable": a.allowable, "binding": a.binding, "budget": a.budget,
                 "budget_ratio_covariance": ratio_cov, "budget_ratio_monte_carlo": ratio_mc, "members": members}
@@ -167,9 +169,13 @@ def _run(base, ctx):
             f = next(f for f in spec.figures if f.key == k)
             w = f.window(t)
             j = np.flatnonzero(w)[np.argmax(figure_two_sigma(cov, f)[w] / f.limit_at(t[w]))]
-            rows = [_ROW[n][0] for n in QUANTITIES[f.quantity][0]]
-            tot = sum(cov.total_variance(r)[j] for r in rows)
-            share.append(sum(cov.variance[kind][r][j] for r in rows) / tot if tot > 0 else 0.0)
+            tot, mine = 0.0, 0.0
+            from inslab.studies import budget as B
+            for comp in B.figure_components(f, cov, B.truth(cov.scenario))[:1]:
+                rv = cov.row_variance(comp.rows, comp.start_rows)
+                tot = sum(float(np.sum(x[j])) for x in rv.values())
+                mine = float(np.sum(rv[kind][j])) if kind in rv else 0.0
+            share.append(mine / tot if tot > 0 else 0.0)
         part = np.asarray(share) * np.array([ratio_cov[k] for k in keys])
         ax.bar(keys, part, bottom=bottom, color=f"C{i}", label=kind)
         bottom += part

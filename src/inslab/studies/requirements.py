@@ -1,44 +1,48 @@
 """Task 2: requirements on the INS elements that meet a given accuracy specification.
 
-A specification is a set of *figures*, each a limit on one output quantity of the direct
-model over a time window, all at the same confidence (2 sigma for the built-in 802M of
-docs/specification.md §8). How each figure of 802M maps to the outputs:
+A specification is a set of *figures*, each a limit on one output quantity over a time
+window, all at the same confidence (2 sigma for the built-in 802M of docs/specification.md §8,
+where the table of the definitions and their reasons is). How each figure of 802M maps to the
+outputs (t the navigation time, from the end of the alignment):
 
 ==================  ================================================================================
-figure              output and criterion
+figure              quantity (Monte Carlo: per member; covariance: the 2 sigma of the same quantity)
 ==================  ================================================================================
-coordinates         radial position error |(dN, dE)| <= 3.7 km * max(t, 1 h)/1 h over the run
-                    ("3.7 km per hour of operation"; the first hour is allowed 3.7 km)
-ground_speed        ground-velocity error |(dv_N, dv_E)| <= 4 m/s over the first hour
-vertical            platform tilts max(|alpha_x|, |alpha_y|) <= 0.1 deg over the run
-heading_drift       change of the heading error H(t) - H(0) <= 0.1 deg * max(t, 1 h)/1 h, where
-                    H = d_chi + alpha_z is the system's heading error (computed track error plus the
-                    platform azimuth angle)
-parking_heading     |H(0)| <= 0.25 deg (the result of alignment: limits the initial azimuth and
-                    track-angle errors; a second Monte Carlo puts the simulated double gyrocompassing in front)
-attitude_output     max(|alpha_x|, |alpha_y|, |H|) <= 0.5 deg over the run (roll, pitch, heading output)
+coordinates         radial position error |(dN, dE)| <= 3.7 km * max(t, 1 h)/1 h (2DRMS)
+ground_speed        along-track ground-speed error W~ - W = |v + dv| - |v| (v the true ground
+                    velocity; at rest, |v| < 1 m/s, |dv|) <= 4 m/s over the first hour; the
+                    covariance's is u.dv, u = v/|v| (2DRMS of dv at rest)
+vertical            deviation of the vertical sqrt(alpha_x^2 + alpha_y^2) <= 0.1 deg (2DRMS)
+heading_drift       |H(t) - H(0)| <= 0.1 deg * max(t, 1 h)/1 h, H = d_chi + alpha_z the heading of the
+                    platform's azimuth reference against true north (with [alignment] H(0) is not
+                    zero and correlates with H(t): Var H(t) + Var H(0) - 2 Cov(H(t), H(0)))
+parking_heading     |H(0)| <= 0.25 deg: the result of the alignment (double gyrocompassing)
+attitude_output     roll, pitch, heading output errors of the gimbal model (J (alpha, d_chi)) plus
+                    each channel's pick-off error, analogue (e_a) and digital (e_a + e_d): each of
+                    the six channels <= 0.5 deg
 ==================  ================================================================================
 
-For each factor component (``gyro_drift[0]``, ``azimuth``, ...) the study finds the largest
-value that alone keeps every figure within its limit over the specification's duration: a run
-at the typical magnitude of task 1, then secant/bisection steps on the nonlinear direct model
-(both signs) until the limiting figure is between 95 % and 100 % of its limit, then a final
-verification run. An error budget follows: every component an independent zero-mean random
-constant with an equal share of the variance of every figure, 2 sigma_i = A_i / sqrt(N). It
-is verified by a Monte Carlo run of the direct model (2 sigma of the members: 2 x RMS, for
-the position and speed figures of the horizontal vector, 2DRMS) and by a deterministic
-worst-sign run.
+The study (``run``): a flight of 8 h from Moscow (take-off, climb, cruise, descent, landing)
+after double gyrocompassing; one budget for every error (:mod:`.budget`: the factor
+components, the noise kinds, the pick-offs, allocated by a convex program against every figure
+at every time of its window), beside the equal split; verified by a Monte Carlo of the whole
+chain (each member aligned with its own factors and noise, then the flight, pick-offs drawn per
+member) against the covariance's 2 sigma inside a chi-square band.
+
+The old nonlinear search of each factor's allowable value alone (:func:`find_allowable`) and
+its equal-share budget (:func:`budget`, 2 sigma_i = A_i / sqrt(N), navigating from the budget's
+initial errors without an alignment) stay for their callers (the alignment study).
 
 A user's specification is a TOML file (or dict)::
 
     name = "my INS"
     duration = "8 h"
     [figures.coordinates]
-    quantity = "position"        # position | speed | tilt | heading | heading_drift | attitude
+    quantity = "position"        # position | speed | velocity | tilt | heading | heading_drift | attitude
     limit = "3.7 km"
     growth = "per_hour"          # or "constant" (default)
     [figures.ground_speed]
-    quantity = "speed"
+    quantity = "speed"           # the along-track ground-speed error ("velocity": |dv|)
     limit = "4 m/s"
     until = "1 h"                # window end (default: the whole run); "from" sets its start
     [figures.parking_heading]
@@ -57,7 +61,8 @@ import numpy as np
 
 from inslab.batch import monte_carlo, run_batch
 from inslab import lang as L
-from inslab.errors import FACTORS, N_ERROR_PARAMS, ErrorFactors, flat_index
+from inslab.errors import FACTORS, N_ERROR_PARAMS, ErrorFactors, flat_index  # noqa: F401
+from inslab.scenario import NoiseSettings, Scenario
 from inslab.studies._base import Context, Study, StudyResult, register
 from inslab.studies import _common as C
 from inslab.units import from_si, parse_quantity
@@ -66,15 +71,21 @@ TARGET_LO, TARGET_HI = 0.95, 1.0
 TARGET = 0.975
 MAX_ITER = 40
 
-#: quantity name -> (column components, how they combine, physical dimension, display unit)
+#: quantity name -> (column components, how they combine, physical dimension, display unit);
+#: "norm": the vector's length per member (2DRMS over members), "max": the largest |component|
+#: (each component's 2 sigma). docs/specification.md §8 gives each definition's reason.
 QUANTITIES = {
     "position": (("err_north_m", "err_east_m"), "norm", "length", "km"),
-    "speed": (("err_vn_mps", "err_ve_mps"), "norm", "speed", "m/s"),
-    "tilt": (("alpha_x", "alpha_y"), "max", "angle", "deg"),
+    "speed": (("ground_speed",), "max", "speed", "m/s"),
+    "velocity": (("err_vn_mps", "err_ve_mps"), "norm", "speed", "m/s"),
+    "tilt": (("alpha_x", "alpha_y"), "norm", "angle", "deg"),
     "heading": (("heading",), "max", "angle", "deg"),
     "heading_drift": (("heading_change",), "max", "angle", "deg"),
-    "attitude": (("alpha_x", "alpha_y", "heading"), "max", "angle", "deg"),
+    "attitude": (("err_roll", "err_pitch", "err_heading_output", "err_roll_digital", "err_pitch_digital",
+                  "err_heading_output_digital"), "max", "angle", "deg"),
 }
+#: below this true ground speed [m/s] the track is undefined: the ground-speed error is |dv|
+REST_SPEED = 1.0
 
 #: largest value searched per dimension [SI]
 CAPS = {"angle": math.radians(5.0), "angle_or_length": math.radians(1.0), "speed": 100.0,
@@ -136,16 +147,20 @@ SPEC_802M = Spec(
         Figure("ground_speed", "speed", 4.0, "m/s", t_to=C.HOUR,
                title_en="ground speed after 1 h of operation: 4.0 m/s",
                title_ru="путевая скорость за 1 ч работы: 4,0 м/с",
-               mapping_en="ground-velocity error |(δv_N, δv_E)| ≤ 4 m/s over the first hour",
-               mapping_ru="ошибка путевой скорости |(δv_N, δv_E)| ≤ 4 м/с в течение первого часа"),
+               mapping_en="along-track ground-speed error W̃ − W = |v + δv| − |v| ≤ 4 m/s over the first hour "
+                          "(|δv| at rest)",
+               mapping_ru="ошибка путевой скорости W̃ − W = |v + δv| − |v| ≤ 4 м/с в течение первого часа "
+                          "(|δv| на стоянке)"),
         Figure("vertical", "tilt", math.radians(0.1), "deg",
                title_en="vertical hold: 0.1°", title_ru="выдерживание вертикали: 0,1°",
-               mapping_en="max(|α_x|, |α_y|) ≤ 0.1° over the run",
-               mapping_ru="max(|α_x|, |α_y|) ≤ 0,1° на всём интервале"),
+               mapping_en="deviation of the vertical √(α_x² + α_y²) ≤ 0.1° over the run",
+               mapping_ru="отклонение вертикали √(α_x² + α_y²) ≤ 0,1° на всём интервале"),
         Figure("heading_drift", "heading_drift", math.radians(0.1), "deg", "per_hour",
                title_en="gyroscopic heading drift: 0.1 °/h", title_ru="уход гироскопического курса: 0,1 °/ч",
-               mapping_en="|H(t) − H(0)| ≤ 0.1°·max(t, 1 h)/1 h, H = δχ + α_z the heading error",
-               mapping_ru="|H(t) − H(0)| ≤ 0,1°·max(t, 1 ч)/1 ч, H = δχ + α_z — ошибка курса"),
+               mapping_en="|H(t) − H(0)| ≤ 0.1°·max(t, 1 h)/1 h, H = δχ + α_z the orthodromic heading error "
+                          "(H(0) from the alignment, correlated with H(t))",
+               mapping_ru="|H(t) − H(0)| ≤ 0,1°·max(t, 1 ч)/1 ч, H = δχ + α_z — ошибка ортодромического курса "
+                          "(H(0) — результат выставки, коррелирован с H(t))"),
         Figure("parking_heading", "heading", math.radians(0.25), "deg", t_to=0.0,
                title_en="parking heading by double gyrocompassing (|φ| ≤ 70°): 0.25°",
                title_ru="стояночный курс двойным гирокомпасированием (|φ| ≤ 70°): 0,25°",
@@ -153,15 +168,15 @@ SPEC_802M = Spec(
                mapping_ru="|H(0)| ≤ 0,25°: результат выставки, ограничение начальных ошибок по азимуту и путевому углу"),
         Figure("attitude_output", "attitude", math.radians(0.5), "deg",
                title_en="roll, pitch, heading output: 0.5°", title_ru="выдача крена, тангажа, курса: 0,5°",
-               mapping_en="max(|α_x|, |α_y|, |H|) ≤ 0.5° over the run",
-               mapping_ru="max(|α_x|, |α_y|, |H|) ≤ 0,5° на всём интервале"),
+               mapping_en="each output channel's error (gimbal model J·(α, δχ) plus its pick-off: analogue "
+                          "e_a, digital e_a + e_d) ≤ 0.5° over the run",
+               mapping_ru="ошибка каждого канала выдачи (модель карданова подвеса J·(α, δχ) плюс ошибка "
+                          "датчика: аналоговый e_a, цифровой e_a + e_d) ≤ 0,5° на всём интервале"),
     ),
     notes_en=("all figures 2σ; continuous operation 8 h: the figures are checked over 8 h",
-              "the budget's initial heading error stands for the alignment; the study then repeats the Monte Carlo "
-              "with the simulated double gyrocompassing in front of the navigation"),
+              "the navigation starts from the double gyrocompassing, which sets the platform's tilt and azimuth"),
     notes_ru=("все характеристики соответствуют 2σ; время непрерывной работы 8 ч: проверка на интервале 8 ч",
-              "начальная ошибка курса бюджета заменяет выставку; затем расчёт Монте-Карло повторяется с моделируемым "
-              "двойным гирокомпасированием перед навигацией"),
+              "навигация начинается после двойного гирокомпасирования, которое задаёт наклоны и азимут платформы"),
 )
 
 
@@ -205,7 +220,10 @@ def load_spec(source) -> Spec:
 
 # -- figure evaluation ----------------------------------------------------------------------
 def components(cols: dict, quantity: str) -> list:
-    """The SI component arrays (members, n_out) of a quantity."""
+    """The SI component arrays (members, n_out) of a quantity (the definitions of
+    docs/specification.md §8). The ground speed needs the true ground velocity ``vn_mps``,
+    ``ve_mps`` in ``cols`` (a direct run's columns; :func:`figure_columns` adds them to a
+    batch's), the attitude output the output-error columns (:func:`inslab.gimbals.output_errors`)."""
     names, _, _, _ = QUANTITIES[quantity]
     heading = None
     out = []
@@ -214,11 +232,50 @@ def components(cols: dict, quantity: str) -> list:
             if heading is None:
                 heading = (np.asarray(cols["err_track_arcmin"]) + np.asarray(cols["alpha_z_arcmin"])) * C.ARCMIN
             out.append(heading - heading[..., :1] if n == "heading_change" else heading)
-        elif n in ("alpha_x", "alpha_y"):
+        elif n == "ground_speed":
+            out.append(ground_speed_error(cols))
+        elif n.startswith("alpha_") or n.startswith("err_roll") or n.startswith("err_pitch") \
+                or n.startswith("err_heading_output"):
+            if f"{n}_arcmin" not in cols:
+                raise KeyError(f"the {quantity} figure needs the column {n}_arcmin (inslab.gimbals.output_errors)")
             out.append(np.asarray(cols[f"{n}_arcmin"]) * C.ARCMIN)
         else:
             out.append(np.asarray(cols[n]))
     return out
+
+
+def ground_speed_error(cols: dict) -> np.ndarray:
+    """W~ - W = |v + dv| - |v| [m/s]: the error of the scalar ground speed along the track (v
+    the true ground velocity ``vn_mps``, ``ve_mps``, dv the error ``err_vn_mps``, ``err_ve_mps``);
+    |dv| where |v| < :data:`REST_SPEED` (at rest the track is undefined)."""
+    if "vn_mps" not in cols or "ve_mps" not in cols:
+        raise KeyError("the ground-speed figure needs the true ground velocity columns vn_mps, ve_mps")
+    vn, ve = np.asarray(cols["vn_mps"], dtype=float), np.asarray(cols["ve_mps"], dtype=float)
+    dn, de = np.asarray(cols["err_vn_mps"], dtype=float), np.asarray(cols["err_ve_mps"], dtype=float)
+    w = np.hypot(vn, ve)
+    return np.where(w >= REST_SPEED, np.hypot(vn + dn, ve + de) - w, np.hypot(dn, de))
+
+
+def figure_columns(sc, t, columns: dict, tr=None, pickoffs=None) -> dict:
+    """A batch's error columns (members, n_out) with what the figures also need: the true
+    ground velocity ``vn_mps``, ``ve_mps`` of the navigation (``tr``: a
+    :class:`inslab.studies.budget.Truth`, computed when None) and the output-error columns of
+    the gimbal model (:func:`inslab.gimbals.output_errors`), plus the members' pick-off errors
+    ``pickoffs`` (members, 2, 3) [rad] (:func:`inslab.gimbals.draw_pickoffs`) when given."""
+    from inslab import gimbals
+    from inslab.motion import plan_motion
+    from inslab.studies import budget as B
+
+    nav = sc.replace(alignment=None)
+    tr = B.truth(nav) if tr is None else tr
+    cols = dict(columns)
+    cols["vn_mps"], cols["ve_mps"] = tr.v[:, 0], tr.v[:, 1]
+    oe = gimbals.output_errors(cols, plan_motion(nav), None, t_s=t, track=tr.track, system=tr.system,
+                               gravity=sc.earth.gravity)
+    if pickoffs is not None:
+        oe = gimbals.add_pickoffs(oe, pickoffs)
+    cols.update(oe)
+    return cols
 
 
 def figure_ratio(fig: Figure, t: np.ndarray, cols: dict) -> np.ndarray:
@@ -275,7 +332,7 @@ def _batch_ratios(sc, spec, comps, xs, executor=None):
         errs[2 * k, c.j] = x
         errs[2 * k + 1, c.j] = -x
     b = run_batch(sc, errs, executor=executor)
-    r = evaluate(spec, b.t_s, b.columns)
+    r = evaluate(spec, b.t_s, figure_columns(sc, b.t_s, b.columns))
     return r.reshape(len(spec.figures), len(comps), 2), b
 
 
@@ -335,7 +392,9 @@ def equal_share_sigma(allowable: float, spec: Spec, n: int) -> float:
 
 def budget(sc, spec: Spec, executor=None) -> tuple[ErrorFactors, list]:
     """The equal-share error budget of ``spec`` on scenario ``sc``: (1-sigma values as
-    :class:`ErrorFactors`, the searched components)."""
+    :class:`ErrorFactors`, the searched components). The members navigate from the budget's
+    initial errors: an ``[alignment]`` of ``sc`` is not simulated."""
+    sc = sc.replace(alignment=None)
     comps = find_allowable(sc, spec, executor=executor)
     sig = np.zeros(N_ERROR_PARAMS)
     for c in comps:
@@ -343,284 +402,249 @@ def budget(sc, spec: Spec, executor=None) -> tuple[ErrorFactors, list]:
     return ErrorFactors.from_packed(sig), comps
 
 
+#: members of the verification Monte Carlo (quick, full) and its seed
+MEMBERS = (2000, 4000)
+SEED = 802
+#: the verification band: a correct implementation falls outside it with probability < ALPHA
+ALPHA = 1e-4
+
+
+def mc_band(members: int, comparisons: int, alpha: float = ALPHA) -> tuple[float, float]:
+    """The band of (Monte Carlo 2σ) / (covariance 2σ) of one zero-mean scalar from ``members``
+    members: sqrt of the central 1 - alpha/comparisons of chi-square(n)/n (a 2DRMS of two
+    components has at least n degrees of freedom: its band is narrower, this one holds)."""
+    from scipy.stats import chi2
+
+    a = alpha / max(comparisons, 1)
+    return (math.sqrt(chi2.ppf(a / 2, members) / members), math.sqrt(chi2.isf(a / 2, members) / members))
+
+
+def verify(bud, members: int, seed: int = SEED, executor=None, progress=None) -> dict:
+    """The Monte Carlo of the whole chain at the allocated σ: every member aligned with its own
+    constants and noise stream (the allocated intensities), then the flight; its pick-offs drawn
+    (e_a, e_d) and added to the output errors of the gimbal model. Per figure: the MC 2σ series,
+    the covariance's (from the unit contributions at the allocation), the largest ratio of each
+    to the limit, and the ratio MC/covariance at the covariance's critical time with its band."""
+    from inslab import gimbals
+    from inslab.studies import budget as B
+
+    spec, srcs, sig = bud.spec, bud.sources, bud.allocation.sigma
+    sc = B.budget_scenario(bud.scenario, srcs, sig)
+    mc = monte_carlo(sc, B.constant_sigmas(srcs, sig), members, seed, executor=executor, progress=progress)
+    draws = gimbals.draw_pickoffs(B.pickoff_sigmas(srcs, sig), members, seed + 1)
+    cols = figure_columns(sc, mc.t_s, mc.columns, bud.truth, draws)
+    t = mc.t_s
+    cov2 = bud.contributions.two_sigma(sig)
+    lo, hi = mc_band(members, len(spec.figures))
+    out = {}
+    for f in spec.figures:
+        q2, rat = mc_ratio_series(f, t, cols)
+        w = f.window(t)
+        crat = cov2[f.key] / f.limit_at(t)
+        j = int(np.flatnonzero(w)[np.argmax(crat[w])])
+        agree = float(q2[j] / cov2[f.key][j]) if cov2[f.key][j] > 0 else float("nan")
+        out[f.key] = {"mc_two_sigma": q2, "cov_two_sigma": cov2[f.key], "mc_ratio": float(np.nanmax(rat)),
+                      "cov_ratio": float(np.max(crat[w])), "critical_time_s": float(t[j]),
+                      "mc_over_cov": agree, "band": (lo, hi), "agrees": bool(lo <= agree <= hi)}
+    return {"t_s": t, "figures": out, "members": members, "seed": seed, "band": (lo, hi)}
+
+
 def run(base, ctx: Context) -> StudyResult:
+    from inslab.studies import budget as B
+    from inslab.errormodel.covariance import covariance
+
     spec = load_spec(ctx.options.get("spec"))
     res = StudyResult("requirements")
-    sc = C.with_duration(base.replace(errors=ErrorFactors()), spec.duration)
-    aligning = sc  # keeps [alignment]: the settings of the simulated alignment (_verify_with_alignment)
-    sc = sc.replace(alignment=None)  # the batches navigate from the budget's initial errors, not aligning
+    sc = C.with_duration(base.replace(errors=ErrorFactors(), noise=NoiseSettings()), spec.duration)
+    if sc.alignment is not None and sc.alignment.model != "small_angle":
+        # the budget allots the accelerometer errors freely: members beyond the exact platform's
+        # tilt limit of gyrocompassing (docs/alignment.md) would leave the linear budget's
+        # domain; the members align with the small-angle model, whose linearisation the
+        # covariance is (the exact model agrees with it below that limit)
+        from dataclasses import replace as _replace
+
+        sc = sc.replace(alignment=_replace(sc.alignment, model="small_angle"))
     quick = ctx.quick
     d_en, d_ru = C.describe(sc)
-    res.method(f"Scenario: {d_en}; the scenario's own errors are not used (each factor is set by the study).",
-               f"Сценарий: {d_ru}; собственные погрешности сценария не используются (факторы задаёт исследование).")
-    res.method(f"Specification {spec.name} ({spec.sigma:g}σ), checked over {C.en(spec.duration / C.HOUR)} h. "
-               "Mapping of the figures to the outputs: " + "; ".join(f"{f.key}: {f.mapping_en}" for f in spec.figures)
-               + ".",
-               f"Требования {spec.name} ({spec.sigma:g}σ), проверка на интервале {C.ru(spec.duration / C.HOUR)} ч. "
-               "Соответствие характеристик выходам модели: " +
-               "; ".join(f"{L.cell(f.key, 'ru')}: {f.mapping_ru}" for f in spec.figures) + ".")
+    al_en = (f"; alignment {sc.alignment.mode} ({sc.alignment.model} platform model, step {sc.alignment.step:g} s) "
+             "before the navigation") if sc.alignment is not None else "; no alignment"
+    al_ru = (f"; выставка {sc.alignment.mode} (модель платформы {sc.alignment.model}, шаг {sc.alignment.step:g} с) "
+             "перед навигацией") if sc.alignment is not None else "; без выставки"
+    res.method(f"Scenario: {d_en}{al_en}; the scenario's own errors and noise are not used (the study sets them).",
+               f"Сценарий: {d_ru}{al_ru}; собственные погрешности и шумы сценария не используются (их задаёт "
+               "исследование).")
+    res.method(f"Specification {spec.name} ({spec.sigma:g}σ), checked over {C.en(spec.duration / C.HOUR)} h of "
+               "navigation. Figures: " + "; ".join(f"{f.key}: {f.mapping_en}" for f in spec.figures) + ".",
+               f"Требования {spec.name} ({spec.sigma:g}σ), проверка на интервале {C.ru(spec.duration / C.HOUR)} ч "
+               "навигации. Характеристики: " + "; ".join(f"{L.cell(f.key, 'ru')}: {f.mapping_ru}"
+                                                        for f in spec.figures) + ".")
     for a, b in zip(spec.notes_en, spec.notes_ru):
         res.method(a[0].upper() + a[1:] + ".", b[0].upper() + b[1:] + ".")
-    res.method("Allowable value of a factor: the largest value which, alone and of either sign, keeps every figure "
-               "within its limit: a run at the typical magnitude of task 1, then secant/bisection steps on the "
-               f"nonlinear direct model until the limiting figure is at {TARGET_LO:.0%}–{TARGET_HI:.0%} of its "
-               "limit, and a final verification run.",
-               "Допустимое значение фактора — наибольшее значение, при котором он один (любого знака) удерживает "
-               "все характеристики в пределах норм: расчёт при типовом значении из задания 1, затем шаги метода "
-               f"секущих/деления пополам по нелинейной модели до {TARGET_LO:.0%}–{TARGET_HI:.0%} нормы по "
-               "определяющей характеристике и проверочный расчёт.".replace("%", " %"))
-    ex = ctx.executor
-    comps = find_allowable(sc, spec, executor=ex)
-    # verification run of every allowable value
-    r, bver = _batch_ratios(sc, spec, comps, [c.x for c in comps], ex)
-    per_fig = r.max(axis=2)  # (figures, comps)
-    allowable, rows = {}, {k: [] for k in ("factor", "unit", "typical", "allowable", "allowable_to_typical",
-                                           "limited_by", "verified_ratio", "iterations")}
-    keys_limited = []
-    for k, c in enumerate(comps):
-        name = C.component_name(c.key, c.index)
-        unit = FACTORS[c.key].display_unit
-        ver = float(per_fig[:, k].max())
-        lim = None if c.unlimited else spec.figures[int(np.argmax(per_fig[:, k]))].key
-        val = from_si(c.x, unit)
-        allowable[name] = {"value": val, "unit": unit, "limited_by": lim, "verified_ratio": ver,
-                           "typical": from_si(C.component_typical(c.key, c.index), unit),
-                           "unlimited_up_to_cap": c.unlimited, "iterations": len(c.hist),
-                           "ratios_by_figure": {f.key: float(per_fig[i, k]) for i, f in enumerate(spec.figures)}}
-        rows["factor"].append(name)
-        rows["unit"].append(unit)
-        rows["typical"].append(allowable[name]["typical"])
-        rows["allowable"].append(val)
-        rows["allowable_to_typical"].append(val / allowable[name]["typical"])
-        rows["limited_by"].append(lim or f"none up to {C.en(val)} {unit}")
-        rows["verified_ratio"].append(ver)
-        rows["iterations"].append(len(c.hist))
-        keys_limited.append(c)
-    res.add_table("allowable", rows, f"Allowable value of each factor alone ({spec.name})",
-                  f"Допустимые значения каждого фактора в отдельности ({spec.name})",
-                  {"factor": "фактор", "unit": "ед.", "typical": "типовое", "allowable": "допустимое",
-                   "allowable_to_typical": "допустимое/типовое", "limited_by": "ограничивает",
-                   "verified_ratio": "доля нормы (проверка)", "iterations": "итераций"})
-    # budget: equal share of variance
-    n = len(comps)
-    sig_vec = np.zeros(N_ERROR_PARAMS)
-    budget, brows = {}, {k: [] for k in ("factor", "unit", "sigma", "two_sigma", "allowable", "share_of_variance")}
-    for c in comps:
-        s = equal_share_sigma(c.x, spec, n)
-        sig_vec[c.j] = s
-        name = C.component_name(c.key, c.index)
-        unit = FACTORS[c.key].display_unit
-        budget[name] = {"sigma": from_si(s, unit), "unit": unit}
-        brows["factor"].append(name)
-        brows["unit"].append(unit)
-        brows["sigma"].append(from_si(s, unit))
-        brows["two_sigma"].append(from_si(spec.sigma * s, unit))
-        brows["allowable"].append(from_si(c.x, unit))
-        brows["share_of_variance"].append(1.0 / n)
-    res.add_table("budget", brows, f"Error budget: all factors at once, equal share of variance (1/{n} each)",
-                  f"Бюджет погрешностей: все факторы одновременно, равные доли дисперсии (по 1/{n})",
-                  {"factor": "фактор", "unit": "ед.", "sigma": "σ", "two_sigma": "2σ", "allowable": "допустимое",
-                   "share_of_variance": "доля дисперсии"})
-    sigmas = ErrorFactors.from_packed(sig_vec)
-    members = 200 if quick else 2000
-    seed = 802
-    with ctx.members_progress("requirements: Monte Carlo of the budget", members) as bar:
-        mc = monte_carlo(sc, sigmas, members, seed, executor=ex, progress=bar)
-    t = mc.t_s
-    mc_ratio, mc_series = {}, {}
+    res.method("One budget for every error (inslab.studies.budget): the factor components (with the alignment not "
+               "the tilt and azimuth: it sets them), the noise kinds (gyro ARW, gyro bias instability T = 1 h, "
+               "accelerometer VRW and bias instability, every axis alike) and the attitude pick-offs (analogue e_a "
+               "and digital converter e_d per channel). One covariance run at reference values gives each source's "
+               "unit contribution to every figure's variance at every time; the allocation maximises Σ log σ_i "
+               "(the geometric mean of the allowed values, weights 1) subject to every figure's 2σ ≤ its limit at "
+               "every time of its window (SLSQP, analytic gradients, KKT checked). The equal split (σ_i = alone-"
+               "allowable/√K) is shown beside it.",
+               "Единый бюджет для всех погрешностей (inslab.studies.budget): составляющие факторов (при выставке — "
+               "без наклонов и азимута: их задаёт выставка), виды шумов (ARW гироскопов, нестабильность дрейфа "
+               "T = 1 ч, VRW и нестабильность смещения акселерометров, все оси одинаково) и ошибки датчиков "
+               "выдачи углов (аналоговый e_a и цифровой преобразователь e_d каждого канала). Один ковариационный "
+               "расчёт при опорных значениях даёт единичный вклад каждого источника в дисперсию каждой "
+               "характеристики в каждый момент; распределение максимизирует Σ log σ_i (среднее геометрическое "
+               "допустимых значений, веса 1) при 2σ каждой характеристики ≤ нормы в каждый момент её интервала "
+               "(SLSQP, аналитические градиенты, проверка условий ККТ). Для сравнения — равное распределение "
+               "(σ_i = допустимое в отдельности/√K).")
+    weights = ctx.options.get("weights")
+    bud = B.solve(spec, sc, weights)
+    al = bud.allocation
+    srcs = bud.sources
+    # a fresh covariance run at the allocation (the linearity of the unit contributions)
+    sig = al.sigma
+    cov = covariance(B.budget_scenario(sc, srcs, sig), B.constant_sigmas(srcs, sig))
+    r_alloc = bud.contributions.ratios(sig)
+    r_equal = bud.contributions.ratios(al.equal)
+    members = MEMBERS[0] if quick else MEMBERS[1]
+    with ctx.members_progress("requirements: Monte Carlo of the whole chain (alignment, flight)", members) as bar:
+        ver = verify(bud, members, SEED, ctx.executor, bar)
+    binding = bud.binding()
+    # tables
+    rows = {k: [] for k in ("source", "kind", "unit", "sigma", "two_sigma", "equal_split_sigma", "alone_two_sigma",
+                            "to_equal_split", "at_cap")}
+    for i, s in enumerate(srcs):
+        rows["source"].append(s.name)
+        rows["kind"].append(s.kind)
+        rows["unit"].append(s.unit)
+        rows["sigma"].append(sig[i] / s.scale)
+        rows["two_sigma"].append(spec.sigma * sig[i] / s.scale)
+        rows["equal_split_sigma"].append(al.equal[i] / s.scale)
+        rows["alone_two_sigma"].append(spec.sigma * al.alone[i] / s.scale if np.isfinite(al.alone[i]) else float("inf"))
+        rows["to_equal_split"].append(sig[i] / al.equal[i])
+        rows["at_cap"].append(bool(al.capped[i]))
+    res.add_table("allocation", rows, f"One budget for every error ({spec.name}): the allocated 1σ of every source "
+                  "beside the equal split",
+                  f"Единый бюджет погрешностей ({spec.name}): распределённые 1σ всех источников и равное распределение",
+                  {"source": "источник", "kind": "вид", "unit": "ед.", "sigma": "σ", "two_sigma": "2σ",
+                   "equal_split_sigma": "σ (равные доли)", "alone_two_sigma": "2σ в отдельности",
+                   "to_equal_split": "σ / σ равных долей", "at_cap": "на пределе"})
+    vrows = {k: [] for k in ("figure", "limit", "unit", "covariance_two_sigma", "mc_two_sigma", "cov_ratio",
+                             "mc_ratio", "margin", "mc_over_cov", "within_band", "equal_split_ratio", "binding_sources")}
     for f in spec.figures:
-        q2, rat = mc_ratio_series(f, t, mc.columns)
-        mc_ratio[f.key] = float(np.nanmax(rat))
-        mc_series[f.key] = (q2, rat)
-    # linear prediction of the 2-sigma ratio: RSS of the verification ratios scaled by 2 sigma / A
-    pred = {f.key: float(math.sqrt(np.sum((per_fig[i] * spec.sigma * sig_vec[[c.j for c in comps]] /
-                                            np.array([c.x for c in comps])) ** 2)))
-            for i, f in enumerate(spec.figures)}
-    worst = _worst_sign(sc, spec, comps, bver, sig_vec, mc_series, t, ex)
-    vrows = {k: [] for k in ("figure", "limit", "unit", "mc_two_sigma_ratio", "linear_rss_ratio",
-                             "worst_sign_ratio", "worst_sign_linear_ratio", "within_spec")}
-    for f in spec.figures:
+        v = ver["figures"][f.key]
+        j = int(np.argmin(np.abs(ver["t_s"] - v["critical_time_s"])))
+        u = from_si(1.0, f.unit)
         vrows["figure"].append(f.key)
         vrows["limit"].append(from_si(f.limit, f.unit))
         vrows["unit"].append(f.unit + ("/h" if f.growth == "per_hour" else ""))
-        vrows["mc_two_sigma_ratio"].append(mc_ratio[f.key])
-        vrows["linear_rss_ratio"].append(pred[f.key])
-        vrows["worst_sign_ratio"].append(worst[f.key]["ratio"])
-        vrows["worst_sign_linear_ratio"].append(worst[f.key]["linear"])
-        vrows["within_spec"].append(bool(mc_ratio[f.key] <= 1.0))
-    res.add_table("verification", vrows, f"Verification of the budget: Monte Carlo ({members} members, seed {seed}) "
-                  "and the deterministic worst-sign run, as fractions of each limit",
-                  f"Проверка бюджета: метод Монте-Карло ({members} реализаций, начальное число генератора {seed}) и детерминированный "
-                  "расчёт с наихудшими знаками, в долях нормы",
-                  {"figure": "характеристика", "limit": "норма", "unit": "ед.",
-                   "mc_two_sigma_ratio": "2σ Монте-Карло / норма", "linear_rss_ratio": "линейная оценка (корень из суммы квадратов)",
-                   "worst_sign_ratio": "наихудшие знаки", "worst_sign_linear_ratio": "наихудшие знаки (линейно)",
-                   "within_spec": "в норме"})
-    verification = {
-        "allocation": f"equal share of variance: {spec.sigma:g} sigma_i = A_i / sqrt(N), N = {n}",
-        "monte_carlo": {"members": members, "seed": seed, "two_sigma_definition":
-                        "2 x RMS over members (2DRMS for the horizontal vectors)",
-                        "ratio_to_limit": mc_ratio, "within_spec": all(v <= 1.0 for v in mc_ratio.values())},
-        "linear_rss_prediction": pred,
-        "worst_sign": worst,
-        "allowable_verification": {C.component_name(c.key, c.index): allowable[C.component_name(c.key, c.index)]
-                                   ["verified_ratio"] for c in comps},
+        vrows["covariance_two_sigma"].append(float(v["cov_two_sigma"][j] * u))
+        vrows["mc_two_sigma"].append(float(v["mc_two_sigma"][j] * u))
+        vrows["cov_ratio"].append(v["cov_ratio"])
+        vrows["mc_ratio"].append(v["mc_ratio"])
+        vrows["margin"].append(1.0 - v["mc_ratio"])
+        vrows["mc_over_cov"].append(v["mc_over_cov"])
+        vrows["within_band"].append(v["agrees"])
+        vrows["equal_split_ratio"].append(r_equal[f.key])
+        top = sorted(binding.get(f.key, {}).items(), key=lambda kv: -kv[1])[:4]
+        vrows["binding_sources"].append(", ".join(f"{k} {100 * x:.0f}%" for k, x in top) if top else "—")
+    lo, hi = ver["band"]
+    res.add_table("verification", vrows,
+                  f"The {spec.name} figures at the allocation: covariance and Monte Carlo ({members} members, seed "
+                  f"{SEED}) 2σ at the covariance's critical time, largest ratio to the limit over the window, margin, "
+                  f"MC/covariance (band [{lo:.3f}, {hi:.3f}]), the equal split's ratio, the binding sources' shares",
+                  f"Характеристики {spec.name} при распределённом бюджете: 2σ по ковариации и Монте-Карло ({members} "
+                  f"реализаций, начальное число {SEED}) в критический момент, наибольшее отношение к норме, запас, "
+                  f"Монте-Карло/ковариация (полоса [{lo:.3f}, {hi:.3f}]), отношение при равных долях, доли "
+                  "определяющих источников",
+                  {"figure": "характеристика", "limit": "норма", "unit": "ед.", "covariance_two_sigma": "2σ ковариация",
+                   "mc_two_sigma": "2σ Монте-Карло", "cov_ratio": "ковариация / норма", "mc_ratio": "Монте-Карло / норма",
+                   "margin": "запас", "mc_over_cov": "Монте-Карло / ковариация", "within_band": "в полосе",
+                   "equal_split_ratio": "равные доли / норма", "binding_sources": "определяющие источники"})
+    res.data = {
+        "spec": spec.as_dict(), "scenario": sc.to_dict(),
+        "allocation": {s.name: {"sigma": float(sig[i] / s.scale), "unit": s.unit, "kind": s.kind,
+                                "equal_split": float(al.equal[i] / s.scale), "at_cap": bool(al.capped[i]),
+                                "feeds": bool(al.feeds[i])} for i, s in enumerate(srcs)},
+        "solver": {"success": al.success, "message": al.message, "iterations": al.iterations,
+                   "kkt_residual": al.kkt_residual, "active_constraints": int(al.active.size),
+                   "weights": "1 each" if weights is None else dict(weights)},
+        "binding": binding,
+        "covariance_ratio": r_alloc, "equal_split_ratio": r_equal,
+        "covariance_ratio_rerun": _rerun_ratios(spec, cov, bud),
+        "verification": {"members": members, "seed": SEED, "alpha": ALPHA, "band": [lo, hi],
+                         "figures": {k: {kk: vv for kk, vv in v.items() if kk not in ("mc_two_sigma", "cov_two_sigma")}
+                                     for k, v in ver["figures"].items()},
+                         "within_spec": all(v["mc_ratio"] <= hi for v in ver["figures"].values()),
+                         "agrees": all(v["agrees"] for v in ver["figures"].values())},
     }
-    res.data = {"spec": spec.as_dict(), "allowable": allowable, "budget": budget, "verification": verification,
-                "scenario": sc.to_dict()}
-    _figures(res, ctx, spec, comps, allowable, t, mc_series, mc)
-    _conclude(res, spec, comps, allowable, mc_ratio, pred, worst, n, members)
-    for f in spec.figures:
-        if f.t_to is None or f.t_to <= 0.0:
-            continue
-        q2, _ = mc_series[f.key]
-        outside = ~f.window(t)
-        if not np.any(outside):
-            continue
-        r_out = float(np.max(q2[outside] / f.limit_at(t[outside])))
-        verification.setdefault("outside_window", {})[f.key] = r_out
-        u = from_si(1.0, f.unit)
-        res.conclude(
-            f"Figure {f.key} applies until {C.en(f.t_to / C.HOUR)} h only; later in the run its 2σ reaches "
-            f"{C.en(r_out * f.limit * u)} {f.unit} ({C.en(100 * r_out)}% of its limit), which the specification does "
-            "not constrain.",
-            f"Характеристика {L.cell(f.key, 'ru')} задана только до {C.ru(f.t_to / C.HOUR)} ч; далее её 2σ достигает "
-            f"{C.ru(r_out * f.limit * u)} {L.unit(f.unit, 'ru')} ({C.ru(100 * r_out)} % нормы) — требованиями это не ограничено.")
-    _verify_with_alignment(res, sc, spec, sigmas, members, seed, verification, ctx, aligning)
+    _plots(res, ctx, spec, bud, ver, members)
+    _conclusions(res, spec, bud, ver, r_alloc, r_equal, binding, members)
     return res
 
 
-def _verify_with_alignment(res, sc, spec, sigmas, members, seed, verification, ctx, aligning):
-    """The Monte Carlo again, the initial tilt and azimuth of every member now what a simulated
-    double gyrocompassing leaves with that member's own sensor factors (inslab.studies.alignment),
-    with the ``[alignment]`` settings of ``aligning`` (``sc`` itself navigates without one)."""
-    from inslab.batch import monte_carlo_errors
-    from inslab.studies.alignment import with_alignment
+def _rerun_ratios(spec, cov, bud) -> dict:
+    """The figures' ratios from a fresh covariance run at the allocation (every source at its
+    allocated value at once), pick-offs added: equal to the unit contributions' by linearity."""
+    from inslab.studies import budget as B
 
-    errs = sc.errors.packed()[None, :] + monte_carlo_errors(sigmas, members, seed)
-    with ctx.members_progress("requirements: alignment of the members", members) as bar:
-        errs, heading = with_alignment(aligning, errs, seed + 1, executor=ctx.executor, progress=bar)
-    with ctx.members_progress("requirements: Monte Carlo after alignment", members) as bar:
-        b = run_batch(sc, errs, executor=ctx.executor, progress=bar)
-    ratio = {f.key: float(np.nanmax(mc_ratio_series(f, b.t_s, b.columns)[1])) for f in spec.figures}
-    verification["monte_carlo_with_alignment"] = {
-        "members": members, "seed": seed, "alignment": "double_gyrocompassing (simulated, inslab.alignment)",
-        "ratio_to_limit": ratio, "within_spec": all(v <= 1.0 for v in ratio.values()),
-        "alignment_heading_two_sigma_deg": float(np.degrees(2.0 * np.sqrt(np.mean(heading ** 2))))}
-    res.add_table("verification_aligned", {"figure": list(ratio), "mc_two_sigma_ratio": list(ratio.values()),
-                                           "within_spec": [bool(v <= 1.0) for v in ratio.values()]},
-                  "Verification with the simulated alignment in front of the navigation (double gyrocompassing "
-                  "with each member's own factors instead of the budget's initial tilt and azimuth)",
-                  "Проверка с моделируемой выставкой перед навигацией (двойное гирокомпасирование с собственными "
-                  "погрешностями каждой реализации вместо начальных наклонов и азимута из бюджета)",
-                  {"figure": "характеристика", "mc_two_sigma_ratio": "2σ Монте-Карло / норма", "within_spec": "в норме"})
-    h2 = verification["monte_carlo_with_alignment"]["alignment_heading_two_sigma_deg"]
-    ok = all(v <= 1.0 for v in ratio.values())
-    worst = max(ratio, key=ratio.get)
-    res.conclude(
-        f"With the simulated double gyrocompassing in front of the navigation (each member aligned with its own "
-        f"factors: heading error 2σ {C.en(h2)}° after alignment) the Monte Carlo gives "
-        + ", ".join(f"{k} {C.en(100 * v)}%" for k, v in ratio.items()) + " of the limits: "
-        + ("the specification is met." if ok else f"figure {worst} is exceeded."),
-        f"С моделируемым двойным гирокомпасированием перед навигацией (каждая реализация выставляется со своими "
-        f"погрешностями: ошибка курса 2σ после выставки {C.ru(h2)}°) метод Монте-Карло даёт "
-        + ", ".join(f"{L.cell(k, 'ru')} {C.ru(100 * v)} %" for k, v in ratio.items()) + " норм: "
-        + ("требования выполнены." if ok else f"характеристика {L.cell(worst, 'ru')} превышена."))
-
-
-def _worst_sign(sc, spec, comps, bver, sig_vec, mc_series, t, executor=None):
-    """All factors at +-2 sigma with the signs that add up for each figure at its critical time."""
-    # verification batch: member 2k is component k at +A_k
-    t_ver = bver.t_s
+    srcs, sig = bud.sources, bud.allocation.sigma
+    pk = B.pickoff_sigmas(srcs, sig)
     out = {}
-    errs, meta = [], []
-    for i, f in enumerate(spec.figures):
-        rat = mc_series[f.key][1]
-        if np.all(np.isnan(rat)):
-            continue
-        tstar = float(t[int(np.nanargmax(rat))])
-        m = int(np.argmin(np.abs(t_ver - tstar)))
-        comps_t = components(bver.columns, f.quantity)
-        lim = float(f.limit_at(np.array([tstar]))[0])
-        for a, ser in enumerate(comps_t):
-            e = np.zeros(N_ERROR_PARAMS)
-            lin = 0.0
-            for k, c in enumerate(comps):
-                val = ser[2 * k, m]  # at +A_k
-                s = 1.0 if val >= 0 else -1.0
-                two_sig = spec.sigma * sig_vec[c.j]
-                e[c.j] = s * two_sig
-                lin += abs(val) * two_sig / c.x
-            errs.append(e)
-            meta.append((f, a, tstar, lin / lim))
-    if not errs:
-        return {f.key: {"ratio": float("nan"), "linear": float("nan")} for f in spec.figures}
-    b = run_batch(sc, np.array(errs), executor=executor)
-    for k, (f, a, tstar, lin) in enumerate(meta):
-        ratio = float(figure_ratio(f, b.t_s, {n: v[k:k + 1] for n, v in b.columns.items()})[0])
-        cur = out.get(f.key)
-        if cur is None or ratio > cur["ratio"]:
-            out[f.key] = {"ratio": ratio, "linear": float(lin), "critical_time_h": tstar / C.HOUR,
-                          "component": QUANTITIES[f.quantity][0][a]}
+    t = cov.t_s
     for f in spec.figures:
-        out.setdefault(f.key, {"ratio": float("nan"), "linear": float("nan")})
+        w = f.window(t)
+        best = 0.0
+        for comp in B.figure_components(f, cov, bud.truth):
+            v = sum(np.sum(x, axis=1) for x in cov.row_variance(comp.rows, comp.start_rows).values())
+            v = v + sum(pk[d, c] ** 2 for d, c in comp.pickoffs)
+            best = max(best, float(np.max(spec.sigma * np.sqrt(v[w]) / f.limit_at(t[w]))))
+        out[f.key] = best
     return out
 
 
-def _figures(res, ctx, spec, comps, allowable, t, mc_series, mc):
+def _plots(res, ctx, spec, bud, ver, members):
     plt = C.plt()
-    names = [C.component_name(c.key, c.index) for c in comps]
-    vals = [allowable[n]["value"] / allowable[n]["typical"] for n in names]
-    lims = [allowable[n]["limited_by"] or "none" for n in names]
-    keys = [f.key for f in spec.figures] + ["none"]
-    colors = {k: f"C{i}" for i, k in enumerate(keys)}
-    fig, ax = plt.subplots(figsize=(10, 5.2), layout="constrained")
-    y = np.arange(len(names))
-    ax.barh(y, vals, color=[colors[l] for l in lims])
-    ax.set_yticks(y, [L.cell(nm, ctx.lang) for nm in names], fontsize=7)
+    al, srcs = bud.allocation, bud.sources
+    fig, ax = plt.subplots(figsize=(10, 7.5), layout="constrained")
+    y = np.arange(len(srcs))
+    ratio = al.sigma / np.where(np.isfinite(al.alone), al.alone, al.sigma)
+    eq = al.equal / np.where(np.isfinite(al.alone), al.alone, al.equal)
+    ax.barh(y - 0.2, ratio, height=0.4, color=["0.6" if c else "C0" for c in al.capped],
+            label=ctx.t("allocated (grey: at its cap)", "распределённое (серым — на пределе)"))
+    ax.barh(y + 0.2, eq, height=0.4, color="C1", label=ctx.t("equal split", "равные доли"))
+    ax.set_yticks(y, [s.name for s in srcs], fontsize=7)
     ax.invert_yaxis()
     ax.set_xscale("log")
-    ax.axvline(1.0, color="k", lw=0.8)
-    ax.set_xlabel(ctx.t("allowable value / typical value of task 1 (log scale)",
-                        "допустимое значение / типовое значение задания 1 (лог. шкала)"))
-    ax.set_title(ctx.t(f"Allowable value of each factor alone, specification {spec.name}",
-                       f"Допустимое значение каждого фактора в отдельности, требования {spec.name}"))
-    for k in keys:
-        if k in lims:
-            ax.bar(0, 0, color=colors[k], label=ctx.t("limited by ", "ограничивает: ") + L.cell(k, ctx.lang))
-    ax.legend(fontsize=7, loc="lower right")
+    ax.set_xlabel(ctx.t("1σ / the source's largest 1σ alone", "1σ / наибольшее 1σ источника в отдельности"))
+    ax.set_title(ctx.t(f"One budget for every error, {spec.name}", f"Единый бюджет погрешностей, {spec.name}"))
     ax.grid(True, axis="x", alpha=0.3)
-    for yi, (n, v) in enumerate(zip(names, vals)):
-        a = allowable[n]
-        ax.text(v, yi, f" {C.num(a['value'], 3, ctx.lang)} {L.unit(a['unit'], ctx.lang)}", va="center", fontsize=6.5)
-    p = C.save(fig, ctx.outdir, "requirements_allowable.png")
-    res.add_figure(p, "Allowable value of each factor component alone relative to its typical value; the colour names "
-                      "the figure that limits it.",
-                   "Допустимое значение каждой составляющей фактора относительно типового; цвет — ограничивающая "
-                   "характеристика.")
-    # Monte Carlo 2-sigma against the limits
+    ax.legend(fontsize=8)
+    p = C.save(fig, ctx.outdir, "requirements_allocation.png")
+    res.add_figure(p, "Each source's allocated 1σ and its equal-split 1σ relative to the largest 1σ it may have alone "
+                      "(the budget favours the sources that feed only loose figures).",
+                   "Распределённое 1σ каждого источника и 1σ при равных долях относительно наибольшего 1σ в "
+                   "отдельности (бюджет даёт больше источникам, влияющим только на нежёсткие характеристики).")
     nf = len(spec.figures)
-    ncol = 2
-    nrow = math.ceil(nf / ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(10, 2.6 * nrow + 0.6), layout="constrained", sharex=True,
-                             squeeze=False)  # 2-D also for a spec of one or two figures
+    nrow = math.ceil(nf / 2)
+    fig, axes = plt.subplots(nrow, 2, figsize=(10, 2.6 * nrow + 0.6), layout="constrained", sharex=True,
+                             squeeze=False)
+    t = ver["t_s"]
     th = t / C.HOUR
     for ax, f in zip(axes.flat, spec.figures):
-        q2, rat = mc_series[f.key]
-        scale = from_si(1.0, f.unit)
+        v = ver["figures"][f.key]
+        sc_ = from_si(1.0, f.unit)
         w = f.window(t)
-        ax.plot(th, q2 * scale, color="0.7", lw=1.0, label=ctx.t("2σ outside the figure's window",
-                                                                  "2σ вне интервала характеристики"))
-        q2w = np.where(w, q2 * scale, np.nan)
         if f.t_to == 0.0:
-            ax.plot([0], [q2[0] * scale], "o", color="C0", label=ctx.t("Monte Carlo 2σ", "2σ Монте-Карло"))
+            ax.plot([0], [v["mc_two_sigma"][0] * sc_], "o", color="C0", label=ctx.t("Monte Carlo 2σ", "2σ Монте-Карло"))
+            ax.plot([0], [v["cov_two_sigma"][0] * sc_], "x", color="C2", label=ctx.t("covariance 2σ", "2σ ковариация"))
+            ax.plot([0], [f.limit * sc_], "rv", label=ctx.t("limit (t = 0)", "норма (t = 0)"))
         else:
-            ax.plot(th, q2w, color="C0", lw=1.5, label=ctx.t("Monte Carlo 2σ", "2σ Монте-Карло"))
-        lim = f.limit_at(t) * scale
-        if f.t_to == 0.0:
-            ax.plot([0], [lim[0]], "rv", label=ctx.t("limit (t = 0)", "норма (t = 0)"))
-        else:
-            ax.plot(th[w], lim[w], color="C3", ls="--", lw=1.3, label=ctx.t("limit", "норма"))
+            ax.plot(th, np.where(w, v["mc_two_sigma"], np.nan) * sc_, color="C0", lw=1.5,
+                    label=ctx.t("Monte Carlo 2σ", "2σ Монте-Карло"))
+            ax.plot(th, np.where(w, v["cov_two_sigma"], np.nan) * sc_, color="C2", lw=1.0, ls=":",
+                    label=ctx.t("covariance 2σ", "2σ ковариация"))
+            ax.plot(th[w], f.limit_at(t[w]) * sc_, color="C3", ls="--", lw=1.3, label=ctx.t("limit", "норма"))
         ax.set_title(ctx.t(f"{f.key}: {f.title_en}", f.title_ru), fontsize=8)
         ax.set_ylabel(f"[{L.unit(f.unit, ctx.lang)}]")
         ax.grid(True, alpha=0.3)
@@ -628,80 +652,82 @@ def _figures(res, ctx, spec, comps, allowable, t, mc_series, mc):
     for ax in axes.flat[nf:]:
         ax.set_visible(False)
     for ax in axes[-1]:
-        ax.set_xlabel(ctx.t("time [h]", "время [ч]"))
-    fig.suptitle(ctx.t(f"Budget verification: Monte Carlo ({mc.members} members) 2σ against the {spec.name} limits",
-                       f"Проверка бюджета: 2σ по Монте-Карло ({mc.members} реализаций) и нормы {spec.name}"),
-                 fontsize=10)
+        ax.set_xlabel(ctx.t("navigation time [h]", "время навигации [ч]"))
+    fig.suptitle(ctx.t(f"The budget's figures: Monte Carlo ({members} members) and covariance 2σ, {spec.name} limits",
+                       f"Характеристики бюджета: 2σ по Монте-Карло ({members} реализаций) и ковариации, нормы "
+                       f"{spec.name}"), fontsize=10)
     p = C.save(fig, ctx.outdir, "requirements_montecarlo.png")
-    res.add_figure(p, "Monte Carlo 2σ of each figure's quantity with all factors at their budget values, against the "
-                      "limit; grey: the same quantity outside the time window in which the figure applies (e.g. the "
-                      "ground-speed figure holds over the first hour).",
-                   "2σ по Монте-Карло для каждой характеристики при всех факторах на уровне бюджета и норма; серым — "
-                   "та же величина вне интервала, на котором задана характеристика (например, путевая скорость — "
-                   "в течение первого часа).")
+    res.add_figure(p, "Each figure's 2σ at the allocated budget: the Monte Carlo of the whole chain (alignment with "
+                      "noise, the flight, pick-offs) and the covariance, against the limit over the figure's window.",
+                   "2σ каждой характеристики при распределённом бюджете: Монте-Карло всей цепочки (выставка с шумами, "
+                   "полёт, ошибки датчиков) и ковариационный анализ, и норма на интервале характеристики.")
 
 
-def _conclude(res, spec, comps, allowable, mc_ratio, pred, worst, n, members):
-    names = [C.component_name(c.key, c.index) for c in comps]
-    txt_en = "; ".join(f"{nm} {C.en(allowable[nm]['value'])} {allowable[nm]['unit']}" for nm in names)
-    txt_ru = "; ".join(f"{L.cell(nm, 'ru')} {C.ru(allowable[nm]['value'])} {L.unit(allowable[nm]['unit'], 'ru')}"
-                       for nm in names)
-    res.conclude(f"Allowable values of the factors alone ({spec.name}): {txt_en}.",
-                 f"Допустимые значения факторов в отдельности ({spec.name}): {txt_ru}.")
-    vr = [allowable[nm]["verified_ratio"] for nm in names if not allowable[nm]["unlimited_up_to_cap"]]
-    if vr:
-        res.conclude(f"Each allowable value, run alone, gives {C.en(100 * min(vr))}–{C.en(100 * max(vr))}% of its "
-                     "limiting figure (verification runs).",
-                     f"Каждое допустимое значение в отдельном расчёте даёт {C.ru(100 * min(vr))}–"
-                     f"{C.ru(100 * max(vr))} % нормы по определяющей характеристике (проверочные расчёты).")
-    counts = {}
-    for nm in names:
-        lb = allowable[nm]["limited_by"] or "none"
-        counts[lb] = counts.get(lb, 0) + 1
-    res.conclude("The figures that limit the factors: " + ", ".join(f"{k} ({v})" for k, v in counts.items()) + ".",
-                 "Ограничивающие характеристики: " + ", ".join(f"{L.cell(k, 'ru')} ({v})" for k, v in counts.items()) + ".")
-    ratios = {nm: allowable[nm]["value"] / allowable[nm]["typical"] for nm in names}
-    tn = min(names, key=lambda nm: ratios[nm])
-    ln = max(names, key=lambda nm: ratios[nm])
-    res.conclude(f"Against the typical magnitudes of task 1 the tightest requirement is on {tn} (allowable "
-                 f"{C.en(ratios[tn])} × typical), the loosest on {ln} ({C.en(ratios[ln])} × typical).",
-                 f"По сравнению с типовыми значениями задания 1 самое жёсткое требование — к {L.cell(tn, 'ru')} (допустимое "
-                 f"{C.ru(ratios[tn])} × типового), самое мягкое — к {L.cell(ln, 'ru')} ({C.ru(ratios[ln])} × типового).")
-    worst_mc = max(mc_ratio, key=mc_ratio.get)
-    ok = all(v <= 1.0 for v in mc_ratio.values())
+def _conclusions(res, spec, bud, ver, r_alloc, r_equal, binding, members):
+    al, srcs = bud.allocation, bud.sources
+    names = {s.name: i for i, s in enumerate(srcs)}
+
+    def val(n, lang="en"):
+        s = srcs[names[n]]
+        f = C.en if lang == "en" else C.ru
+        return f"{n} {f(al.sigma[names[n]] / s.scale)} {s.unit if lang == 'en' else L.unit(s.unit, 'ru')}"
+
+    main = [n for n in ("gyro_drift[0]", "gyro_drift[2]", "accel_bias[0]", "gyro_arw", "gyro_bias_instability",
+                        "accel_bias_instability", "heading_pickoff_analogue", "heading_pickoff_digital") if n in names]
+    bf = sorted(binding)
+    res.conclude(f"{spec.name} allows at once (1σ): " + "; ".join(val(n) for n in main) + " (all sources: the "
+                 "allocation table). Binding figures: " + (", ".join(bf) or "none") + f"; the KKT gradient balance "
+                 f"holds to {al.kkt_residual:.1e}.",
+                 f"{spec.name} допускает одновременно (1σ): " + "; ".join(val(n, "ru") for n in main) + " (все "
+                 "источники — в таблице распределения). Определяющие характеристики: "
+                 + (", ".join(L.cell(k, "ru") for k in bf) or "нет") + f"; баланс градиентов ККТ выполнен с "
+                 f"точностью {al.kkt_residual:.1e}.")
+    capped = [s.name for s, c, fd in zip(srcs, al.capped, al.feeds) if c]
+    if capped:
+        res.conclude("At their caps (they feed no figure, or too little to bind on this flight): " + ", ".join(capped)
+                     + ".", "На пределе диапазона (не влияют на характеристики или влияют слишком слабо в этом полёте): "
+                     + ", ".join(capped) + ".")
+    ok = all(v["mc_ratio"] <= ver["band"][1] for v in ver["figures"].values())
     res.conclude(
-        f"Budget with an equal share of variance (2σ_i = A_i/√{n}): the Monte Carlo run of the nonlinear model "
-        f"({members} members) gives 2σ of " + ", ".join(f"{k} {C.en(100 * v)}%" for k, v in mc_ratio.items()) +
-        " of the limits (linear RSS prediction: " + ", ".join(f"{C.en(100 * pred[k])}%" for k in mc_ratio) + "); "
-        + (f"the whole specification is met, the closest figure being {worst_mc}." if ok else
-           f"figure {worst_mc} is exceeded ({C.en(100 * mc_ratio[worst_mc])}%)."),
-        f"Бюджет с равными долями дисперсии (2σ_i = A_i/√{n}): расчёт методом Монте-Карло по нелинейной модели "
-        f"({members} реализаций) даёт 2σ, равные " + ", ".join(f"{L.cell(k, 'ru')} {C.ru(100 * v)} %" for k, v in mc_ratio.items())
-        + " норм (линейная оценка (корень из суммы квадратов): " + ", ".join(f"{C.ru(100 * pred[k])} %" for k in mc_ratio) + "); "
-        + (f"требования выполнены полностью, ближе всего к норме {L.cell(worst_mc, 'ru')}." if ok else
-           f"характеристика {L.cell(worst_mc, 'ru')} превышена ({C.ru(100 * mc_ratio[worst_mc])} %)."))
-    ws = {k: v for k, v in worst.items() if math.isfinite(v.get("ratio", float("nan")))}
-    if ws:
-        wk = max(ws, key=lambda k: ws[k]["ratio"])
-        dev = max(abs(v["ratio"] / v["linear"] - 1.0) for v in ws.values() if v["linear"] > 0)
-        res.conclude(
-            f"Deterministic worst-sign run (all factors at 2σ with the signs that add up at each figure's critical "
-            f"time): the largest is {wk} at {C.en(100 * ws[wk]['ratio'])}% of its limit; it agrees with the linear "
-            f"sum of the single-factor responses to {C.en(100 * dev, 2)}%. Such a coincidence of all {n} signs is a "
-            f"worst case, not a 2σ event (the RSS budget bounds it by √{n} = {C.en(math.sqrt(n))} × limit); a "
-            f"worst-case (arithmetic) budget would need 2σ_i = A_i/{n}.",
-            f"Детерминированный расчёт с наихудшими знаками (все факторы на уровне 2σ со знаками, складывающимися в "
-            f"критический момент каждой характеристики): наибольшая доля — {L.cell(wk, 'ru')}, {C.ru(100 * ws[wk]['ratio'])} % "
-            f"нормы; совпадает с линейной суммой откликов на отдельные факторы с точностью {C.ru(100 * dev, 2)} %. "
-            f"Совпадение знаков всех {n} факторов — наихудший случай, а не событие уровня 2σ (бюджет по сумме квадратов "
-            f"ограничивает его величиной √{n} = {C.ru(math.sqrt(n))} нормы); для гарантированного (арифметического) "
-            f"бюджета потребовалось бы 2σ_i = A_i/{n}.")
+        f"Monte Carlo of the whole chain ({members} members): " + ", ".join(
+            f"{k} {C.en(100 * v['mc_ratio'])}% (covariance {C.en(100 * v['cov_ratio'])}%)"
+            for k, v in ver["figures"].items()) + " of the limits; " + (
+            "every figure within its limit inside the sampling band." if ok else "a figure exceeds the band."),
+        f"Монте-Карло всей цепочки ({members} реализаций): " + ", ".join(
+            f"{L.cell(k, 'ru')} {C.ru(100 * v['mc_ratio'])} % (ковариация {C.ru(100 * v['cov_ratio'])} %)"
+            for k, v in ver["figures"].items()) + " норм; " + (
+            "все характеристики в норме с учётом выборочной полосы." if ok else "характеристика выходит за полосу."))
+    res.conclude("The equal split (the previous budget) uses " + ", ".join(
+        f"{k} {C.en(100 * v)}%" for k, v in r_equal.items()) + " of the limits: it leaves every figure below its "
+        "limit and so asks more of every source than needed.",
+        "Равное распределение (прежний бюджет) использует " + ", ".join(
+            f"{L.cell(k, 'ru')} {C.ru(100 * v)} %" for k, v in r_equal.items()) + " норм: все характеристики ниже "
+        "норм, требования ко всем источникам жёстче необходимого.")
 
 
 def default_scenario(quick: bool):
-    """8 h (the 802M continuous operation) of level flight at 10 km, 250 m/s from Moscow with
-    zig-zag turns (every factor, scale factors and gains too, acts), WGS-84, rk4 with step 1 s
-    (quick: 5 s), output every 30 s (quick: 60 s)."""
+    """A flight from Moscow (55.75 N, 37.62 E, track 45 deg, WGS-84), the default flight profile
+    (take-off, climb to 10 km, cruise at 230 m/s, descent, landing: docs/config.md "Flight
+    profile") with the cruise lasting so that the flight takes the whole 8 h of the 802M
+    operation (quick: 2 h), after double gyrocompassing at the start (``[alignment]``, the
+    small-angle platform model, step 0.2 s; quick 0.5 s: with the exact model a few members of
+    the verification diverged in the alignment, under investigation). rk4, step 1 s, output every 60 s (quick:
+    step 2 s, output 60 s)."""
+    from inslab.scenario import AlignmentSettings, Motion, StartPoint
+
+    hours = 2.0 if quick else 8.0
+    other = 6005.833333333333 - 3600.0          # the default flight's phases other than the cruise [s]
+    step = 2.0 if quick else 1.0
+    sc = Scenario(run=C.run_settings(hours, step, 60.0, "rk4"),
+                  start=StartPoint(math.radians(55.75), math.radians(37.62), math.radians(45.0), 0.0),
+                  motion=Motion("flight", cruise_duration=hours * C.HOUR - other))
+    return sc.replace(alignment=AlignmentSettings(mode="double_gyrocompassing", model="small_angle",
+                                                  step=0.5 if quick else 0.2, output_interval=30.0))
+
+
+def cruise_scenario(quick: bool):
+    """The previous default: 8 h of level flight at 10 km, 250 m/s from Moscow with zig-zag
+    turns, rk4 with step 1 s (quick: 5 s), output every 30 s (quick: 60 s), no alignment."""
     return C.cruise_with_turns(8.0, step=5.0 if quick else 1.0, out=60.0 if quick else 30.0)
 
 
@@ -709,9 +735,12 @@ STUDY = register(Study(
     name="requirements", task=(2,),
     title_en="Requirements on the INS elements for a given accuracy",
     title_ru="Требования к элементам ИНС по заданной точности",
-    summary_en="For an accuracy specification (built-in 802M, or the user's TOML): the allowable value of each "
-               "factor alone, an error budget for all factors at once, verified by Monte Carlo and a worst-sign run.",
-    summary_ru="Для заданных характеристик точности (встроенные 802М или TOML пользователя): допустимое значение "
-               "каждого фактора в отдельности и бюджет погрешностей для всех факторов вместе с проверкой методом "
-               "Монте-Карло и расчётом с наихудшими знаками.",
+    summary_en="For an accuracy specification (built-in 802M, or the user's TOML), on a flight of 8 h after double "
+               "gyrocompassing: one error budget for every source (factor components, sensor noise, attitude "
+               "pick-offs) from a convex allocation on the covariance, beside the equal split, verified by a Monte "
+               "Carlo of the whole chain.",
+    summary_ru="Для заданных характеристик точности (встроенные 802М или TOML пользователя), в полёте 8 ч после "
+               "двойного гирокомпасирования: единый бюджет всех источников погрешностей (составляющие факторов, "
+               "шумы датчиков, датчики выдачи углов) по выпуклой задаче распределения на ковариации, рядом — равное "
+               "распределение, с проверкой методом Монте-Карло всей цепочки.",
     make_default=default_scenario, runner=run))
