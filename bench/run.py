@@ -305,6 +305,17 @@ def bench_cold_start(rounds):
     return res
 
 
+def bench_alignment(rounds):
+    """The alignment batch (bench/alignment.py): 1000 members through the 25 min double
+    gyrocompassing, exact model, all cores, this tree (whole run_members call; its kernel time too)."""
+    sys.path.insert(0, str(ROOT / "bench"))
+    import alignment as bench_al
+
+    res = bench_al.measure(base=None, rounds=rounds, members=(1000,), models=("exact",), noises=(False,),
+                           verbose=False)
+    return dict(res["this"][0], load_before=res["load_before"], load_after=res["load_after"])
+
+
 TARGETS = [
     ("cold `inslab demo` (empty numba cache) / warm `inslab demo`", "cold", "ratio", "<=", 2.0, "ratio"),
     ("cruise with turns / parked, steps/s at tau = 0.01 s, one core", "moving", "ratio", ">=", 0.5, "ratio"),
@@ -315,6 +326,8 @@ TARGETS = [
     ("24 h at tau = 0.01 s, one core", "twin", "parked_24h_tau0.01_s", "<=", 0.3, "s"),
     ("kernel / NumPy twin", "numpy", "ratio", ">=", 300.0, "x"),
     ("batched, 1000 members x 1 h at 0.1 s, all cores", "batch", "member_steps_per_s", ">=", 150e6, "member-steps/s"),
+    ("alignment batch, 1000 members x 25 min double gyrocompassing at 0.1 s, exact model, all cores", "alignment",
+     "member_steps_per_s", ">=", 100e6, "member-steps/s"),
     ("24 h parked linear solution", "linear", "parked_24h_s", "<=", 0.020, "s"),
     ("cached `inslab run` of the default scenario", "cli", "cached_run_s", "<=", 2.0, "s"),
     ("peak memory, 24 h at 0.01 s, 10 s output", "memory", "peak_rss_mb", "<=", 300.0, "MB"),
@@ -488,6 +501,7 @@ def main(argv=None):
     steps = [("cold", lambda: bench_cold_start(rounds)), ("moving", lambda: bench_moving(rounds)),
              ("base", lambda: bench_against_base(a.base, rounds)), ("twin", lambda: bench_twin(repeat)),
              ("numpy", lambda: bench_numpy_ratio(repeat)), ("batch", lambda: bench_batch(repeat)),
+             ("alignment", lambda: bench_alignment(rounds)),
              ("linear", lambda: bench_linear(repeat)), ("cli", lambda: bench_cli(repeat))]
     for name, fn in steps:
         print(f"measuring {name} ...", flush=True)

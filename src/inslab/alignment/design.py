@@ -125,6 +125,77 @@ def gyrocompass_gains(level_T: float, level_zeta: float, az_T: float, az_zeta: f
     return Gains(c4, c3 / g, k3, k4, k5)
 
 
+def level_gains_members(order: int, time_constant: float, damping: float, g) -> np.ndarray:
+    """:func:`level_gains` of many members at once: (members, 5) rows K1..K5 for the gravities g
+    (members,) [m/s^2], the same numbers as the scalar function member by member (the design
+    polynomial once, then the same divisions)."""
+    g = np.asarray(g, dtype=float)
+    out = np.zeros((g.shape[0], 5))
+    if not g.shape[0]:
+        return out
+    _check(time_constant, damping, "levelling")
+    c = level_poly(order, time_constant, damping)
+    out[:, 0] = c[1]
+    out[:, 1] = c[2] / g
+    if order == 3:
+        out[:, 2] = c[3] / g
+    return out
+
+
+def gyrocompass_gains_members(level_T: float, level_zeta: float, az_T: float, az_zeta: float, g,
+                              u_cos_lat) -> np.ndarray:
+    """:func:`gyrocompass_gains` of many members at once: (members, 5) rows K1..K5 for the
+    gravities g and horizontal Earth rates u_cos_lat (members,), the same numbers as the scalar
+    function member by member.
+
+    The design polynomial and the cubic's roots do not depend on the member: they are computed
+    once, and every member's gains follow from the same operations as in the scalar function,
+    element by element; a member takes the candidate root that the scalar loop takes. The errors
+    are the scalar function's, for the first member that has one (no member: no check).
+    """
+    g = np.asarray(g, dtype=float)
+    w = np.asarray(u_cos_lat, dtype=float)
+    n = g.shape[0]
+    out = np.zeros((n, 5))
+    if not n:
+        return out
+    _check(level_T, level_zeta, "levelling")
+    _check(az_T, az_zeta, "azimuth")
+    bad_w = ~((w > 0) & np.isfinite(w))
+    c = gyrocompass_poly(level_T, level_zeta, az_T, az_zeta)
+    c4, c3, c2, c1, c0 = c[1], c[2], c[3], c[4], c[5]
+    roots = np.roots([1.0, -c2, c1 * c3, -c3 * c3 * c0])
+    q_sep = level_poly(3, level_T, level_zeta)[3]
+    found = np.zeros(n, dtype=bool)
+    best_q = np.zeros(n)
+    for r in roots:
+        if abs(r.imag) > 1e-9 * max(1.0, abs(r.real)):
+            continue
+        q = r.real
+        with np.errstate(all="ignore"):   # the members that fail raise below
+            k4 = (c2 - q) / (w * c3)
+            k3 = q / g
+            k5 = c0 / (w * g * k3)
+            # the scalar function's test (a NaN passes it, as there), then its choice of root
+            take = ~((q <= 0) | (k4 <= 0)) & (~found | (abs(q - q_sep) < np.abs(best_q - q_sep)))
+        best_q = np.where(take, q, best_q)
+        out[:, 2] = np.where(take, k3, out[:, 2])
+        out[:, 3] = np.where(take, k4, out[:, 3])
+        out[:, 4] = np.where(take, k5, out[:, 4])
+        found |= take
+    fail = bad_w | ~found
+    if fail.any():
+        m = int(np.argmax(fail))
+        if bad_w[m]:
+            raise ValueError(f"gyrocompassing needs a positive horizontal Earth rate, got {float(w[m])!r} rad/s "
+                             "(latitude too close to a pole)")
+        raise ValueError(f"no stable gyrocompass gains for levelling T = {level_T:g} s and azimuth T = {az_T:g} s: "
+                         "make the azimuth loop slower than the levelling")
+    out[:, 0] = c4
+    out[:, 1] = c3 / g
+    return out
+
+
 def measured_poles(t, y, order: int) -> np.ndarray:
     """Poles [1/s] of a free response sampled uniformly: least-squares linear prediction
     (Prony) of ``order``; the roots of the predictor are exp(p dt).

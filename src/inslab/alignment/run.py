@@ -106,17 +106,20 @@ def stage_parameters(stage, lat, lon, track, errs, g_true, g_comp, U, sway):
     P[:, K.P_WC:K.P_WC + 3] = U * u_comp
     P[:, K.P_SE] = np.sin(chi_comp)
     P[:, K.P_CE] = np.cos(chi_comp)
-    for m in range(n):
-        if stage.kind == "gyrocompass":
-            if abs(lat_c[m]) > MAX_GYROCOMPASS_LATITUDE:
-                raise ValueError(f"gyrocompassing at latitude {math.degrees(lat_c[m]):.3f} deg: expected "
-                                 f"|latitude| <= {math.degrees(MAX_GYROCOMPASS_LATITUDE):g} deg")
-            gains = design.gyrocompass_gains(stage.level_time_constant, stage.level_damping,
-                                             stage.azimuth_time_constant, stage.azimuth_damping,
-                                             g_comp[m], U * math.cos(lat_c[m]))
-        else:
-            gains = design.level_gains(stage.level_order, stage.level_time_constant, stage.level_damping, g_comp[m])
-        P[m, K.P_K:K.P_K + 5] = gains.as_array()
+    # the gains of all members at once (design.*_members: the scalar functions' numbers and errors)
+    if stage.kind == "gyrocompass":
+        bad = np.flatnonzero(np.abs(lat_c) > MAX_GYROCOMPASS_LATITUDE)
+        k = bad[0] if bad.size else n   # the members before the first one out of range come first
+        u_cos = U * np.array([math.cos(v) for v in lat_c[:k].tolist()])   # math.cos, as the scalar design
+        P[:k, K.P_K:K.P_K + 5] = design.gyrocompass_gains_members(
+            stage.level_time_constant, stage.level_damping, stage.azimuth_time_constant, stage.azimuth_damping,
+            g_comp[:k], u_cos)
+        if k < n:
+            raise ValueError(f"gyrocompassing at latitude {math.degrees(lat_c[k]):.3f} deg: expected "
+                             f"|latitude| <= {math.degrees(MAX_GYROCOMPASS_LATITUDE):g} deg")
+    else:
+        P[:, K.P_K:K.P_K + 5] = design.level_gains_members(stage.level_order, stage.level_time_constant,
+                                                           stage.level_damping, g_comp)
     amp, period, lever = sway
     if amp != 0.0:
         w = 2.0 * math.pi / period
@@ -300,9 +303,52 @@ def run_members(settings: AlignmentSettings, errs, lat, *, lon=0.0, track=0.0, e
         t_s[row] = t0
         stage_idx[row] = len(plan)
     run = MemberRun(t_s, stage_idx, out, _alpha(out, exact), records, exact, double, dd)
+    kappa = tilt_coupling(run, errs, g_comp)
+    if exact and kappa.size and float(kappa.max()) > TILT_COUPLING_WARN:
+        import warnings
+
+        k = int(np.argmax(kappa))
+        warnings.warn(GyrocompassStabilityWarning(
+            f"alignment: the east tilt of levelling times the azimuth gain, K4 |da_E| / g, is {kappa[k]:.2f} for "
+            f"member {k} ({int(np.sum(kappa > TILT_COUPLING_WARN))} of {kappa.size} members above "
+            f"{TILT_COUPLING_WARN:g}); near 0.5 the exact platform's gyrocompass loop loses its stability and the "
+            "azimuth departs from the closed form (docs/alignment.md, \"The tilt limit of gyrocompassing\")"),
+            stacklevel=2)
     if noise_args is not None:
         run.noise_state, run.noise_step = noise_args[2], tau
     return run
+
+
+#: K4 |da_E| / g above which run_members warns (the exact model's gyrocompass loop loses its
+#: stability near 0.5: docs/alignment.md, "The tilt limit of gyrocompassing")
+TILT_COUPLING_WARN = 0.25
+
+
+class GyrocompassStabilityWarning(UserWarning):
+    """The levelled east tilt is large against the azimuth loop's gain (:func:`tilt_coupling`)."""
+
+
+def tilt_coupling(run: MemberRun, errs, g_comp) -> np.ndarray:
+    """Per member, max over the gyrocompass stages of K4 |da_E| / g: the azimuth gain K4 times
+    the east accelerometer error over gravity, da_E = sin chi~ (da_x + b1_x) - cos chi~ (da_y +
+    b1_y) (the tilt about north that levelling leaves). The exact model's levelling corrects
+    the tilt that the azimuth loop's own turning carries round (a turn about the tilted z axis
+    moves the tilt into the other axis), and that correction enters the east signal with the
+    gain K4, which feeds the azimuth loop back on its own rate: it loses its stability near 0.5
+    (measured, normal 15 min at 55 deg: 0.49 agrees with the closed form, 0.63 is six times off,
+    0.95 diverges; the same at any RK4 step). The small-angle model drops this second-order
+    coupling. (members,); empty without a gyrocompass stage."""
+    o = FACTOR_OFFSET
+    da = errs[:, o["accel_bias"]:o["accel_bias"] + 2] + errs[:, o["integrator1_offset"]:o["integrator1_offset"] + 2]
+    out = None
+    for rec in run.stages:
+        if rec.kind != "gyrocompass":
+            continue
+        k4 = rec.P[:, K.P_K + 3]
+        d_e = rec.P[:, K.P_SE] * da[:, 0] - rec.P[:, K.P_CE] * da[:, 1]
+        kap = np.abs(k4 * d_e) / np.asarray(g_comp, dtype=float)
+        out = kap if out is None else np.maximum(out, kap)
+    return np.zeros(0) if out is None else out
 
 
 def _noise_arguments(noise, keys, tau, n):
