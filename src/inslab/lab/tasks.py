@@ -8,7 +8,7 @@ the guidance text and the scenario each page loads (:func:`preset`).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from inslab.errors import ErrorFactors
 from inslab.lab.service import LabError, scenario_to_raw
@@ -58,13 +58,14 @@ GUIDES = {g.study: g for g in (
            "Факторы 7 и 8 одинаковой величины дают одинаковые ошибки; факторам 10–12 нужно движение."),
           (0, 2, 3, 7, 10), compare=True),
     Guide("requirements",
-          ("Load the setup: 8 h (the 802M continuous operation) of level flight with turns and typical "
-           "instrument errors.",
+          ("Load the setup: double gyrocompassing, then 8 h (the 802M continuous operation) of flight — take-off, "
+           "climb, cruise, descent, landing — with typical instrument errors.",
            "Change one factor at a time and find the largest value that keeps every 802M line (red, dashed) "
            "above the error curves; the table says which figures are met.",
-           "Run the study for the allowable values and the error budget verified by Monte Carlo."),
-          ("Загрузите сценарий: 8 ч (время непрерывной работы 802М) горизонтального полёта с разворотами и "
-           "типовыми ошибками приборов.",
+           "Run the study for the allowable values and the one error budget (factors, noise, pick-offs) verified by "
+          "Monte Carlo."),
+          ("Загрузите сценарий: двойное гирокомпасирование, затем 8 ч (время непрерывной работы 802М) полёта — "
+           "взлёт, набор высоты, крейсерский полёт, снижение, посадка — с типовыми ошибками приборов.",
            "Меняйте по одному фактору и найдите наибольшее значение, при котором кривые ошибок не выходят за "
            "линии 802М (красный штрих); в таблице указано, какие характеристики выполнены.",
            "Запустите исследование: допустимые значения и бюджет ошибок, проверенный методом Монте-Карло."),
@@ -225,7 +226,9 @@ def preset(name: str, factor: str | None = None) -> dict:
                            gyro_drift=(0.01 * C.DEG_H, 0.01 * C.DEG_H, 0.05 * C.DEG_H),
                            accel_bias=(100 * C.UG, 100 * C.UG))
     if name == "requirements":
-        sc = st.default_scenario(False).replace(errors=typical)
+        sc = st.default_scenario(False)
+        # the flight starts from its alignment: no initial tilt or azimuth in [errors]
+        sc = sc.replace(errors=typical if sc.alignment is None else replace(typical, tilt=(0.0, 0.0), azimuth=0.0))
     elif name == "sphere":
         sc = st.default_scenario(False).replace(model=ComputerModel(earth="sphere"))
     elif name == "day":
