@@ -83,11 +83,14 @@ def test_spec_lines_follow_the_802m_figures(client):
     np.testing.assert_allclose(figs["coordinates"]["ratio"], np.max(radial / coord), rtol=1e-12)
     speed = as_array(figs["ground_speed"]["limit"])
     assert np.all(speed[t <= 3600.0] == 4.0) and np.all(np.isnan(speed[t > 3600.0]))
-    v = np.hypot(c["err_vn_mps"], c["err_ve_mps"])
-    np.testing.assert_allclose(figs["ground_speed"]["ratio"], np.max(v[t <= 3600.0]) / 4.0, rtol=1e-12)
-    # vertical 0.1 deg = 6 arcmin on max(|alpha_x|, |alpha_y|)
+    # ground speed: the scalar along-track error |v + dv| - |v| (docs/specification.md §8), here from
+    # the run's true velocity columns; the vector norm of the error is never smaller
+    gs = np.abs(np.hypot(c["vn_mps"] + c["err_vn_mps"], c["ve_mps"] + c["err_ve_mps"]) - np.hypot(c["vn_mps"], c["ve_mps"]))
+    np.testing.assert_allclose(figs["ground_speed"]["ratio"], np.max(gs[t <= 3600.0]) / 4.0, rtol=1e-9)
+    assert figs["ground_speed"]["ratio"] <= np.max(np.hypot(c["err_vn_mps"], c["err_ve_mps"])[t <= 3600.0]) / 4.0
+    # vertical 0.1 deg = 6 arcmin on sqrt(alpha_x^2 + alpha_y^2), the deviation of the vertical
     np.testing.assert_allclose(as_array(figs["vertical"]["limit"]), 6.0, rtol=1e-12)
-    tilt = np.maximum(np.abs(c["alpha_x_arcmin"]), np.abs(c["alpha_y_arcmin"]))
+    tilt = np.hypot(c["alpha_x_arcmin"], c["alpha_y_arcmin"])
     np.testing.assert_allclose(figs["vertical"]["ratio"], np.max(tilt) / 6.0, rtol=1e-12)
     heading = c["err_track_arcmin"] + c["alpha_z_arcmin"]
     np.testing.assert_allclose(as_array(doc["spec"]["series"]["heading_arcmin"]), np.abs(heading), rtol=1e-12)

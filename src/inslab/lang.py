@@ -22,7 +22,7 @@ UNITS_RU = {
 #: identifiers and short English phrases the studies put into table cells -> Russian
 TERMS_RU = {
     "parked": "стоянка", "cruise": "полёт", "cruise_E": "полёт на восток", "cruise with turns": "полёт с разворотами",
-    "route": "маршрут", "legs": "участки движения", "flight": "профиль полёта", "none": "нет", "typical": "типовые", "all": "все",
+    "route": "маршрут", "legs": "участки движения", "flight": "профиль полёта", "constant": "постоянный фактор", "none": "нет", "typical": "типовые", "all": "все",
     "coriolis_part": "кориолисова часть", "transport_only": "только переносная часть", "full": "полная",
     "N": "С", "E": "В", "NE": "СВ", "S": "Ю", "W": "З",
     "coordinates": "координаты", "ground_speed": "путевая скорость", "vertical": "вертикаль",
@@ -94,6 +94,12 @@ def cell(text: str, lang: str = "en") -> str:
     m = re.match(r"^([-+]?[0-9][0-9.eE+-]*) (\S+)$", t)
     if m and m.group(2) in UNITS_RU:  # a magnitude as written, "100 ppm"
         return f"{m.group(1).replace('.', ',')} {UNITS_RU[m.group(2)]}"
+    parts = t.split(", ")
+    if len(parts) > 1 and all(re.match(r"^\S+ [0-9.]+%$", p) for p in parts):  # "name 12%, name 4%"
+        return ", ".join(f"{cell(p.rsplit(' ', 1)[0], 'ru')} {p.rsplit(' ', 1)[1][:-1]} %" for p in parts)
+    m = re.match(r"^(\S+) ([0-9.]+)%$", t)
+    if m:
+        return f"{cell(m.group(1), 'ru')} {m.group(2)} %"
     m = re.match(r"^none up to (\S+) (\S+)$", t)
     if m:  # requirements: no figure limits the factor within the searched range
         return f"нет (до {m.group(1).replace('.', ',')} {unit(m.group(2), 'ru')})"

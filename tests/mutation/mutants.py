@@ -235,10 +235,10 @@ MUTANTS = (
       (("inslab/noise.py", "block_fill", "o = p0 * BLOCK_STEPS * B", "o = 0 * BLOCK_STEPS * B"),),
       ("tests/test_noise.py::test_kernel_with_noise_matches_numpy_twin",)),
     M("noise_innovations_gain_without_phi", "missing factor",
-      (("inslab/noise.py", "innovations", "gn = phi * pn / sdn", "gn = pn / sdn"),),
+      (("inslab/noise.py", "_innovations", "gn = phi * pn / sdn", "gn = pn / sdn"),),
       ("tests/test_noise.py::test_innovations_form_has_exactly_the_autocovariance_of_white_plus_gauss_markov",
        "tests/test_noise.py::test_innovations_form_has_the_law_of_white_plus_gauss_markov_plus_random_walk")),
     M("noise_innovations_start_at_sigma", "wrong initial state",
-      (("inslab/noise.py", "innovations", "gn / math.sqrt(one_m_phi2) * unit", "math.sqrt(sn) * unit"),),
+      (("inslab/noise.py", "_innovations", "gn / math.sqrt(one_m_phi2) * unit", "math.sqrt(sn) * unit"),),
       ("tests/test_noise.py::test_innovations_form_has_the_law_of_white_plus_gauss_markov_plus_random_walk",)),
 )

@@ -415,7 +415,28 @@ def scenario_to_raw(sc) -> dict:
         model["platform"] = cm.platform
     if hasattr(sc, "system"):
         raw["system"] = {"kind": sc.system.kind}
+    if getattr(sc, "alignment", None) is not None:
+        raw["alignment"] = _alignment_raw(sc.alignment)
+        for key in ("tilt", "azimuth"):   # the alignment sets them ([errors] may not hold them)
+            raw["errors"].pop(key, None)
     return raw
+
+
+def _alignment_raw(a) -> dict:
+    """The ``[alignment]`` table of :func:`scenario_to_raw` (settings in SI -> quantities)."""
+    from inslab.alignment.modes import STAGE_PARAMETERS
+
+    out = {"mode": a.mode, "model": a.model, "step": _time(a.step), "output_interval": _time(a.output_interval),
+           "initial_tilt": [_q(v, "arcmin") for v in a.initial_tilt], "initial_azimuth": _q(a.initial_azimuth, "arcmin"),
+           "turn_error": _q(a.turn_error, "arcmin"), "drift_change": [_q(v, "deg/h") for v in a.drift_change],
+           "compensate_drift": a.compensate_drift}
+    if a.sway_amplitude:
+        out["sway"] = {"amplitude": _q(a.sway_amplitude, "arcmin"), "period": _time(a.sway_period),
+                       "lever": _q(a.sway_lever, "m")}
+    if a.stages:
+        out["stages"] = {name: {k: (_time(v) if STAGE_PARAMETERS[k] == "time" else v) for k, v in params}
+                         for name, params in a.stages}
+    return out
 
 
 def _toml_value(v) -> str:

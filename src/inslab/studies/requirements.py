@@ -670,7 +670,8 @@ def _conclusions(res, spec, bud, ver, r_alloc, r_equal, binding, members):
     def val(n, lang="en"):
         s = srcs[names[n]]
         f = C.en if lang == "en" else C.ru
-        return f"{n} {f(al.sigma[names[n]] / s.scale)} {s.unit if lang == 'en' else L.unit(s.unit, 'ru')}"
+        return (f"{n if lang == 'en' else L.cell(n, 'ru')} {f(al.sigma[names[n]] / s.scale)} "
+                f"{s.unit if lang == 'en' else L.unit(s.unit, 'ru')}")
 
     main = [n for n in ("gyro_drift[0]", "gyro_drift[2]", "accel_bias[0]", "gyro_arw", "gyro_bias_instability",
                         "accel_bias_instability", "heading_pickoff_analogue", "heading_pickoff_digital") if n in names]
@@ -686,7 +687,7 @@ def _conclusions(res, spec, bud, ver, r_alloc, r_equal, binding, members):
     if capped:
         res.conclude("At their caps (they feed no figure, or too little to bind on this flight): " + ", ".join(capped)
                      + ".", "На пределе диапазона (не влияют на характеристики или влияют слишком слабо в этом полёте): "
-                     + ", ".join(capped) + ".")
+                     + ", ".join(L.cell(n, "ru") for n in capped) + ".")
     ok = all(v["mc_ratio"] <= ver["band"][1] for v in ver["figures"].values())
     res.conclude(
         f"Monte Carlo of the whole chain ({members} members): " + ", ".join(
