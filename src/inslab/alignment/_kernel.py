@@ -23,6 +23,7 @@ Two kernels advance the members with the same bits: :func:`advance_member`, one 
 :data:`B` members on), which advances B members at once in a structure-of-arrays buffer with the
 loops over the members innermost, so that they vectorise (docs/performance.md, "Alignment batch").
 """
+import threading
 import types
 
 import numpy as np
@@ -512,26 +513,23 @@ def _block_noise(Z, D, HI, LO, WA, WB, p0, p, x, ns, gyro, rrw, accel):
 def _sway_rows(x, t, tau):
     """Rows R_AS ..: the sway accelerations of every lane at t, t + tau/2 and t + tau, as
     :func:`rhs` forms them (amplitude times np.sin or np.cos of frequency times time; zero
-    without sway). The sines and cosines are computed once when the lanes share the frequency."""
+    without sway). The sines and cosines are computed once for lanes in a row that share the
+    frequency (in a batch all lanes do)."""
     th = t + 0.5 * tau
     te = t + tau
-    w0 = x[(R_P + P_SWW) * B]
-    s1 = np.sin(w0 * t)
-    c1 = np.cos(w0 * t)
-    s2 = np.sin(w0 * th)
-    c2 = np.cos(w0 * th)
-    s4 = np.sin(w0 * te)
-    c4 = np.cos(w0 * te)
+    wl = 0.0
+    s1 = c1 = s2 = c2 = s4 = c4 = 0.0
     for j in range(B):
         ws = x[(R_P + P_SWW) * B + j]
         if ws != 0.0:
-            if ws != w0:
+            if ws != wl:
                 s1 = np.sin(ws * t)
                 c1 = np.cos(ws * t)
                 s2 = np.sin(ws * th)
                 c2 = np.cos(ws * th)
                 s4 = np.sin(ws * te)
                 c4 = np.cos(ws * te)
+                wl = ws
             ax = x[(R_P + P_SWX) * B + j]
             ay = x[(R_P + P_SWY) * B + j]
             x[R_AS * B + j] = ax * s1
@@ -540,13 +538,6 @@ def _sway_rows(x, t, tau):
             x[(R_AS + 3) * B + j] = ay * c2
             x[(R_AS + 4) * B + j] = ax * s4
             x[(R_AS + 5) * B + j] = ay * c4
-            if ws != w0:   # back to the shared frequency's values for the next lanes
-                s1 = np.sin(w0 * t)
-                c1 = np.cos(w0 * t)
-                s2 = np.sin(w0 * th)
-                c2 = np.cos(w0 * th)
-                s4 = np.sin(w0 * te)
-                c4 = np.cos(w0 * te)
 
 
 @njit(cache=True)
@@ -673,6 +664,7 @@ def _specialise(func, name, **constants):
 
 
 _BLOCK_KERNELS = {}
+_BLOCK_KERNELS_LOCK = threading.Lock()
 
 
 def block_kernels(exact: bool, noisy: bool):
@@ -683,20 +675,25 @@ def block_kernels(exact: bool, noisy: bool):
     they are made on the first request (not at import: each dispatcher costs about a
     millisecond)."""
     key = (bool(exact), bool(noisy))
-    if key not in _BLOCK_KERNELS:
-        model = "exact" if key[0] else "small"
-        name = f"{model}_noise" if key[1] else model
-        step = _BLOCK_KERNELS.get(("step", key[0]))
-        if step is None:
-            step = _BLOCK_KERNELS["step", key[0]] = njit(cache=True, inline="always", error_model="numpy")(
-                _specialise(_block_step, f"block_step_{model}", _EXACT=key[0]))
-        adv = njit(cache=True, error_model="numpy")(
-            _specialise(_advance_block, f"advance_block_{name}", _STEP=step, _NOISY=key[1]))
-        serial = njit(cache=True)(_specialise(_run_blocks, f"run_blocks_serial_{name}", _ADVANCE=adv))
-        parallel = njit(cache=True, parallel=True)(_specialise(_run_blocks, f"run_blocks_parallel_{name}",
-                                                               _ADVANCE=adv))
-        _BLOCK_KERNELS[key] = (adv, serial, parallel)
-    return _BLOCK_KERNELS[key]
+    with _BLOCK_KERNELS_LOCK:
+        if key not in _BLOCK_KERNELS:
+            _BLOCK_KERNELS[key] = _make_block_kernels(*key)
+        return _BLOCK_KERNELS[key]
+
+
+def _make_block_kernels(exact, noisy):
+    model = "exact" if exact else "small"
+    name = f"{model}_noise" if noisy else model
+    step = _BLOCK_KERNELS.get(("step", exact))
+    if step is None:
+        step = _BLOCK_KERNELS["step", exact] = njit(cache=True, inline="always", error_model="numpy")(
+            _specialise(_block_step, f"block_step_{model}", _EXACT=exact))
+    adv = njit(cache=True, error_model="numpy")(
+        _specialise(_advance_block, f"advance_block_{name}", _STEP=step, _NOISY=noisy))
+    serial = njit(cache=True)(_specialise(_run_blocks, f"run_blocks_serial_{name}", _ADVANCE=adv))
+    parallel = njit(cache=True, parallel=True)(_specialise(_run_blocks, f"run_blocks_parallel_{name}",
+                                                           _ADVANCE=adv))
+    return adv, serial, parallel
 
 
 def run_stage(exact, x, P, err, t0, tau, n_steps, decim, out, o0, noise=None, step0=0):
