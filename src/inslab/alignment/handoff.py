@@ -32,16 +32,6 @@ class NavigationStart:
     run: object
 
 
-def platform_track(scenario) -> float:
-    """The track chi [rad] of the trihedron the scenario's platform holds at the start
-    (:meth:`inslab.mechanization.contract.System.platform_track`: the start track for the
-    orthodromic system, 90 deg (east, north) for the geographic one): the alignment levels and
-    gyrocompasses in those axes."""
-    from inslab.mechanization.systems import get_system
-
-    return get_system(scenario.system.kind).platform_track(scenario)
-
-
 def navigation_start(scenario, errs, noise_keys=None) -> NavigationStart:
     """Align each member by the scenario's ``[alignment]`` with its own factors and noise
     stream, and return what its navigation starts from.
@@ -63,7 +53,7 @@ def navigation_start(scenario, errs, noise_keys=None) -> NavigationStart:
         Member i equals the single ``inslab run`` of the scenario with member i's factors and
         key.
     """
-    from inslab.alignment.run import run_members
+    from inslab.alignment.run import platform_track, run_members
     from inslab.earth import earth_model
 
     errs = np.array(np.atleast_2d(errs), dtype=float)
@@ -112,6 +102,7 @@ def navigation_scenario(scenario, result):
     (:class:`~inslab.alignment.run.AlignmentResult` of this scenario): its factors those of
     :func:`navigation_errors_after`, the ``alignment`` section removed (navigation time starts
     at 0 when the alignment ends)."""
+    from inslab.alignment.run import platform_track
     from inslab.errors import ErrorFactors
 
     nav = navigation_errors_after(result.run, scenario.errors.packed()[None, :], platform_track(scenario),

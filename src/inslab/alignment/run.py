@@ -480,6 +480,16 @@ class AlignmentResult:
         return paths
 
 
+def platform_track(scenario) -> float:
+    """The track chi [rad] of the trihedron the scenario's platform holds at the start
+    (:meth:`inslab.mechanization.contract.System.platform_track`: the start track for the
+    orthodromic system, 90 deg (east, north) for the geographic one): the alignment levels and
+    gyrocompasses in those axes."""
+    from inslab.mechanization.systems import get_system
+
+    return get_system(scenario.system.kind).platform_track(scenario)
+
+
 def align(scenario, *, backend: str = "kernel") -> AlignmentResult:
     """Run the ``[alignment]`` of a scenario (its start point, Earth and factors).
 
@@ -500,8 +510,6 @@ def align(scenario, *, backend: str = "kernel") -> AlignmentResult:
     st = scenario.alignment
     if st is None:
         raise ValueError("the scenario has no [alignment] table")
-    from inslab.alignment.handoff import platform_track
-
     ell = earth_model(scenario.earth.model, scenario.earth.radius)
     start = scenario.start
     run = run_members(st, scenario.errors.packed()[None, :], start.latitude, lon=start.longitude,

@@ -901,7 +901,7 @@ def aligned_start(scenario: Scenario, sigmas: ErrorFactors, model: M.LinearModel
     """
     from inslab.alignment.covariance import alignment_covariance
 
-    from inslab.alignment.handoff import platform_track
+    from inslab.alignment.run import platform_track
 
     # the alignment levels and gyrocompasses in the axes the platform holds (geographic: east, north)
     acov = alignment_covariance(scenario.replace(start=replace(scenario.start, track=platform_track(scenario))), sigmas)
