@@ -1,0 +1,287 @@
+"""The instructor's side: variants, the answer key against closed forms written here, the
+checker's verdicts (a right answer accepted, each typical mistake named), tokens and the store.
+
+The closed forms use a sphere of R = 6371 km and g = 9.81 m/s² (the manual's numbers), so they
+are independent of inslab's ellipsoid; the tolerances say how far the ellipsoid moves them.
+"""
+from __future__ import annotations
+
+import csv
+import hashlib
+import hmac
+import io
+import math
+
+import numpy as np
+import pytest
+
+import inslab
+from inslab.instructor import InstructorError
+from inslab.instructor import answers as A
+from inslab.instructor.checking import MISTAKE_TOL, MISTAKES, check_answers, check_one, load_answers
+from inslab.instructor.store import ClassFolder, token_for
+from inslab.instructor.variants import DEFAULT_RANGES, FIGURES, Variant, check_ranges, draw_class
+
+U = 7.292115e-5          # Earth rate [rad/s]
+R_SPHERE = 6371e3        # [m]
+G = 9.81                 # [m/s^2]
+NU = math.sqrt(G / R_SPHERE)
+HOUR = 3600.0
+UG = 1e-6 * 9.80665
+
+
+def var(factor="7", mult=1.0, lat=55.0, speed=250.0, figure="coordinates", lim=1.0):
+    return Variant("s01", factor, mult, lat, speed, figure, lim)
+
+
+# -- variants ------------------------------------------------------------------------------
+def test_same_seed_same_class_other_seed_other_class():
+    a, b, c = draw_class(30, 11), draw_class(30, 11), draw_class(30, 12)
+    assert a.variants == b.variants
+    assert a.variants != c.variants
+
+
+def test_a_class_has_no_two_equal_variants_and_every_factor_before_a_repeat():
+    d = draw_class(40, 3)
+    ids = [v.identity() for v in d.variants]
+    assert len(set(ids)) == 40 and d.shared == []
+    first = [v.factor for v in d.variants[:len(DEFAULT_RANGES["factors"])]]
+    assert sorted(first) == sorted(DEFAULT_RANGES["factors"])  # 14 factors, each once
+    assert "all 40 variants are different" in d.note
+
+
+def test_narrow_ranges_force_shared_variants_and_say_so():
+    r = {"factors": ["7"], "multipliers": [1], "latitudes": ["55 deg", 60], "speeds": [250], "figures": ["vertical"],
+         "limit_multipliers": [1]}
+    d = draw_class(5, 0, r)
+    assert d.distinct == 2
+    assert sorted(len(g) for g in d.shared) == [2, 3]
+    assert "allow only 2 different variants for 5 students" in d.note
+
+
+@pytest.mark.parametrize("raw, words", [
+    ({"colours": [1]}, "unknown key ranges.colours"),
+    ({"latitudes": ["95 deg"]}, "ranges.latitudes[0]"),
+    ({"latitudes": ["55 m/s"]}, "ranges.latitudes[0]"),
+    ({"factors": ["14"]}, "ranges.factors[0] = '14'"),
+    ({"figures": []}, "non-empty list"),
+    ({"limit_multipliers": [-1]}, "ranges.limit_multipliers"),
+])
+def test_bad_ranges_are_named(raw, words):
+    with pytest.raises(InstructorError, match=None) as exc:
+        check_ranges(raw)
+    assert words in exc.value.message
+
+
+def test_variant_scenario_loads_with_the_factor_and_the_latitude():
+    for v in draw_class(14, 5).variants:
+        sc = inslab.load_scenario(v.scenario_raw())
+        assert sc.errors.nonzero() == [v.manual.key]
+        for i in v.manual.components:
+            got = getattr(sc.errors, v.manual.key) if i is None else getattr(sc.errors, v.manual.key)[i]
+            assert got == pytest.approx(v.factor_value, rel=1e-9)
+        assert math.degrees(sc.start.latitude) == pytest.approx(v.latitude_deg, abs=1e-9)
+        assert (sc.motion.kind == "legs") == (v.factor in ("10", "11", "12", "13"))
+
+
+# -- the answer key against closed forms -----------------------------------------------------
+@pytest.mark.parametrize("lat", [30.0, 55.0, 70.0])
+def test_periods_against_the_closed_forms(lat):
+    v = var(lat=lat)
+    # Schuler 2π√(R/g) on the sphere: the ellipsoid's √(MN) and normal gravity move it < 0.5 %
+    assert A.schuler_period(v) / (2 * math.pi * math.sqrt(R_SPHERE / G)) == pytest.approx(1.0, abs=5e-3)
+    # Foucault 2π/(U sin φ): exact up to the digits of U
+    assert A.foucault_period(v) == pytest.approx(2 * math.pi / (U * math.sin(math.radians(lat))), rel=1e-6)
+
+
+@pytest.mark.parametrize("lat", [30.0, 55.0, 70.0])
+def test_velocity_error_free_schuler_oscillation(lat):
+    """δV(0) = 0.1 m/s on both axes: |δr| = |δV|/ν |sin νt| (the Foucault rotation turns the
+    plane, not the size); 2 %: sphere vs ellipsoid radius and gravity (< 0.5 %), coupling U/ν."""
+    v = var("3", 1.0, lat)
+    dv = 0.1 * math.sqrt(2)
+    assert A.error_1h(v) == pytest.approx(dv / NU * abs(math.sin(NU * HOUR)), rel=0.02)
+    assert A.max_error(v) == pytest.approx(dv / NU, rel=0.02)
+
+
+@pytest.mark.parametrize("lat", [30.0, 55.0, 70.0])
+def test_accelerometer_bias_error_and_allowable_values(lat):
+    """Δa on both axes: |δr| = √2 Δa/ν² (1 − cos νt), |δv| = √2 Δa/ν |sin νt|."""
+    da = 200 * UG
+    v = var("7", 2.0, lat)
+    assert A.error_1h(v) == pytest.approx(math.sqrt(2) * da / NU**2 * (1 - math.cos(NU * HOUR)), rel=0.02)
+    # coordinates 3.7 km max(t, 1 h)/1 h: the first peak 2√2 Δa/ν² at π/ν = 42 min decides
+    t = np.linspace(0, 24 * HOUR, 20001)
+    ratio = np.max(math.sqrt(2) * da / NU**2 * (1 - np.cos(NU * t)) / (3700.0 * np.maximum(t, HOUR) / HOUR))
+    assert A.allowable_value(v) == pytest.approx(da / ratio, rel=0.02)
+    # ground speed 2 m/s (0.5 × 802M) over the first hour: the peak √2 Δa/ν at 21 min
+    v = var("7", 2.0, lat, figure="speed_1h", lim=0.5)
+    assert A.allowable_value(v) == pytest.approx(da * 2.0 / (math.sqrt(2) * da / NU), rel=0.02)
+
+
+@pytest.mark.parametrize("v", [var("10", 5.0, 45.0, figure="vertical"), var("5", 1.0, 60.0, figure="coordinates"),
+                               var("1", 2.0, 35.0, figure="speed_1h", lim=2.0)], ids=["scale-vertical",
+                                                                                       "drift-coords", "tilt-speed"])
+def test_the_allowable_value_meets_its_figure_exactly(v):
+    """Run again with the factor at the allowable value: the figure's ratio is 1 (linearity)."""
+    from inslab.instructor.variants import MANUAL
+
+    allow = A.allowable_value(v)
+    w = Variant(v.student, v.factor, allow / MANUAL[v.factor].value_si, v.latitude_deg, v.speed_mps, v.figure,
+                v.limit_multiplier)
+    r = inslab.simulate(w.scenario())
+    assert FIGURES[v.figure].ratio(r.t_s, r.columns, v.limit) == pytest.approx(1.0, abs=5e-3)
+
+
+@pytest.mark.parametrize("lat", [30.0, 55.0, 70.0])
+def test_coriolis_and_g_prime_against_the_closed_forms(lat):
+    phi = math.radians(lat)
+    v = var(lat=lat, speed=200.0)
+    w = 2 * U * math.sin(phi) * 200.0
+    assert A.coriolis_acceleration(v) == pytest.approx(w, rel=1e-6)
+    # omitted Coriolis part = a bias W felt through the Schuler loop; 2 %: sphere against the
+    # ellipsoid (< 0.5 %); sin φ changes < 1 % as the orthodrome east leaves the latitude in 720 km
+    assert A.coriolis_error_1h(v) == pytest.approx(w / NU**2 * (1 - math.cos(NU * HOUR)), rel=0.02)
+    a, f = 6378137.0, 1 / 298.257223563
+    e2 = f * (2 - f)
+    n = a / math.sqrt(1 - e2 * math.sin(phi) ** 2)
+    gp = U**2 * n * math.sin(phi) * math.cos(phi)
+    assert A.g_horizontal(v) == pytest.approx(gp, rel=1e-6)
+    # neglected g' = a bias g' through the Schuler loop; 3 %: sphere radius and g against ν
+    assert A.g_error_1h(v) == pytest.approx(gp / NU**2 * (1 - math.cos(NU * HOUR)), rel=0.03)
+
+
+# -- the checker: a right answer accepted, each typical mistake named -----------------------
+@pytest.fixture(scope="module")
+def key_55():
+    v = var("5", 2.0, 55.0)
+    return v, A.answer_key(v)
+
+
+def _verdict(v, key, q, text, lang="en"):
+    return check_one(A.QUANTITIES[q], v, text, key[q], lang)
+
+
+TASK_CASES = [  # (quantity, how the answer is made from the key value in the sheet's unit, mistake)
+    ("schuler_period", lambda x: f"{x * 1.004:.4g} min", None),
+    ("schuler_period", lambda x: f"{x / 60:.4g} h", None),                # another unit, right
+    ("schuler_period", lambda x: f"{x * 60:.5g}", "minutes_for_hours"),   # seconds in the min field
+    ("schuler_period", lambda x: f"{x * 2 * math.pi:.5g} min", "two_pi"),
+    ("foucault_period", lambda x: f"{x:.4g} h", None),
+    ("foucault_period", lambda x: f"{x * 60:.5g}", "minutes_for_hours"),  # minutes in the h field
+    ("foucault_period", lambda x: f"{x / (2 * math.pi):.4g} h", "over_two_pi"),
+    ("foucault_period", lambda x: f"{x / 2:.4g} h", "half"),
+    ("error_1h", lambda x: f"{x * 0.97:.4g} km", None),
+    ("error_1h", lambda x: f"{x * 1000:.5g}", "m_for_km"),                # metres in the km field
+    ("error_1h", lambda x: f"{-x:.4g} km", "sign"),
+    ("max_error", lambda x: f"{x * 2:.4g} km", "twice"),
+    ("max_error", lambda x: f"{x / 1000:.4g}", "km_for_m"),
+    ("allowable_value", lambda x: f"{x:.4g} deg/h", None),
+    ("allowable_value", lambda x: f"{x:.4g} rad/h", "degrees_for_radians"),
+    ("allowable_value", lambda x: f"{x * 60:.4g} deg/h", "arcmin_for_degrees"),
+    ("coriolis_acceleration", lambda x: f"{x:.4g} m/s^2", None),
+    ("coriolis_acceleration", lambda x: f"{x / 2:.4g} m/s^2", "half"),     # U sin φ V: the 2 forgotten
+    ("coriolis_error_1h", lambda x: f"{x:.4g} km", None),
+    ("coriolis_error_1h", lambda x: f"{x * 1000:.5g} km", "m_for_km"),
+    ("g_horizontal", lambda x: f"{x * 1e3 / 9.80665:.4g} mg", None),      # in mg, right
+    ("g_horizontal", lambda x: f"{x * 2:.4g}", "twice"),
+    ("g_error_1h", lambda x: f"{x:.4g} km", None),
+    ("g_error_1h", lambda x: f"{x * 1.3:.4g} km", "off"),
+]
+
+
+@pytest.mark.parametrize("q, make, mistake", TASK_CASES, ids=[f"{c[0]}-{c[2]}" for c in TASK_CASES])
+def test_each_task_answer_checked(key_55, q, make, mistake):
+    v, key = key_55
+    d = _verdict(v, key, q, make(key[q]["value"]))
+    assert d.ok == (mistake is None), d
+    assert d.mistake == mistake, d
+    if mistake is not None:
+        assert d.reason
+
+
+def test_the_mistakes_are_named_in_both_languages(key_55):
+    v, key = key_55
+    en = _verdict(v, key, "foucault_period", f"{key['foucault_period']['value'] * 60:.5g}", "en")
+    ru = _verdict(v, key, "foucault_period", f"{key['foucault_period']['value'] * 60:.5g}", "ru")
+    assert "minutes given for hours" in en.reason and "минуты вместо часов" in ru.reason
+    off = _verdict(v, key, "error_1h", f"{key['error_1h']['value'] * 1.3:.4g} km", "ru")
+    assert "больше верного" in off.reason and "допуск 5 %" in off.reason
+    # a Russian decimal comma is read
+    assert _verdict(v, key, "error_1h", f"{key['error_1h']['value']:.4f}".replace(".", ","), "ru").ok
+
+
+def test_no_mistake_ratio_is_inside_a_tolerance():
+    """Every mistake ratio is further from 1 (and from the others of its kind) than the largest
+    tolerance, so a right answer is never named a mistake and no two mistakes are confused."""
+    tol = max(q.rel_tol for q in A.QUANTITIES.values())
+    for m in MISTAKES:
+        assert abs(m.ratio - 1.0) > tol + MISTAKE_TOL
+    for a in MISTAKES:
+        for b in MISTAKES:
+            same_kind = a.dimensions is None or b.dimensions is None or set(a.dimensions) & set(b.dimensions)
+            if a is not b and same_kind:
+                assert abs(a.ratio / b.ratio - 1.0) > 2 * MISTAKE_TOL, (a.key, b.key)
+
+
+def test_wrong_kind_of_unit_and_not_a_number(key_55):
+    v, key = key_55
+    d = _verdict(v, key, "schuler_period", "84 deg")
+    assert not d.ok and d.mistake == "wrong_unit_kind" and "expected a time" in d.reason and "an angle" in d.reason
+    with pytest.raises(InstructorError, match=r"answers.schuler_period = 'abc': expected a number with a unit"):
+        _verdict(v, key, "schuler_period", "abc")
+    with pytest.raises(InstructorError, match=r"unknown answer key 'shuler_period'"):
+        check_answers(v, key, {"shuler_period": "84 min"})
+
+
+def test_answers_file_errors(tmp_path):
+    with pytest.raises(InstructorError, match="no such answers file"):
+        load_answers(tmp_path / "none.toml")
+    p = tmp_path / "a.toml"
+    p.write_text("[answers]\nx = 1\n[extra]\n", encoding="utf-8")
+    with pytest.raises(InstructorError, match="unknown key 'extra'"):
+        load_answers(p)
+    p.write_text("variant = 3\n[answers]\nx = 1\n", encoding="utf-8")
+    with pytest.raises(InstructorError, match="variant = 3: expected a student id"):
+        load_answers(p)
+
+
+# -- tokens and the store -------------------------------------------------------------------
+def test_tokens_are_hmac_of_the_class_secret(tmp_path):
+    secret = "ab" * 32
+    want = hmac.new(bytes.fromhex(secret), b"student:s03", hashlib.sha256).hexdigest()[:32]
+    assert token_for(secret, "s03") == want
+    assert token_for(secret, "instructor") != token_for(secret, "s03") != token_for("cd" * 32, "s03")
+
+
+def test_class_folder_roles_store_and_csv(tmp_path):
+    from inslab.instructor import sheets, store
+
+    draw = draw_class(3, 2)
+    secret = store.new_secret()
+    done = sheets.build_class(tmp_path, draw, seed=2, ranges=DEFAULT_RANGES, secret=secret, pdf=False)
+    f = ClassFolder(tmp_path)
+    assert f.role(done["tokens"]["instructor"]) == ("instructor", None)
+    assert f.role(done["tokens"]["s02"]) == ("student", "s02")
+    tok = done["tokens"]["s02"]
+    other = "1" if tok[-1] == "0" else "0"
+    for near in (tok[:-1] + other, other + tok[1:], tok[:-1], tok + "0", tok.upper() if tok != tok.upper() else "x"):
+        assert f.role(near) is None, near  # every character counts, and only the exact token
+    assert f.role("x" * 32) is None and f.role("") is None and f.role(None) is None
+    v = f.variant("s02")
+    key = f.key()["s02"]
+    verdicts = check_answers(v, key, {"schuler_period": f"{key['schuler_period']['value']} min",
+                                      "error_1h": f"{key['error_1h']['value'] * 1000}"})
+    f.record("s02", verdicts, "test")
+    rows = list(csv.DictReader(io.StringIO(f.overview_csv())))
+    assert [r["student"] for r in rows] == ["s01", "s02", "s03"]
+    assert rows[1]["checked"] == "2" and rows[1]["right"] == "1"
+    assert rows[1]["schuler_period"] == "right" and rows[1]["error_1h"] == "wrong" and rows[1]["max_error"] == ""
+    assert rows[0]["checked"] == "0"
+    html = (tmp_path / "s02" / "sheet_ru.html").read_text(encoding="utf-8")
+    assert "Ваш вариант" in html and v.factor_text.split()[0].replace(".", ",") in html
+    assert f"{v.latitude_deg:g}°" in html
+    en = (tmp_path / "s02" / "sheet_en.html").read_text(encoding="utf-8")
+    assert v.factor_text in en and "Schuler period" in en and v.limit_text in en
+    with pytest.raises(InstructorError, match="no such student"):
+        f.variant("s09")
