@@ -56,7 +56,8 @@ def test_every_mutant_anchor_is_found_in_the_source():
             for file in {e[0] for e in m.edits}:
                 dst = Path(d) / m.name / file
                 dst.parent.mkdir(parents=True, exist_ok=True)
-                shutil.copy2(r.ROOT / "src" / file, dst)
+                if (r.ROOT / "src" / file).exists():  # a moved file: the runner resolves it
+                    shutil.copy2(r.ROOT / "src" / file, dst)
             why = r.apply(m, Path(d) / m.name)
             if why:
                 stale.append((m.name, why))

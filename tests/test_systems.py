@@ -177,7 +177,11 @@ def test_nothing_below_simulation_imports_it():
     above = ("inslab.simulation", "inslab.batch", "inslab.cli", "inslab.studies", "inslab.report",
              "inslab.errormodel", "inslab.outputs", "inslab.plot")
     below = list((SRC / "_kernels").glob("*.py")) + list((SRC / "mechanization").glob("*.py"))
-    below += [SRC / f for f in ("earth.py", "frames.py", "errors.py", "scenario.py", "motion.py", "units.py")]
+    below += [SRC / f for f in ("earth.py", "frames.py", "errors.py", "scenario.py", "motion.py", "units.py",
+                                "run_budget.py")]
+    # the layer-1 packages (issue 28: config.py and noise.py became packages)
+    below += list((SRC / "config").glob("*.py")) + list((SRC / "noise").glob("*.py"))
+    assert len(below) > 30  # the globs found the packages
     for p in below:
         bad = {m for m in _imports(p) if m.startswith(above)}
         assert not bad, f"{p.relative_to(ROOT)} imports {bad}"

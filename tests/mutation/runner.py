@@ -11,8 +11,11 @@ How a mutant is applied: the source tree ``src/`` is copied once into a temporar
 (file times preserved, so numba's on-disk caches stay valid for unchanged files); for each
 mutant that copy is copied again, the mutant's file is read, the body of its anchor function
 is located (``def NAME`` up to the next line indented at most as much), and the exact text
-``old`` must occur there exactly once; it is replaced by ``new``. An anchor or a text that is
-not found marks the mutant **stale** (the code it was written for has changed: the list is
+``old`` must occur there exactly once; it is replaced by ``new``. When the file does not exist
+or has no such anchor (the code moved), the anchor is looked for in every ``.py`` under
+``src/inslab``: the unique function of that name whose body holds ``old`` exactly once is used
+(``--check`` and the log name the file it resolved to). An anchor or a text that is not found
+(or found in several files) marks the mutant **stale** (the code it was written for has changed: the list is
 to be updated, the run goes on). When the mutated file holds numba kernels every numba cache
 of the copy is removed (a kernel inlined from another file would otherwise stay cached).
 The mutant's tests then run in a subprocess (``pytest -x``) with ``PYTHONPATH`` pointing at
@@ -27,6 +30,7 @@ stale).
 from __future__ import annotations
 
 import argparse
+import ast
 import json
 import os
 import re
@@ -89,40 +93,176 @@ def anchor_region(text: str, anchor: str | None) -> tuple[int, int] | None:
     return start, end
 
 
-def apply_edit(src_root: Path, file: str, anchor, old: str, new: str) -> str | None:
-    """Apply one edit in place; None on success, else why it is stale."""
-    path = src_root / file
-    if not path.exists():
-        return f"file {file} not found"
-    text = path.read_text(encoding="utf-8")
+def _edit_in(text: str, anchor, old: str):
+    """(start, end) of the anchor's body in ``text`` and the count of ``old`` in it; None
+    when the anchor is not there."""
     reg = anchor_region(text, anchor)
     if reg is None:
-        return f"anchor {anchor!r} not found in {file}"
-    s, e = reg
+        return None
+    return reg, text[reg[0]:reg[1]].count(old)
+
+
+def _package_files(tree: Path) -> list[Path]:
+    return sorted(p for p in (tree / "inslab").rglob("*.py") if "__pycache__" not in p.parts)
+
+
+def resolve_anchor(src_root: Path, file: str, anchor, old: str) -> tuple[str | None, str]:
+    """Where an edit's anchor is now: (file relative to ``src_root``, "") when it is found
+    (in ``file`` itself, or, when ``file`` does not exist or holds no such anchor, in the
+    unique ``.py`` under ``inslab/`` whose function ``anchor`` holds ``old`` exactly once),
+    else (None, why it is stale). The search runs in ``src_root``'s tree, then, when
+    ``src_root`` is a partial copy (the mutant's files only), in the worktree's ``src/``,
+    whose resolved file is then copied into ``src_root``."""
+    path = src_root / file
+    if path.exists():
+        found = _edit_in(path.read_text(encoding="utf-8"), anchor, old)
+        if found is not None:
+            n = found[1]
+            if n != 1:
+                return None, f"text {old!r} found {n} times in {anchor or file} (need exactly 1)"
+            return file, ""
+    where = f"anchor {anchor!r} not found in {file}" if path.exists() else f"file {file} not found"
+    for tree in dict.fromkeys((src_root, ROOT / "src")):
+        if not (tree / "inslab").is_dir():
+            continue
+        # first the module the old one re-exports the anchor from (code moved into a
+        # package or a sibling module that the old name still imports it from)
+        hit = _reexported(tree, file, anchor)
+        if hit is not None:
+            found = _edit_in((tree / hit).read_text(encoding="utf-8"), anchor, old)
+            if found is not None and found[1] == 1:
+                if tree != src_root and not (src_root / hit).exists():
+                    (src_root / hit).parent.mkdir(parents=True, exist_ok=True)
+                    shutil.copy2(tree / hit, src_root / hit)
+                return hit, ""
+        hits = []
+        for f in _package_files(tree):
+            found = _edit_in(f.read_text(encoding="utf-8"), anchor, old)
+            if found is not None and found[1] == 1:
+                hits.append(f.relative_to(tree).as_posix())
+        if len(hits) > 1:
+            return None, f"{where}; {anchor or 'the text'} with {old!r} matches in {len(hits)} files: {', '.join(hits)}"
+        if hits:
+            if tree != src_root:
+                dst = src_root / hits[0]
+                if not dst.exists():
+                    dst.parent.mkdir(parents=True, exist_ok=True)
+                    shutil.copy2(tree / hits[0], dst)
+            return hits[0], ""
+    return None, f"{where}, nor with {old!r} in any module under inslab/"
+
+
+def _module_file(tree: Path, module: str) -> str | None:
+    base = Path(*module.split("."))
+    for cand in (base.with_suffix(".py"), base / "__init__.py"):
+        if (tree / cand).is_file():
+            return cand.as_posix()
+    return None
+
+
+def _reexported(tree: Path, file: str, anchor, hops: int = 3) -> str | None:
+    """The file that defines ``anchor``'s top name when ``file`` (or the package that took
+    its place, ``file`` without ``.py``) only imports it (a re-export), following up to
+    ``hops`` imports; None when there is no such import."""
+    if anchor is None:
+        return None
+    name = anchor.split(".")[0]
+    cur = file
+    for _ in range(hops):
+        path = tree / cur
+        if not path.is_file():
+            pkg = Path(cur).with_suffix("") / "__init__.py"
+            if not (tree / pkg).is_file():
+                return None
+            cur, path = pkg.as_posix(), tree / pkg
+        try:
+            mod_tree = ast.parse(path.read_text(encoding="utf-8"))
+        except SyntaxError:
+            return None
+        if any(isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)) and n.name == name
+               for n in mod_tree.body):
+            return cur if cur != file else None
+        src_mod = None
+        for n in mod_tree.body:
+            if isinstance(n, ast.ImportFrom) and any((a.asname or a.name) == name for a in n.names):
+                if n.level:
+                    parts = _module_name(cur).split(".")
+                    if not cur.endswith("__init__.py"):
+                        parts = parts[:-1]
+                    parts = parts[: len(parts) - (n.level - 1)] + ([n.module] if n.module else [])
+                    src_mod = ".".join(parts)
+                else:
+                    src_mod = n.module
+        if src_mod is None:
+            return None
+        nxt = _module_file(tree, src_mod)
+        if nxt is None:
+            return None
+        cur = nxt
+    return None
+
+
+def apply_edit(src_root: Path, file: str, anchor, old: str, new: str, resolved: list | None = None) -> str | None:
+    """Apply one edit in place; None on success, else why it is stale. A moved anchor is
+    resolved (:func:`resolve_anchor`); ``resolved`` gets (file, anchor, the file used)
+    when it differs from ``file``."""
+    target, why = resolve_anchor(src_root, file, anchor, old)
+    if target is None:
+        return why
+    if target != file and resolved is not None:
+        resolved.append((file, anchor, target))
+    path = src_root / target
+    text = path.read_text(encoding="utf-8")
+    s, e = anchor_region(text, anchor)
     body = text[s:e]
-    n = body.count(old)
-    if n != 1:
-        return f"text {old!r} found {n} times in {anchor or file} (need exactly 1)"
     path.write_text(text[:s] + body.replace(old, new) + text[e:], encoding="utf-8")
     return None
 
 
-def apply(mutant: Mutant, src_root: Path) -> str | None:
+def apply(mutant: Mutant, src_root: Path, resolved: list | None = None) -> str | None:
     """Apply every edit of ``mutant`` to the tree under ``src_root`` in place. Returns None on
-    success, else why it is stale."""
+    success, else why it is stale; ``resolved`` gets the moved anchors (:func:`apply_edit`)."""
     for file, anchor, old, new in mutant.edits:
-        why = apply_edit(src_root, file, anchor, old, new)
+        why = apply_edit(src_root, file, anchor, old, new, resolved)
         if why is not None:
             return why
     return None
 
 
+def mutated_files(mutant: Mutant, src_root: Path) -> list[str]:
+    """The files (relative to ``src_root``) the mutant's edits land in, moved anchors resolved."""
+    out = []
+    for file, anchor, old, _ in mutant.edits:
+        target, _why = resolve_anchor(src_root, file, anchor, old)
+        out.append(target or file)
+    return out
+
+
 _NUMBA_RE = re.compile(r"@njit|\bnjit\(|@jit\b|numba\.(?:njit|jit|vectorize)")
 
 
-def _touches_numba(mutant: Mutant, src: Path) -> bool:
-    """Whether a mutated file holds numba kernels (their caches must then be rebuilt)."""
-    return any(_NUMBA_RE.search((src / f).read_text(encoding="utf-8")) for f, *_ in mutant.edits)
+def _module_name(file: str) -> str:
+    parts = list(Path(file).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def _touches_numba(mutant: Mutant, src: Path, files: list[str] | None = None) -> bool:
+    """Whether a mutated file holds numba kernels, or is imported by a file that does (numba
+    caches are per file and do not see a changed constant of another module): their caches
+    must then be rebuilt. ``files``: the mutated files (default: the edits' files)."""
+    files = files if files is not None else [f for f, *_ in mutant.edits]
+    texts = [(src / f).read_text(encoding="utf-8") for f in files if (src / f).exists()]
+    if any(_NUMBA_RE.search(t) for t in texts):
+        return True
+    mods = [_module_name(f) for f in files]
+    pats = [re.compile(rf"^\s*(?:from\s+{re.escape(m)}\s+import|import\s+{re.escape(m)}\b)", re.M) for m in mods]
+    for p in _package_files(src) if (src / "inslab").is_dir() else []:
+        t = p.read_text(encoding="utf-8")
+        if _NUMBA_RE.search(t) and any(pat.search(t) for pat in pats):
+            return True
+    return False
 
 
 def _clear_numba_caches(root: Path) -> None:
@@ -189,7 +329,10 @@ def run(mutants, *, timeout: float = 900.0, log=print, keep: bool = False) -> li
                 f.parent.mkdir(parents=True, exist_ok=True)
                 if (base / file).exists():
                     shutil.copy2(base / file, f)
-            why = apply(m, probe)
+            moved = []
+            why = apply(m, probe, moved)
+            for file, anchor, target in moved:
+                log(f"  moved    {m.name}: {anchor or 'text'} of {file} is in {target}")
             if why is not None:
                 results.append(Outcome(m.name, m.category, "stale", 0.0, why, list(m.tests)))
                 log(f"  STALE    {m.name}: {why}")
@@ -208,9 +351,10 @@ def run(mutants, *, timeout: float = 900.0, log=print, keep: bool = False) -> li
             work = tmp / f"m{i}"
             _copy_tree(base, work / "src")
             src = work / "src"
+            files = mutated_files(m, src)
             why = apply(m, src)
             assert why is None, why
-            if _touches_numba(m, src):
+            if _touches_numba(m, src, files):
                 _clear_numba_caches(src)
             st, dt, out = _pytest(list(m.tests), src, timeout)
             status = {"failed": "killed", "passed": "survived"}.get(st, st)
@@ -268,8 +412,10 @@ def main(argv=None) -> int:
                     dst.parent.mkdir(parents=True, exist_ok=True)
                     if (ROOT / "src" / file).exists():
                         shutil.copy2(ROOT / "src" / file, dst)
-                why = apply(m, Path(d) / m.name)
-                print(f"{'stale' if why else 'ok':6s} {m.name}" + (f": {why}" if why else ""))
+                moved = []
+                why = apply(m, Path(d) / m.name, moved)
+                where = "".join(f" (moved: {a or 'text'} of {f} -> {t})" for f, a, t in moved)
+                print(f"{'stale' if why else 'ok':6s} {m.name}" + (f": {why}" if why else where))
                 bad += why is not None
         return 1 if bad else 0
     print(f"{len(ms)} mutants")

@@ -48,8 +48,8 @@ from inslab.alignment import linear as AL
 from inslab.alignment.modes import Mode
 from inslab.alignment.run import RAD2ARCMIN, mode_of, stage_parameters
 from inslab.earth import earth_model
-from inslab.errormodel.covariance import (VarianceTable, _constant_variance, _powers_apply, _rows_times,
-                                          _series_variance, noise_groups, van_loan)
+from inslab.errormodel._propagation import _powers_apply, _rows_times, _series_variance, van_loan
+from inslab.errormodel.covariance_sources import VarianceTable, _constant_variance, noise_groups
 from inslab.errors import FACTOR_OFFSET, N_ERROR_PARAMS, ErrorFactors
 from inslab.scenario import AlignmentSettings, Scenario
 

@@ -63,7 +63,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from inslab.errormodel import linear as L
+from inslab.errormodel import linear_equations as L
+from inslab.errormodel import linear_reference as LR
 from inslab.motion import plan_motion
 from inslab.scenario import Scenario
 
@@ -226,7 +227,7 @@ class _Parked:
     """The parked problem in (p, p', psi, beta_zeta) form."""
 
     def __init__(self, scenario: Scenario):
-        ref0 = L.reference_initial(scenario)
+        ref0 = LR.reference_initial(scenario)
         e = scenario.errors.packed()
         self.ref0 = ref0
         c = L._terms(ref0, ref0.E_comp)
@@ -313,7 +314,7 @@ def closed_form(scenario: Scenario, kind: str = "auto") -> ClosedFormResult | No
     if kind not in KINDS:
         raise ValueError(f"closed_form: unknown kind {kind!r}; expected auto or one of {', '.join(KINDS)}")
     plan = plan_motion(scenario)
-    if not L._is_parked(plan):
+    if not LR._is_parked(plan):
         return None
     if not (scenario.model.coriolis and scenario.model.gravity_projection):
         return None
@@ -321,7 +322,7 @@ def closed_form(scenario: Scenario, kind: str = "auto") -> ClosedFormResult | No
         return None
     if scenario.run.duration is None:
         scenario = scenario.replace(run=replace(scenario.run, duration=plan.duration))
-    t = L._output_grid(scenario, plan)
+    t = LR._output_grid(scenario, plan)
     pk = _Parked(scenario)
     x = getattr(pk, kind)(t)
     n = len(t)
@@ -329,7 +330,7 @@ def closed_form(scenario: Scenario, kind: str = "auto") -> ClosedFormResult | No
     ref = L.Reference(t=t, u=np.broadcast_to(r0.u, (n, 3, 3)).copy(), V=np.broadcast_to(r0.V, (n, 2)).copy(),
                       h=np.full(n, float(r0.h)), hdot=np.full(n, float(r0.hdot)),
                       a=np.broadcast_to(r0.a, (n, 3)).copy(), E_true=r0.E_true, E_comp=r0.E_comp)
-    cols = L.output_columns(ref, x)
+    cols = LR.output_columns(ref, x)
     cols["t_s"] = t
     params = {"R": pk.R, "g": pk.g, "nu": pk.nu, "U": pk.U, "latitude": math.asin(pk.s)}
     return ClosedFormResult(scenario, kind, cols, x, params, ASSUMPTIONS[kind])
@@ -378,7 +379,7 @@ def classical(scenario: Scenario) -> ClosedFormResult | None:
     from inslab.earth import EARTH_RATE, earth_model
 
     plan = plan_motion(scenario)
-    if not L._is_parked(plan):
+    if not LR._is_parked(plan):
         return None
     m = scenario.model
     if not (m.coriolis is True and m.gravity_projection and m.earth == "same" and m.inverse_radii == "exact"):

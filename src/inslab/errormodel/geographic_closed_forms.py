@@ -57,6 +57,7 @@ import numpy as np
 
 from inslab.errormodel import closed_forms as CF
 from inslab.errormodel import geographic_linear as GL
+from inslab.errormodel import linear_reference as LR
 from inslab.motion import plan_motion
 from inslab.scenario import Scenario
 
@@ -179,7 +180,7 @@ def closed_form(scenario: Scenario, kind: str = "auto") -> CF.ClosedFormResult |
     if kind not in KINDS:
         raise ValueError(f"closed_form: unknown kind {kind!r}; expected auto or one of {', '.join(KINDS)}")
     plan = plan_motion(scenario)
-    if not CF.L._is_parked(plan):
+    if not LR._is_parked(plan):
         return None
     if scenario.model.coriolis is False:
         return None
@@ -187,7 +188,7 @@ def closed_form(scenario: Scenario, kind: str = "auto") -> CF.ClosedFormResult |
         return None
     if scenario.run.duration is None:
         scenario = scenario.replace(run=replace(scenario.run, duration=plan.duration))
-    t = CF.L._output_grid(scenario, plan)
+    t = LR._output_grid(scenario, plan)
     pk = _Parked(scenario)
     x = getattr(pk, kind)(t)
     cols = GL.output_columns(pk.ref0.constant(t), x)

@@ -37,7 +37,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from inslab._kernels import twin as _k
-from inslab.errormodel import linear as L
+from inslab.errormodel import linear_equations as L
+from inslab.errormodel.linear_equations import ERROR_COLUMNS as COLUMNS, ROWS
+from inslab.errormodel import linear_reference as LR
 from inslab.errors import FACTOR_OFFSET, N_ERROR_PARAMS
 from inslab.motion import plan_motion
 from inslab.scenario import NoiseSettings, Scenario
@@ -250,8 +252,6 @@ def output_rows(ref: GeoReference) -> np.ndarray:
     output's formulas (:func:`inslab.mechanization.geographic.geographic_output_columns`),
     which are linear in the state differences: err_north = dphi (M + h), err_east =
     dlambda (N + h) cos phi on the true Earth, err_track = heading error = alpha_z."""
-    from inslab.errormodel.models import ROWS
-
     S = ref.shape
     phi = ref.x[..., 0]
     Rm, Rn, _, _ = L._nav_radii(ref.E_true, phi, np.asarray(ref.h, dtype=float))
@@ -272,8 +272,6 @@ def output_rows(ref: GeoReference) -> np.ndarray:
 
 def output_columns(ref: GeoReference, x: np.ndarray) -> dict[str, np.ndarray]:
     """The error columns (units as named) from states x (S + (7,))."""
-    from inslab.errormodel.models import COLUMNS
-
     y = L._matvec(output_rows(ref), x)
     cols = {"t_s": np.asarray(ref.t, dtype=float)}
     for i, name in enumerate(COLUMNS):
@@ -298,8 +296,8 @@ def _reference_from_shared(scenario: Scenario, plan, shared: np.ndarray) -> GeoR
     t = shared[:, 0].copy()
     u6 = shared[:, 1:7]
     legs = np.asarray(plan.legs, dtype=float)
-    acc, hd = L.truth_accelerations(u6, t, legs, E_true, "right")
-    acc_l, hd_l = L.truth_accelerations(u6, t, legs, E_true, "left")
+    acc, hd = LR.truth_accelerations(u6, t, legs, E_true, "right")
+    acc_l, hd_l = LR.truth_accelerations(u6, t, legs, E_true, "left")
     same = np.array_equal(acc, acc_l) and np.array_equal(hd, hd_l)
     return GeoReference(t=t, x=shared[:, 10:14].copy(), h=shared[:, 7].copy(), hdot=hd,
                         f=specific_force_enu(acc, u6), E_true=E_true, E_comp=E_comp,
@@ -329,7 +327,7 @@ def reference_trajectory(scenario: Scenario, interval: float | None = None) -> G
     from inslab.simulation import run_direct
 
     if interval is None:
-        interval = L.reference_interval(scenario)
+        interval = LR.reference_interval(scenario)
     sc = scenario.replace(run=replace(scenario.run, output_interval=interval), errors=ErrorFactors(),
                           noise=NoiseSettings())
     st = run_direct(sc, np.zeros((1, N_ERROR_PARAMS)))

@@ -28,19 +28,19 @@ from types import ModuleType
 from typing import Callable
 
 import numpy as np
-from scipy.linalg import expm
 
 from inslab.errormodel import geographic_linear as GL
-from inslab.errormodel import linear as L
+from inslab.errormodel import linear_equations as L
+from inslab.errormodel import linear_reference as LR
+from inslab.errormodel._propagation import propagate_constant, propagate_rk4  # noqa: F401  (re-exported)
 from inslab.motion import plan_motion
 from inslab.scenario import Scenario
 
 #: the error columns (those of the direct run of every system), in order
 COLUMNS = L.ERROR_COLUMNS
-#: derived rows whose variance the covariance result also has: the heading error of the
-#: azimuth reference vs true north [arcmin] (orthodromic err_track + alpha_z; geographic alpha_z)
-DERIVED = ("err_heading_arcmin",)
-ROWS = COLUMNS + DERIVED
+#: derived rows (:data:`.linear_equations.DERIVED`) and all rows of the covariance result
+DERIVED = L.DERIVED
+ROWS = L.ROWS
 
 
 def orthodromic_output_rows(ref: L.Reference) -> np.ndarray:
@@ -136,8 +136,8 @@ class LinearModel:
 
 ORTHODROMIC = LinearModel(
     "orthodromic", L.STATE, (2, 3, 4), (0, 1), L.F, L.B, L.forcing, L.initial_matrix, L.initial_offset,
-    L.reference_initial, L.reference_trajectory, _orthodromic_constant, orthodromic_output_rows,
-    L.output_columns, _orthodromic_closed, L)
+    LR.reference_initial, LR.reference_trajectory, _orthodromic_constant, orthodromic_output_rows,
+    LR.output_columns, _orthodromic_closed, L)
 
 GEOGRAPHIC = LinearModel(
     "geographic", GL.STATE, (4, 5, 6), (2, 3), GL.F, GL.B, GL.forcing, GL.initial_matrix, GL.initial_offset,
@@ -163,63 +163,45 @@ def linear_model(scenario: Scenario) -> LinearModel:
 
 
 # -- solving ---------------------------------------------------------------------------------
-def propagate_constant(Fm: np.ndarray, g: np.ndarray, x0: np.ndarray, dt: float, n: int) -> np.ndarray:
-    """x at 0, dt, ..., (n-1) dt of x' = F x + g (F, g constant): one matrix exponential of the
-    augmented matrix [F g; 0 0] dt, then repeated matrix-vector products."""
-    m = Fm.shape[0]
-    A = np.zeros((m + 1, m + 1))
-    A[:m, :m] = Fm
-    A[:m, m] = g
-    Phi = expm(A * dt)
-    P, q = Phi[:m, :m], Phi[:m, m]
-    x = np.empty((n, m))
-    x[0] = x0
-    for k in range(1, n):
-        x[k] = P @ x[k - 1] + q
-    return x
-
-
-def propagate_rk4(Fs: np.ndarray, gs: np.ndarray, x0: np.ndarray, dt: float,
-                  Fs_left: np.ndarray | None = None, gs_left: np.ndarray | None = None) -> np.ndarray:
-    """x at the reference samples of x' = F(t) x + g(t) by the classical RK4 method with the
-    step of the samples; F, g at the half steps are the means of their neighbours. ``Fs``,
-    ``gs`` are the right limits at the samples, ``Fs_left``, ``gs_left`` the left limits (used
-    at the end of each step, so that a jump on a sample is not smeared over a step)."""
-    n, m = Fs.shape[0], Fs.shape[1]
-    if Fs_left is None:
-        Fs_left, gs_left = Fs, gs
-    x = np.empty((n, m))
-    x[0] = x0
-    xk = np.array(x0, dtype=float)
-    for k in range(n - 1):
-        F0, F1 = Fs[k], Fs_left[k + 1]
-        g0, g1 = gs[k], gs_left[k + 1]
-        Fh = 0.5 * (F0 + F1)
-        gh = 0.5 * (g0 + g1)
-        k1 = F0 @ xk + g0
-        k2 = Fh @ (xk + 0.5 * dt * k1) + gh
-        k3 = Fh @ (xk + 0.5 * dt * k2) + gh
-        k4 = F1 @ (xk + dt * k3) + g1
-        xk = xk + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        x[k + 1] = xk
-    return x
-
-
 def solve_linear(scenario: Scenario, *, reference=None, method: str = "auto"):
-    """Solve the linear error equations of a scenario's system along its truth trajectory
-    (:func:`inslab.errormodel.linear.solve_linear` documents the parameters); returns a
-    :class:`inslab.errormodel.linear.LinearResult` whose ``x`` is the system's error state."""
+    """Solve the linear error equations of a scenario's system along its truth trajectory.
+
+    The system's model comes from the registry :data:`inslab.errormodel.models.LINEAR_MODELS`
+    (``[system] kind``: :mod:`.linear`'s equations for "orthodromic",
+    :mod:`.geographic_linear` for "geographic"); ``[model] platform`` may be either value
+    (the linear equations linearise both platform models).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    reference : Reference, optional
+        A reference trajectory from the model's ``reference_trajectory`` (to share one between several
+        error sets on the same motion); its interval must divide the output interval.
+    method : {"auto", "expm", "rk4", "scheme"}
+        "expm": the parked case, F constant: exact discretisation on the output interval.
+        "rk4": fixed-step RK4 with F, B from the reference trajectory. "auto": expm when
+        parked, rk4 otherwise. "scheme" (parked only): the error equations discretised by the
+        direct run's own scheme and step (``run.integrator``, ``run.step``), which reproduces
+        its method error too (the rectangle scheme's growth of the Schuler oscillation,
+        ~exp(n nu^2 tau^2 / 2)); the continuous solutions ("expm", "rk4") do not have it.
+
+    Returns
+    -------
+    LinearResult
+        Columns ``t_s`` and :data:`ERROR_COLUMNS` at the same output times as
+        :func:`inslab.simulation.simulate`.
+    """
     model = linear_model(scenario)
     plan = plan_motion(scenario)
     if scenario.run.duration is None:
         scenario = scenario.replace(run=replace(scenario.run, duration=plan.duration))
-    t_out = L._output_grid(scenario, plan)
+    t_out = LR._output_grid(scenario, plan)
     e = scenario.errors.packed()
     m = model.n_state
     if method == "auto":
-        method = "expm" if L._is_parked(plan) else "rk4"
+        method = "expm" if LR._is_parked(plan) else "rk4"
     if method in ("expm", "scheme"):
-        if not L._is_parked(plan):
+        if not LR._is_parked(plan):
             raise ValueError(f"solve_linear: method {method!r} needs a parked scenario (constant F)")
         ref0 = model.reference_initial(scenario)
         x0 = model.initial_matrix(ref0) @ e + model.initial_offset(ref0)
@@ -233,7 +215,7 @@ def solve_linear(scenario: Scenario, *, reference=None, method: str = "auto"):
             A = np.zeros((m + 1, m + 1))
             A[:m, :m] = model.F(ref0)
             A[:m, m] = g
-            P = np.linalg.matrix_power(L.scheme_propagator(A, scenario.run.step, get_method(scenario.run.integrator)),
+            P = np.linalg.matrix_power(LR.scheme_propagator(A, scenario.run.step, get_method(scenario.run.integrator)),
                                        scenario.run.decimation)
             x = np.empty((n, m))
             xa = np.append(x0, 1.0)
@@ -264,4 +246,4 @@ def solve_linear(scenario: Scenario, *, reference=None, method: str = "auto"):
         raise ValueError(f"solve_linear: unknown method {method!r}; expected auto, expm, rk4 or scheme")
     cols = model.output_columns(ref_out, x)
     cols["t_s"] = t_out
-    return L.LinearResult(scenario, cols, x, ref_out, method, model.name)
+    return LR.LinearResult(scenario, cols, x, ref_out, method, model.name)
