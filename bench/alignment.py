@@ -11,7 +11,8 @@ rounds of each round's median run (the best round beside it). Besides the whole 
 inside the kernel (``_kernel.run_stage``) is reported. The members' noise keys are made before the timed call
 (a Monte Carlo has them). The machine's load average is printed before and after.
 
-Run: python3 bench/alignment.py [--quick] [--base REV] [--rounds N] [--json PATH]
+Run: python3 bench/alignment.py [--quick] [--base REV] [--rounds N] [--members N ...] [--models M ...]
+[--json PATH]
 (prints the Markdown table of docs/performance.md, "Alignment batch").
 """
 from __future__ import annotations
@@ -171,10 +172,19 @@ def main(argv=None):
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="one round; the previous version without 10 000 members")
     ap.add_argument("--json", help="also write the figures to this file")
+    ap.add_argument("--members", type=int, nargs="+", metavar="N",
+                    help=f"member counts to measure (default {' '.join(map(str, MEMBERS))})")
+    ap.add_argument("--models", nargs="+", choices=MODELS, help="platform models (default both)")
     a = ap.parse_args(argv)
+    if a.rounds < 1:
+        ap.error(f"--rounds: {a.rounds} is not a number of rounds; expected an integer >= 1")
+    if a.members and min(a.members) < 1:
+        ap.error(f"--members: {min(a.members)} is not a member count; expected integers >= 1")
     rounds = 1 if a.quick else a.rounds
-    base_members = MEMBERS[:2] if a.quick else MEMBERS
-    res = measure(a.base or None, rounds, base_members=base_members)
+    members = tuple(a.members) if a.members else MEMBERS
+    base_members = members if a.members else (MEMBERS[:2] if a.quick else MEMBERS)
+    res = measure(a.base or None, rounds, members=members, base_members=base_members,
+                  models=tuple(a.models) if a.models else MODELS)
     for line in table(res):
         print(line)
     print(f"load average (1, 5, 15 min): before {res['load_before']}, after {res['load_after']}")

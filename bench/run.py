@@ -192,6 +192,29 @@ if what == "batch":
     sc = Scenario(run=RunSettings(3600.0, 0.1, 10.0))
     run_direct(Scenario(run=RunSettings(10.0, 0.1, 10.0)), errs[:16])
     fn = lambda: run_direct(sc, errs)
+elif what in ("batch_noise", "batch_rk4", "geo", "exact"):
+    # the other kernels (bench/run.py --kernels): the blocked kernel with noise, the RK4 member
+    # kernel, the geographic kernel, the exact platform's member kernel
+    from dataclasses import replace
+    from inslab.batch import monte_carlo_errors
+    from inslab.errors import ErrorFactors
+    from inslab.scenario import ComputerModel, NoiseSettings, SystemSettings
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    sig = ErrorFactors(gyro_drift=(1e-8, 1e-8, 1e-8), accel_bias=(1e-3, 1e-3), tilt=(3e-4, 3e-4))
+    n, dur = {"batch_noise": (1000, 3600.0), "batch_rk4": (1000, 600.0), "geo": (64, 3600.0),
+              "exact": (1000, 600.0)}[what]
+    errs = monte_carlo_errors(sig, n, seed=1)
+    sc = Scenario(run=RunSettings(dur, 0.1, 10.0))
+    if what == "batch_noise":
+        sc = replace(sc, noise=NoiseSettings(gyro_arw=(1.7e-6,) * 3, accel_vrw=(1e-4, 1e-4), seed=1))
+    if what in ("batch_rk4", "exact"):
+        sc = replace(sc, run=replace(sc.run, integrator="rk4"))
+    if what == "exact":
+        sc = replace(sc, model=ComputerModel(platform="exact"))
+    if what == "geo":
+        sc = replace(sc, system=SystemSettings("geographic"))
+    run_direct(replace(sc, run=replace(sc.run, duration=10.0)), errs[:16])
+    fn = lambda: run_direct(sc, errs)
 else:
     sc = {"parked": parked, "cruise": cruise}[what]
     run_direct(Scenario(run=RunSettings(10.0, 0.01, 10.0), motion=sc.motion), parallel=False)
@@ -226,25 +249,71 @@ def base_tree(ref: str, tmp: Path) -> Path:
     return tmp / "src"
 
 
+def interleaved(base: Path, cur: Path, what: str, rounds: int, tmp: Path) -> dict:
+    """Figure ``what`` of the trees ``base`` and ``cur``: both numba caches warmed, then
+    ``rounds`` interleaved rounds (base, this, base, this, ...) of the median of 2 runs each."""
+    for src, name in ((base, "b"), (cur, "c")):  # warm both numba caches
+        probe(src, what, 1, tmp / f"cache-{name}")
+    tb, tc = [], []
+    for _ in range(rounds):
+        tb.append(statistics.median(probe(base, what, 2, tmp / "cache-b")))
+        tc.append(statistics.median(probe(cur, what, 2, tmp / "cache-c")))
+    ratios = [b / c for b, c in zip(tb, tc)]
+    return {"base_s": statistics.median(tb), "this_s": statistics.median(tc),
+            "speedup": statistics.median(tb) / statistics.median(tc), "round_speedups": ratios,
+            "noise": spread(ratios)}
+
+
 def bench_against_base(ref: str, rounds: int):
     """Single run (24 h parked at 0.01 s, one core) and batch, this tree vs ``ref``, interleaved."""
     out = {"base": ref}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         base = base_tree(ref, tmp)
-        cur = ROOT / "src"
         for what in ("parked", "batch"):
-            for src, name in ((base, "b"), (cur, "c")):  # warm both numba caches
-                probe(src, what, 1, tmp / f"cache-{name}")
-            tb, tc = [], []
-            for _ in range(rounds):
-                tb.append(statistics.median(probe(base, what, 2, tmp / "cache-b")))
-                tc.append(statistics.median(probe(cur, what, 2, tmp / "cache-c")))
-            ratios = [b / c for b, c in zip(tb, tc)]
-            out[what] = {"base_s": statistics.median(tb), "this_s": statistics.median(tc),
-                         "speedup": statistics.median(tb) / statistics.median(tc),
-                         "round_speedups": ratios, "noise": spread(ratios)}
+            out[what] = interleaved(base, ROOT / "src", what, rounds, tmp)
     return out
+
+
+#: the figures of ``--kernels``: (name, kernel measured, member-steps of one run)
+KERNEL_FIGURES = (("parked", "twin_chunk_rect (1 member, 24 h at 0.01 s, one core)", 8.64e6),
+                  ("cruise", "twin_chunk_rect (1 member, 2 h with turns at 0.01 s, one core)", 7.2e5),
+                  ("batch", "members_chunk_rect (1000 members, 1 h at 0.1 s)", 3.6e7),
+                  ("batch_noise", "members_chunk_rect with noise (1000 members, 1 h)", 3.6e7),
+                  ("batch_rk4", "shared_chunk + members_chunk, RK4 (1000 members, 600 s)", 6.0e6),
+                  ("exact", "shared_chunk + exact_members_chunk, RK4 (1000 members, 600 s)", 6.0e6),
+                  ("geo", "geo_chunk (64 members, 1 h at 0.1 s)", 2.304e6))
+
+
+def bench_kernels(ref: str, rounds: int, figures=None):
+    """Every direct-simulation kernel, this tree vs ``ref`` (a git revision), interleaved rounds
+    (base, this, base, this, ...), each side in its own processes and numba cache, the
+    ahead-of-time module off (INSLAB_NO_AOT: the JIT code of both trees)."""
+    out = {"base": ref, "rounds": rounds, "load_before": " ".join(f"{x:.2f}" for x in os.getloadavg())}
+    figs = [f for f in KERNEL_FIGURES if figures is None or f[0] in figures]
+    os.environ["INSLAB_NO_AOT"] = "1"
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        base = base_tree(ref, tmp)
+        for what, label, steps in figs:
+            r = interleaved(base, ROOT / "src", what, rounds, tmp)
+            out[what] = {"kernel": label, **r, "base_steps_per_s": steps / r["base_s"],
+                         "this_steps_per_s": steps / r["this_s"]}
+            print(f"{what}: {json.dumps(out[what])}", flush=True)
+    out["load_after"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    return out
+
+
+def kernels_table(res) -> list[str]:
+    """Markdown table of :func:`bench_kernels`: member-steps/s of both trees and their ratio."""
+    lines = ["| kernel | before (M member-steps/s) | after | after / before | per-round spread |",
+             "|---|---:|---:|---:|---:|"]
+    for what, _, _ in KERNEL_FIGURES:
+        r = res.get(what)
+        if r:
+            lines.append(f"| {r['kernel']} | {r['base_steps_per_s'] / 1e6:.2f} | {r['this_steps_per_s'] / 1e6:.2f} | "
+                         f"{r['speedup']:.3f} | {100 * r['noise']:.0f} % |")
+    return lines
 
 
 def bench_moving(rounds):
@@ -485,7 +554,20 @@ def main(argv=None):
     ap.add_argument("--base", default=DEFAULT_BASE, help="git revision to compare the speed-ups with")
     ap.add_argument("--out", default=str(ROOT / "docs" / "performance.md"))
     ap.add_argument("--from-json", help="only rewrite --out from the figures of this performance.json")
+    ap.add_argument("--kernels", nargs="*", metavar="FIGURE",
+                    help="only the direct-simulation kernels against --base (all, or the FIGUREs named: "
+                         + ", ".join(f[0] for f in KERNEL_FIGURES) + "); prints a table, writes nothing")
+    ap.add_argument("--rounds", type=int, help="interleaved rounds (default 3 with --quick, else 5)")
     a = ap.parse_args(argv)
+    if a.kernels is not None:
+        bad = sorted(set(a.kernels) - {f[0] for f in KERNEL_FIGURES})
+        if bad:
+            ap.error(f"--kernels: unknown figure(s) {', '.join(bad)}; expected some of "
+                     + ", ".join(f[0] for f in KERNEL_FIGURES))
+        res = bench_kernels(a.base, a.rounds or (3 if a.quick else 5), a.kernels or None)
+        print("\n".join(kernels_table(res)))
+        print(f"load average (1, 5, 15 min): before {res['load_before']}, after {res['load_after']}")
+        return
     if a.from_json:
         write_doc(json.loads(Path(a.from_json).read_text()), a.out)
         print(f"wrote {a.out}")

@@ -20,7 +20,8 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-SOURCES = ("twin.py", "geodesy.py")
+#: the files whose code the module compiles (twin_chunk_rect and its building blocks)
+SOURCES = ("twin.py", "truth.py", "computer.py", "layout.py", "geodesy.py")
 STAMP = HERE / "_aot_stamp.txt"
 MODULE = "_aot"
 

@@ -25,15 +25,16 @@ The NumPy twin is :mod:`inslab.mechanization.exact_numpy`.
 import numpy as np
 from numba import njit, prange
 
-from inslab._kernels.twin import (
-    _clone,
+from inslab._kernels.computer import (
     earth_radius_newton_start,
     earth_scalars,
     gain_form,
+    member_output,
     rhs_core,
     rk_combine,
     stage_state,
 )
+from inslab._kernels.members import _clone
 
 N_EXACT = 12
 Q0 = 8  # index of the quaternion's scalar part in the real state
@@ -124,10 +125,7 @@ def _exact_members_chunk(k0, k1, tau, ta, tb, stage_buf, E_comp, errs, real_x, o
                 exact_rhs(xs, sg, E_comp, err, sg[5:8], K[i])
             rk_combine(x, K, tb, tau)
             normalise_quaternion(x)
-            if (k + 1) % decim == 0:
-                r = (k + 1) // decim
-                for n in range(N_EXACT):
-                    out_members[mbr, r, n] = x[n]
+            member_output(out_members, mbr, k, decim, x)
         for n in range(N_EXACT):
             real_x[mbr, n] = x[n]
 

@@ -24,7 +24,8 @@ Equations: ``docs/theory/i21.md``; the plain NumPy twin is
 import numpy as np
 from numba import njit
 
-from inslab._kernels.twin import (
+from inslab._kernels.computer import ideal_inputs, member_output, noisy_factors, rk_combine, rk_work, stage_state
+from inslab._kernels.layout import (
     E_A,
     E_CORIOLIS,
     E_E2,
@@ -37,20 +38,10 @@ from inslab._kernels.twin import (
     ER_I2_GAIN,
     ER_I2_OFF,
     ER_SCALE,
-    N_ERR,
-    P_TRUTH,
-    leg_index,
-    macro_end,
-    rk_combine,
-    stage_state,
-    truth_interp,
-    truth_macro,
-    truth_row_u,
-    write_shared_row,
 )
+from inslab._kernels.truth import shared_row, stage_fractions, truth_buffers, truth_interp, truth_step
 from inslab._kernels.exact_platform import normalise_quaternion, platform_from_trihedron, quaternion_rate
 from inslab.noise import N_STEP_CHANNELS as N_NOISE_CHANNELS
-from inslab.noise import step_terms as noise_step_terms
 
 N_GIDEAL = 4
 N_GREAL = 7
@@ -182,42 +173,23 @@ def geo_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, errs, trut
     nw = np.zeros(N_NOISE_CHANNELS)
     ns = tb.shape[0]
     nm = errs.shape[0]
-    k1v = np.empty(6)
-    k2v = np.empty(6)
-    k3v = np.empty(6)
-    k4v = np.empty(6)
-    tmp = np.empty(6)
-    tab = np.empty((P_TRUTH + 1, N_GSIG + 6))
-    node = np.empty(N_GSIG)
-    sg = np.empty(N_GSIG)
-    urow = np.empty(6)
-    Ki = np.empty((ns, N_GIDEAL))
-    Kr = np.empty((nm, ns, nr))
-    xs = np.empty(N_GIDEAL)
+    work, tab, node, sg, urow = truth_buffers(N_GSIG)
+    Ki, xs, om = rk_work(ns, N_GIDEAL)
+    Kr = np.empty((nm, ns, nr))   # every member's stages
     xrs = np.empty(nr)
-    om = np.empty(3)
     omr = np.empty(3)
-    zero_err = np.zeros(N_ERR)
-    zero_om = np.zeros(3)
-    cst = np.empty(ns)
-    for i in range(ns):
-        cst[i] = tsub[i] / m_sub
+    zero_err, zero_om = ideal_inputs()
+    cst = stage_fractions(tsub, m_sub)
     ileg = ileg_arr[0]
     kA = k0
     while kA < k1:
         # the orthodromic truth, with the true track's cos and sin in channels 5, 6
-        ileg = leg_index(legs, kA * tau + 0.5 * tau, ileg)
-        kB, rest = macro_end(legs, ileg, kA, k1, tau)
-        truth_macro(kA, kB, tau, legs, ileg, rest, E_true, truth_u, tab, node, k1v, k2v, k3v, k4v, tmp)
-        sc = P_TRUTH / (kB - kA)
+        ileg, kB, rest, sc = truth_step(kA, k1, tau, legs, ileg, E_true, truth_u, tab, node, work)
         for k in range(kA, kB):
             if noisy:
                 for m in range(nm):
-                    noise_step_terms(noise_p, noise_keys[m, 0], noise_keys[m, 1], k, noise_state[m], nbuf, nw)
-                    for n in range(3):
-                        nerr[m, ER_DRIFT + n] = errs[m, ER_DRIFT + n] + nbuf[n]
-                    nerr[m, ER_BIAS] = errs[m, ER_BIAS] + nbuf[3]
-                    nerr[m, ER_BIAS + 1] = errs[m, ER_BIAS + 1] + nbuf[4]
+                    noisy_factors(noise_p, noise_keys[m, 0], noise_keys[m, 1], k, noise_state[m], nbuf, nw,
+                                  errs[m], nerr[m])
             for i in range(ns):
                 stage_state(ideal_x, Ki, ta, i, tau, xs)
                 truth_interp(tab, (k - kA + cst[i]) * sc, 0, N_GSIG, sg)
@@ -230,13 +202,8 @@ def geo_chunk(k0, k1, tau, ta, tb, tsub, m_sub, legs, E_true, E_comp, errs, trut
                 rk_combine(real_x[m], Kr[m], tb, tau)
                 if mode == GEO_EXACT:
                     normalise_quaternion(real_x[m], GQ0)
+                member_output(out_members, m, k, decim, real_x[m])
             if (k + 1) % decim == 0:
-                r = (k + 1) // decim
-                tt = (k + 1) * tau
-                truth_row_u(tab, k + 1, kA, kB, sc, truth_u, N_GSIG, urow)
-                write_shared_row(out_shared, r, tt, urow, legs, leg_index(legs, tt, ileg), ideal_x)
-                for m in range(nm):
-                    for n in range(nr):
-                        out_members[m, r, n] = real_x[m, n]
+                shared_row(out_shared, k, tau, decim, tab, kA, kB, sc, truth_u, N_GSIG, urow, legs, ileg, ideal_x)
         kA = kB
     ileg_arr[0] = ileg

@@ -12,4 +12,6 @@ integration schemes (docs/architecture.md).
   :mod:`inslab._kernels.geographic`, NumPy twin :mod:`inslab.mechanization.geographic_numpy`.
 - :mod:`inslab.mechanization.common` — what every run shares (Earth vectors, step grid).
 - :mod:`inslab.mechanization.schemes` — the explicit Runge-Kutta tableaux by name.
+- :mod:`inslab.mechanization.numpy_grid` — the NumPy twins' own tableaux and step grid (they
+  share no code with the kernels).
 """

@@ -25,18 +25,18 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
-from inslab.earth import EARTH_RATE, earth_model
+from inslab.earth import EARTH_RATE
 from inslab.mechanization.numpy_twin import (
-    TABLEAUX,
     TwinStates,
-    _computer_earth,
     _computer_rhs,
     _ComputerParams,
     _Gravity,
     _Legs,
     _prime_vertical,
     _Truth,
+    computer_params,
     cosines_from_angles,
+    step_grid,
 )
 
 __all__ = ["run_exact_twin", "reference_at_rest", "platform_angles"]
@@ -44,23 +44,6 @@ __all__ = ["run_exact_twin", "reference_at_rest", "platform_angles"]
 
 def _skew(w):
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-
-
-def _params(scenario):
-    true_ell = earth_model(scenario.earth.model, scenario.earth.radius)
-    err = scenario.errors
-    ideal_p = _ComputerParams(a=true_ell.a, e2=true_ell.e2, eps=(0.0 if true_ell.is_sphere else true_ell.ep2),
-                              coriolis=True, gravity_projection=True)
-    ca, ce2, ceps = _computer_earth(scenario, true_ell)
-    real_p = _ComputerParams(
-        a=ca, e2=ce2, eps=ceps,
-        coriolis=(scenario.model.coriolis if scenario.model.coriolis == "transport_only"
-                  else bool(scenario.model.coriolis)),
-        gravity_projection=bool(scenario.model.gravity_projection),
-        ks=tuple(err.accel_scale), ba=tuple(err.accel_bias), k1=tuple(err.integrator1_gain),
-        b1=tuple(err.integrator1_offset), k2=tuple(err.integrator2_gain), b2=tuple(err.integrator2_offset),
-        kc=tuple(err.correction_gain), drift=tuple(err.gyro_drift))
-    return true_ell, ideal_p, real_p
 
 
 def _real_exact_rhs(p: _ComputerParams, xr, acc, h, hdot, omega_ideal):
@@ -108,15 +91,8 @@ def run_exact_twin(scenario, legs: dict, n_steps: int | None = None) -> TwinStat
     Returns a :class:`~inslab.mechanization.numpy_twin.TwinStates` whose ``real`` is
     (n_out, 11): u~ (6), V~ (2) and the platform's rotation vector (3) [rad].
     """
-    run = scenario.run
-    tau = float(run.step)
-    dec = int(run.decimation)
-    if n_steps is None:
-        n_steps = int(round((3600.0 if run.duration is None else float(run.duration)) / tau))
-    tab = TABLEAUX[run.integrator]
-    n_sub = tab.truth_substeps
-    sub_index = [int(round(ci * n_sub)) for ci in tab.c]
-    true_ell, ideal_p, real_p = _params(scenario)
+    tau, dec, n_steps, tab, n_sub, sub_index = step_grid(scenario, n_steps)
+    true_ell, ideal_p, real_p = computer_params(scenario)
     motion = _Legs(legs)
     truth = _Truth(true_ell, _Gravity(true_ell, scenario.earth.gravity), motion)
     u_true, x, xr = _initial(scenario, ideal_p, real_p, motion(0.0), scenario.start.track)
@@ -171,7 +147,7 @@ def reference_at_rest(scenario, t_out, *, rtol: float = 1e-11) -> dict:
     At rest the ideal computer is an equilibrium (its state is the truth's), so it is not
     integrated. Returns ``{"t": (n,), "ideal": (8,), "real": (n, 8), "alpha": (n, 3)}``.
     """
-    true_ell, ideal_p, real_p = _params(scenario)
+    true_ell, ideal_p, real_p = computer_params(scenario)
     zero = {k: np.zeros(1) for k in ("t0", "s0", "sdot", "th0", "thdot", "hdot")}
     motion = _Legs(dict(zero, h0=np.array([scenario.start.altitude])))
     truth = _Truth(true_ell, _Gravity(true_ell, scenario.earth.gravity), motion)

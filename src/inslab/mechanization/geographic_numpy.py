@@ -31,7 +31,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from inslab.earth import EARTH_RATE, earth_model
-from inslab.mechanization.numpy_twin import TABLEAUX, TwinStates, _Gravity, _Legs, _Truth, cosines_from_angles
+from inslab.mechanization.numpy_twin import TwinStates, _Gravity, _Legs, _Truth, cosines_from_angles, step_grid
 
 __all__ = ["GeoTwinStates", "run_geographic_twin"]
 
@@ -120,14 +120,7 @@ def run_geographic_twin(scenario, legs: dict, n_steps: int | None = None, noise_
     5), optional: random drift x, y, z [rad/s] and bias x, y [m/s^2] held during each step
     (:func:`inslab.noise.sequence`).
     """
-    run = scenario.run
-    tau = float(run.step)
-    dec = int(run.decimation)
-    if n_steps is None:
-        n_steps = int(round((3600.0 if run.duration is None else float(run.duration)) / tau))
-    tab = TABLEAUX[run.integrator]
-    n_sub = tab.truth_substeps
-    sub_index = [int(round(ci * n_sub)) for ci in tab.c]
+    tau, dec, n_steps, tab, n_sub, sub_index = step_grid(scenario, n_steps)
     ell = earth_model(scenario.earth.model, scenario.earth.radius)
     motion = _Legs(legs)
     truth = _Truth(ell, _Gravity(ell, scenario.earth.gravity), motion)

@@ -22,12 +22,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from fractions import Fraction
 
 import numpy as np
 
 from inslab.earth import EARTH_RATE, Ellipsoid, earth_model
 from inslab.errors import ErrorFactors
+from inslab.mechanization.numpy_grid import TABLEAUX, Tableau, step_grid  # noqa: F401  (re-exported)
 
 __all__ = ["TwinStates", "run_twin", "TABLEAUX"]
 
@@ -65,58 +65,6 @@ class TwinStates:
     truth_v: np.ndarray
     ideal: np.ndarray
     real: np.ndarray
-
-
-# ----------------------------------------------------------------------------------------
-# Runge-Kutta tableaux (registry, not if/elif on names)
-# ----------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Tableau:
-    """An explicit Runge-Kutta (Butcher) tableau.
-
-    Attributes
-    ----------
-    c : tuple of float
-        Stage nodes, fractions of the step [-].
-    a : tuple of tuple of float
-        Strictly lower-triangular stage coefficients a_ij [-].
-    b : tuple of float
-        Weights [-].
-    """
-
-    c: tuple
-    a: tuple
-    b: tuple
-
-    @property
-    def n_stages(self) -> int:
-        """Number of stages."""
-        return len(self.c)
-
-    @property
-    def truth_substeps(self) -> int:
-        """Truth steps per computer step: 1 when every node is 0 or 1, 2 with half steps.
-
-        The truth grid must contain every stage time t_k + c_i tau; this is the least
-        common denominator of the nodes (``docs/model.md``: tau, or tau/2 for ``rk4``).
-        """
-        m = 1
-        for ci in self.c:
-            d = Fraction(ci).limit_denominator(1000).denominator
-            m = m * d // math.gcd(m, d)
-        return m
-
-
-#: the mechanization schemes by ``[run] integrator`` name
-TABLEAUX: dict[str, Tableau] = {
-    "rectangle": Tableau(c=(0.0,), a=((),), b=(1.0,)),
-    "heun": Tableau(c=(0.0, 1.0), a=((), (1.0,)), b=(0.5, 0.5)),
-    "rk4": Tableau(
-        c=(0.0, 0.5, 0.5, 1.0),
-        a=((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)),
-        b=(1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0),
-    ),
-}
 
 
 # ----------------------------------------------------------------------------------------
@@ -473,6 +421,30 @@ def _computer_earth(scenario, true_ell: Ellipsoid) -> tuple[float, float, float]
 # ----------------------------------------------------------------------------------------
 # The run
 # ----------------------------------------------------------------------------------------
+def computer_params(scenario):
+    """(true ellipsoid, ideal computer's parameters, real computer's parameters) of a scenario:
+    the ideal computer on the true Earth with every term, the real one with the scenario's
+    ``[model]`` and error factors."""
+    true_ell = earth_model(scenario.earth.model, scenario.earth.radius)
+    err: ErrorFactors = scenario.errors
+    ideal_p = _ComputerParams(
+        a=true_ell.a, e2=true_ell.e2, eps=(0.0 if true_ell.is_sphere else true_ell.ep2),
+        coriolis=True, gravity_projection=True,
+    )
+    ca, ce2, ceps = _computer_earth(scenario, true_ell)
+    real_p = _ComputerParams(
+        a=ca, e2=ce2, eps=ceps,
+        coriolis=(scenario.model.coriolis if scenario.model.coriolis == "transport_only"
+                  else bool(scenario.model.coriolis)),
+        gravity_projection=bool(scenario.model.gravity_projection),
+        ks=tuple(err.accel_scale), ba=tuple(err.accel_bias),
+        k1=tuple(err.integrator1_gain), b1=tuple(err.integrator1_offset),
+        k2=tuple(err.integrator2_gain), b2=tuple(err.integrator2_offset),
+        kc=tuple(err.correction_gain), drift=tuple(err.gyro_drift),
+    )
+    return true_ell, ideal_p, real_p
+
+
 def run_twin(scenario, legs: dict, n_steps: int | None = None, noise_terms=None) -> TwinStates:
     """Direct modelling of the ideal and the real computer on one prescribed motion.
 
@@ -499,44 +471,14 @@ def run_twin(scenario, legs: dict, n_steps: int | None = None, noise_terms=None)
     TwinStates
         Samples at steps 0, dec, 2 dec, ... <= n_steps.
     """
-    run = scenario.run
-    tau = float(run.step)
-    dec = int(run.decimation)
-    if not (tau > 0 and dec >= 1):
-        raise ValueError("run.step must be > 0 and output_interval a multiple >= 1 of it")
-    if n_steps is None:
-        duration = 3600.0 if run.duration is None else float(run.duration)
-        n_steps = int(round(duration / tau))
-    try:
-        tab = TABLEAUX[run.integrator]
-    except KeyError:
-        raise ValueError(f"unknown integrator {run.integrator!r}; expected one of "
-                         f"{', '.join(TABLEAUX)}") from None
-    n_sub = tab.truth_substeps
-    sub_index = [int(round(ci * n_sub)) for ci in tab.c]
+    tau, dec, n_steps, tab, n_sub, sub_index = step_grid(scenario, n_steps)
 
     # --- Earths and the truth
-    true_ell = earth_model(scenario.earth.model, scenario.earth.radius)
+    true_ell, ideal_p, real_p = computer_params(scenario)
     gravity = _Gravity(true_ell, scenario.earth.gravity)
     motion = _Legs(legs)
     truth = _Truth(true_ell, gravity, motion)
-
     err: ErrorFactors = scenario.errors
-    ideal_p = _ComputerParams(
-        a=true_ell.a, e2=true_ell.e2, eps=(0.0 if true_ell.is_sphere else true_ell.ep2),
-        coriolis=True, gravity_projection=True,
-    )
-    ca, ce2, ceps = _computer_earth(scenario, true_ell)
-    real_p = _ComputerParams(
-        a=ca, e2=ce2, eps=ceps,
-        coriolis=(scenario.model.coriolis if scenario.model.coriolis == "transport_only"
-                  else bool(scenario.model.coriolis)),
-        gravity_projection=bool(scenario.model.gravity_projection),
-        ks=tuple(err.accel_scale), ba=tuple(err.accel_bias),
-        k1=tuple(err.integrator1_gain), b1=tuple(err.integrator1_offset),
-        k2=tuple(err.integrator2_gain), b2=tuple(err.integrator2_offset),
-        kc=tuple(err.correction_gain), drift=tuple(err.gyro_drift),
-    )
 
     # --- initial conditions (factors 1-4)
     st = scenario.start
