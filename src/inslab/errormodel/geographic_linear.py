@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import ClassVar
 
 import numpy as np
 
@@ -40,6 +41,7 @@ from inslab._kernels import twin as _k
 from inslab.errormodel import linear_equations as L
 from inslab.errormodel.linear_equations import ERROR_COLUMNS as COLUMNS, ROWS
 from inslab.errormodel import linear_reference as LR
+from inslab.errormodel.reference_base import TrajectoryReference
 from inslab.errors import FACTOR_OFFSET, N_ERROR_PARAMS
 from inslab.motion import plan_motion
 from inslab.scenario import NoiseSettings, Scenario
@@ -52,7 +54,7 @@ RAD2ARCMIN = L.RAD2ARCMIN
 
 
 @dataclass(frozen=True)
-class GeoReference:
+class GeoReference(TrajectoryReference):
     """The reference (ideal) state of the geographic computer and the true specific force.
 
     All arrays share the leading shape ``S`` (``()`` one time, ``(n,)`` a trajectory).
@@ -84,24 +86,8 @@ class GeoReference:
     f_left: np.ndarray | None = field(default=None, repr=False)
     hdot_left: np.ndarray | None = field(default=None, repr=False)
 
-    @property
-    def shape(self) -> tuple:
-        return np.shape(self.t)
-
-    def __len__(self) -> int:
-        return 1 if self.shape == () else self.shape[0]
-
-    def at(self, i) -> "GeoReference":
-        """The reference at sample(s) ``i``."""
-        return replace(self, t=self.t[i], x=self.x[i], h=self.h[i], hdot=self.hdot[i], f=self.f[i],
-                       f_left=None if self.f_left is None else self.f_left[i],
-                       hdot_left=None if self.hdot_left is None else self.hdot_left[i])
-
-    def left(self) -> "GeoReference":
-        """The reference with the left limits (itself when continuous)."""
-        if self.f_left is None:
-            return self
-        return replace(self, f=self.f_left, hdot=self.hdot_left, f_left=None, hdot_left=None)
+    _SAMPLED: ClassVar[tuple[str, ...]] = ("t", "x", "h", "hdot", "f")
+    _LEFT: ClassVar[dict[str, str]] = {"f": "f_left", "hdot": "hdot_left"}
 
     def constant(self, t: np.ndarray) -> "GeoReference":
         """This one-time reference repeated at the times ``t`` (the parked case)."""

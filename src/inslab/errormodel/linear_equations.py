@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import ClassVar
 
 import numpy as np
 
 from inslab._kernels import twin as _k
+from inslab.errormodel.reference_base import TrajectoryReference
 from inslab.errors import FACTOR_OFFSET, N_ERROR_PARAMS
 
 
@@ -36,7 +38,7 @@ ROWS = ERROR_COLUMNS + DERIVED
 
 # -- the reference ---------------------------------------------------------------------------
 @dataclass(frozen=True)
-class Reference:
+class Reference(TrajectoryReference):
     """The reference (ideal) state about which the equations are linearised.
 
     All arrays share the leading shape ``S`` (``()`` for one time, ``(n,)`` for a trajectory).
@@ -73,25 +75,8 @@ class Reference:
     a_left: np.ndarray | None = field(default=None, repr=False)
     hdot_left: np.ndarray | None = field(default=None, repr=False)
 
-    @property
-    def shape(self) -> tuple:
-        return np.shape(self.t)
-
-    def __len__(self) -> int:
-        return 1 if self.shape == () else self.shape[0]
-
-    def at(self, i) -> "Reference":
-        """The reference at sample(s) ``i`` of a trajectory."""
-        return replace(self, t=self.t[i], u=self.u[i], V=self.V[i], h=self.h[i],
-                       hdot=self.hdot[i], a=self.a[i],
-                       a_left=None if self.a_left is None else self.a_left[i],
-                       hdot_left=None if self.hdot_left is None else self.hdot_left[i])
-
-    def left(self) -> "Reference":
-        """The reference with the left limits of the accelerations (itself when continuous)."""
-        if self.a_left is None:
-            return self
-        return replace(self, a=self.a_left, hdot=self.hdot_left, a_left=None, hdot_left=None)
+    _SAMPLED: ClassVar[tuple[str, ...]] = ("t", "u", "V", "h", "hdot", "a")
+    _LEFT: ClassVar[dict[str, str]] = {"a": "a_left", "hdot": "hdot_left"}
 
     @property
     def lat(self) -> np.ndarray:
