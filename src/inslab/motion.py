@@ -87,6 +87,8 @@ class MotionPlan:
         destination).
     phases : tuple of Phase
         The phases of a flight (empty for the other kinds).
+    fit : inslab.track.fit.TrackFit or None
+        A recorded track's fit (leg step, acceleration step, residuals at the points).
     """
 
     legs: np.ndarray
@@ -94,6 +96,7 @@ class MotionPlan:
     duration: float
     distance: float | None = None
     phases: tuple[Phase, ...] = ()
+    fit: object | None = None
 
     def as_dict(self) -> dict[str, np.ndarray]:
         return {name: self.legs[:, i].copy() for i, name in enumerate(LEG_COLUMNS)}
@@ -263,6 +266,8 @@ def plan_motion(scenario: Scenario) -> MotionPlan:
         s0 = 0.0
         if duration is None:
             duration = float(sum(l.duration for l in legs))
+    elif m.kind == "track":
+        return _track_plan(scenario, duration)
     else:
         raise ValueError(f"motion.kind: unknown kind {m.kind!r}")
     if duration is None:
@@ -297,6 +302,21 @@ def plan_motion(scenario: Scenario) -> MotionPlan:
             phases.append(Phase(name, ta, tb, xb - xa, (sa, sb), (ha, hb)))
             i += len(phase)
     return MotionPlan(table, float(track), float(duration), distance, tuple(phases))
+
+
+def _track_plan(scenario: Scenario, duration: float | None) -> MotionPlan:
+    """The fine legs of a recorded track (:mod:`inslab.track.fit`); the run lasts until the
+    last point unless a duration is given (after it: speed, heading and altitude held)."""
+    from inslab.earth import earth_model
+    from inslab.track.fit import fit_track
+
+    m = scenario.motion
+    if not m.points:
+        raise ValueError("motion.points: a track motion needs its points")
+    ell = earth_model(scenario.earth.model, scenario.earth.radius)
+    fit = fit_track(m.points, ell.a, ell.f, m.smoothing, scenario.run.step)
+    table = np.column_stack([fit.legs, np.cos(fit.legs[:, 3]), np.sin(fit.legs[:, 3])])
+    return MotionPlan(table, fit.track, fit.duration if duration is None else float(duration), None, (), fit)
 
 
 class Profile(NamedTuple):

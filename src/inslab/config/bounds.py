@@ -13,9 +13,11 @@ DEFAULT_SCENARIO_PATH = Path(__file__).resolve().parent.parent / "data" / "defau
 #: accepted ``[earth] model`` names
 EARTH_MODELS = (*ELLIPSOIDS, "sphere")
 #: accepted ``[motion] kind`` names
-MOTION_KINDS = ("parked", "cruise", "route", "legs", "flight")
+MOTION_KINDS = ("parked", "cruise", "route", "legs", "flight", "track")
 #: kinds whose run lasts, without ``run.duration``, until the motion ends (arrival, landing)
-_UNTIL_ARRIVAL = ("route", "flight")
+_UNTIL_ARRIVAL = ("route", "flight", "track")
+#: largest time between neighbouring points of a track without motion.max_gap [s]
+DEFAULT_MAX_GAP = 600.0
 #: accepted ``[model] inverse_radii`` names
 INVERSE_RADII = ("exact", "first_order")
 #: accepted ``[model] earth`` names

@@ -1,4 +1,5 @@
-"""Validation of the ``[motion]`` table: parked, cruise, route, legs and flight."""
+"""Validation of the ``[motion]`` table: parked, cruise, route, legs, flight and track
+(the track kind's keys in :mod:`inslab.config.track`)."""
 from __future__ import annotations
 
 import math
@@ -15,6 +16,7 @@ from inslab.config.bounds import (
     MOTION_KINDS,
 )
 from inslab.config.schema import _MotionIn
+from inslab.config.track import TRACK_KEYS, read_track_motion
 from inslab.config.values import (
     _altitude,
     _check_altitude,
@@ -93,6 +95,9 @@ def _build_motion(m: _MotionIn, start: StartPoint, earth: EarthSettings) -> Moti
     else:
         _unused(m.initial_speed, "motion.initial_speed", why + ' (only with "legs"' +
                 ('; a flight starts at rest)' if kind == "flight" else ")"))
+    if kind != "track":
+        for name in TRACK_KEYS:
+            _unused(getattr(m, name), f"motion.{name}", why + ' (only with "track")')
     if kind == "flight":
         kw.update(_read_flight(m, earth))
         motion = Motion(**kw)
@@ -100,6 +105,8 @@ def _build_motion(m: _MotionIn, start: StartPoint, earth: EarthSettings) -> Moti
         return motion
     for name in _FLIGHT_KEYS:
         _unused(getattr(m, name), f"motion.{name}", why + ' (only with "flight")')
+    if kind == "track":
+        kw.update(read_track_motion(m, earth))
     return Motion(**kw)
 
 

@@ -86,12 +86,13 @@ def describe(sc: Scenario) -> tuple[str, str]:
                 "route": f"route at {m.speed:g} m/s", "legs": f"legs motion ({len(m.legs)} legs, "
                 f"initial speed {m.initial_speed:g} m/s)",
                 "flight": f"flight profile (take-off, climb, cruise at {m.cruise_speed:g} m/s and "
-                f"{m.cruise_altitude:g} m, descent, landing)"}
+                f"{m.cruise_altitude:g} m, descent, landing)", "track": f"recorded track ({len(m.points)} points)"}
     kinds_ru = {"parked": "стоянка", "cruise": f"полёт по ортодромии со скоростью {m.speed:g} м/с",
                 "route": f"маршрут со скоростью {m.speed:g} м/с", "legs": f"участки движения ({len(m.legs)}, "
                 f"начальная скорость {m.initial_speed:g} м/с)",
                 "flight": f"профиль полёта (взлёт, набор высоты, крейсерский полёт со скоростью {m.cruise_speed:g} м/с "
-                f"на высоте {m.cruise_altitude:g} м, снижение, посадка)"}
+                f"на высоте {m.cruise_altitude:g} м, снижение, посадка)",
+                "track": f"записанная траектория ({len(m.points)} точек)"}
     en = (f"{kinds_en[m.kind]}, start {lat:.2f}°, {lon:.2f}°, track {trk:g}°, altitude {st.altitude:g} m, "
           f"Earth {sc.earth.model}, {hours} h, step {sc.run.step:g} s ({sc.run.integrator})")
     ru = (f"{kinds_ru[m.kind]}, начальная точка {lat:.2f}°, {lon:.2f}°, путевой угол {trk:g}°, высота "
