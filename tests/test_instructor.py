@@ -285,3 +285,159 @@ def test_class_folder_roles_store_and_csv(tmp_path):
     assert v.factor_text in en and "Schuler period" in en and v.limit_text in en
     with pytest.raises(InstructorError, match="no such student"):
         f.variant("s09")
+
+
+# -- tasks 3, 7, 8, 9: the key against values computed here -------------------------------
+A_WGS, F_WGS = 6378137.0, 1 / 298.257223563       # WGS-84, written here
+E2 = F_WGS * (2 - F_WGS)
+B_WGS = A_WGS * (1 - F_WGS)
+
+
+def _n(lat):
+    """Prime-vertical radius of WGS-84 [m]."""
+    return A_WGS / math.sqrt(1 - E2 * math.sin(lat) ** 2)
+
+
+def _run_toml(tmp_path, body: str):
+    """A direct run of a scenario written here as TOML (the factor and the model set by hand)."""
+    p = tmp_path / "s.toml"
+    p.write_text(body, encoding="utf-8")
+    r = inslab.simulate(inslab.load_scenario(p))
+    return np.asarray(r.t_s), np.asarray(r["err_north_m"]), np.asarray(r["err_east_m"])
+
+
+def _sphere_toml(lat, speed, radius, step="1 s"):
+    return f"""[run]
+duration = "1 h"
+step = "{step}"
+output_interval = "1 min"
+integrator = "rk4"
+[earth]
+model = "WGS84"
+[start]
+latitude = "{lat} deg"
+longitude = "37.62 deg"
+track = "90 deg"
+[motion]
+kind = "cruise"
+speed = "{speed} m/s"
+[model]
+earth = "sphere"
+sphere_radius = "{radius} m"
+"""
+
+
+@pytest.mark.parametrize("lat, speed", [(30.0, 150.0), (55.0, 250.0), (70.0, 300.0)])
+def test_task3_sphere_error_against_a_run_written_here_and_the_closed_form(tmp_path, lat, speed):
+    v = var("5", 1.0, lat, speed)
+    key = A.QUANTITIES["sphere_error_1h"].compute(v)
+    r1 = (2 * A_WGS + B_WGS) / 3
+    t, n, e = _run_toml(tmp_path, _sphere_toml(lat, speed, r1))
+    i = int(np.argmin(abs(t - HOUR)))
+    # the same run written by hand: only the TOML reader and the float order differ (1 mm)
+    assert key == pytest.approx(math.hypot(n[i], e[i]), abs=1e-3)
+    # the Schuler-loop amplitude of a rate error V (1/R~ - 1/N) flying east: V |1 - R~/N| / ν
+    # (closed form); the error at 1 h (0.71 of a Schuler period) is 1.0-1.15 of it
+    amp = speed * abs(1 - r1 / _n(math.radians(lat))) / math.sqrt(G / r1)
+    assert 1.0 < key / amp < 1.15, key / amp
+    # the error is linear in the radius difference: the computer's sphere of radius a instead
+    # of R1 scales it by (N - a)/(N - R1) within 3 % (the products of errors neglected)
+    t, n, e = _run_toml(tmp_path, _sphere_toml(lat, speed, A_WGS))
+    ratio = math.hypot(n[i], e[i]) / key
+    nn = _n(math.radians(lat))
+    assert ratio == pytest.approx((nn - A_WGS) / (nn - r1), rel=0.03)
+
+
+@pytest.mark.parametrize("lat, speed", [(30.0, 150.0), (70.0, 300.0)])
+def test_task7_i21_azimuth_command_closed_form(lat, speed):
+    phi = math.radians(lat)
+    want = U * math.sin(phi) + speed * math.tan(phi) / _n(phi)
+    assert A.QUANTITIES["i21_azimuth_rate"].compute(var("5", 1.0, lat, speed)) == pytest.approx(want, rel=1e-6)
+    # the sphere of 6371 km gives the same within the 1 % tolerance the key states
+    assert want == pytest.approx(U * math.sin(phi) + speed * math.tan(phi) / R_SPHERE, rel=0.01)
+
+
+def _refined_toml(lat, psi_deg):
+    return f"""[run]
+duration = "6 h"
+step = "1 s"
+output_interval = "1 min"
+integrator = "rk4"
+[earth]
+model = "WGS84"
+[start]
+latitude = "{lat} deg"
+longitude = "37.62 deg"
+[motion]
+kind = "parked"
+[errors]
+azimuth = "{psi_deg} deg"
+"""
+
+
+def test_tasks8_9_gaps_against_runs_written_here_and_their_order(tmp_path):
+    from inslab.errormodel.models import solve_linear
+
+    v = var("5", 2.0, 55.0)
+    lin, ref = A.QUANTITIES["linear_gap"].compute(v), A.QUANTITIES["refined_gap"].compute(v)
+    p = tmp_path / "r.toml"
+    p.write_text(_refined_toml(55.0, 2.0), encoding="utf-8")
+    sc = inslab.load_scenario(p)
+    d = inslab.simulate(sc)
+    li = solve_linear(sc).columns
+    gap = np.max(np.hypot(np.asarray(li["err_north_m"]) - np.asarray(d["err_north_m"]),
+                          np.asarray(li["err_east_m"]) - np.asarray(d["err_east_m"])))
+    assert lin == pytest.approx(gap, rel=1e-9)
+    # what the linear equations drop are products of errors: the gap is quadratic in ψ
+    # (halving ψ divides it by 4 within 2 %, the cubic terms at ψ = 2°), what the refined
+    # equations leave is cubic (by 8 within 3 %), and much smaller
+    half = var("5", 1.0, 55.0)
+    assert lin / A.QUANTITIES["linear_gap"].compute(half) == pytest.approx(4.0, rel=0.02)
+    assert ref / A.QUANTITIES["refined_gap"].compute(half) == pytest.approx(8.0, rel=0.03)
+    assert ref < 0.01 * lin
+    # the size of the dropped term: the direct model's position error scales as ψ to first
+    # order; the gap is of the order of ψ times the error itself (0.2-2 ψ |δr|max)
+    psi = math.radians(2.0)
+    big = float(np.max(np.hypot(np.asarray(d["err_north_m"]), np.asarray(d["err_east_m"]))))
+    assert 0.2 * psi * big < lin < 2 * psi * big
+
+
+NEW_TASK_CASES = [
+    ("sphere_error_1h", lambda x: f"{x * 1.03:.4g} km", None),
+    ("sphere_error_1h", lambda x: f"{x * 1000:.5g}", "m_for_km"),
+    ("sphere_error_1h", lambda x: f"{x * 2:.4g} km", "twice"),
+    ("sphere_error_1h", lambda x: f"{-x:.4g} km", "sign"),
+    ("i21_azimuth_rate", lambda x: f"{x:.4g} deg/h", None),
+    ("i21_azimuth_rate", lambda x: f"{x * math.pi / 180 / 3600:.4g} rad/s", None),   # SI, right
+    ("i21_azimuth_rate", lambda x: f"{x * math.pi / 180:.4g}", "radians_for_degrees"),  # rad/h in deg/h
+    ("i21_azimuth_rate", lambda x: f"{x * 2 * math.pi:.4g} deg/h", "two_pi"),
+    ("i21_azimuth_rate", lambda x: f"{x / 60:.4g} deg/h", "degrees_for_arcmin"),
+    ("linear_gap", lambda x: f"{x:.4g} km", None),
+    ("linear_gap", lambda x: f"{x / 2:.4g} km", "half"),
+    ("linear_gap", lambda x: f"{x * 1000:.5g}", "m_for_km"),
+    ("refined_gap", lambda x: f"{x * 0.93:.4g} m", None),
+    ("refined_gap", lambda x: f"{x / 1000:.4g}", "km_for_m"),
+    ("refined_gap", lambda x: f"{x * 1.5:.4g} m", "off"),
+]
+
+
+@pytest.mark.parametrize("q, make, mistake", NEW_TASK_CASES, ids=[f"{c[0]}-{c[2]}" for c in NEW_TASK_CASES])
+def test_tasks_3_7_8_9_answers_checked(key_55, q, make, mistake):
+    v, key = key_55
+    d = _verdict(v, key, q, make(key[q]["value"]))
+    assert d.ok == (mistake is None), d
+    assert d.mistake == mistake, d
+    if mistake is not None:
+        assert d.reason and _verdict(v, key, q, make(key[q]["value"]), "ru").reason != d.reason
+
+
+def test_every_task_of_the_manual_but_4_has_checked_quantities():
+    assert sorted({q.task for q in A.QUANTITIES.values()}) == [1, 2, 3, 5, 6, 7, 8, 9] == sorted(A.TASKS)
+
+
+def test_the_sheet_gives_the_azimuth_error_of_tasks_8_9():
+    from inslab.instructor.sheets import render_sheet
+
+    v = var("5", 0.5, 55.0)
+    assert "ψ = 0.5°" in render_sheet(v, "en") and "ψ = 0,5°" in render_sheet(v, "ru")
+    assert A.QUANTITIES["linear_gap"].compute(v) == A.QUANTITIES["linear_gap"].compute(var("9", -0.5, 55.0))

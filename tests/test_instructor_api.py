@@ -62,7 +62,7 @@ def test_a_student_sees_only_their_variant(client, klass):
     me = client.get("/api/class/me", headers=h(t)).json()
     assert me == {**me, "role": "student", "student": "s02", "note": ""}
     v = client.get("/api/class/variants/s02?lang=ru", headers=h(t)).json()
-    assert v["student"] == "s02" and v["scenario"]["errors"] and len(v["quantities"]) == 9
+    assert v["student"] == "s02" and v["scenario"]["errors"] and len(v["quantities"]) == 13
     sheet = client.get("/api/class/variants/s02/sheet?lang=ru", headers=h(t))
     assert sheet.status_code == 200 and "Ваш вариант" in sheet.text
     for path in ("/api/class/variants/s01", "/api/class/variants/s01/sheet", "/api/class/key",

@@ -34,14 +34,16 @@ def _free_port():
 
 @pytest.fixture(scope="module")
 def lab(tmp_path_factory):
-    """A class of 4 and `inslab lab` serving it (INSLAB_CLASS_DIR) on a free loopback port."""
+    """A class of 4 and `inslab lab --class DIR` serving it on a free loopback port."""
     d = tmp_path_factory.mktemp("browser-class")
     done = sheets.build_class(d, draw_class(4, 21), seed=21, ranges=DEFAULT_RANGES, secret=store.new_secret(),
                               pdf=False)
     port = _free_port()
-    env = dict(os.environ, MPLBACKEND="Agg", INSLAB_CLASS_DIR=str(d))
+    env = dict(os.environ, MPLBACKEND="Agg")
+    env.pop("INSLAB_CLASS_DIR", None)  # the folder comes from --class
     env["PYTHONPATH"] = str(ROOT / "src") + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-    proc = subprocess.Popen([sys.executable, "-m", "inslab.cli", "lab", "--port", str(port), "--no-browser"],
+    proc = subprocess.Popen([sys.executable, "-m", "inslab.cli", "lab", "--port", str(port), "--no-browser",
+                             "--class", str(d)],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     base = f"http://127.0.0.1:{port}"
     try:
@@ -162,3 +164,71 @@ def test_a_wrong_token_asks_for_one(page, lab):
     page.click('button[data-action="login"]')
     page.wait_for_selector("#cls-student:not([hidden])")
     assert page.text_content("#cls-sid") == "s04"
+
+
+def _task_page(pg, base, study, lang, token):
+    """The lab's main page with a task open and the class token entered in its form."""
+    pg.goto(f"{base}/?lang={lang}&task={study}")
+    pg.wait_for_selector('body[data-ready="1"]')
+    form = pg.locator('#task-guide [data-role="class-check"]')
+    form.wait_for()
+    form.locator('[data-cc="token"]').fill(token)
+    form.locator('[data-cc="load"]').click()
+    pg.wait_for_selector('#task-guide [data-role="class-check"][data-student]')
+    return form
+
+
+@pytest.mark.parametrize("lang, study, q, wrong, words", [
+    ("en", "sphere", "sphere_error_1h", 1000.0, "1000 times too large"),   # metres in the km field
+    ("ru", "refined", "linear_gap", 0.5, "вдвое меньше верного"),          # half
+    ("ru", "i21", "i21_azimuth_rate", 2 * 3.141592653589793, "в 2π раз больше"),
+    ("en", "factors", "schuler_period", 60.0, "minutes given for hours"),
+])
+def test_a_student_checks_an_answer_from_a_task_page(page, lab, lang, study, q, wrong, words):
+    base, tokens, _ = lab
+    sid = "s03"
+    form = _task_page(page, base, study, lang, tokens[sid])
+    # the key as it is now (another test draws the class again)
+    key = page.evaluate("async (t) => (await (await fetch('api/class/key', {headers: {'X-Class-Token': t}}))"
+                        ".json()).key", tokens["instructor"])
+    assert form.get_attribute("data-student") == sid
+    if study == "refined":  # the variant's azimuth error is stated: the multiplier × 1°
+        mult = page.evaluate("window.inslabClassCheck.variant.multiplier")
+        assert f"ψ = {abs(mult):g}°".replace(".", ",") in form.locator(".cc-variant").text_content()
+    assert page.get_attribute('[data-role="class-link"]', "href") == f"class?lang={lang}"
+    value = key[sid][q]["value"]
+    row = form.locator(f'[data-cc-q="{q}"]')
+    row.fill(f"{value:.4g}".replace(".", "," if lang == "ru" else "."))
+    form.locator('[data-cc="check"]').click()
+    page.wait_for_function("document.querySelector('#task-guide [data-cc=\"status\"]').dataset.state")
+    cell = form.locator(f'[data-cc-verdict="{q}"]')
+    assert cell.get_attribute("data-ok") == "1", form.locator('[data-cc="status"]').text_content() + cell.text_content()
+    assert ("верно" if lang == "ru" else "right") in cell.text_content()
+    row.fill(f"{value * wrong:.5g}")
+    form.locator('[data-cc="check"]').click()
+    bad = form.locator(f'[data-cc-verdict="{q}"][data-ok="0"]')
+    bad.wait_for()
+    assert words in bad.text_content(), bad.text_content()
+    # only the open task's quantities are asked for
+    shown = {el.get_attribute("data-cc-q") for el in form.locator("[data-cc-q]").all()}
+    tasks = {"sphere": {3}, "refined": {8, 9}, "i21": {7}, "factors": {1}}[study]
+    assert shown == {k for k, e in key[sid].items() if e["task"] in tasks}
+    # the check is stored for the instructor's overview
+    rows = page.evaluate("async (t) => (await (await fetch('api/class/variants', {headers: {'X-Class-Token': t}}))"
+                         ".json()).rows", tokens["instructor"])
+    assert next(r for r in rows if r["student"] == sid)["results"][q] is False
+
+
+def test_a_task_page_with_a_wrong_or_instructor_token(page, lab):
+    base, tokens, _ = lab
+    page.goto(f"{base}/?task=gravity")
+    page.wait_for_selector('body[data-ready="1"]')
+    form = page.locator('#task-guide [data-role="class-check"]')
+    form.locator('[data-cc="token"]').fill("0" * 32)
+    form.locator('[data-cc="load"]').click()
+    page.wait_for_selector('[data-cc="status"][data-state="error"]')
+    assert "class token" in form.locator('[data-cc="status"]').text_content()
+    assert form.locator('[data-cc="check"]').is_hidden()
+    form.locator('[data-cc="token"]').fill(tokens["instructor"])
+    form.locator('[data-cc="load"]').click()
+    page.wait_for_function("document.querySelector('[data-cc=\"status\"]').textContent.includes('instructor')")

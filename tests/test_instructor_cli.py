@@ -38,7 +38,7 @@ def test_variants_writes_a_class(cls):
     for name in (store.TOKENS_FILE, store.KEY_FILE, store.KEY_CSV):  # the instructor's files
         assert stat.S_IMODE(os.stat(cls / name).st_mode) == 0o600, name
     rows = list(csv.DictReader(io.StringIO((cls / store.KEY_CSV).read_text(encoding="utf-8"))))
-    assert len(rows) == 3 * 9
+    assert len(rows) == 3 * 13
     row = next(r for r in rows if r["student"] == "s02" and r["quantity"] == "schuler_period")
     assert float(row["value"]) == pytest.approx(key["s02"]["schuler_period"]["value"], rel=1e-5)
     assert row["unit"] == "min" and row["tolerance_percent"] == "1"
@@ -64,11 +64,11 @@ def test_check_all_right_is_0_some_wrong_is_1(cls, tmp_path, capsys):
     p, _ = _answers(tmp_path, cls, "s02")
     code, out, err = run_cli(["check", str(p), "--class", str(cls)], capsys)
     assert code == 0, out + err
-    assert "9 of 9 right" in out
+    assert "13 of 13 right" in out
     p, k = _answers(tmp_path, cls, "s02", foucault_period=f'{k_val(cls, "s02", "foucault_period") * 60:.6g}')
     code, out, err = run_cli(["check", str(p), "--class", str(cls), "--lang", "ru"], capsys)
     assert code == 1
-    assert "минуты вместо часов" in out and "верно 8 из 9" in out
+    assert "минуты вместо часов" in out and "верно 12 из 13" in out
     rows = store.ClassFolder(cls).latest()["s02"]
     assert rows["foucault_period"][0] is False and rows["schuler_period"][0] is True
 
@@ -116,3 +116,26 @@ def test_variants_with_ranges_and_a_pdf(tmp_path, capsys):
     ru = (out_dir / "s01" / "sheet_ru.html").read_text(encoding="utf-8")
     assert "200 мкg" in ru and "≤ <b>4 м/с</b>" in ru  # the factor and the limit, units in Russian
     assert "200 ug" in (out_dir / "s01" / "sheet_en.html").read_text(encoding="utf-8")
+
+
+def test_lab_class_option_serves_that_folder(cls, monkeypatch, tmp_path, capsys):
+    """`inslab lab --class DIR`: a folder that is no class is refused (exit 2, one message);
+    a class folder is what the /class routes read."""
+    from inslab import cli, lab
+
+    seen = {}
+    monkeypatch.setattr(lab, "serve", lambda *a, **k: seen.update(dir=os.environ.get("INSLAB_CLASS_DIR")))
+    monkeypatch.delenv("INSLAB_CLASS_DIR", raising=False)
+    code, out, err = run_cli(["lab", "--class", str(tmp_path / "nope"), "--no-browser"], capsys)
+    assert code == 2 and "--class" in err and "not a class folder" in err and "Traceback" not in err
+    assert not seen
+    code, out, err = run_cli(["lab", "--class", str(cls), "--no-browser"], capsys)
+    assert code == 0, err
+    assert seen["dir"] == str(cls.resolve())
+    from fastapi.testclient import TestClient
+    from inslab.lab.app import create_app
+
+    with TestClient(create_app(warm=False), base_url="http://127.0.0.1") as client:
+        tok = store.token_for(store.read_secret(cls), "s01")
+        r = client.get("/api/class/me", headers={"X-Class-Token": tok})
+        assert r.status_code == 200 and r.json()["student"] == "s01", r.text

@@ -15,6 +15,7 @@ from typing import Callable
 import numpy as np
 
 from inslab.earth import EARTH_RATE, earth_model
+from inslab.instructor import answers_more as X
 from inslab.instructor.variants import FIGURES, LONGITUDE_DEG, Variant
 from inslab.studies import _common as C
 
@@ -24,9 +25,15 @@ TASKS = {
         "Задание 1: фактор варианта, прямое моделирование (и задание 4: 24 ч)"),
     2: ("Task 2: the requirement on the factor for the accuracy figure",
         "Задание 2: требование к фактору по показателю точности"),
+    3: ("Task 3: the Earth's non-sphericity neglected (a spherical computer Earth)",
+        "Задание 3: пренебрежение несферичностью Земли (сфера в вычислителе)"),
     5: ("Task 5: Coriolis accelerations", "Задание 5: кориолисовы ускорения"),
     6: ("Task 6: horizontal projections of gravitational acceleration g′",
         "Задание 6: горизонтальные проекции гравитационного ускорения g′"),
+    7: ("Task 7: the I-21-type system (geographic trihedron)", "Задание 7: система типа И-21 (географический трёхгранник)"),
+    8: ("Task 8: what the linear error equations neglect (azimuth error multiplier × 1°, 6 h parked)",
+        "Задание 8: что отбрасывают линейные уравнения ошибок (ошибка по азимуту множитель × 1°, 6 ч стоянки)"),
+    9: ("Task 9: the refined (second-order) error equations", "Задание 9: уточнённые уравнения ошибок (второго порядка)"),
 }
 
 
@@ -194,6 +201,27 @@ QUANTITIES: dict[str, Quantity] = {q.key: q for q in (
              "U² R cos φ sin φ: N вместо среднего радиуса меняет её менее чем на 0,5 %", g_horizontal),
     Quantity("g_error_1h", 6, "position error after 1 h parked when g′ is neglected",
              "ошибка места через 1 ч на стоянке без учёта g′", "length", "km", 0.05, *_READ, g_error_1h),
+    Quantity("sphere_error_1h", 3, "position error after 1 h flying east when the computer's Earth is a sphere of "
+             "radius R1 = (2a + b)/3", "ошибка места через 1 ч полёта на восток, когда в вычислителе сфера радиуса "
+             "R1 = (2a + b)/3", "length", "km", 0.05,
+             "read off a plot of the run: 5 % is a few pixels; halving the step (rk4, 1 s) changes it < 1e-6 %",
+             "снимается с графика: 5 % — несколько пикселей; уменьшение шага вдвое (rk4, 1 с) меняет её < 1e-6 %",
+             X.sphere_error_1h),
+    Quantity("i21_azimuth_rate", 7, "azimuth command of the I-21 platform flying east: U sin φ + V tg φ / N",
+             "азимутальная команда платформы И-21 при полёте на восток: U sin φ + V tg φ / N", "angular_rate",
+             "deg/h", 0.01, "a formula of the variant's numbers: N against the mean radius changes it < 0.4 % at "
+             "30–70°, rounding U and φ", "формула по данным варианта: N вместо среднего радиуса меняет её < 0,4 % на "
+             "широтах 30–70°, округление U и φ", X.i21_azimuth_rate),
+    Quantity("linear_gap", 8, "largest distance between the direct and the linear position errors over 6 h",
+             "наибольшее расстояние между ошибками места прямого моделирования и линейных уравнений за 6 ч",
+             "length", "km", 0.05, "read off a plot of the difference: 5 %; it grows as ψ², 2 % of ψ is 4 % of it",
+             "снимается с графика разности: 5 %; она растёт как ψ², 2 % по ψ — это 4 %", X.linear_gap),
+    Quantity("refined_gap", 9, "largest distance between the direct and the refined (2nd order) position errors "
+             "over 6 h", "наибольшее расстояние между ошибками места прямого моделирования и уточнённых уравнений "
+             "(2-го порядка) за 6 ч", "length", "m", 0.1,
+             "a small difference read off a plot: 10 %; it grows as ψ³ (3 % of ψ is 9 %); the integration error of "
+             "both (rk4, 1 s; 30 s) is < 1 % of it", "малая разность, снимаемая с графика: 10 %; растёт как ψ³ "
+             "(3 % по ψ — 9 %); погрешность интегрирования обеих (rk4, 1 с; 30 с) < 1 % от неё", X.refined_gap),
 )}
 
 

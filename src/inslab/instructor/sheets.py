@@ -3,12 +3,14 @@ making of a whole class folder (:func:`build_class`)."""
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
 
 from inslab import lang as L
 from inslab.instructor import store
 from inslab.instructor.answers import QUANTITIES, TASKS, answer_key
+from inslab.instructor.answers_more import refined_azimuth
 from inslab.instructor.variants import FIGURES, ClassDraw, Variant
 
 TEXT = {
@@ -49,7 +51,11 @@ def sheet_context(v: Variant, lang: str) -> dict:
         qs = [{"key": q.key, "title": q.title(lang), "unit": L.unit(q.unit_for(v), lang),
                "code_unit": q.unit_for(v)}
               for q in QUANTITIES.values() if q.task == n]
-        tasks.append({"title": tru if lang == "ru" else ten, "quantities": qs})
+        title = tru if lang == "ru" else ten
+        if n == 8:  # the variant's own azimuth error of tasks 8-9
+            psi = f"{math.degrees(refined_azimuth(v)):g}"
+            title += ": ψ = " + (psi.replace(".", ",") if lang == "ru" else psi) + "°"
+        tasks.append({"title": title, "quantities": qs})
     return {"lang": lang, "t": t, "v": v, "tasks": tasks,
             "factor_title": v.manual.title_ru if lang == "ru" else v.manual.title_en,
             "figure_title": fig.title_ru if lang == "ru" else fig.title_en,

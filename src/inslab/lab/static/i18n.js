@@ -2,7 +2,7 @@
 window.INSLAB_I18N = {
   en: {
     title: "inslab lab: platform INS with an orthodromic trihedron",
-    tab_lab: "Lab", tab_tasks: "Tasks", tab_api: "API",
+    tab_lab: "Lab", tab_tasks: "Tasks", tab_api: "API", tab_class: "My class",
     tab_cov: "Covariance", cov_heading: "Covariance analysis of the linear error model",
     cov_intro: "The 2σ envelopes of the errors and each source's share of their variance, computed without Monte Carlo from the sensors' random errors and the random constants; the scenario is the Lab tab's.",
     cov_noise: "Sensor noise (per axis; empty = none)", cov_constants_legend: "Random constants",
@@ -80,7 +80,7 @@ window.INSLAB_I18N = {
   },
   ru: {
     title: "inslab: платформенная ИНС с ортодромическим сопровождающим трёхгранником",
-    tab_lab: "Лаборатория", tab_tasks: "Задания", tab_api: "API",
+    tab_lab: "Лаборатория", tab_tasks: "Задания", tab_api: "API", tab_class: "Моя группа",
     tab_cov: "Ковариационный анализ", cov_heading: "Ковариационный анализ линейной модели ошибок",
     cov_intro: "Границы 2σ ошибок и доля каждого источника в их дисперсии — без метода Монте-Карло, по случайным погрешностям датчиков и случайным постоянным; сценарий — вкладки «Лаборатория».",
     cov_noise: "Шумы датчиков (по осям; пусто — нет)", cov_constants_legend: "Случайные постоянные",
