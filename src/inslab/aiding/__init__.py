@@ -8,7 +8,8 @@
 - :mod:`.filter` -- the Kalman filter (Joseph form), open and closed loop, the linear twin;
 - :mod:`.feedback` -- what the closed loop corrects, state by state;
 - :mod:`.smoother` -- the Rauch-Tung-Striebel smoother;
-- :mod:`.run` -- the aided solution of a scenario's direct run (``inslab run`` with ``[aiding]``).
+- :mod:`.run` -- the aided solution of a scenario's direct run (``inslab run`` with ``[aiding]``);
+- :mod:`.montecarlo` -- the filter's consistency over a Monte Carlo set (``inslab montecarlo``).
 """
 from __future__ import annotations
 

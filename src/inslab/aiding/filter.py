@@ -289,6 +289,9 @@ def nees(error: np.ndarray, P: np.ndarray, idx=None, rtol: float = 1e-10) -> tup
     for k in range(P.shape[0]):
         d = np.sqrt(np.clip(np.diag(P[k]), 0.0, None))
         on = d > 0.0
+        if not on.any():                     # nothing uncertain (e.g. no prior at t = 0): no dof
+            out[:, k], dof[k] = 0.0, 0
+            continue
         Cm = P[k][np.ix_(on, on)] / np.outer(d[on], d[on])
         w, V = np.linalg.eigh(0.5 * (Cm + Cm.T))
         keep = w > rtol * max(w.max(), 1.0)

@@ -56,7 +56,12 @@ def aided_solution(scenario, result, aiding=None) -> AidedResult:
     if aiding is None:
         aiding = scenario.aiding
     dt = scenario.run.output_interval
-    system = aided_system(scenario, aiding)
+    al = getattr(result, "alignment", None)
+    if al is not None and getattr(scenario, "alignment", None) is None:
+        # result.scenario is the navigation's (the alignment removed): the prior is the alignment's hand-off
+        system = aided_system(scenario.replace(alignment=al.settings), aiding)
+    else:
+        system = aided_system(scenario, aiding)
     track = build_track(scenario.replace(run=scenario.run.__class__(
         duration=float(result.columns["t_s"][-1]), step=scenario.run.step, output_interval=dt,
         integrator=scenario.run.integrator)), system, dt)

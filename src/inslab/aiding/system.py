@@ -31,6 +31,7 @@ from scipy.linalg import expm
 
 from inslab.errormodel import covariance as C
 from inslab.errormodel import models as M
+from inslab._exceptions import ConfigError
 from inslab.errors import FACTOR_OFFSET, FACTORS, N_ERROR_PARAMS, ErrorFactors
 from inslab.motion import plan_motion, profile
 
@@ -59,6 +60,9 @@ class AidedSystem:
     scale_index: int | None
     prior: ErrorFactors
     scale_sigma: float = 0.0
+    #: with ``[alignment]``: the navigation start the alignment hands over
+    #: (:func:`inslab.errormodel.covariance.aligned_start` of the prior), else None
+    start: object = None
 
     @property
     def n(self) -> int:
@@ -105,12 +109,40 @@ class AidedSystem:
         Doppler scale with its sigma."""
         sig = self.prior.packed()
         J = np.zeros((self.nz, N_ERROR_PARAMS))
+        if self.start is not None:
+            return self._aligned_covariance(G, sig)
         J[:self.n] = G
         J[self.factor_slice, self.factor_idx] = np.eye(len(self.factor_idx))
         P0 = (J * sig ** 2) @ J.T
         s0 = self.shaping_slice.start
         for i, (_, _, _, p0) in enumerate(self.shaping):
             P0[s0 + i, s0 + i] = p0
+        if self.scale_index is not None:
+            P0[self.scale_index, self.scale_index] = self.scale_sigma ** 2
+        return 0.5 * (P0 + P0.T)
+
+    def _aligned_covariance(self, G: np.ndarray, sig: np.ndarray) -> np.ndarray:
+        """P0 from the alignment's hand-off (:attr:`start`, a
+        :class:`inslab.errormodel.covariance.CovarianceStart`), the same start as ``inslab
+        covariance`` with ``[alignment]``: the constants through G with the alignment's
+        platform-angle rows, the factor states holding the navigation's factors (I + C) e
+        (C: the double gyrocompassing drift compensation); each noise group's joint covariance at
+        the alignment's end on (dx, its shaping states, its constant compensation states -- these
+        add to the gyro-drift factor states, which must then be estimated)."""
+        st, n = self.start, self.n
+        J = np.zeros((self.nz, N_ERROR_PARAMS))
+        J[:n] = st.initial_matrix(G)
+        T = np.eye(N_ERROR_PARAMS) if st.drift is None else np.eye(N_ERROR_PARAMS) + st.drift
+        J[self.factor_slice] = T[self.factor_idx]
+        P0 = (J * sig ** 2) @ J.T
+        s = self.shaping_slice.start
+        drift = {int(k): self.factor_slice.start + j for j, k in enumerate(self.factor_idx)}
+        o = FACTOR_OFFSET["gyro_drift"]
+        for g in st.groups:
+            idx = list(range(n)) + list(range(s, s + g.n_shaping))
+            s += g.n_shaping
+            idx += [drift[o + axis] for axis in range(len(g.const_rows))]   # checked in aided_system
+            P0[np.ix_(idx, idx)] += g.P0
         if self.scale_index is not None:
             P0[self.scale_index, self.scale_index] = self.scale_sigma ** 2
         return 0.5 * (P0 + P0.T)
@@ -144,8 +176,17 @@ def aided_system(scenario, aiding) -> AidedSystem:
         scale_index = len(names)
         scale_sigma = d.scale_sigma
         names.append("doppler_scale")
+    start = None
+    if getattr(scenario, "alignment", None) is not None:   # the prior from the alignment's covariance
+        start = C.aligned_start(scenario, aiding.prior, model)[1]
+        o = FACTOR_OFFSET["gyro_drift"]
+        if any(g.const_rows for g in start.groups) and not all(o + a in idx for a in range(3)):
+            raise ConfigError("aiding.estimate", list(aiding.estimate), message=(
+                "aiding.estimate: with [alignment] double gyrocompassing, compensate_drift and [noise], the filter "
+                "needs every gyro_drift component as a state (the compensation's noise part acts as a constant "
+                "drift); add \"gyro_drift\" to aiding.estimate and give it a non-zero aiding.prior"))
     return AidedSystem(model, tuple(names), np.array(idx, dtype=np.int64), tuple(shaping), tuple(white),
-                       scale_index, aiding.prior, scale_sigma)
+                       scale_index, aiding.prior, scale_sigma, start)
 
 
 class Steps:

@@ -1,0 +1,116 @@
+"""Consistency statistics of the aided filter over a Monte Carlo set (``inslab montecarlo`` with
+``[aiding]``, docs/aiding.md).
+
+The truth is the direct (nonlinear) model's error columns of every member; member i is
+measured with the aiding noise stream i (:func:`inslab.aiding.run.aided_members`, the same
+gains for all members). Per output time:
+
+- ``nees_per_dof``: the members' mean NEES of the aided error of :data:`NEES_COLUMNS` (the
+  direct model's error minus the filter's estimate) against the filter's covariance of those
+  columns (R P R^T, R the output rows), divided by its degrees of freedom ``nees_dof`` (the
+  rank of that covariance: 0 at the start, where the position error is zero by definition);
+  consistent: M * nees_per_dof * dof ~ chi^2(M dof);
+- ``<kind>.nis_per_dof``: the members' mean normalised innovation squared nu^T S^-1 nu / 2 of
+  each measurement kind (NaN where the kind does not update); M * 2 * value ~ chi^2(2 M);
+- ``<col>.inside_two_sigma``: the fraction of members whose aided error is inside the filter's
+  2 sigma of the column (0.9545 for a Gaussian); the count ~ Binomial(M, 0.9545).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+#: the error columns whose joint NEES is formed: independent rows for both systems (the
+#: latitude/longitude columns repeat north/east in other units)
+NEES_COLUMNS = ("err_north_m", "err_east_m", "err_vn_mps", "err_ve_mps",
+                "alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin")
+#: probability of a Gaussian inside +-2 sigma
+INSIDE_TWO_SIGMA = 0.9544997361036416
+
+
+@dataclass
+class AidedConsistency:
+    """``columns``: t_s, nees_per_dof, nees_dof, <kind>.nis_per_dof, <col>.inside_two_sigma
+    (aided_stats.csv); ``members`` the member count."""
+
+    columns: dict
+    members: int
+
+    def line(self) -> str:
+        """One console line: the time-mean NEES/dof, NIS/dof per kind and 2 sigma coverage."""
+        c = self.columns
+        on = c["nees_dof"] > 0
+        parts = [f"mean NEES/dof {np.mean(c['nees_per_dof'][on]):.3f}"]
+        for k in c:
+            if k.endswith(".nis_per_dof"):
+                parts.append(f"{k.split('.')[0]} NIS/dof {np.nanmean(c[k]):.3f}")
+        ins = [np.mean(c[k][on]) for k in c if k.endswith(".inside_two_sigma")]
+        parts.append(f"inside the filter's 2σ {min(ins):.1%}–{max(ins):.1%} (Gaussian 95.4 %)")
+        return f"aided filter over {self.members} members: " + ", ".join(parts) + "; wrote aided_stats.csv"
+
+
+def consistency(scenario, batch, aiding=None, seed: int | None = None) -> AidedConsistency:
+    """The consistency statistics (module docstring) of the aided filter over ``batch`` (an
+    :class:`inslab.batch.BatchResult` or a member run that kept every member's series)."""
+    from inslab.aiding import filter as KF
+    from inslab.aiding import measurements as MS
+    from inslab.aiding.system import aided_system, build_track
+    from inslab.errormodel.models import COLUMNS, ROWS
+
+    if aiding is None:
+        aiding = scenario.aiding
+    dt = scenario.run.output_interval
+    system = aided_system(scenario, aiding)
+    t = np.asarray(batch.t_s, dtype=float)
+    track = build_track(scenario.replace(run=scenario.run.__class__(
+        duration=float(t[-1]), step=scenario.run.step, output_interval=dt,
+        integrator=scenario.run.integrator)), system, dt)
+    if track.t.size != t.size or np.max(np.abs(track.t - t)) > 1e-6 * dt:
+        raise ValueError("aiding: the filter's grid does not match the run's output times")
+    sl = MS.streams(system, track, aiding)
+    cov = KF.covariance_pass(system, track, sl, keep=True)
+    if seed is None:
+        seed = aiding.seed if aiding.seed is not None else (scenario.noise.seed or 0)
+    truth = {c: np.atleast_2d(np.asarray(batch.columns[c], dtype=float)) for c in COLUMNS}
+    m = truth[COLUMNS[0]].shape[0]
+    z, _ = MS.simulate(sl, truth, track.ground, aiding, seed, np.arange(m))
+    est = KF.estimate(system, track, cov, z, sl)
+    n = system.n
+    yhat = np.einsum("tci,mti->mtc", track.out_rows, est.x_post[:, :, :n])
+    cols = {"t_s": t}
+    # NEES of the aided error of NEES_COLUMNS against R P R^T
+    sel = [ROWS.index(c) for c in NEES_COLUMNS]
+    R = track.out_rows[:, sel, :]                                     # (n_t, nc, n)
+    C = R @ cov.P_post[:, :n, :n] @ np.transpose(R, (0, 2, 1))       # (n_t, nc, nc)
+    err = np.stack([truth[c] - yhat[:, :, ROWS.index(c)] for c in NEES_COLUMNS], axis=-1)
+    e, dof = KF.nees(err, C)
+    cols["nees_per_dof"] = np.where(dof > 0, e.mean(axis=0) / np.maximum(dof, 1), np.nan)
+    cols["nees_dof"] = dof.astype(float)
+    # NIS per kind at its update times
+    for j, s in enumerate(sl):
+        nis = np.full(t.size, np.nan)
+        for k, gk in enumerate(cov.gains):
+            for jj, _, _, S in gk:
+                if jj == j:
+                    nu = est.innovations[j][:, k]                    # (m, 2)
+                    nis[k] = float(np.mean(np.einsum("mi,mi->m", nu, np.linalg.solve(S, nu.T).T))) / 2.0
+        cols[f"{s.kind.name}.nis_per_dof"] = nis
+    # coverage of the filter's 2 sigma per column
+    for c in COLUMNS:
+        i = ROWS.index(c)
+        two = 2.0 * np.sqrt(cov.out_var[:, i])
+        cols[f"{c}.inside_two_sigma"] = np.mean(np.abs(truth[c] - yhat[:, :, i]) <= two[None], axis=0)
+    return AidedConsistency(cols, m)
+
+
+def montecarlo_outputs(scenario, run, outdir, seed: int | None = None) -> tuple[AidedConsistency, str]:
+    """The command line's hook (``inslab montecarlo`` of a scenario with ``[aiding]``): the
+    statistics of :func:`consistency` over ``run`` (every member kept) written to
+    ``outdir/aided_stats.csv``, and one line for the console."""
+    from inslab import io
+
+    res = consistency(scenario, run, seed=seed)
+    io.write_csv(Path(outdir) / "aided_stats.csv", res.columns)
+    return res, res.line()
