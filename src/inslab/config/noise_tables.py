@@ -57,28 +57,123 @@ def _density(value, kind: str, si_unit: str, examples: str, key: str) -> float:
     return x
 
 
+#: the datasheet forms of ``[noise]`` (docs/config.md, docs/stochastic.md "Datasheet figures"):
+#: key -> (per-axis count, kind, SI unit of the PSD or None, examples, the model key it gives)
+DATASHEET_KEYS = {
+    "gyro_arw_psd": (3, "angle_random_walk", "radian ** 2 / second", '"1e-6 (deg/h)**2/Hz"', "gyro_arw"),
+    "accel_vrw_psd": (2, "velocity_random_walk", "meter ** 2 / second ** 3", '"400 ug**2/Hz"', "accel_vrw"),
+    "gyro_bias_instability_floor": (3, "angular_rate", None, None, "gyro_bias_instability"),
+    "accel_bias_instability_floor": (2, "acceleration", None, None, "accel_bias_instability"),
+}
+#: the averaging time at which each floor is read (it sets the Gauss-Markov correlation time)
+FLOOR_TIME_KEYS = {"gyro_bias_instability_floor": "gyro_floor_time",
+                   "accel_bias_instability_floor": "accel_floor_time"}
+
+
+def _psd(value, kind: str, si_unit: str, examples: str, key: str) -> float:
+    """A white-noise PSD (``"1e-6 (deg/h)**2/Hz"``, ``"400 ug**2/Hz"``) in SI [unit^2/Hz]; gyro
+    PSDs must carry angle^2, and a mass in an accelerometer PSD means g_n."""
+    import pint
+
+    from inslab.earth import STANDARD_GRAVITY
+    from inslab.units import _parse_text, ureg
+
+    noun = "gyro rate" if kind == "angle_random_walk" else "acceleration"
+    expected = f"a non-negative {noun} PSD (e.g. {examples})"
+    if isinstance(value, bool) or not isinstance(value, str):
+        raise ConfigError(key, value, expected + " written as a string", got=_type_noun(value))
+    q = _parse_text(value, key, "ratio")
+    if not isinstance(q, ureg.Quantity):
+        raise ConfigError(key, value, expected, got="a number without units (add the unit)")
+    base = q.to_base_units()
+    if kind == "angle_random_walk" and dict(base.unit_items()).get("radian", 0) != 2:
+        raise ConfigError(key, value, expected, got="a value without an angle squared (write e.g. (deg/h)**2/Hz)")
+    if kind == "velocity_random_walk" and base.dimensionality.get("[mass]", 0) == 2:
+        q = q / ureg.gram ** 2 * (STANDARD_GRAVITY * ureg.meter / ureg.second ** 2) ** 2
+    try:
+        x = float(q.to(si_unit).magnitude)
+    except pint.DimensionalityError:
+        raise ConfigError(key, value, expected, got=f"a quantity of dimension {base.dimensionality}") from None
+    if not math.isfinite(x) or x < 0:
+        raise ConfigError(key, value, expected, got="a negative value" if x < 0 else f"{x}")
+    return x
+
+
+def _axis_items(raw, dotted: str, size: int) -> list:
+    """[(dotted key, value)] of a key given once (every axis) or as a list of ``size`` values."""
+    if isinstance(raw, (list, tuple)):
+        if len(raw) != size:
+            raise ConfigError(dotted, list(raw), f"one value for every axis or a list of exactly {size}",
+                              got=f"{len(raw)} value{'s' if len(raw) != 1 else ''}")
+        return [(f"{dotted}[{i}]", v) for i, v in enumerate(raw)]
+    return [(dotted, raw)] * size
+
+
+def _conflict(a: str, b: str) -> ConfigError:
+    return ConfigError(f"noise.{a}", message=f"noise.{a} and noise.{b} give the same parameter: keep one of them")
+
+
+def _build_datasheet(n: _NoiseIn, kw: dict) -> None:
+    """The datasheet forms: a PSD (with ``psd_sided``) for a random-walk coefficient, an Allan
+    floor (with the time it is read at) for a Gauss-Markov sigma and T; into ``kw`` (SI)."""
+    from inslab.noise.datasheet import PSD_SIDES, gm_from_floor, white_density
+
+    sided = None
+    if n.psd_sided is not None:
+        sided = _name(n.psd_sided, "noise.psd_sided", tuple(PSD_SIDES))
+    for key, (size, kind, si_unit, examples, target) in DATASHEET_KEYS.items():
+        raw = getattr(n, key)
+        if raw is None:
+            continue
+        dotted = f"noise.{key}"
+        if getattr(n, target) is not None:
+            raise _conflict(key, target)
+        items = _axis_items(raw, dotted, size)
+        if si_unit is not None:
+            if sided is None:
+                raise ConfigError("noise.psd_sided", message=(
+                    f'{dotted} needs noise.psd_sided = "one" or "two": a one-sided PSD (over f >= 0) is '
+                    "twice the two-sided one, so the factor is never guessed"))
+            kw[target] = tuple(white_density(_psd(v, kind, si_unit, examples, k), sided) for k, v in items)
+            continue
+        floors = [_positive(v, kind, k, allow_zero=True) for k, v in items]
+        tkey = FLOOR_TIME_KEYS[key]
+        ckey = target.replace("bias_instability", "correlation_time")
+        if getattr(n, tkey) is None:
+            raise ConfigError(f"noise.{tkey}", message=(
+                f"{dotted} needs noise.{tkey}: the averaging time at which the Allan floor is read "
+                '(e.g. "100 s"); it sets the Gauss-Markov correlation time'))
+        if getattr(n, ckey) is not None:
+            raise _conflict(tkey, ckey)
+        times = [_positive(v, "time", k) for k, v in _axis_items(getattr(n, tkey), f"noise.{tkey}", size)]
+        pairs = [gm_from_floor(f, t) for f, t in zip(floors, times)]
+        kw[target] = tuple(p[0] for p in pairs)
+        kw[ckey] = tuple(p[1] for p in pairs)
+    for key, tkey in FLOOR_TIME_KEYS.items():
+        if getattr(n, tkey) is not None and getattr(n, key) is None:
+            raise ConfigError(f"noise.{tkey}", getattr(n, tkey), message=(
+                f"noise.{tkey} is the averaging time of noise.{key}, which is not given"))
+    if sided is not None and n.gyro_arw_psd is None and n.accel_vrw_psd is None:
+        raise ConfigError("noise.psd_sided", n.psd_sided, message=(
+            "noise.psd_sided qualifies noise.gyro_arw_psd or noise.accel_vrw_psd, and neither is given"))
+
+
 def _build_noise(n: _NoiseIn) -> NoiseSettings:
-    """``[noise]``: each key a single value (every axis) or a list of one value per axis."""
+    """``[noise]``: each key a single value (every axis) or a list of one value per axis; the
+    datasheet forms (:data:`DATASHEET_KEYS`) converted to the same SI model."""
     kw: dict[str, Any] = {}
     for key, (size, kind, si_unit, examples) in NOISE_KEYS.items():
         raw = getattr(n, key)
         if raw is None:
             continue
-        dotted = f"noise.{key}"
-        if isinstance(raw, (list, tuple)):
-            if len(raw) != size:
-                raise ConfigError(dotted, list(raw), f"one value for every axis or a list of exactly {size}",
-                                  got=f"{len(raw)} value{'s' if len(raw) != 1 else ''}")
-            items = [(f"{dotted}[{i}]", v) for i, v in enumerate(raw)]
-        else:
-            items = [(dotted, raw)] * size
         vals = []
-        for k, v in items:
+        for k, v in _axis_items(raw, f"noise.{key}", size):
             if si_unit is not None:
                 vals.append(_density(v, kind, si_unit, examples, k))
             else:
                 vals.append(_positive(v, kind, k, allow_zero=kind != "time"))
         kw[key] = tuple(vals)
+    _build_datasheet(n, kw)
     if n.seed is not None:
         if n.seed < 0:
             raise ConfigError("noise.seed", n.seed, "a non-negative integer", got="a negative integer")
