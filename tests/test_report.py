@@ -1,4 +1,5 @@
-"""The laboratory report (inslab.report): HTML and PDF in English and Russian, quick studies."""
+"""The laboratory report (inslab.report): HTML and PDF in English and Russian, quick studies
+(the PDF's typesetting: tests/test_report_pdf.py)."""
 import html
 import re
 
@@ -8,17 +9,28 @@ from inslab.report import QUESTIONS, build_report, control_questions, section_he
 from inslab.studies import STUDIES
 
 
+from _report_cache import full_report, have_pdf_engine
+
+
+def _plain(html_text: str) -> str:
+    """The text of an HTML page: tags removed (a number's integer and fraction parts sit in two
+    spans, for the alignment on the separator), entities decoded."""
+    return html.unescape(re.sub(r"<[^>]+>", "", html_text))
+
+
 @pytest.fixture(scope="module", params=["en", "ru"])
-def report(request, tmp_path_factory):
+def report(request):
     lang = request.param
-    out = tmp_path_factory.mktemp(f"report_{lang}")
-    return lang, build_report(None, out, lang=lang, quick=True)
+    return lang, full_report(lang)
 
 
 def test_both_files_written(report):
     lang, paths = report
     assert paths["html"].name == "report.html" and paths["html"].stat().st_size > 100_000
-    assert paths["pdf"].name == "report.pdf"
+    if have_pdf_engine():
+        assert paths["pdf"].name == "report.pdf" and paths["pdf"].exists()
+    else:
+        assert paths["pdf"] is None and "Chromium" in paths["pdf_missing"]
     for name in STUDIES:
         assert paths[name].is_dir()
         assert (paths[name] / f"{name}.json").exists(), name  # every chapter, the I-21 one too
@@ -46,6 +58,8 @@ def test_html_sections_questions_images(report):
 
 def test_pdf_is_a_pdf_with_many_pages(report):
     lang, paths = report
+    if not have_pdf_engine():
+        pytest.skip("no Chromium")
     data = paths["pdf"].read_bytes()
     assert data.startswith(b"%PDF")
     pages = len(re.findall(rb"/Type\s*/Page(?!s)", data))
@@ -71,7 +85,8 @@ def test_report_subset_and_unavailable_study(tmp_path, monkeypatch):
     assert "the I-21 model is not available" in plain
     for h in section_headings("en", ["gravity", "i21"]):
         assert h in plain
-    assert paths["pdf"].read_bytes().startswith(b"%PDF")
+    if have_pdf_engine():
+        assert paths["pdf"].read_bytes().startswith(b"%PDF")
     with pytest.raises(ValueError):
         build_report(None, tmp_path, lang="fr", quick=True)
     with pytest.raises(ValueError):
@@ -100,8 +115,8 @@ def test_report_numbers_are_the_studies_numbers(tmp_path):
     the report's own Coriolis remark in km (the coriolis study's parked radial_max_m / 1000)."""
     from inslab.studies._common import num
 
-    paths = build_report(None, tmp_path, lang="en", quick=True, studies=["gravity", "coriolis"])
-    plain = html.unescape(paths["html"].read_text(encoding="utf-8"))
+    paths = build_report(None, tmp_path, lang="en", quick=True, studies=["gravity", "coriolis"], pdf=False)
+    plain = _plain(paths["html"].read_text(encoding="utf-8"))
     res = {name: STUDIES[name].run(None, tmp_path / f"again_{name}", quick=True) for name in ("gravity", "coriolis")}
     for name, r in res.items():
         for c in r.conclusions_en:

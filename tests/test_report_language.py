@@ -7,7 +7,7 @@ import pytest
 
 from inslab import lang as L
 from inslab.errors import FACTOR_COMPONENTS, FACTOR_TITLES_RU, FACTORS
-from inslab.report import build_report
+from _report_cache import full_report
 
 
 def _registry_words(language: str) -> set[str]:
@@ -32,16 +32,15 @@ def _registry_words(language: str) -> set[str]:
 def _visible_text(path) -> str:
     s = path.read_text(encoding="utf-8")
     s = re.sub(r"<img[^>]*>", " ", s)  # base64 figures
-    s = re.sub(r"<(style|script)\b.*?</\1>", " ", s, flags=re.S)
+    s = re.sub(r"<(style|script|annotation)\b.*?</\1>", " ", s, flags=re.S)  # annotation: a formula's LaTeX
     s = re.sub(r"<[^>]+>", " ", s)
     return html.unescape(s)
 
 
 @pytest.fixture(scope="module", params=["en", "ru"])
-def rendered(request, tmp_path_factory):
+def rendered(request):
     lang = request.param
-    paths = build_report(None, tmp_path_factory.mktemp(f"lang_{lang}"), lang=lang, quick=True)
-    return lang, _visible_text(paths["html"])
+    return lang, _visible_text(full_report(lang)["html"])
 
 
 def test_registry_has_both_languages():

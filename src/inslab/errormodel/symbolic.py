@@ -343,3 +343,52 @@ def derive_markdown() -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+# -- LaTeX of the error equations for the report ---------------------------------------------
+#: LaTeX of the factor symbols of the derivation (``<key>_<axis>``); the initial-condition factors
+#: (tilt, azimuth, track_input, velocity, position) enter through G, not the rates
+FACTOR_TEX = {
+    "gyro_drift": r"\omega_{\mathrm{dr}\,%s}", "accel_bias": r"\Delta a_{%s}", "integrator1_offset": r"\Delta_{1%s}",
+    "integrator2_offset": r"\Delta_{2%s}", "accel_scale": r"\delta_{a%s}", "integrator1_gain": r"\delta_{1%s}",
+    "integrator2_gain": r"\delta_{2%s}", "correction_gain": r"\delta_{c%s}",
+}
+#: LaTeX of the left-hand sides, in the state order dV_xi, dV_eta, alpha_x..z, beta_x..z
+STATE_DOT_TEX = (r"\delta\dot V_\xi", r"\delta\dot V_\eta", r"\dot\alpha_x", r"\dot\alpha_y", r"\dot\alpha_z",
+                 r"\dot\beta_x", r"\dot\beta_y", r"\dot\beta_z")
+
+
+def _factor_tex_names(S) -> dict:
+    names = {}
+    for (key, i), sym in zip(S._factor_names(), S.e):
+        tmpl = FACTOR_TEX.get(key)
+        if tmpl is not None:
+            names[sym] = tmpl % ("xyz"[i] if FACTORS[key].size > 1 else "")
+    return names
+
+
+def error_equations_latex() -> list[tuple[str, str]]:
+    """The linear error equations ``d(dx)/dt = F dx + B e`` as LaTeX, one ``(lhs, rhs)`` per state.
+
+    The form the report prints: the computer's Earth model equal to the true one and spherical
+    (e'^2 = 0, so dR_E/du31 = 0), at height h = 0 with hdot = 0, every correction applied
+    (c_W = c_g = 1, c_T = 0). The right-hand sides are :func:`derive`'s F and B rows so
+    specialised, expanded and collected by state (``sympy.latex``); the factor symbols are those
+    of :data:`FACTOR_TEX`, the states dV_xi [m/s], alpha, beta [rad]. Takes ~20 s (cache it).
+    """
+    S, d = _derivation()
+    RPE = sp.Symbol("R_E'", real=True)
+    sub = {S.eps_c: 0, S.eps_t: 0, S.h: 0, S.hd: 0, S.cW: 1, S.cg: 1, S.cT: 0, RPE: 0}
+    Fd, _ = _display(d["F"], S)
+    Bd, _ = _display(d["B"], S)
+    Fd, Bd = Fd.subs(sub), Bd.subs(sub)
+    names = {sp.Symbol(k, real=True): v for k, v in _LATEX_NAMES.items()}
+    names[sp.Symbol("U", positive=True)] = "U"
+    names[sp.Symbol("R_E", real=True)] = "R_E"
+    names.update(_factor_tex_names(S))
+    out = []
+    for i in range(8):
+        row = sp.expand(sum(Fd[i, j] * S.x[j] for j in range(8)) + sum(Bd[i, j] * S.e[j] for j in range(len(S.e))))
+        row = sp.collect(row, list(S.x) + list(S.e))
+        out.append((STATE_DOT_TEX[i], sp.latex(row, symbol_names=names)))
+    return out
