@@ -7,7 +7,10 @@ The properties (docs/robustness.md):
   :class:`BudgetError` / :class:`NumericalError`, within the small limits set here;
 - any bytes in a scenario file: a Scenario or a ConfigError;
 - any argument list: exit 0, or exit 2/3 with an ``error:`` message; never a traceback, never
-  exit 1 (an internal error), never a hang (every run is bounded by ``--max-steps``).
+  exit 1 (an internal error), never a hang (every run is bounded by ``--max-steps``);
+- numbers beyond double precision (``10**400``, ``1e400``, ``-10**400``, ``1e-400`` with the
+  key's unit) in every quantity key of every table (the keys from the loader's own models):
+  ``inslab run`` exits 2 with one message naming the key.
 
 Examples and deadlines are bounded so that CI stays fast; INSLAB_FUZZ=N multiplies the
 numbers of examples by N for a longer session.
@@ -310,3 +313,131 @@ def test_fuzz_cases_in_a_fresh_process(files, args):
         assert p.stderr.startswith("error:")
     else:
         assert "warning: platform angles" in " ".join(p.stdout.split())
+
+
+# -- numbers beyond double precision in every quantity key of every table ----------------------------
+#: numbers that overflow, underflow or are huge integers, as a person may write them in a file
+EXTREMES = ("10**400", "1e400", "-10**400", "1e-400")
+
+
+def _nest(dotted: str, value):
+    """``{"a": {"b": value}}`` for ``"a.b"`` (``motion.legs.x``: a one-leg list;
+    ``alignment.stages.*.x``: the level stage of normal_15)."""
+    parts = dotted.split(".")
+    if parts[:2] == ["motion", "legs"]:
+        leg = {"duration": "1 min"}
+        leg[parts[2]] = value
+        return {"motion": {"kind": "legs", "initial_speed": "100 m/s", "legs": [leg]}}
+    if parts[:2] == ["alignment", "stages"]:
+        return {"alignment": {"mode": "normal_15", "stages": {"level": {parts[3]: value}}}}
+    out = node = {}
+    for p in parts[:-1]:
+        node[p] = {}
+        node = node[p]
+    node[parts[-1]] = value
+    return out
+
+
+#: what each key needs around it to be read at all (the motion kind, the sphere, ...)
+CONTEXT = {"motion.speed": {"kind": "cruise"}, "motion.to": {"kind": "route", "speed": "250 m/s"},
+           "motion.initial_speed": {"kind": "legs", "legs": [{"duration": "1 min"}]},
+           "earth.radius": {"model": "sphere"}, "model.sphere_radius": {"earth": "sphere"}}
+
+
+def _extreme_cases():
+    from inslab.config import _FLIGHT_KEYS
+    from inslab.lab.schema import DIMENSION_UNITS, _config_table, quantity_keys
+
+    cases = []
+    for key, q in quantity_keys().items():
+        unit = DIMENSION_UNITS[q.dimension]
+        for number in EXTREMES:
+            bad = f"{number} {unit}"
+            good = f"1 {unit}"
+            if q.size is None:
+                value, named = bad, key
+            else:
+                value, named = [good] * (q.size - 1) + [bad], f"{key}[{q.size - 1}]"
+            named = named.replace("motion.legs.", "motion.legs[0].")
+            data = _nest(key, value)
+            section, _, rest = key.partition(".")
+            for prefix, extra in CONTEXT.items():
+                if key.startswith(prefix):
+                    for k, v in extra.items():
+                        data[section].setdefault(k, v)
+            if key.startswith("motion.to."):  # the point's other coordinate is required
+                for k in ("latitude", "longitude"):
+                    data["motion"]["to"].setdefault(k, "10 deg")
+            if section == "noise" and rest.endswith("_psd"):  # a PSD says which side it is
+                data["noise"]["psd_sided"] = "one"
+            floor_of = {t: f for f, t in (_config_table("FLOOR_TIME_KEYS") or {}).items()}
+            if section == "noise" and rest in floor_of:  # the time an Allan floor is read at
+                floor = quantity_keys()[f"noise.{floor_of[rest]}"]
+                data["noise"][floor_of[rest]] = f"1 {DIMENSION_UNITS[floor.dimension]}"
+            if section == "motion" and rest in _FLIGHT_KEYS:
+                data["motion"]["kind"] = "flight"
+            cases.append(pytest.param(data, named.replace("*", "level"), id=f"{named}={number}"))
+    return cases
+
+
+def _toml(data, prefix=""):
+    """A TOML text of nested tables whose leaves are strings, lists of strings and lists of
+    tables (written here so the test does not depend on the lab's TOML writer)."""
+    def value(v):
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{k} = {value(x)}" for k, x in v.items()) + " }"
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        return '"' + v + '"'
+    lines = []
+    for section, table in data.items():
+        lines.append(f"[{section}]")
+        lines += [f"{k} = {value(v)}" for k, v in table.items()]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("data, key", _extreme_cases())
+def test_numbers_beyond_double_precision_are_a_user_mistake(tmp_path, data, key):
+    """``inslab run`` on a file with 10**400, 1e400, -10**400 or 1e-400 (with the key's unit) in
+    any quantity key of any table: exit 2, one message naming the key, no traceback (before:
+    ``OverflowError: int too large to convert`` and exit 1 for the integers)."""
+    path = tmp_path / "sc.toml"
+    path.write_text(_toml(data), encoding="utf-8")
+    code, out, err = run_in_process(["run", str(path), "--out", str(tmp_path / "out")])
+    assert code == 2, (data, err)
+    assert "Traceback" not in err and err.startswith("error:"), err
+    assert key in err, (key, err)
+
+
+def test_every_quantity_key_is_fuzzed_with_extremes():
+    """The cases above cover every quantity key the loader reads (from its own models)."""
+    from inslab.lab.schema import loader_keys, quantity_keys
+
+    covered = {k for k in quantity_keys()}
+    wanted = {k for k, ann in loader_keys().items() if ann is __import__("typing").Any and k != "alignment.stages"}
+    assert wanted <= covered, sorted(wanted - covered)
+
+
+def test_huge_integers_in_a_ratio_and_the_issues_file(tmp_path):
+    """The issue's case, ``errors.accel_scale = ["100 ppm", "10**400 %"]``, in a fresh process;
+    and bare huge integers in a ratio (TOML integers have no size limit in Python's reader)."""
+    path = tmp_path / "sc.toml"
+    path.write_text('[errors]\naccel_scale = ["100 ppm", "10**400 %"]\n', encoding="utf-8")
+    p = subprocess.run([sys.executable, "-m", "inslab.cli", "run", str(path), "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True, env=child_env(), timeout=300)
+    assert p.returncode == 2 and "errors.accel_scale[1]" in p.stderr and "Traceback" not in p.stderr, p.stderr
+    for number in ("1" + "0" * 400, "-1" + "0" * 400):
+        path.write_text(f"[errors]\ncorrection_gain = [0, 0, {number}]\n", encoding="utf-8")
+        code, out, err = run_in_process(["run", str(path), "--out", str(tmp_path / "o")])
+        assert code == 2 and "errors.correction_gain[2]" in err, err
+
+
+def test_a_tower_of_powers_does_not_hang_the_parser():
+    """``9**9**9`` would build an integer of 370 million digits; read as floats it overflows at
+    once (bounded: the whole load well under a second)."""
+    import time
+
+    t0 = time.monotonic()
+    with pytest.raises(ConfigError, match="too large"):
+        load_scenario({"run": {"duration": "9**9**9 s"}})
+    assert time.monotonic() - t0 < 5.0

@@ -255,7 +255,7 @@ POST_PATHS = ["/api/simulate", "/api/compare", "/api/validate", "/api/montecarlo
 def test_anything_typed_gets_an_answer_not_a_500(client, body):
     for path in POST_PATHS:
         r = client.post(path, content=body, headers={"Content-Type": "application/json"})
-        assert r.status_code < 500 or r.status_code == 503, (path, body[:80], r.text)
+        assert r.status_code < 500, (path, body[:80], r.text)  # busy is 429
         if r.status_code >= 400:
             assert isinstance(r.json()["error"], str) and r.json()["error"], (path, r.text)
 
@@ -505,9 +505,13 @@ def test_simulate_job_gives_the_same_result(client):
     st = _wait(client, st["id"], 60)
     assert st["state"] == "done" and st["progress"] == 1.0
     assert st["result"] == client.post("/api/simulate", json=raw).json()
-    bad = client.post("/api/jobs?wait=2", json={"kind": "simulate", "scenario": {"run": {"step": "x"}}}).json()
+    # a value the API's schema refuses (not a number): refused at once, with the CLI's message
+    bad = client.post("/api/jobs?wait=2", json={"kind": "simulate", "scenario": {"run": {"step": "x"}}})
+    assert bad.status_code == 422 and bad.json()["error"] == cli_message({"run": {"step": "x"}})[0]
+    # schema-valid, refused by the loader (a length for a time): the job fails with the CLI's message
+    bad = client.post("/api/jobs?wait=2", json={"kind": "simulate", "scenario": {"run": {"step": "1 m"}}}).json()
     bad = _wait(client, bad["id"], 30)
-    assert bad["state"] == "failed" and bad["error"] == cli_message({"run": {"step": "x"}})[0]
+    assert bad["state"] == "failed" and bad["error"] == cli_message({"run": {"step": "1 m"}})[0]
 
 
 def test_report_job_makes_a_pdf(client):
@@ -525,9 +529,11 @@ def test_one_study_process_at_a_time_and_cancel(client):
     first = client.post("/api/jobs", json={"kind": "study", "study": "gravity", "quick": True})
     assert first.status_code == 200, first.text
     second = client.post("/api/jobs", json={"kind": "report", "studies": ["gravity"]})
-    assert second.status_code == 503 and "one at a time" in second.json()["error"]
+    assert second.status_code == 429 and "one at a time" in second.json()["error"]
+    assert int(second.headers["retry-after"]) >= 1
     st = client.delete(f"/api/jobs/{first.json()['id']}").json()
     assert st["state"] == "cancelled"
+    assert client.get(f"/api/jobs/{first.json()['id']}").status_code == 404  # deleted: gone
     again = client.post("/api/jobs", json={"kind": "study", "study": "gravity"})  # a cancelled job is not running
     assert again.status_code == 200
     client.delete(f"/api/jobs/{again.json()['id']}")

@@ -91,6 +91,42 @@ def _kind_noun(kind: str) -> str:
     return kind
 
 
+#: what a value beyond double precision is called in messages
+_TOO_LARGE = "a number too large for double precision (beyond 1.8e308)"
+_TOO_SMALL = "a non-zero number too small for double precision (it underflows to 0; write 0 for zero)"
+_LEADING_NUMBER = re.compile(r"^\s*[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+
+
+def _float_token(value):
+    """A number token of pint's expression evaluator as a float (an int token as well), so that
+    arithmetic on the literals is float arithmetic: ``10**400`` overflows at once (OverflowError)
+    instead of building a huge integer, and ``9**9**9`` cannot hang the parser."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        return float(value)   # OverflowError for an integer literal beyond 1.8e308
+    return value
+
+
+def _evaluate(clean: str):
+    """pint's :meth:`~pint.UnitRegistry.parse_expression` with every number literal a float."""
+    from pint.pint_eval import build_eval_tree, tokenizer
+    from pint.util import string_preprocessor
+
+    for pre in ureg.preprocessors:
+        clean = pre(clean)
+    tree = build_eval_tree(tokenizer(string_preprocessor(clean)))
+    result = tree.evaluate(lambda tok: _float_token(ureg._eval_token(tok)))
+    return result if isinstance(result, ureg.Quantity) else ureg.Quantity(result)
+
+
+def _underflowed(si: float, text) -> bool:
+    """True when ``text`` starts with a non-zero number but its SI value is exactly 0 (a value
+    such as ``"1e-400 s"`` below the smallest double)."""
+    if si != 0.0 or not isinstance(text, str):
+        return False
+    m = _LEADING_NUMBER.match(text.replace("\u2212", "-"))
+    return bool(m) and any(c in "123456789" for c in m.group(1))
+
+
 def _parse_text(text, key: str, dimension: str):
     """Text to a pint Quantity (or a plain number for a unitless string)."""
     if not isinstance(text, str):
@@ -101,7 +137,10 @@ def _parse_text(text, key: str, dimension: str):
         raise ConfigError(key, text, expected_text(dimension),
                           got="text that does not start with a number")
     try:
-        q = ureg.parse_expression(clean)
+        q = _evaluate(clean)
+    except OverflowError:
+        raise ConfigError(key, text, "a finite " + expected_text(dimension).split(" ", 1)[1],
+                          got=_TOO_LARGE) from None
     except pint.UndefinedUnitError as exc:
         names = ", ".join(f'"{u}"' for u in getattr(exc, "unit_names", ()) or ())
         raise ConfigError(key, text, expected_text(dimension),
@@ -109,6 +148,9 @@ def _parse_text(text, key: str, dimension: str):
     except Exception as exc:  # pint's tokenizer raises many kinds of errors
         raise ConfigError(key, text, expected_text(dimension),
                           got=f"text pint cannot read ({type(exc).__name__}: {exc})") from None
+    magnitude = q.magnitude if isinstance(q, ureg.Quantity) else q
+    if isinstance(magnitude, float) and _underflowed(magnitude, text):  # "1e-400 s", "10**-400 m"
+        raise ConfigError(key, text, expected_text(dimension), got=_TOO_SMALL)
     return q
 
 
@@ -174,11 +216,18 @@ def _magnitude_in(q, unit: str) -> float:
     return mag * factor
 
 
-def _finite(x: float, key: str, text, dimension: str) -> float:
-    x = float(x)
+def _finite(x, key: str, text, dimension: str) -> float:
+    """``x`` as a finite float, else a ConfigError naming ``key`` (infinite, NaN, beyond double
+    precision, or a non-zero value that underflows to 0)."""
+    finite = "a finite " + expected_text(dimension).split(" ", 1)[1]
+    try:
+        x = float(x)
+    except OverflowError:
+        raise ConfigError(key, text, finite, got=_TOO_LARGE) from None
     if not math.isfinite(x):
-        raise ConfigError(key, text, "a finite " + expected_text(dimension).split(" ", 1)[1],
-                          got=f"{x}")
+        raise ConfigError(key, text, finite, got=f"{x}")
+    if _underflowed(x, text):
+        raise ConfigError(key, text, expected_text(dimension), got=_TOO_SMALL)
     return x
 
 
@@ -240,10 +289,14 @@ def parse_quantity(text, dimension: str, key: str) -> float:
     if kind == "number":
         raise ConfigError(key, text, expected_text(dimension),
                           got="a number without units (add the unit)")
-    if kind == dimension:
-        return _finite(_magnitude_in(q, DIMENSIONS[dimension].si_unit), key, text, dimension)
-    if kind == "mass" and dimension == "acceleration":
-        return _finite(_magnitude_in(q, "gram") * STANDARD_GRAVITY, key, text, dimension)
+    try:
+        if kind == dimension:
+            return _finite(_magnitude_in(q, DIMENSIONS[dimension].si_unit), key, text, dimension)
+        if kind == "mass" and dimension == "acceleration":
+            return _finite(_magnitude_in(q, "gram") * STANDARD_GRAVITY, key, text, dimension)
+    except OverflowError:  # a conversion beyond double precision
+        raise ConfigError(key, text, "a finite " + expected_text(dimension).split(" ", 1)[1],
+                          got=_TOO_LARGE) from None
     raise ConfigError(key, text, expected_text(dimension), got=_kind_noun(kind))
 
 

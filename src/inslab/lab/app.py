@@ -35,11 +35,12 @@ import logging
 import secrets
 import threading
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Literal, Optional
 
 from fastapi import Body, FastAPI, Query, Request
+from fastapi import Path as Path_
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, PlainTextResponse, Response
+from fastapi.responses import FileResponse, HTMLResponse, Response
 from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
@@ -47,6 +48,9 @@ from inslab import __version__
 from inslab._exceptions import BudgetError, NumericalError
 from inslab.lab import models as M
 from inslab.lab import service as S
+from inslab.lab.contract import (_POST, _RUN, BodyLimit, _allowed_methods, _complete_openapi,  # noqa: F401
+                                 _err, _is_post_route, _recheck, _rechecks, _responses, _validation_message,
+                                 _whole)
 from inslab.lab.jobs import Compute, Jobs
 from inslab.lab.limits import DEFAULT_LIMITS, Limits
 
@@ -56,8 +60,6 @@ STATIC = Path(__file__).with_name("static")
 LOOPBACK_NAMES = ("127.0.0.1", "localhost", "::1", "[::1]")
 TOKEN_COOKIE = "inslab_token"
 
-_ERR = {422: {"model": M.ErrorResponse, "description": "bad input or a run above the lab's bounds"},
-        503: {"model": M.ErrorResponse, "description": "busy: too many runs at once"}}
 _SCENARIO_BODY = Body(..., description="the scenario in the TOML's structure (quantities as strings with units)",
                       examples=[{"run": {"duration": "1 h", "step": "0.1 s", "output_interval": "10 s"},
                                  "start": {"latitude": "55.75 deg", "longitude": "37.62 deg"},
@@ -85,81 +87,6 @@ def _host_name(header: str) -> str:
     if header.startswith("["):
         return header.split("]", 1)[0] + "]"
     return header.rsplit(":", 1)[0] if header.count(":") == 1 else header
-
-
-def _err(status: int, message: str, key: str | None = None) -> JSONResponse:
-    body = {"error": message}
-    if key is not None:
-        body["key"] = key
-    return JSONResponse(body, status_code=status)
-
-
-def _validation_message(exc: RequestValidationError) -> str:
-    """One line for a request FastAPI could not parse (bad JSON, a wrong type)."""
-    err = exc.errors()[0]
-    loc = [p for p in err.get("loc", ()) if p != "body"]
-    kind = err.get("type", "")
-    where = ".".join(str(p) for p in loc) if loc else "request body"
-    if kind == "json_invalid":
-        ctx = err.get("ctx", {}).get("error", "")
-        return f"invalid JSON in the request body{': ' + str(ctx) if ctx else ''}"
-    if kind == "missing":
-        return f"missing {where}" if loc else "missing request body: expected a JSON object"
-    if kind == "dict_type":
-        return f"{where}: expected a JSON object, got {S._json_type(err.get('input'))}"
-    if kind == "extra_forbidden":
-        return f"unknown key {where!r}"
-    value = err.get("input")
-    shown = json.dumps(value, ensure_ascii=False, default=str)[:200]
-    return f"{where} = {shown}: {err.get('msg', 'invalid value')}"
-
-
-class BodyLimit:
-    """ASGI middleware: read at most ``limit`` bytes of a request body, else answer 413."""
-
-    def __init__(self, app, limit: int):
-        self.app = app
-        self.limit = limit
-
-    async def __call__(self, scope, receive, send):
-        if scope["type"] != "http":
-            return await self.app(scope, receive, send)
-        headers = dict(scope.get("headers") or [])
-        length = headers.get(b"content-length")
-        too_big = False
-        if length is not None:
-            try:
-                too_big = int(length) > self.limit
-            except ValueError:
-                too_big = True
-        chunks, size = [], 0
-        if not too_big:
-            more = True
-            while more:
-                msg = await receive()
-                if msg["type"] == "http.disconnect":
-                    return
-                body = msg.get("body", b"")
-                size += len(body)
-                if size > self.limit:
-                    too_big = True
-                    break
-                chunks.append(body)
-                more = msg.get("more_body", False)
-        if too_big:
-            resp = _err(413, f"request body larger than the lab's bound of {self.limit} bytes")
-            return await resp(scope, receive, send)
-        data = b"".join(chunks)
-        sent = False
-
-        async def replay():
-            nonlocal sent
-            if not sent:
-                sent = True
-                return {"type": "http.request", "body": data, "more_body": False}
-            return await receive()
-
-        return await self.app(scope, replay, send)
 
 
 def create_app(*, limits: Limits = DEFAULT_LIMITS, token: str | None = None, lang: str = "en",
@@ -205,7 +132,8 @@ def create_app(*, limits: Limits = DEFAULT_LIMITS, token: str | None = None, lan
     # -- errors: always {"error": ...}, never a trace -------------------------------------------
     @app.exception_handler(S.LabError)
     async def _lab_error(request, exc: S.LabError):
-        return _err(exc.status, exc.message, exc.key)
+        headers = {"Retry-After": str(exc.retry_after)} if exc.retry_after is not None else None
+        return _err(exc.status, exc.message, exc.key, headers)
 
     @app.exception_handler(NumericalError)
     @app.exception_handler(BudgetError)
@@ -216,11 +144,24 @@ def create_app(*, limits: Limits = DEFAULT_LIMITS, token: str | None = None, lan
 
     @app.exception_handler(RequestValidationError)
     async def _bad_request(request, exc: RequestValidationError):
+        # a value the API's schema refuses is one the loader refuses too: its message (the CLI's)
+        cli = _recheck(request, exc)
+        if cli is not None:
+            return _err(422, cli.message, cli.key)
         return _err(422, _validation_message(exc))
 
     @app.exception_handler(StarletteHTTPException)
     async def _http_error(request, exc: StarletteHTTPException):
-        return _err(exc.status_code, str(exc.detail))
+        # 405 carries Allow (RFC 9110 15.5.6), as Starlette sets it
+        headers = getattr(exc, "headers", None)
+        message = str(exc.detail)
+        if exc.status_code == 400:  # a body FastAPI could not decode (not UTF-8, not JSON): bad input
+            return _err(422, f"invalid JSON in the request body ({message})")
+        if exc.status_code == 405 and headers and "Allow" in headers:
+            allow = _allowed_methods(app, request.scope) or headers["Allow"]
+            headers = {**headers, "Allow": allow}
+            message = f"method {request.method} not allowed on {request.url.path}: it answers {allow}"
+        return _err(exc.status_code, message, headers=headers)
 
     @app.exception_handler(Exception)
     async def _internal(request, exc: Exception):  # a bug: say so, log the trace
@@ -246,7 +187,7 @@ def create_app(*, limits: Limits = DEFAULT_LIMITS, token: str | None = None, lan
             if host not in hosts:
                 return _err(403, f"host {host!r} not served: without a token the lab answers only loopback "
                                  f"addresses ({', '.join(hosts)})")
-        if request.method == "POST":
+        if request.method == "POST" and _is_post_route(app, request.scope):  # else: 404 or 405 with Allow
             ctype = request.headers.get("content-type", "").split(";")[0].strip().lower()
             if ctype != "application/json":
                 return _err(415, f"POST bodies must be JSON (Content-Type: application/json), got {ctype or 'none'!r}")
@@ -269,112 +210,130 @@ def create_app(*, limits: Limits = DEFAULT_LIMITS, token: str | None = None, lan
                             headers={"Cache-Control": "public, max-age=86400"})
 
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
+    from inslab.lab.instructor import make_router as _class_router  # the class pages (docs/instructor.md)
+
+    app.include_router(_class_router())
 
     # -- information ------------------------------------------------------------------------
-    @app.get("/api/health", response_model=M.Health)
+    @app.get("/api/health", response_model=M.Health, responses=_responses())
     async def health():
         """Liveness: version, runs in progress, the server's bounds."""
         return {"status": "ok", "version": __version__, "running": compute.pending, "limits": vars(limits)}
 
-    @app.get("/api/meta")
+    @app.get("/api/meta", response_model=dict[str, Any], responses=_responses())
     async def meta():
         """What the page needs to build its panels: the factor registry (keys, sizes, units,
         manual numbers), the default scenario, the accepted names, the 802M figures, task 1's
         factors at their typical magnitudes, the server's bounds."""
         return await asyncio.to_thread(_meta, limits, lang)
 
-    @app.get("/api/tasks")
-    async def tasks(lang_: str = Query("en", alias="lang", pattern="^(en|ru)$")):
+    @app.get("/api/tasks", response_model=list[dict[str, Any]], responses=_responses(422))
+    async def tasks(lang_: Literal["en", "ru"] = Query("en", alias="lang")):
         """The manual's tasks as guided pages (goal, what to set, what to look for, control questions)."""
         from inslab.lab.tasks import tasks as all_tasks
 
         return all_tasks(lang_)
 
-    @app.get("/api/tasks/{name}/preset", responses=_ERR)
-    async def preset(name: str, factor: Optional[str] = Query(None, max_length=8)):
+    @app.get("/api/tasks/{name}/preset", response_model=M.ScenarioDict, responses=_responses(404, 422))
+    async def preset(name: str = Path_(..., max_length=64, description="a study's name (GET /api/tasks)"),
+                     factor: Optional[str] = Query(None, max_length=8, description="task 1: the manual's "
+                                                   "number of the factor, e.g. 5 or 2b")):
         """The scenario a task page loads (task 1: ``factor`` = the manual's number, e.g. 5)."""
         from inslab.lab.tasks import preset as make
 
         return await asyncio.to_thread(make, name, factor)
 
     # -- computations -----------------------------------------------------------------------
-    @app.post("/api/validate", response_model=M.ValidateResponse, responses=_ERR)
-    async def validate(scenario: M.Scenario = _SCENARIO_BODY):
+    @app.post("/api/validate", response_model=M.ValidateResponse, responses=_responses(*_POST))
+    @_rechecks(scenario_body=True)
+    async def validate(request: Request, scenario: M.Scenario = _SCENARIO_BODY):
         """Check a scenario (the CLI's checks) and size its run, without running it."""
+        raw = await request.json()
 
         def work():
-            steps, rows = S.check_size(S.load(scenario), limits)
+            steps, rows = S.check_size(S.load(raw), limits)
             return {"ok": True, "steps": steps, "rows": rows}
 
         return await asyncio.to_thread(work)
 
-    @app.post("/api/simulate", response_model=M.SimulateResponse, responses=_ERR)
-    async def simulate(scenario: M.Scenario = _SCENARIO_BODY):
+    @app.post("/api/simulate", response_model=M.SimulateResponse, responses=_responses(*_RUN))
+    @_rechecks(scenario_body=True)
+    async def simulate(request: Request, scenario: M.Scenario = _SCENARIO_BODY):
         """The direct simulation (``inslab.simulate``) of a scenario."""
-        return _json(await compute.run(S.simulate, scenario, limits))
+        return _json(await compute.run(S.simulate, await request.json(), limits))
 
-    @app.post("/api/simulate/csv", response_class=PlainTextResponse, responses=_ERR)
-    async def simulate_csv(scenario: M.Scenario = _SCENARIO_BODY):
+    @app.post("/api/simulate/csv", response_class=Response,
+              responses=_responses(*_RUN, ok={"text/csv": {"schema": {"type": "string"}}}))
+    @_rechecks(scenario_body=True)
+    async def simulate_csv(request: Request, scenario: M.Scenario = _SCENARIO_BODY):
         """The run's ``timeseries.csv`` (as ``inslab run`` writes it)."""
-        text = await compute.run(S.simulate_csv, scenario, limits)
+        text = await compute.run(S.simulate_csv, await request.json(), limits)
         return Response(text, media_type="text/csv",
                         headers={"Content-Disposition": 'attachment; filename="timeseries.csv"'})
 
-    @app.post("/api/compare", response_model=M.CompareResponse, responses=_ERR)
-    async def compare(scenario: M.Scenario = _SCENARIO_BODY,
-                      kind: str = Query("auto", max_length=32, description="closed-form kind: auto, schuler, foucault, "
-                                                                            "earth_rate")):
+    @app.post("/api/compare", response_model=M.CompareResponse, responses=_responses(*_RUN))
+    @_rechecks(scenario_body=True)
+    async def compare(request: Request, scenario: M.Scenario = _SCENARIO_BODY,
+                      kind: M.CompareKind = Query("auto", description="closed-form kind")):
         """Direct modelling vs the linear error equations vs the closed form (``inslab compare``)."""
-        return _json(await compute.run(S.compare, scenario, limits, kind))
+        return _json(await compute.run(S.compare, await request.json(), limits, kind))
 
-    @app.post("/api/align", response_model=M.AlignResponse, responses=_ERR)
-    async def align(scenario: M.Scenario = _ALIGN_BODY,
-                    mode: Optional[str] = Query(None, max_length=64, description="alignment mode (overrides "
-                                                "[alignment] mode, like inslab align --mode): "
-                                                "emergency, accelerated, normal_10, normal_15, "
-                                                "double_gyrocompassing")):
+    @app.post("/api/align", response_model=M.AlignResponse, responses=_responses(*_RUN))
+    @_rechecks(scenario_body=True)
+    async def align(request: Request, scenario: M.AlignScenario = _ALIGN_BODY,
+                    mode: Optional[M.AlignModeName] = Query(None, description="alignment mode (overrides "
+                                                            "[alignment] mode, like inslab align --mode)")):
         """The alignment of the parked platform (``inslab align``): levelling, gyrocompassing, double
         gyrocompassing of the scenario's ``[alignment]`` table."""
-        return _json(await compute.run(S.align, scenario, limits, mode))
+        return _json(await compute.run(S.align, await request.json(), limits, mode))
 
-    @app.post("/api/covariance", response_model=M.CovarianceResponse, responses=_ERR)
-    async def covariance(req: M.CovarianceRequest):
+    @app.post("/api/covariance", response_model=M.CovarianceResponse, responses=_responses(*_RUN))
+    @_rechecks(scenario="scenario", sigmas=S.covariance_sigmas)
+    async def covariance(request: Request, req: M.CovarianceRequest):
         """The covariance analysis of the linear error model (``inslab covariance``): the 1-sigma
         and 2-sigma of every error column at the run's output times, from the scenario's
         ``noise`` table and the random constants ``sigmas``, and each source's share of the
         variance (the error budget)."""
-        return _json(await compute.run(S.covariance, req.scenario, req.sigmas, limits))
+        raw = await request.json()
+        return _json(await compute.run(S.covariance, raw.get("scenario", {}), raw.get("sigmas"), limits))
 
-    @app.post("/api/montecarlo", response_model=M.MonteCarloResponse, responses=_ERR)
-    async def montecarlo(req: M.MonteCarloRequest):
+    @app.post("/api/montecarlo", response_model=M.MonteCarloResponse, responses=_responses(*_RUN))
+    @_rechecks(scenario="scenario", sigmas=S.sigmas)
+    async def montecarlo(request: Request, req: M.MonteCarloRequest):
         """A Monte Carlo set of random constant errors (``inslab montecarlo``)."""
-        return _json(await compute.run(S.montecarlo, req.scenario, req.sigmas, req.members, req.seed, limits))
+        raw = await request.json()
+        return _json(await compute.run(S.montecarlo, raw.get("scenario", {}), raw["sigmas"], int(req.members),
+                                       _whole(raw.get("seed")), limits))
 
-    @app.post("/api/scenario/toml", response_class=PlainTextResponse, responses=_ERR)
-    async def scenario_toml(scenario: M.Scenario = _SCENARIO_BODY):
+    @app.post("/api/scenario/toml", response_class=Response,
+              responses=_responses(*_POST, ok={"application/toml": {"schema": {"type": "string"}}}))
+    @_rechecks(scenario_body=True)
+    async def scenario_toml(request: Request, scenario: M.Scenario = _SCENARIO_BODY):
         """The scenario (checked first) as a TOML file for ``inslab run``."""
-        text = await asyncio.to_thread(S.scenario_toml, scenario)
+        text = await asyncio.to_thread(S.scenario_toml, await request.json())
         return Response(text, media_type="application/toml",
                         headers={"Content-Disposition": 'attachment; filename="scenario.toml"'})
 
-    @app.post("/api/scenario/parse", response_model=M.ParseResponse, responses=_ERR)
+    @app.post("/api/scenario/parse", response_model=M.ParseResponse, responses=_responses(*_POST))
     async def scenario_parse(req: M.ParseRequest):
         """A scenario TOML file's text to the JSON scenario (checked)."""
         return {"scenario": await asyncio.to_thread(S.scenario_from_toml, req.toml)}
 
     # -- jobs ------------------------------------------------------------------------------
-    @app.post("/api/jobs", response_model=M.JobStatus, responses=_ERR)
-    async def start_job(req: M.JobRequest, wait: float = Query(0.0, ge=0.0, le=5.0,
-                                                                description="wait up to this long [s] for the result")):
+    @app.post("/api/jobs", response_model=M.JobStatus, responses=_responses(*_RUN))
+    @_rechecks(scenario="scenario", sigmas=S.sigmas)
+    async def start_job(request: Request, req: M.JobRequest,
+                        wait: float = Query(0.0, ge=0.0, le=5.0, description="wait up to this long [s] for the result")):
         """Start a background job; poll ``GET /api/jobs/{id}``."""
-        job = _start(jobs, limits, req)
+        job = _start(jobs, limits, req, await request.json())
         t_end = asyncio.get_running_loop().time() + wait
         while job.state in ("queued", "running") and asyncio.get_running_loop().time() < t_end:
             await asyncio.sleep(0.01)
         return _json(job.status())
 
-    @app.get("/api/jobs/{job_id}", response_model=M.JobStatus, responses=_ERR)
-    async def job_status(job_id: str, wait: float = Query(0.0, ge=0.0, le=5.0)):
+    @app.get("/api/jobs/{job_id}", response_model=M.JobStatus, responses=_responses(404, 422))
+    async def job_status(job_id: str = Path_(..., max_length=64),
+                         wait: float = Query(0.0, ge=0.0, le=5.0, description="wait up to this long [s] for the end")):
         """A job's state and progress (and its result when done)."""
         job = jobs.get(job_id)
         t_end = asyncio.get_running_loop().time() + wait
@@ -382,21 +341,35 @@ def create_app(*, limits: Limits = DEFAULT_LIMITS, token: str | None = None, lan
             await asyncio.sleep(0.02)
         return _json(job.status())
 
-    @app.delete("/api/jobs/{job_id}", response_model=M.JobStatus, responses=_ERR)
-    async def job_cancel(job_id: str):
-        """Stop a study or report job."""
-        return _json(jobs.cancel(job_id).status(with_result=False))
+    @app.delete("/api/jobs/{job_id}", response_model=M.JobStatus, responses=_responses(404, 422))
+    async def job_delete(job_id: str = Path_(..., max_length=64)):
+        """Stop a job if it runs and remove it with its files (afterwards: 404); its last status."""
+        return _json(jobs.delete(job_id).status(with_result=False))
 
-    @app.get("/api/jobs/{job_id}/files/{name}", responses=_ERR)
-    async def job_file(job_id: str, name: str):
+    @app.get("/api/jobs/{job_id}/files/{name}", responses=_responses(404, 422, ok={
+        t: {"schema": {"type": "string", "format": "binary"}} for t in (*FILE_TYPES.values(), "application/octet-stream")}))
+    async def job_file(job_id: str = Path_(..., max_length=64), name: str = Path_(..., max_length=255)):
         """A file a job produced (the names are in its status' ``files``)."""
         path = jobs.file(job_id, name)
-        media = {".pdf": "application/pdf", ".png": "image/png", ".html": "text/html", ".csv": "text/csv"}
         disp = "inline" if path.suffix in (".png", ".html") else "attachment"
-        return FileResponse(path, media_type=media.get(path.suffix, "application/octet-stream"),
+        return FileResponse(path, media_type=FILE_TYPES.get(path.suffix, "application/octet-stream"),
                             headers={"Content-Disposition": f'{disp}; filename="{path.name}"'})
 
+    describe = app.openapi
+
+    def openapi():  # the generated description, completed once (docs/lab.md, "The JSON API")
+        if not getattr(app.state, "openapi_completed", False):
+            app.openapi_schema = _complete_openapi(describe())
+            app.state.openapi_completed = True
+        return app.openapi_schema
+
+    app.openapi = openapi
     return app
+
+
+#: media types of the files a job may produce (by suffix)
+FILE_TYPES = {".pdf": "application/pdf", ".png": "image/png", ".html": "text/html", ".csv": "text/csv",
+              ".json": "application/json"}
 
 
 def _json(doc: Any) -> Response:
@@ -405,30 +378,26 @@ def _json(doc: Any) -> Response:
                     media_type="application/json")
 
 
-def _start(jobs: Jobs, limits: Limits, req: M.JobRequest):
-    from inslab.studies import STUDIES
-
+def _start(jobs: Jobs, limits: Limits, req, raw: dict):
+    """Start the job of a validated request ``req`` (its values as sent: ``raw``)."""
+    scenario = raw.get("scenario")
     if req.kind == "simulate":
-        return jobs.start_compute("simulate", S.simulate, req.scenario or {}, limits)
+        return jobs.start_compute("simulate", S.simulate, scenario or {}, limits)
     if req.kind == "compare":
-        return jobs.start_compute("compare", lambda sc, lim, progress=None: S.compare(sc, lim), req.scenario or {},
+        return jobs.start_compute("compare", lambda sc, lim, progress=None: S.compare(sc, lim), scenario or {},
                                   limits)
     if req.kind == "montecarlo":
-        return jobs.start_compute("montecarlo", S.montecarlo, req.scenario or {}, req.sigmas, req.members, req.seed,
-                                  limits)
-    if req.scenario is not None:
-        S.load(req.scenario)  # a bad scenario fails here, with the CLI's message
+        return jobs.start_compute("montecarlo", S.montecarlo, scenario or {}, raw["sigmas"], int(req.members),
+                                  _whole(raw.get("seed")), limits)
+    if scenario is not None:
+        S.load(scenario)  # a bad scenario fails here, with the CLI's message
     if req.kind == "study":
-        if req.study not in STUDIES:
-            raise S.LabError(f"study = {json.dumps(req.study)}: expected one of {', '.join(STUDIES)}", key="study")
-        params = {"kind": "study", "study": req.study, "scenario": req.scenario, "lang": req.lang,
-                  "quick": req.quick}
+        params = {"kind": "study", "study": req.study, "scenario": scenario, "lang": req.lang, "quick": req.quick}
         return jobs.start_process("study", params)
-    names = list(STUDIES) if req.studies is None else list(req.studies)
-    bad = [n for n in names if n not in STUDIES]
-    if bad or not names:
-        raise S.LabError(f"studies = {json.dumps(req.studies)}: expected some of {', '.join(STUDIES)}", key="studies")
-    params = {"kind": "report", "studies": names, "scenario": req.scenario, "lang": req.lang, "quick": req.quick}
+    from inslab.studies import STUDIES
+
+    names = list(STUDIES) if req.studies is None else list(dict.fromkeys(req.studies))
+    params = {"kind": "report", "studies": names, "scenario": scenario, "lang": req.lang, "quick": req.quick}
     return jobs.start_process("report", params, expected=names)
 
 

@@ -3,7 +3,7 @@ background jobs with progress.
 
 - :class:`Compute` runs the quick computations (simulate, compare, Monte Carlo) on a small
   thread pool; at most ``limits.max_pending`` are admitted at once (running + waiting), more
-  are refused with HTTP 503. When numba's threading layer is not thread-safe (``workqueue``)
+  are refused with HTTP 429 (``Retry-After``). When numba's threading layer is not thread-safe (``workqueue``)
   the runs are serialised.
 - :class:`Jobs` keeps background jobs: in-process ones (the same computations with progress)
   and study/report jobs run in a child process (``python -m inslab.lab.worker``), one at a time,
@@ -29,7 +29,12 @@ from typing import Any, Callable
 
 from inslab._exceptions import NumericalError
 from inslab.lab.limits import Limits
-from inslab.lab.service import LabError
+from inslab.lab.core import LabError
+
+#: ``Retry-After`` [s] of a busy answer: a run of the compute pool takes well under a second at
+#: the bounds (docs/lab.md, "Speed"); a study or report process takes tens of seconds
+RETRY_AFTER_RUN_S = 1
+RETRY_AFTER_PROCESS_S = 10
 
 
 class Compute:
@@ -51,7 +56,8 @@ class Compute:
         with self._lock:
             if self._pending >= self.limits.max_pending:
                 raise LabError(f"server busy: {self._pending} runs in progress (the lab admits "
-                               f"{self.limits.max_pending}); try again in a moment", status=503)
+                               f"{self.limits.max_pending}); try again in a moment", status=429,
+                               retry_after=RETRY_AFTER_RUN_S)
             self._pending += 1
 
     def release(self) -> None:
@@ -145,7 +151,9 @@ class Jobs:
                 if old.folder is not None:
                     shutil.rmtree(old.folder, ignore_errors=True)
             if len(self._jobs) >= self.limits.max_jobs:
-                raise LabError(f"server busy: {len(self._jobs)} jobs in progress", status=503)
+                raise LabError(f"server busy: {len(self._jobs)} jobs in progress (the lab keeps "
+                               f"{self.limits.max_jobs}); try again when one has finished", status=429,
+                               retry_after=RETRY_AFTER_RUN_S)
             job = Job(secrets.token_hex(8), kind)
             self._jobs[job.id] = job
             return job
@@ -192,7 +200,7 @@ class Jobs:
             busy = [j for j in self._jobs.values() if j.folder is not None and j.state in ("queued", "running")]
             if busy:
                 raise LabError(f"a {busy[0].kind} job is already running (one at a time); wait for it to finish",
-                               status=503)
+                               status=429, retry_after=RETRY_AFTER_PROCESS_S)
             job = self._add(kind)
             job.folder = self.root / job.id
         job.folder.mkdir()
@@ -228,6 +236,8 @@ class Jobs:
                     break
         job.finished = time.monotonic()
         if job.state == "cancelled":
+            if job.id not in self._jobs:  # deleted: its files go with it
+                shutil.rmtree(job.folder, ignore_errors=True)
             return
         if rc is None:
             job.state, job.error = "failed", f"stopped after {self.limits.job_timeout_s:g} s (the lab's bound)"
@@ -243,9 +253,24 @@ class Jobs:
             job.error = err.read_text(encoding="utf-8").strip() if err.exists() else f"worker exited with code {rc}"
 
     def cancel(self, job_id: str) -> Job:
+        """Stop a study or report job (its process is killed by its watcher)."""
         job = self.get(job_id)
         if job.state in ("queued", "running") and job.proc is not None:
             job.state = "cancelled"
+        return job
+
+    def delete(self, job_id: str) -> Job:
+        """``DELETE /api/jobs/{id}``: stop the job if it runs (a study or report process; a run
+        of the compute pool finishes and its result is dropped) and remove it from the table
+        with its files: afterwards the job is 404. Returns the job as it was removed."""
+        with self._lock:
+            job = self.get(job_id)
+            self.cancel(job_id)
+            self._jobs.pop(job_id, None)
+        if job.state in ("queued", "running") and job.proc is None:
+            job.state = "cancelled"
+        if job.folder is not None and job.proc is None:
+            shutil.rmtree(job.folder, ignore_errors=True)
         return job
 
     def file(self, job_id: str, name: str) -> Path:

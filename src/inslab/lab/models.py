@@ -2,22 +2,67 @@
 ``/docs``).
 
 A scenario travels as the TOML's structure (sections ``run``, ``earth``, ``start``,
-``motion``, ``errors``, ``model``; quantities as strings with units, e.g. ``"0.01 deg/h"``);
-it is checked by :func:`inslab.config.load_scenario` itself, so it is typed here as a JSON
-object only.
+``motion``, ``errors``, ``model``, ...; quantities as strings with units, e.g. ``"0.01 deg/h"``).
+Its model is generated from the TOML loader's own models and registries
+(:mod:`inslab.lab.schema`), so it names every key the loader accepts and no other; the values
+are then read by :func:`inslab.config.load_scenario` itself (the CLI's messages). Bounds on
+counts (members) are the default server's (:data:`inslab.lab.limits.DEFAULT_LIMITS`).
 """
 from __future__ import annotations
 
-from typing import Any, Literal, Optional
+from typing import Annotated, Any, Literal, Optional, Union
 
-from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, StrictStr
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictStr
 
-Scenario = dict[str, Any]
+from inslab.lab import schema as _schema
+from inslab.lab.limits import DEFAULT_LIMITS
+
+Scenario = _schema.scenario_model("Scenario")
+AlignScenario = _schema.scenario_model("AlignScenario")  # the table, or ?mode= to make one
+ErrorsTable = _schema.errors_model()
+AttitudeTable = _schema.attitude_model()
+ScenarioDict = dict[str, Any]
 Series = list[Optional[float]]
+# whole numbers (5 or 5.0, no fraction); the value used is the one sent
+Seed = _schema.whole(0, None, "random seed (none: a fresh one)")
+Members = _schema.whole(1, DEFAULT_LIMITS.max_members, "number of members (the server's bound)")
+
+
+def _study_names() -> tuple:
+    from inslab.studies import STUDIES
+
+    return tuple(STUDIES)
+
+
+StudyName = Literal[_study_names()]  # type: ignore[valid-type]
+
+
+def _compare_kinds() -> tuple:
+    from inslab.errormodel.closed_forms import KINDS
+
+    return ("auto", *KINDS)
+
+
+def _align_modes() -> tuple:
+    from inslab.alignment.modes import MODES
+
+    return tuple(MODES)
+
+
+CompareKind = Literal[_compare_kinds()]  # type: ignore[valid-type]
+AlignModeName = Literal[_align_modes()]  # type: ignore[valid-type]
 
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid")
+
+
+class SigmaFile(_Strict):
+    """1-sigma values in the structure of a ``--sigma-file``: an ``[errors]`` table and an
+    optional ``[attitude]`` table."""
+
+    errors: ErrorsTable  # type: ignore[valid-type]
+    attitude: Optional[AttitudeTable] = None  # type: ignore[valid-type]
 
 
 class ErrorResponse(BaseModel):
@@ -25,7 +70,7 @@ class ErrorResponse(BaseModel):
     the dotted config key at fault when there is one."""
 
     error: str
-    key: Optional[str] = None
+    key: Optional[str] = Field(None, description="the dotted config key or request field at fault")
 
 
 class Summary(BaseModel):
@@ -89,10 +134,10 @@ class CompareResponse(BaseModel):
 class MonteCarloRequest(_Strict):
     """A Monte Carlo set: the scenario's errors plus random constants N(0, sigma^2)."""
 
-    scenario: Scenario = Field(default_factory=dict)
-    sigmas: dict[str, Any] = Field(description="an [errors] table of 1-sigma values, as in a sigma file")
-    members: StrictInt = Field(100, description="number of members (bounded by the server)")
-    seed: Optional[StrictInt] = None
+    scenario: Scenario = Field(default_factory=dict)  # type: ignore[valid-type]
+    sigmas: ErrorsTable = Field(description="an [errors] table of 1-sigma values, as in a sigma file")  # type: ignore[valid-type]
+    members: Members = 100
+    seed: Optional[Seed] = None
 
 
 class MonteCarloStats(BaseModel):
@@ -114,9 +159,9 @@ class CovarianceRequest(_Strict):
     """A covariance analysis of the linear error model (``inslab covariance``): the scenario
     (its ``noise`` table gives the random sensor errors) and the 1-sigma random constants."""
 
-    scenario: Scenario = Field(default_factory=dict, description="the scenario in the TOML's structure, with an "
+    scenario: Scenario = Field(default_factory=dict, description="the scenario in the TOML's structure, with an "  # type: ignore[valid-type]
                                "optional noise table (quantities as strings with units)")
-    sigmas: Optional[dict[str, Any]] = Field(
+    sigmas: Optional[Union[SigmaFile, ErrorsTable]] = Field(  # type: ignore[valid-type]
         None, description="1-sigma random constants as in a --sigma-file: {\"errors\": {...}} or the [errors] "
         "table itself (quantities as strings with units); none: only the noise")
 
@@ -222,23 +267,54 @@ class ParseRequest(_Strict):
 
 
 class ParseResponse(BaseModel):
-    scenario: Scenario
+    scenario: ScenarioDict = Field(description="the scenario read from the TOML text (the TOML's structure)")
 
 
-class JobRequest(_Strict):
-    """A background job. ``simulate``/``compare``/``montecarlo`` run in the server (same
-    results as the synchronous endpoints, with progress); ``study`` and ``report`` run in a
-    separate process (one at a time) and produce files."""
+class _Job(_Strict):
+    scenario: Optional[Scenario] = Field(None, description="the scenario (none: the built-in default)")  # type: ignore[valid-type]
 
-    kind: Literal["simulate", "compare", "montecarlo", "study", "report"]
-    scenario: Optional[Scenario] = Field(None, description="the scenario (study/report: none = built-in ones)")
-    sigmas: Optional[dict[str, Any]] = None
-    members: StrictInt = 100
-    seed: Optional[StrictInt] = None
-    study: Optional[StrictStr] = Field(None, description="study name (kind = study)")
-    studies: Optional[list[StrictStr]] = Field(None, description="report: the studies to include (default: all)")
+
+class SimulateJob(_Job):
+    """A direct simulation with progress (the result of ``POST /api/simulate``)."""
+
+    kind: Literal["simulate"]
+
+
+class CompareJob(_Job):
+    """The three-way comparison with progress (the result of ``POST /api/compare``)."""
+
+    kind: Literal["compare"]
+
+
+class MonteCarloJob(_Job):
+    """A Monte Carlo set with progress (the result of ``POST /api/montecarlo``)."""
+
+    kind: Literal["montecarlo"]
+    sigmas: ErrorsTable = Field(description="an [errors] table of 1-sigma values")  # type: ignore[valid-type]
+    members: Members = 100
+    seed: Optional[Seed] = None
+
+
+class StudyJob(_Job):
+    """A laboratory task's study, run in a separate process (one study or report at a time)."""
+
+    kind: Literal["study"]
+    study: StudyName = Field(description="the study's name (inslab.studies.STUDIES)")  # type: ignore[valid-type]
     lang: Literal["en", "ru"] = "en"
     quick: StrictBool = True
+
+
+class ReportJob(_Job):
+    """The report of the studies (HTML and PDF), run in a separate process (one at a time)."""
+
+    kind: Literal["report"]
+    studies: Optional[Annotated[list[StudyName], Field(min_length=1)]] = Field(  # type: ignore[valid-type]
+        None, description="the studies to include (default: all)")
+    lang: Literal["en", "ru"] = "en"
+    quick: StrictBool = True
+
+
+JobRequest = Annotated[Union[SimulateJob, CompareJob, MonteCarloJob, StudyJob, ReportJob], Field(discriminator="kind")]
 
 
 class JobStatus(BaseModel):

@@ -7,158 +7,24 @@ running it, and returns JSON-able dicts. :class:`LabError` carries the HTTP stat
 message of anything the user can fix.
 """
 from __future__ import annotations
+from __future__ import annotations
 
-import functools
-import io as _stdio
 import json
 import math
 import tempfile
-import tomllib
 import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from inslab._exceptions import ConfigError
-from inslab.errors import FACTORS
+from inslab.lab.core import (  # noqa: F401  (re-exported: the service's one namespace)
+    LabError, _check_finite, _finite_or_none, _json_type, _jsonable, _load, _load_cached, _per_si, _run_warnings,
+    align_size, check_align_size, check_size, load, run_size, series)
 from inslab.lab.limits import DEFAULT_LIMITS, Limits
-from inslab.units import format_quantity, from_si
-
-#: significant digits of the quantities written back from SI (relative error < 1e-12)
-DIGITS = 13
-
-
-class LabError(Exception):
-    """A request the lab cannot serve, with the message shown to the user.
-
-    Parameters
-    ----------
-    message : str
-    status : int
-        HTTP status (422: bad input or a run too large; 413: body too large; 503: busy).
-    key : str, optional
-        The dotted config key at fault (``"errors.gyro_drift[1]"``), when there is one.
-    """
-
-    def __init__(self, message: str, status: int = 422, key: str | None = None):
-        super().__init__(message)
-        self.message = message
-        self.status = status
-        self.key = key
-
-
-# --------------------------------------------------------------------------------------------
-# scenario in
-# --------------------------------------------------------------------------------------------
-def load(raw: Any, what: str = "scenario"):
-    """A :class:`~inslab.scenario.Scenario` from the TOML-shaped ``raw`` dict.
-
-    Raises :class:`LabError` (422) with the config's own message for anything wrong. The
-    scenarios built are remembered (they are immutable): the page sends the same scenario to
-    several endpoints (simulate, compare, CSV), and reading the quantities with pint is most
-    of a short run's time.
-    """
-    if not isinstance(raw, dict):
-        raise LabError(f"{what}: expected a JSON object with the TOML's sections (run, earth, start, motion, "
-                       f"errors, model), got {_json_type(raw)}")
-    try:
-        text = json.dumps(raw, allow_nan=True)  # key order kept: messages show values as written
-    except (TypeError, ValueError):  # not plain JSON data (only from Python callers): no cache
-        return _load(raw)
-    return _load_cached(text)
-
-
-@functools.lru_cache(maxsize=128)
-def _load_cached(text: str):
-    return _load(json.loads(text))
-
-
-def _load(raw: dict):
-    from inslab.config import load_scenario
-
-    try:
-        return load_scenario(raw)
-    except ConfigError as exc:
-        raise LabError(str(exc), key=exc.key) from None
-
-
-@functools.lru_cache(maxsize=None)
-def _per_si(unit: str) -> float:
-    """Display units per SI unit (``from_si(1, unit)``)."""
-    return from_si(1.0, unit)
-
-
-def _json_type(x) -> str:
-    return {dict: "an object", list: "an array", str: "a string", bool: "a boolean", int: "a number",
-            float: "a number", type(None): "null"}.get(type(x), type(x).__name__)
-
-
-def run_size(scenario) -> tuple[int, int]:
-    """(integration steps, output rows) of a scenario's run, without running it."""
-    from inslab.simulation import prepare_run
-
-    g = prepare_run(scenario)
-    return g.n_steps, g.n_out
-
-
-def check_size(scenario, limits: Limits, members: int = 1) -> tuple[int, int]:
-    """Refuse (LabError 422) a run above the limits; return (steps, rows)."""
-    steps, rows = run_size(scenario)
-    dur = steps * scenario.run.step
-    if steps > limits.max_steps:
-        raise LabError(f"run too large: {steps:,} integration steps ({dur:g} s at run.step = {scenario.run.step:g} s); "
-                       f"the lab runs at most {limits.max_steps:,} steps: shorten run.duration or lengthen run.step")
-    if rows > limits.max_rows:
-        raise LabError(f"run too large: {rows:,} output rows (run.output_interval = {scenario.run.output_interval:g} s "
-                       f"over {dur:g} s); the lab returns at most {limits.max_rows:,} rows: lengthen "
-                       f"run.output_interval or shorten run.duration")
-    if members > 1:
-        if members * steps > limits.max_member_steps:
-            raise LabError(f"Monte Carlo run too large: {members} members x {steps:,} steps = {members * steps:,}; "
-                           f"the lab runs at most {limits.max_member_steps:,} member-steps: fewer members, a shorter "
-                           f"run or a longer run.step")
-        if members * rows > limits.max_member_rows:
-            raise LabError(f"Monte Carlo run too large: {members} members x {rows:,} output rows = {members * rows:,}; "
-                           f"the lab keeps at most {limits.max_member_rows:,}: fewer members or a longer "
-                           f"run.output_interval")
-    if getattr(scenario, "alignment", None) is not None:  # the alignment run before navigation, bounded too
-        check_align_size(scenario, limits)
-    return steps, rows
-
-
-# --------------------------------------------------------------------------------------------
-# JSON out
-# --------------------------------------------------------------------------------------------
-def series(a) -> list:
-    """A float array as a JSON list (NaN and inf as null); floats keep every bit (repr)."""
-    arr = np.asarray(a, dtype=float)
-    out = arr.tolist()
-    if not np.all(np.isfinite(arr)):
-        out = [v if math.isfinite(v) else None for v in out]
-    return out
-
-
-def _finite_or_none(v):
-    v = float(v)
-    return v if math.isfinite(v) else None
-
-
-def _check_finite(t, cols, names, hint="the errors are too large for the equations (reduce the error factors or "
-                                       "run.step)"):
-    bad = [n for n in names if not np.all(np.isfinite(cols[n]))]
-    if bad:
-        k = int(np.argmax(~np.isfinite(np.asarray(cols[bad[0]]))))
-        raise LabError(f"numerical failure: {bad[0]} is not finite (NaN or inf) from t = {float(t[k]):g} s; {hint}")
-
-
-def _run_warnings(caught) -> list[str]:
-    seen = []
-    for w in caught:
-        text = f"{w.category.__name__}: {w.message}"
-        if text not in seen:
-            seen.append(text)
-    return seen
+from inslab.lab.scenario_io import (  # noqa: F401
+    DIGITS, _alignment_raw, _flight_raw, _q, _time, _toml_key, _toml_value, default_raw, scenario_from_toml,
+    scenario_to_raw, scenario_toml, to_toml)
 
 
 # --------------------------------------------------------------------------------------------
@@ -261,11 +127,9 @@ def compare(raw: Any, limits: Limits = DEFAULT_LIMITS, kind: str = "auto") -> di
     (null when no closed form applies), ``metrics`` (max|method - direct| / max|direct|),
     ``info`` and ``warnings``.
     """
-    from inslab.errormodel.closed_forms import KINDS
     from inslab.errormodel.comparison import QUANTITIES, compare as run, unit_of
 
-    if kind not in ("auto", *KINDS):
-        raise LabError(f"kind = {json.dumps(kind)}: expected one of " + ", ".join(f'"{k}"' for k in ("auto", *KINDS)))
+    compare_kind(kind)
     sc = load(raw)
     check_size(sc, limits)
     with warnings.catch_warnings(record=True) as caught:
@@ -285,12 +149,14 @@ def compare(raw: Any, limits: Limits = DEFAULT_LIMITS, kind: str = "auto") -> di
             "info": json.loads(json.dumps(cmp.info, default=_jsonable)), "warnings": notes}
 
 
-def _jsonable(x):
-    if isinstance(x, np.ndarray):
-        return series(x)
-    if isinstance(x, (np.floating, np.integer)):
-        return _finite_or_none(x)
-    return str(x)
+def compare_kind(kind: str) -> str:
+    """``kind`` if it is a closed-form kind of :func:`compare` (or "auto"), else LabError (422)."""
+    from inslab.errormodel.closed_forms import KINDS
+
+    if kind not in ("auto", *KINDS):
+        raise LabError(f"kind = {json.dumps(kind)}: expected one of " + ", ".join(f'"{k}"' for k in ("auto", *KINDS)),
+                       key="kind")
+    return kind
 
 
 def sigmas(raw_errors: Any):
@@ -329,221 +195,6 @@ def montecarlo(raw: Any, raw_sigmas: Any, members: int, seed: int | None,
             "stats": {n: {k: series(st[n][k]) for k in ("mean", "std", "two_sigma")} for n in ERROR_COLUMNS},
             "final": {n: series(b.columns[n][:, -1]) for n in ERROR_COLUMNS},
             "warnings": _run_warnings(caught)}
-
-
-# --------------------------------------------------------------------------------------------
-# scenario out: SI back to the TOML's structure, TOML text
-# --------------------------------------------------------------------------------------------
-def _q(x: float, unit: str) -> str:
-    return format_quantity(x, unit, DIGITS)
-
-
-def _time(x: float) -> str:
-    """A time as written by a person: whole hours in h, whole minutes in min, else s."""
-    for unit, size in (("h", 3600.0), ("min", 60.0)):
-        if x >= size and abs(x / size - round(x / size)) < 1e-12:
-            return _q(x, unit)
-    return _q(x, "s")
-
-
-def _flight_raw(m) -> dict:
-    """The ``flight`` keys of a :class:`~inslab.scenario.Motion` (the taxi only when there is
-    one, the landing altitude only when set, the cruise duration only for a straight cruise)."""
-    units = {"taxi_speed": "m/s", "taxi_duration": None, "taxi_acceleration": "m/s^2", "takeoff_speed": "m/s",
-             "takeoff_acceleration": "m/s^2", "climb_rate": "m/s", "cruise_altitude": "m", "cruise_speed": "m/s",
-             "cruise_duration": None, "descent_rate": "m/s", "landing_speed": "m/s", "landing_deceleration": "m/s^2",
-             "landing_altitude": "m"}
-    out = {}
-    for key, unit in units.items():
-        v = getattr(m, key)
-        if (key.startswith("taxi_") and not m.taxi_speed) or v is None or \
-                (key == "cruise_duration" and (m.destination is not None or m.legs)):
-            continue
-        out[key] = _time(v) if unit is None else _q(v, unit)
-    return out
-
-
-def scenario_to_raw(sc) -> dict:
-    """A :class:`~inslab.scenario.Scenario` in the TOML's structure (quantities as strings
-    with units, 13 significant digits); :func:`inslab.load_scenario` reads it back."""
-    run = {"duration": None if sc.run.duration is None else _time(sc.run.duration),
-           "step": _time(sc.run.step), "output_interval": _time(sc.run.output_interval),
-           "integrator": sc.run.integrator}
-    run = {k: v for k, v in run.items() if v is not None}
-    earth: dict = {"model": sc.earth.model}
-    if sc.earth.model == "sphere":
-        earth["radius"] = _q(sc.earth.radius, "m")
-    earth["gravity"] = "normal" if sc.earth.gravity is None else _q(sc.earth.gravity, "m/s^2")
-    st = sc.start
-    start = {"latitude": _q(st.latitude, "deg"), "longitude": _q(st.longitude, "deg"),
-             "track": _q(st.track, "deg"), "altitude": _q(st.altitude, "m")}
-    m = sc.motion
-    motion: dict = {"kind": m.kind}
-    if m.kind in ("cruise", "route"):
-        motion["speed"] = _q(m.speed, "m/s")
-    if m.kind in ("route", "flight") and m.destination is not None:
-        motion["to"] = {"latitude": _q(m.destination[0], "deg"), "longitude": _q(m.destination[1], "deg")}
-    if m.kind == "legs":
-        motion["initial_speed"] = _q(m.initial_speed, "m/s")
-    if m.kind == "flight":
-        motion.update(_flight_raw(m))
-    if m.kind == "legs" or (m.kind == "flight" and m.legs):
-        legs = []
-        for leg in m.legs:
-            d = {"duration": _time(leg.duration)}
-            if leg.speed is not None:
-                d["speed"] = _q(leg.speed, "m/s")
-            if leg.turn:
-                d["turn"] = _q(leg.turn, "deg")
-            if leg.climb_rate:
-                d["climb_rate"] = _q(leg.climb_rate, "m/s")
-            legs.append(d)
-        motion["legs"] = legs
-    errors = {}
-    for key, info in FACTORS.items():
-        v = getattr(sc.errors, key)
-        unit = info.display_unit
-        errors[key] = _q(v, unit) if info.size == 1 else [_q(x, unit) for x in v]
-    cm = sc.model
-    model: dict = {"earth": cm.earth}
-    if cm.earth == "sphere":
-        model["sphere_radius"] = "mean" if cm.sphere_radius is None else _q(cm.sphere_radius, "m")
-    model.update({"coriolis": cm.coriolis, "gravity_projection": cm.gravity_projection,
-                  "inverse_radii": cm.inverse_radii})
-    raw = {"run": run, "earth": earth, "start": start, "motion": motion, "errors": errors, "model": model}
-    if hasattr(cm, "platform"):
-        model["platform"] = cm.platform
-    if hasattr(sc, "system"):
-        raw["system"] = {"kind": sc.system.kind}
-    if getattr(sc, "alignment", None) is not None:
-        raw["alignment"] = _alignment_raw(sc.alignment)
-        for key in ("tilt", "azimuth"):   # the alignment sets them ([errors] may not hold them)
-            raw["errors"].pop(key, None)
-    return raw
-
-
-def _alignment_raw(a) -> dict:
-    """The ``[alignment]`` table of :func:`scenario_to_raw` (settings in SI -> quantities)."""
-    from inslab.alignment.modes import STAGE_PARAMETERS
-
-    out = {"mode": a.mode, "model": a.model, "step": _time(a.step), "output_interval": _time(a.output_interval),
-           "initial_tilt": [_q(v, "arcmin") for v in a.initial_tilt], "initial_azimuth": _q(a.initial_azimuth, "arcmin"),
-           "turn_error": _q(a.turn_error, "arcmin"), "drift_change": [_q(v, "deg/h") for v in a.drift_change],
-           "compensate_drift": a.compensate_drift}
-    if a.sway_amplitude:
-        out["sway"] = {"amplitude": _q(a.sway_amplitude, "arcmin"), "period": _time(a.sway_period),
-                       "lever": _q(a.sway_lever, "m")}
-    if a.stages:
-        out["stages"] = {name: {k: (_time(v) if STAGE_PARAMETERS[k] == "time" else v) for k, v in params}
-                         for name, params in a.stages}
-    return out
-
-
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            raise LabError(f"cannot write {v!r} in TOML")
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)  # a TOML basic string
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + " }"
-    raise LabError(f"cannot write a {type(v).__name__} in TOML")
-
-
-def _toml_key(k: str) -> str:
-    k = str(k)
-    return k if k and all(c.isalnum() or c in "_-" for c in k) and k.isascii() else json.dumps(k)
-
-
-def to_toml(raw: dict) -> str:
-    """The TOML text of a (valid) TOML-shaped scenario dict: one ``[section]`` per table,
-    ``[[motion.legs]]`` for the legs."""
-    buf = _stdio.StringIO()
-    buf.write("# inslab scenario written by the interactive lab (inslab lab); keys: docs/config.md\n")
-    for section, table in raw.items():
-        if not isinstance(table, dict):
-            buf.write(f"{_toml_key(section)} = {_toml_value(table)}\n")
-            continue
-        buf.write(f"\n[{_toml_key(section)}]\n")
-        arrays = {}
-        for key, v in table.items():
-            if isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
-                arrays[key] = v
-                continue
-            buf.write(f"{_toml_key(key)} = {_toml_value(v)}\n")
-        for key, items in arrays.items():
-            for item in items:
-                buf.write(f"\n[[{_toml_key(section)}.{_toml_key(key)}]]\n")
-                for k, x in item.items():
-                    buf.write(f"{_toml_key(k)} = {_toml_value(x)}\n")
-    return buf.getvalue()
-
-
-def scenario_toml(raw: Any) -> str:
-    """``POST /api/scenario/toml``: the scenario (validated first) as TOML text."""
-    load(raw)
-    return to_toml(raw)
-
-
-def scenario_from_toml(text: Any) -> dict:
-    """``POST /api/scenario/parse``: TOML text (an uploaded file's content) to the scenario dict
-    (validated)."""
-    if not isinstance(text, str):
-        raise LabError(f"toml: expected a string with the TOML text, got {_json_type(text)}", key="toml")
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise LabError(f"invalid TOML: {exc}") from None
-    load(raw)
-    return raw
-
-
-def default_raw() -> dict:
-    """The built-in demo scenario as written in ``inslab/data/default.toml``."""
-    from inslab.config import DEFAULT_SCENARIO_PATH
-
-    with open(DEFAULT_SCENARIO_PATH, "rb") as fh:
-        return tomllib.load(fh)
-
-
-# --------------------------------------------------------------------------------------------
-# alignment
-# --------------------------------------------------------------------------------------------
-def align_size(scenario) -> tuple[int, int]:
-    """(integration steps, output rows) of a scenario's ``[alignment]`` run, without running it
-    (the stage plan of :func:`inslab.alignment.run.run_members`)."""
-    from inslab.alignment.run import mode_of
-
-    st = scenario.alignment
-    mode = mode_of(st)
-    steps = sum(int(round(s.duration / st.step)) for s in mode.stages)
-    per = max(1, int(round(st.output_interval / st.step)))
-    rows = 1 + sum(int(round(s.duration / st.step)) // per for s in mode.stages) + (1 if mode.double else 0)
-    return steps, rows
-
-
-def check_align_size(scenario, limits: Limits) -> tuple[int, int]:
-    """Refuse (LabError 422) an alignment run above the lab's step and row bounds
-    (``limits.max_steps``, ``limits.max_rows``, the same as a navigation run's); (steps, rows)."""
-    steps, rows = align_size(scenario)
-    st = scenario.alignment
-    dur = steps * st.step
-    if steps > limits.max_steps:
-        raise LabError(f"alignment too large: {steps:,} integration steps ({dur:g} s at alignment.step = "
-                       f"{st.step:g} s); the lab runs at most {limits.max_steps:,} steps: shorten the stages "
-                       f"(alignment.stages.<stage>.duration) or lengthen alignment.step")
-    if rows > limits.max_rows:
-        raise LabError(f"alignment too large: {rows:,} output rows (alignment.output_interval = "
-                       f"{st.output_interval:g} s over {dur:g} s); the lab returns at most {limits.max_rows:,} "
-                       f"rows: lengthen alignment.output_interval or shorten the stages")
-    return steps, rows
 
 
 def _with_mode(raw: Any, mode: str | None) -> Any:
