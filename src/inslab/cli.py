@@ -231,9 +231,16 @@ def _run_and_write(scenario, out: Path, label: str):
         finally:
             bar.close()
         write_run(result, stage)
+        aided_line = None
+        if getattr(scenario, "aiding", None) is not None:  # [aiding]: the filter's solution beside the free one
+            from inslab.aiding.run import aided_outputs
+
+            aided_line = aided_outputs(result, stage)[1]
     if result.alignment is not None:
         console.print(alignment_table(result.alignment))
     console.print(summary_table(result))
+    if aided_line:
+        console.print(aided_line)
     print_warnings(result.warnings, console)
     console.print(f"{result.scenario.system.kind} system: simulated {result.t_s[-1]:.0f} s in {elapsed:.2f} s; wrote {out}/"
                   f" (timeseries.csv, summary.json, plots/)")
@@ -494,9 +501,14 @@ def montecarlo(config: Path = typer.Argument(..., help="scenario TOML file"),
     source = monte_carlo_members(scenario, sigmas, members, seed)
     run = _run_members_cli(scenario, source, out, kind="envelope",
                            title=f"Monte Carlo: {members} members, seed {source.seed}",
-                           description=f"Monte Carlo, {members} members", labels=None, keep=20,
+                           description=f"Monte Carlo, {members} members", labels=None,
+                           keep=members if getattr(scenario, "aiding", None) is not None else 20,
                            workers=workers, scheduler=scheduler, chunk=chunk, table=table)
     _batch_table(run, f"Monte Carlo, {members} members (2σ at the end and its maximum over time)")
+    if getattr(scenario, "aiding", None) is not None:  # [aiding]: the filter's consistency over the members
+        from inslab.aiding.montecarlo import montecarlo_outputs
+
+        _console().print(montecarlo_outputs(scenario, run, out)[1])
     if seed is None:
         _console().print(f"seed {source.seed} (pass --seed {source.seed} to repeat this run)")
     _console().print(f"wrote {out}/ ({run.table_path.name}, stats.csv, plots/envelope.png)")
@@ -607,21 +619,36 @@ def report(config: Optional[Path] = typer.Argument(None, help="scenario TOML (de
            lang: str = typer.Option("en", "--lang", help="en or ru"),
            quick: bool = typer.Option(False, "--quick", help="reduced studies (about a minute)"),
            workers: Optional[int] = typer.Option(None, "--workers", help=_WORKERS_HELP + "; for the studies' large member runs"),
-           scheduler: Optional[str] = typer.Option(None, "--scheduler", help=_SCHEDULER_HELP + "; for the studies' large member runs")):
+           scheduler: Optional[str] = typer.Option(None, "--scheduler", help=_SCHEDULER_HELP + "; for the studies' large member runs"),
+           pdf: Optional[bool] = typer.Option(None, "--pdf/--no-pdf", help="report.pdf, printed by Chromium: --pdf "
+                                              "requires it (exit 2 without Chromium, report.html still written), "
+                                              "--no-pdf skips it; default: written when Chromium is found, "
+                                              "else a warning")):
     """Run all studies and write the laboratory report (report.html and report.pdf)."""
     if lang not in ("en", "ru"):
         raise UsageError(f"--lang {lang!r}: expected 'en' or 'ru'")
-    from inslab.report import build_report
+    import warnings
+
+    from inslab.report import PdfSkippedWarning, build_report
 
     scenario = None
     if config is not None:
         from inslab.config import load_scenario
 
         scenario = load_scenario(config)
-    with staged_output(out) as stage, member_executor(workers, scheduler) as executor:
-        paths = build_report(scenario, stage, lang=lang, quick=quick, executor=executor, progress=study_progress)
+    with staged_output(out) as stage, member_executor(workers, scheduler) as executor, warnings.catch_warnings():
+        warnings.simplefilter("ignore", PdfSkippedWarning)  # said below, once, in plain words
+        paths = build_report(scenario, stage, lang=lang, quick=quick, executor=executor, progress=study_progress,
+                             pdf=False if pdf is False else None)
     names = [Path(paths[k]).name for k in ("html", "pdf") if paths.get(k)]
     _console().print(f"wrote {' and '.join(str(out / n) for n in names)}")
+    if paths.get("pdf_missing"):
+        if pdf:  # asked for explicitly: the HTML is there, the command failed
+            raise UsageError(f"--pdf: report.pdf not written: {paths['pdf_missing']}")
+        from rich.markup import escape
+
+        _err_console().print(f"[yellow]warning:[/yellow] report.pdf not written: {escape(paths['pdf_missing'])} "
+                             "(report.html is complete; --no-pdf silences this)", soft_wrap=True)
 
 
 @app.command()
@@ -630,10 +657,21 @@ def lab(host: str = typer.Option("127.0.0.1", "--host", help="address to bind (n
         no_browser: bool = typer.Option(False, "--no-browser", help="do not open a browser"),
         lang: str = typer.Option("en", "--lang", help="language of the page: en or ru"),
         token: Optional[str] = typer.Option(None, "--token", help="access token (default: none on loopback, "
-                                                                  "a generated one otherwise)")):
+                                                                  "a generated one otherwise)"),
+        class_dir: Optional[Path] = typer.Option(None, "--class", help="the class folder of `inslab variants` "
+                                                 "served at /class (default: $INSLAB_CLASS_DIR or ./inslab-class)")):
     """Start the interactive lab (a local web page) and open it in the browser."""
     if lang not in ("en", "ru"):
         raise UsageError(f"--lang {lang!r}: expected 'en' or 'ru'")
+    if class_dir is not None:
+        from inslab.instructor import InstructorError
+        from inslab.instructor.store import ClassFolder
+
+        try:
+            ClassFolder(class_dir)
+        except InstructorError as exc:
+            raise UsageError(f"--class {exc.message}") from None
+        os.environ["INSLAB_CLASS_DIR"] = str(class_dir.resolve())  # read by the /class routes
     from inslab.lab import serve
 
     try:
@@ -661,6 +699,15 @@ def _batch_table(batch, title):
         table.add_row(name, f"{s['mean'][-1] + 0.0:+.5g}", f"{s['two_sigma'][-1]:.5g}", f"{np.max(s['two_sigma']):.5g}",
                       f"{s['q9545'][-1]:.5g}")
     _console().print(table)
+
+
+from inslab.cli_instructor import register as _register_instructor  # noqa: E402  (variants, check)
+
+_register_instructor(app)
+
+from inslab.cli_allan import register as _register_allan  # noqa: E402  (allan)
+
+_register_allan(app)
 
 
 # -- the wrapper: every exception a user can cause -> one message + an exit code -------------

@@ -7,8 +7,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, asdict, replace
+from typing import TYPE_CHECKING
 
 from inslab.errors import ErrorFactors
+
+if TYPE_CHECKING:  # no import at run time: inslab.aiding builds on this module
+    from inslab.aiding.settings import AidingSettings
 
 
 @dataclass(frozen=True)
@@ -67,7 +71,7 @@ class Leg:
 
 @dataclass(frozen=True)
 class Motion:
-    """``[motion]``: kind parked | cruise | route | legs | flight; speed [m/s] (cruise, route);
+    """``[motion]``: kind parked | cruise | route | legs | flight | track; speed [m/s] (cruise, route);
     destination (lat, lon) [rad] (route; flight: cruise to it); legs (legs; flight: the cruise's
     legs, flown from the cruise speed and altitude); initial_speed [m/s] (legs).
 
@@ -114,6 +118,10 @@ class Motion:
     landing_speed: float = 70.0
     landing_deceleration: float = 2.0
     landing_altitude: float | None = None
+    #: ``track`` kind (docs/model.md "Recorded track"): the points ((t [s] from the first,
+    #: lat [rad], lon [rad], h [m]), ...) and whether the spline smooths (file) or interpolates
+    points: tuple[tuple[float, float, float, float], ...] = ()
+    smoothing: bool = False
 
 
 @dataclass(frozen=True)
@@ -259,6 +267,9 @@ class Scenario:
     alignment: AlignmentSettings | None = None
     #: ``[attitude]``: pick-off errors of the roll, pitch and heading outputs (no effect on navigation)
     attitude: AttitudeOutput = field(default_factory=AttitudeOutput)
+    #: ``[aiding]``: the aids and the Kalman filter of an aided run
+    #: (:class:`inslab.aiding.settings.AidingSettings`; None: free inertial navigation only)
+    aiding: "AidingSettings | None" = None
 
     def to_dict(self) -> dict:
         """The scenario as plain data (SI units, radians), for ``summary.json``."""

@@ -25,6 +25,7 @@ from inslab.config.tables import (
     _position_component,
 )
 from inslab.config.motion import _build_motion
+from inslab.config.track import resolve_file, track_start
 from inslab.config.noise_tables import _build_alignment, _build_attitude, _build_noise
 
 
@@ -39,6 +40,7 @@ def _build(data) -> Scenario:
     earth = _build_earth(raw.earth)
     start = _build_start(raw.start)
     motion = _build_motion(raw.motion, start, earth)
+    start = track_start(raw.start, motion, start, earth)
     errors = _build_errors(raw.errors, start, earth)
     model = _build_model(raw.model)
     noise = _build_noise(raw.noise)
@@ -49,8 +51,14 @@ def _build(data) -> Scenario:
     alignment = (None if raw.alignment is None
                  else _build_alignment(raw.alignment, start, raw.errors))
     attitude = _build_attitude(raw.attitude)
+    aiding = None
+    if raw.aiding is not None:  # [aiding] (docs/aiding.md): its own package validates it
+        from inslab.aiding.settings import build_aiding
+
+        aiding = build_aiding(raw.aiding, run.output_interval)
     return Scenario(run=run, earth=earth, start=start, motion=motion, errors=errors,
-                    model=model, noise=noise, system=system, alignment=alignment, attitude=attitude)
+                    model=model, noise=noise, system=system, alignment=alignment, attitude=attitude,
+                    aiding=aiding)
 
 
 def _read_toml(path: Path) -> dict:
@@ -115,7 +123,7 @@ def load_scenario(source) -> Scenario:
         return _build(source)
     if isinstance(source, (str, os.PathLike)):
         path = Path(source)
-        data = _read_toml(path)
+        data = resolve_file(_read_toml(path), path.parent)
         try:
             return _build(data)
         except ConfigError as err:

@@ -68,6 +68,10 @@ class _MotionIn(_Section):
     landing_speed: Any = None
     landing_deceleration: Any = None
     landing_altitude: Any = None
+    file: Optional[StrictStr] = None
+    waypoints: Optional[list[list[Any]]] = None
+    max_gap: Any = None
+    smoothing: Optional[StrictBool] = None
 
 
 _ErrorsIn = create_model(
@@ -96,6 +100,13 @@ class _NoiseIn(_Section):
     accel_vrw: Any = None
     accel_bias_instability: Any = None
     accel_correlation_time: Any = None
+    gyro_bias_instability_floor: Any = None
+    gyro_floor_time: Any = None
+    accel_bias_instability_floor: Any = None
+    accel_floor_time: Any = None
+    gyro_arw_psd: Any = None
+    accel_vrw_psd: Any = None
+    psd_sided: Optional[StrictStr] = None
     seed: Optional[int] = None
 
 
@@ -136,3 +147,4 @@ class _ScenarioIn(_Section):
     system: _SystemIn = _SystemIn()
     alignment: Optional[_AlignmentIn] = None
     attitude: _AttitudeIn = _AttitudeIn()
+    aiding: Optional[dict[str, Any]] = None  # validated by inslab.aiding.settings.build_aiding
