@@ -20,6 +20,8 @@ ORTHO = "inslab/mechanization/orthodromic.py"
 KVN = "tests/test_kernel_vs_numpy.py::test_kernel_matches_numpy_twin_all_factors_manoeuvre"
 KVN_SWITCH = "tests/test_kernel_vs_numpy.py::test_kernel_matches_numpy_twin_model_switches"
 GEO_TWIN = "tests/test_geographic.py::test_kernel_equals_numpy_twin"
+PRINTED_MORE = "tests/test_studies_printed_more.py"
+PRINTED_BUDGETS = "tests/test_studies_printed_budgets.py"
 
 
 @dataclass(frozen=True)
@@ -350,4 +352,39 @@ MUTANTS = (
     M("dask_executor_stops_submitting", "finding",
       (("inslab/distributed.py", "DaskExecutor.map_unordered", "fut.release()\n            submit()", "fut.release()"),),
       ("tests/test_distributed.py::test_same_bits_in_process_on_a_cluster_and_for_any_chunk",)),
+    # -- issue 29, the printed cells checked last (tests/test_studies_printed_more.py, _budgets.py) --
+    M("factors_speed_1h_in_minutes", "unit in the report",
+      (("inslab/studies/factors.py", "run", 'rows["speed_1h_mps"].append(C.at_time(t, spd, C.HOUR))',
+        'rows["speed_1h_mps"].append(C.at_time(t, spd, 60.0))'),),
+      (PRINTED_MORE + "::test_factor_speed_tilt_heading_and_cruise_cells_equal_hand_runs",)),
+    M("factors_tilt_y_axis_read_as_x", "swapped axis",
+      (("inslab/studies/_common.py", "tilt_arcmin", 'np.abs(cols["alpha_y_arcmin"])',
+        'np.abs(cols["alpha_x_arcmin"])'),),
+      (PRINTED_MORE + "::test_factor_speed_tilt_heading_and_cruise_cells_equal_hand_runs",)),
+    M("factors_heading_minus_alpha_z", "sign",
+      (("inslab/studies/_common.py", "heading_err_arcmin",
+        'np.asarray(cols["err_track_arcmin"]) + np.asarray(cols["alpha_z_arcmin"])',
+        'np.asarray(cols["err_track_arcmin"]) - np.asarray(cols["alpha_z_arcmin"])'),),
+      (PRINTED_MORE + "::test_factor_speed_tilt_heading_and_cruise_cells_equal_hand_runs",)),
+    M("factors_cruise_turns_all_right", "the turn sign",
+      (("inslab/studies/_common.py", "turns_legs", "sign = 1.0 if k % 2 == 0 else -1.0", "sign = 1.0"),),
+      (PRINTED_MORE + "::test_factor_speed_tilt_heading_and_cruise_cells_equal_hand_runs",)),
+    M("sphere_east_cell_reads_north", "swapped axis",
+      (("inslab/studies/sphere.py", "run", 'rows["err_east_1h_m"].append(C.at_time(t, cols["err_east_m"], t1))',
+        'rows["err_east_1h_m"].append(C.at_time(t, cols["err_north_m"], t1))'),),
+      (PRINTED_MORE + "::test_sphere_north_east_cells_equal_hand_runs",)),
+    M("alignment_contributions_at_1_sigma", "a factor of 2",
+      (("inslab/studies/alignment_budget.py", "_single_inputs", "errs[m, j] = 2.0 * s1[j]", "errs[m, j] = s1[j]"),),
+      (PRINTED_BUDGETS + "::test_alignment_contributions_against_the_gyrocompass_closed_forms",)),
+    M("alignment_drift_change_window_off_by_one", "off by one",
+      (("inslab/studies/alignment_budget.py", "drift_change_two_sigma", "stages[k + 1:]", "stages[k:]"),),
+      (PRINTED_BUDGETS + "::test_alignment_contributions_against_the_gyrocompass_closed_forms",)),
+    M("alignment_contributions_rss_as_sum", "finding",
+      (("inslab/studies/alignment_budget.py", "_contributions", "float(np.sqrt(np.sum(np.square(v))))",
+        "float(np.sum(np.abs(v)))"),),
+      (PRINTED_BUDGETS + "::test_alignment_contributions_against_the_gyrocompass_closed_forms",)),
+    M("requirements_sigma_times_scale", "unit in the report",
+      (("inslab/studies/requirements.py", "run", 'rows["sigma"].append(sig[i] / s.scale)',
+        'rows["sigma"].append(sig[i] * s.scale)'),),
+      ("tests/test_studies_printed_allocation.py::test_allocation_sigmas_equal_the_convex_problem_solved_here",)),
 )
