@@ -16,7 +16,6 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import os
-import re
 import sys
 import time
 from pathlib import Path
@@ -25,128 +24,32 @@ from typing import Optional
 import typer
 
 from inslab._exceptions import EXIT_CODES
+from inslab.cli_common import (  # noqa: F401  (re-exported: inslab.cli.UsageError, ...)
+    ANNOUNCE_SECONDS,
+    EXIT_INTERNAL,
+    EXIT_INTERRUPTED,
+    EXIT_NUMERIC,
+    EXIT_OK,
+    EXIT_USAGE,
+    TYPER_CLICK_EXCEPTION,
+    LazyProgress,
+    UsageError,
+    _SCHEDULER_HELP,
+    _WORKERS_HELP,
+    _bytes_option,
+    _console,
+    _err_console,
+    _say,
+    announce,
+    member_executor,
+    parse_bytes,
+    print_warnings,
+    staged_output,
+    study_progress,
+)
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Simulate a platform INS (orthodromic or geographic trihedron) and study its errors.")
-
-#: exit codes (docs/robustness.md)
-EXIT_OK, EXIT_INTERNAL, EXIT_USAGE, EXIT_NUMERIC, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
-#: a run expected to take longer than this [s] is announced (its figures on stderr)
-ANNOUNCE_SECONDS = 3.0
-
-#: the base class of typer's usage errors. typer >= 0.29 carries its own copy of click
-#: (``typer._click``) and no longer installs click; older ones re-export click's classes. Both
-#: are found from a class typer exports, so this never imports click by name.
-TYPER_CLICK_EXCEPTION = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
-
-
-class UsageError(Exception):
-    """A bad command-line value (exit code 2)."""
-
-    exit_code = EXIT_USAGE
-
-
-def _console():
-    from rich.console import Console
-
-    return Console(stderr=False, highlight=False)
-
-
-def _err_console():
-    from rich.console import Console
-
-    return Console(stderr=True, highlight=False)
-
-
-def _say(text: str) -> None:
-    """One line on stderr (plain text, no markup)."""
-    print(text, file=sys.stderr, flush=True)
-
-
-class LazyProgress:
-    """A rich progress bar with an ETA, on stderr, only on a terminal, and only when the
-    work takes more than ``delay`` seconds."""
-
-    def __init__(self, description: str, delay: float = 1.0, console=None):
-        self.description = description
-        self.delay = delay
-        self.start = time.perf_counter()
-        self.console = console if console is not None else _err_console()
-        self._progress = None
-        self._task = None
-
-    def __call__(self, done: int, total: int):
-        if self._progress is None:
-            if (not self.console.is_terminal or time.perf_counter() - self.start < self.delay
-                    or done >= total):
-                return
-            from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-
-            self._progress = Progress(TextColumn("{task.description}"), BarColumn(),
-                                      TextColumn("{task.percentage:>5.1f}%"), TimeRemainingColumn(),
-                                      console=self.console, transient=True)
-            self._progress.start()
-            self._task = self._progress.add_task(self.description, total=total)
-        self._progress.update(self._task, completed=done)
-
-    def close(self):
-        if self._progress is not None:
-            self._progress.stop()
-
-
-def announce(budget) -> None:
-    """Print the figures of a run expected to take more than :data:`ANNOUNCE_SECONDS`."""
-    if budget.seconds > ANNOUNCE_SECONDS:
-        _say(f"this run: {budget.describe()}; Ctrl-C stops it and writes nothing")
-
-
-def print_warnings(warnings, console=None) -> None:
-    """The validity warnings of a result, one ``warning:`` line each, with the results on
-    stdout (the text verbatim: rich markup such as ``[model]`` escaped)."""
-    from rich.markup import escape
-
-    console = console if console is not None else _console()
-    for w in warnings:
-        console.print(f"[yellow]warning:[/yellow] {escape(w)}")
-
-
-@contextlib.contextmanager
-def staged_output(out: Path):
-    """:func:`inslab.io.staged_dir` for ``--out``, with a usage error for a bad path."""
-    from inslab import io
-
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out}: expected a folder (new or existing), got an existing file")
-    with io.staged_dir(out) as stage:
-        yield stage
-
-
-# -- common options ------------------------------------------------------------------------
-_BYTE_UNITS = {"": 1, "b": 1, "k": 1e3, "kb": 1e3, "m": 1e6, "mb": 1e6, "g": 1e9, "gb": 1e9,
-               "t": 1e12, "tb": 1e12, "p": 1e15, "pb": 1e15, "kib": 2**10, "mib": 2**20,
-               "gib": 2**30, "tib": 2**40, "pib": 2**50}
-_BYTES_RE = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:[eE][+-]?[0-9]+)?)\s*([A-Za-z]*)\s*$")
-
-
-def parse_bytes(text: str) -> float:
-    """``"16GiB"``, ``"500 MB"``, ``"2e9"`` -> bytes; ValueError for anything else."""
-    m = _BYTES_RE.match(str(text))
-    unit = m.group(2).lower() if m else None
-    if m is None or unit not in _BYTE_UNITS:
-        raise ValueError(f"{text!r}: expected a size such as 16GiB, 500MB or 2e9 (bytes)")
-    value = float(m.group(1)) * _BYTE_UNITS[unit]
-    if not 0 < value < float("inf"):
-        raise ValueError(f"{text!r}: expected a positive size such as 16GiB")
-    return value
-
-
-def _bytes_option(value: Optional[str]) -> Optional[float]:
-    if value is None:
-        return None
-    try:
-        return parse_bytes(value)
-    except ValueError as exc:
-        raise typer.BadParameter(str(exc)) from None
 
 
 @app.callback()
@@ -360,213 +263,6 @@ def compare(config: Path = typer.Argument(..., help="scenario TOML file"),
     _console().print(f"wrote {out}/ (compare.csv, compare.json, plots/)")
 
 
-def _factor_values(scenario, factor: str, values: str):
-    from inslab.batch import parse_factor
-    from inslab.config import parse_factor_value
-
-    try:
-        key, index = parse_factor(factor)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
-    texts = [v.strip() for v in values.split(",") if v.strip()]
-    if not texts:
-        raise UsageError(f"--values {values!r}: expected a comma-separated list such as "
-                         f'"0 deg/h,0.01 deg/h"')
-    return key, index, texts, [parse_factor_value(v, key, index, scenario) for v in texts]
-
-
-@contextlib.contextmanager
-def member_executor(workers, scheduler, console=None):
-    """Where member runs go: in-process (neither option), a local Dask cluster of
-    ``workers`` processes on 127.0.0.1, or the cluster of ``scheduler``; prints the cluster
-    and the link to its dashboard when it has one. Closes a local cluster at the end."""
-    from inslab.batch import InProcess
-
-    if workers is not None and scheduler is not None:
-        raise UsageError("give either --scheduler tcp://HOST:PORT or --workers N, not both")
-    if workers is None and scheduler is None:
-        yield InProcess()
-        return
-    from inslab.distributed import DaskExecutor, cluster_client, dashboard_link
-
-    console = console if console is not None else _console()
-    with cluster_client(scheduler, workers) as client:
-        executor = DaskExecutor(client)
-        link = dashboard_link(client)
-        console.print(f"{executor.description}" + (f"; dashboard: {link}" if link else "; no dashboard"))
-        yield executor
-
-
-def study_progress(description: str, members: int):
-    """The progress bar of a study's member run (stderr, only on a terminal)."""
-    from inslab.distributed import MemberProgress
-
-    return MemberProgress(description, members, console=_err_console())
-
-
-def _run_members_cli(scenario, source, out: Path, *, kind: str, title: str, description: str, labels, keep: int,
-                     workers, scheduler, chunk, table: str):
-    """Run members in-process (default), on a local cluster (--workers) or a scheduler
-    (--scheduler); write members.csv|parquet, stats.csv and the plot; return the run."""
-    import contextlib
-
-    from inslab import io
-    from inslab.batch import run_members, table_format
-    from inslab.distributed import MemberProgress
-    from inslab.plot import plot_batch
-
-    if chunk is not None and chunk < 1:
-        raise UsageError(f"--chunk {chunk}: expected a number of members >= 1")
-    try:
-        fmt = table_format(len(source), table)
-    except ValueError:
-        raise UsageError(f"--table {table!r}: expected auto, csv or parquet") from None
-    from inslab.simulation import check_member_steps
-
-    announce(check_member_steps(scenario, len(source)))
-    console = _console()
-    final_out = out
-    with contextlib.ExitStack() as stack:
-        out = stack.enter_context(staged_output(final_out))
-        executor = stack.enter_context(member_executor(workers, scheduler, console))
-        bar = MemberProgress(description, len(source), console=_err_console())
-        try:
-            run = run_members(scenario, source, executor=executor, chunk=chunk, table=out / "members", table_fmt=fmt,
-                              keep=keep, labels=labels, progress=bar)
-        finally:
-            bar.close()
-        io.write_csv(out / "stats.csv", run.stats_columns())
-        plot_batch(run, out / "plots", kind=kind, title=title)
-    print_warnings(run.warnings)
-    console.print(f"{run.members} members in {run.seconds:.1f} s ({run.member_steps / run.seconds / 1e6:.1f} M "
-                  f"member-steps/s, {len(run.tasks)} tasks of {run.chunk} members, {executor.description})")
-    return run
-
-
-_WORKERS_HELP = "run on a local Dask cluster of N worker processes (127.0.0.1)"
-_SCHEDULER_HELP = "run on the Dask cluster of this scheduler, tcp://HOST:PORT"
-_CHUNK_HELP = "members per task (rounded up to a multiple of 256; default: about 4 tasks per worker, >= 0.5 s each)"
-_TABLE_HELP = "per-member table format: auto (CSV up to 100000 members, else Parquet), csv or parquet"
-
-
-@app.command()
-def sweep(config: Path = typer.Argument(..., help="scenario TOML file"),
-          factor: str = typer.Option(..., "--factor", help="factor to vary, KEY or KEY[INDEX], e.g. gyro_drift[1]"),
-          values: str = typer.Option(..., "--values", help='comma-separated values with units, e.g. "0 deg/h,0.01 deg/h"'),
-          out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder"),
-          workers: Optional[int] = typer.Option(None, "--workers", help=_WORKERS_HELP),
-          scheduler: Optional[str] = typer.Option(None, "--scheduler", help=_SCHEDULER_HELP),
-          chunk: Optional[int] = typer.Option(None, "--chunk", help=_CHUNK_HELP),
-          table: str = typer.Option("auto", "--table", help=_TABLE_HELP)):
-    """Run one member per value of a factor on the same truth; write members.csv, stats.csv, plots/family.png."""
-    from inslab.batch import sweep_members
-    from inslab.config import load_scenario
-
-    from inslab.simulation import check_budget
-
-    scenario = load_scenario(config)
-    key, index, texts, vals = _factor_values(scenario, factor, values)
-    source = sweep_members(scenario, key, index, vals)
-    run = _run_members_cli(scenario, source, out, kind="family", title=f"sweep of {factor}",
-                           description=f"sweeping {factor}", labels=[f"{factor} = {t}" for t in texts],
-                           keep=min(len(texts), 200), workers=workers, scheduler=scheduler, chunk=chunk, table=table)
-    _batch_table(run, f"sweep of {factor}")
-    _console().print(f"wrote {out}/ ({run.table_path.name}, stats.csv, plots/family.png)")
-
-
-@app.command()
-def montecarlo(config: Path = typer.Argument(..., help="scenario TOML file"),
-               members: int = typer.Option(1000, "--members", min=1, help="number of members"),
-               sigma_file: Path = typer.Option(..., "--sigma-file", help="TOML with an [errors] table of 1-sigma values"),
-               seed: Optional[int] = typer.Option(None, "--seed", min=0, help="seed of the random generator (default: fresh, printed)"),
-               out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder"),
-               workers: Optional[int] = typer.Option(None, "--workers", help=_WORKERS_HELP),
-               scheduler: Optional[str] = typer.Option(None, "--scheduler", help=_SCHEDULER_HELP),
-               chunk: Optional[int] = typer.Option(None, "--chunk", help=_CHUNK_HELP),
-               table: str = typer.Option("auto", "--table", help=_TABLE_HELP)):
-    """Monte Carlo set of random constant errors N(0, sigma^2) and, with a [noise] table, sensor noise; writes members.csv, stats.csv, plots/envelope.png.
-
-    Member i draws its constants from SeedSequence(seed, spawn_key=(i,)) and its noise stream's
-    key from SeedSequence(seed, spawn_key=(i, 0x6E6F6973)): the results do not depend on
-    where or in which chunks the members ran.
-    """
-    from inslab.batch import monte_carlo_members
-    from inslab.config import load_scenario, load_sigmas
-
-    scenario = load_scenario(config)
-    sigmas = load_sigmas(sigma_file)
-    if not sigmas.nonzero() and not scenario.noise.enabled:
-        raise UsageError(f"--sigma-file {sigma_file}: every sigma is zero (and {config.name} has no [noise]); "
-                         "give at least one 1-sigma value")
-    source = monte_carlo_members(scenario, sigmas, members, seed)
-    run = _run_members_cli(scenario, source, out, kind="envelope",
-                           title=f"Monte Carlo: {members} members, seed {source.seed}",
-                           description=f"Monte Carlo, {members} members", labels=None,
-                           keep=members if getattr(scenario, "aiding", None) is not None else 20,
-                           workers=workers, scheduler=scheduler, chunk=chunk, table=table)
-    _batch_table(run, f"Monte Carlo, {members} members (2σ at the end and its maximum over time)")
-    if getattr(scenario, "aiding", None) is not None:  # [aiding]: the filter's consistency over the members
-        from inslab.aiding.montecarlo import montecarlo_outputs
-
-        _console().print(montecarlo_outputs(scenario, run, out)[1])
-    if seed is None:
-        _console().print(f"seed {source.seed} (pass --seed {source.seed} to repeat this run)")
-    _console().print(f"wrote {out}/ ({run.table_path.name}, stats.csv, plots/envelope.png)")
-
-
-@app.command()
-def covariance(config: Path = typer.Argument(..., help="scenario TOML file (its [noise] table gives the sensor noise)"),
-               sigma_file: Optional[Path] = typer.Option(None, "--sigma-file", help="TOML with an [errors] table of 1-sigma values"),
-               out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder")):
-    """Covariance analysis: 2σ of every error column and each source's share; writes covariance.csv, budget.csv, plots/
-    (with [alignment] also alignment_covariance.csv, summary.json and plots/alignment_envelopes.png: the alignment,
-    then navigation from its end)."""
-    import numpy as np
-    from rich.table import Table
-
-    from inslab import io
-    from inslab.config import load_scenario, load_sigmas
-    from inslab.errormodel.covariance import COLUMNS
-    from inslab.errormodel.covariance import covariance as run_covariance
-
-    scenario = load_scenario(config)
-    sigmas = load_sigmas(sigma_file) if sigma_file is not None else None
-    if (sigmas is None or not sigmas.nonzero()) and not scenario.noise.enabled:
-        raise UsageError(f"nothing random: {config.name} has no [noise] table and no --sigma-file sigma is "
-                         "non-zero; give one of them")
-    t0 = time.perf_counter()
-    try:
-        res = run_covariance(scenario, sigmas)
-    except ValueError as exc:
-        raise UsageError(f"{config}: {exc}") from None
-    elapsed = time.perf_counter() - t0
-    res.write(out)
-    written = "covariance.csv, budget.csv, plots/envelopes.png, plots/budget.png"
-    al = res.alignment
-    if al is not None:
-        io.write_json(out / "summary.json", {
-            "alignment": al.summary(),
-            "navigation": {"method": res.method, "duration_s": float(res.t_s[-1]),
-                           "two_sigma_final": {c: float(res.two_sigma(c)[-1]) for c in COLUMNS}}})
-        written += ", alignment_covariance.csv, summary.json, plots/alignment_envelopes.png"
-        shares = sorted(al.heading_shares().items(), key=lambda kv: -kv[1])
-        top = ", ".join(f"{k} {v:.0%}" for k, v in shares[:3]) or "—"
-        _console().print(f"alignment {al.mode.name}: parking heading 2σ {al.heading_two_sigma_arcmin:.4g} arcmin "
-                         f"at the end ({al.mode.duration:g} s; largest sources: {top})")
-    table = Table(title=f"covariance analysis ({res.method}, {elapsed * 1e3:.0f} ms): 2σ and the largest source at the end")
-    table.add_column("quantity")
-    table.add_column("2σ (final)", justify="right")
-    table.add_column("max 2σ", justify="right")
-    table.add_column("largest source (final share)")
-    for c in COLUMNS:
-        s2 = res.two_sigma(c)
-        shares = {src: float(res.share(src, c)[-1]) for src in res.sources}
-        top = max(shares, key=shares.get) if shares else "—"
-        table.add_row(c, f"{s2[-1]:.5g}", f"{np.max(s2):.5g}", f"{top} ({shares.get(top, 0.0):.0%})" if shares else "—")
-    _console().print(table)
-    _console().print(f"wrote {out}/ ({written})")
-
-
 @app.command()
 def study(name: str = typer.Argument(..., help="study name: factors, requirements, sphere, day, coriolis, gravity, i21, refined, noise_budget, alignment"),
           config: Optional[Path] = typer.Argument(None, help="scenario TOML (default: the study's built-in scenario)"),
@@ -681,26 +377,6 @@ def lab(host: str = typer.Option("127.0.0.1", "--host", help="address to bind (n
         raise UsageError(str(exc)) from None
 
 
-def _batch_table(batch, title):
-    import numpy as np
-    from rich.table import Table
-
-    from inslab.simulation import ERROR_COLUMNS
-
-    st = batch.stats()
-    table = Table(title=title)
-    table.add_column("quantity")
-    table.add_column("mean (final)", justify="right")
-    table.add_column("2σ (final)", justify="right")
-    table.add_column("max 2σ", justify="right")
-    table.add_column("95.45 % |.| (final)", justify="right")
-    for name in ERROR_COLUMNS:
-        s = st[name]
-        table.add_row(name, f"{s['mean'][-1] + 0.0:+.5g}", f"{s['two_sigma'][-1]:.5g}", f"{np.max(s['two_sigma']):.5g}",
-                      f"{s['q9545'][-1]:.5g}")
-    _console().print(table)
-
-
 from inslab.cli_instructor import register as _register_instructor  # noqa: E402  (variants, check)
 
 _register_instructor(app)
@@ -708,6 +384,10 @@ _register_instructor(app)
 from inslab.cli_allan import register as _register_allan  # noqa: E402  (allan)
 
 _register_allan(app)
+
+from inslab.cli_batch import register as _register_batch  # noqa: E402  (sweep, montecarlo, covariance)
+
+_register_batch(app)
 
 
 # -- the wrapper: every exception a user can cause -> one message + an exit code -------------
