@@ -22,6 +22,7 @@ KVN_SWITCH = "tests/test_kernel_vs_numpy.py::test_kernel_matches_numpy_twin_mode
 GEO_TWIN = "tests/test_geographic.py::test_kernel_equals_numpy_twin"
 PRINTED_MORE = "tests/test_studies_printed_more.py"
 PRINTED_BUDGETS = "tests/test_studies_printed_budgets.py"
+PRINTED_LAST = "tests/test_studies_printed_last.py"
 
 
 @dataclass(frozen=True)
@@ -387,4 +388,14 @@ MUTANTS = (
       (("inslab/studies/requirements.py", "run", 'rows["sigma"].append(sig[i] / s.scale)',
         'rows["sigma"].append(sig[i] * s.scale)'),),
       ("tests/test_studies_printed_allocation.py::test_allocation_sigmas_equal_the_convex_problem_solved_here",)),
+    # -- issue 29, the last cells (tests/test_studies_printed_last.py) --------------------------
+    M("alignment_contributions_read_stage_before_end", "off by one",
+      (("inslab/studies/alignment_budget.py", "_contributions", "az = _final(r.alpha[:, -1, :], errs)[0] / C.ARCMIN",
+        "az = _final(r.alpha[:, -2, :], errs)[0] / C.ARCMIN"),),
+      (PRINTED_LAST + "::test_accelerated_bias_contributions_equal_direct_alignment_runs",)),
+    M("factors_heading_without_track_error", "missing term",
+      (("inslab/studies/_common.py", "heading_err_arcmin",
+        'np.asarray(cols["err_track_arcmin"]) + np.asarray(cols["alpha_z_arcmin"])',
+        'np.asarray(cols["alpha_z_arcmin"])'),),
+      (PRINTED_LAST + "::test_factor_heading_24h_against_the_linear_phi_angle_model",)),
 )
