@@ -168,6 +168,22 @@ GUIDES = {g.study: g for g in (
            "какая характеристика 802М их ограничивает.",
            "Проверку 2σ ковариационного анализа методом Монте-Карло."),
           (2, 10), live=False),
+    Guide("aided",
+          ("Run the study (the page's own run is a free navigation run): the Kalman filter's covariance of a degraded "
+           "INS gives the 2DRMS errors free and with position fixes (every 5, 10, 30 min, σ 50 or 500 m) or a Doppler "
+           "(1 s, σ 0.1 m/s, scale error 0.1 or 0.3 %), against the 802M figures.",
+           "To aid a scenario of your own, add an [aiding] table (position_fix, doppler, zupt) and run it: inslab run "
+           "writes aided.csv beside the free errors."),
+          ("Запустите исследование (собственный расчёт страницы — навигация без коррекции): ковариация фильтра "
+           "Калмана ИНС с ухудшенными характеристиками даёт ошибки 2DRMS без коррекции и с позиционными поправками "
+           "(каждые 5, 10, 30 мин, σ 50 или 500 м) или ДИСС (1 с, σ 0,1 м/с, ошибка масштаба 0,1 или 0,3 %) по нормам 802М.",
+           "Чтобы скорректировать свой сценарий, добавьте таблицу [aiding] (position_fix, doppler, zupt) и "
+           "запустите его: inslab run запишет aided.csv рядом с ошибками без коррекции."),
+          ("Which fix interval and accuracy keep the INS within 802M, and how long an outage of the fixes it then "
+           "rides through.",),
+          ("Какие интервал и точность поправок удерживают ИНС в нормах 802М и какой перерыв поправок она затем "
+           "выдерживает.",),
+          (2, 3, 10), live=False),
 )}
 
 

@@ -18,6 +18,7 @@ i21             7       comparison with an INS of the I-21 type (geographic trih
 refined         8, 9    refined error equations / where linearisation breaks down
 noise_budget    2       allowable gyro noise (ARW, bias instability) by covariance analysis
 alignment       —       the 802M preparation modes: levelling, gyrocompassing, double gyrocompassing
+aided           —       aided modes (position fixes, Doppler) against 802M; outage length (not in the report)
 ==============  ======  =====================================================================
 
 Use::
@@ -28,7 +29,7 @@ Use::
 """
 from __future__ import annotations
 
-from inslab.studies._base import STUDIES, Study, StudyResult, StudyUnavailable, register
+from inslab.studies._base import STUDIES, Study, StudyResult, StudyUnavailable, register, report_studies
 
 # each module registers its study on import (no dispatch on names anywhere)
 from inslab.studies import factors as _factors  # noqa: E402,F401
@@ -41,5 +42,6 @@ from inslab.studies import i21 as _i21  # noqa: E402,F401
 from inslab.studies import refined as _refined  # noqa: E402,F401
 from inslab.studies import noise_budget as _noise_budget  # noqa: E402,F401
 from inslab.studies import alignment as _alignment  # noqa: E402,F401
+from inslab.studies import aided as _aided  # noqa: E402,F401
 
-__all__ = ["STUDIES", "Study", "StudyResult", "StudyUnavailable", "register"]
+__all__ = ["STUDIES", "Study", "StudyResult", "StudyUnavailable", "register", "report_studies"]

@@ -140,6 +140,9 @@ class Study:
         ``make_default(quick) -> Scenario``: the built-in default scenario.
     runner : callable
         ``runner(scenario, ctx) -> StudyResult`` with ``ctx`` a :class:`Context`.
+    in_report : bool
+        Whether ``inslab report`` runs the study by default (:func:`report_studies`); a study
+        beyond the manual (e.g. ``aided``) may stay out of the report and still be run by name.
     """
 
     name: str
@@ -150,6 +153,7 @@ class Study:
     summary_ru: str
     make_default: Callable[[bool], Scenario] = field(repr=False)
     runner: Callable[..., StudyResult] = field(repr=False)
+    in_report: bool = True
 
     def default_scenario(self, quick: bool = False) -> Scenario:
         """The study's built-in scenario (the reduced form with ``quick``)."""
@@ -244,6 +248,11 @@ class Context:
 
 #: the registry: study name -> Study
 STUDIES: dict[str, Study] = {}
+
+
+def report_studies() -> list[str]:
+    """The names of the studies ``inslab report`` runs by default (those with ``in_report``)."""
+    return [name for name, st in STUDIES.items() if st.in_report]
 
 
 def register(study: Study) -> Study:
