@@ -213,6 +213,9 @@ def create_app(*, limits: Limits = DEFAULT_LIMITS, token: str | None = None, lan
     from inslab.lab.instructor import make_router as _class_router  # the class pages (docs/instructor.md)
 
     app.include_router(_class_router())
+    from inslab.lab.inputs import make_router as _inputs_router  # uploaded log and track (issue 24)
+
+    app.include_router(_inputs_router())
 
     # -- information ------------------------------------------------------------------------
     @app.get("/api/health", response_model=M.Health, responses=_responses())
@@ -394,9 +397,9 @@ def _start(jobs: Jobs, limits: Limits, req, raw: dict):
     if req.kind == "study":
         params = {"kind": "study", "study": req.study, "scenario": scenario, "lang": req.lang, "quick": req.quick}
         return jobs.start_process("study", params)
-    from inslab.studies import STUDIES
+    from inslab.studies import report_studies
 
-    names = list(STUDIES) if req.studies is None else list(dict.fromkeys(req.studies))
+    names = report_studies() if req.studies is None else list(dict.fromkeys(req.studies))
     params = {"kind": "report", "studies": names, "scenario": scenario, "lang": req.lang, "quick": req.quick}
     return jobs.start_process("report", params, expected=names)
 

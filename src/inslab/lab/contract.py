@@ -67,7 +67,7 @@ def _complete_openapi(doc: dict) -> dict:
 _POST = (413, 415, 422)          # any POST with a body
 _RUN = (*_POST, 429)             # a POST that runs on the compute pool
 def _err(status: int, message: str, key: str | None = None, headers: dict | None = None) -> JSONResponse:
-    body = {"error": message}
+    body = {"error": message.encode("utf-8", "backslashreplace").decode("utf-8")}  # a lone surrogate sent back
     if key is not None:
         body["key"] = key
     return JSONResponse(body, status_code=status, headers=headers)

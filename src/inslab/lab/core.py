@@ -51,6 +51,10 @@ def load(raw: Any, what: str = "scenario"):
     if not isinstance(raw, dict):
         raise LabError(f"{what}: expected a JSON object with the TOML's sections (run, earth, start, motion, "
                        f"errors, model), got {_json_type(raw)}")
+    motion = raw.get("motion")
+    if isinstance(motion, dict) and motion.get("file") is not None:  # no server path from a request
+        raise LabError("motion.file: the lab reads no file on the server; upload the track (POST /api/track) "
+                       "and send its points as motion.waypoints", key="motion.file")
     try:
         text = json.dumps(raw, allow_nan=True)  # key order kept: messages show values as written
     except (TypeError, ValueError):  # not plain JSON data (only from Python callers): no cache

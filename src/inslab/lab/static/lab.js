@@ -263,6 +263,7 @@
     });
     if (raw.motion && raw.motion.legs) raw.motion.legs = raw.motion.legs.filter((l) => l && Object.keys(l).length);
     completeNoise(raw);
+    if (window.inslabUpload) window.inslabUpload.complete(raw);  // an uploaded track (upload.js)
     return raw;
   }
 
