@@ -6,7 +6,7 @@ import re
 import pytest
 
 from inslab.report import QUESTIONS, build_report, control_questions, section_headings
-from inslab.studies import STUDIES
+from inslab.studies import STUDIES, report_studies
 
 
 from _report_cache import full_report, have_pdf_engine
@@ -31,7 +31,7 @@ def test_both_files_written(report):
         assert paths["pdf"].name == "report.pdf" and paths["pdf"].exists()
     else:
         assert paths["pdf"] is None and "Chromium" in paths["pdf_missing"]
-    for name in STUDIES:
+    for name in report_studies():
         assert paths[name].is_dir()
         assert (paths[name] / f"{name}.json").exists(), name  # every chapter, the I-21 one too
 
@@ -48,7 +48,7 @@ def test_html_sections_questions_images(report):
         assert q in plain, q
     # self-contained: every figure embedded, no file references
     n_img = len(re.findall(r'<img src="data:image/png;base64,[A-Za-z0-9+/=]{200,}"', text))
-    n_fig = sum(len(list(paths[name].glob("*.png"))) for name in STUDIES)
+    n_fig = sum(len(list(paths[name].glob("*.png"))) for name in report_studies())
     assert n_img == n_fig and n_img >= 15
     assert 'src="http' not in text and '<link' not in text
     assert f'<html lang="{lang}">' in text

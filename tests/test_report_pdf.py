@@ -37,6 +37,16 @@ def _pages(pdf) -> list[str]:
     return _run(["pdftotext", "-enc", "UTF-8", str(pdf), "-"]).split("\f")[:-1]
 
 
+def _band(pdf, top_pt: float, height_pt: float) -> list[str]:
+    """The text of each page within a horizontal band [pt from the top edge] (pdftotext's crop box)."""
+    return _run(["pdftotext", "-enc", "UTF-8", "-x", "0", "-y", str(top_pt), "-W", "600", "-H", str(height_pt),
+                 str(pdf), "-"]).split("\f")[:-1]
+
+
+#: the running header lies in the 20 mm top margin of the A4 page: 20 mm = 56.7 pt
+HEADER_BAND, BODY_BAND = (0, 56), (57, 842 - 57)
+
+
 def _squash(s: str) -> str:
     """Text without white space and hyphens (pdftotext joins a word hyphenated at a line's end)."""
     return re.sub(r"[\s\-]+", "", html.unescape(s))
@@ -136,6 +146,7 @@ def one_study(monkeypatch):
     import inslab.studies as S
 
     monkeypatch.setattr(S, "STUDIES", {"gravity": S.STUDIES["gravity"]})
+    monkeypatch.setattr(S, "report_studies", lambda: ["gravity"])  # the report's default list
 
 
 @pytest.mark.parametrize("flag, code", [(None, 0), ("--pdf", 2), ("--no-pdf", 0)])
@@ -213,6 +224,20 @@ def test_html_formulas_are_mathml_and_numbered(lang):
     assert len(refs) > 30 and all(dict((k, n) for k, _, n in found)[k] == n for k, n in refs)
     if lang == "ru":
         assert "<mn>84,4</mn>" in text and "<mn>84.4</mn>" not in text and "др" in text
+    # the answers to the control questions state their formulas as MathML: the ones of section 2
+    # with the very LaTeX of the displayed equation, none retyped as plain text
+    answers = text[text.index('id="questions"'):text.index('id="conclusions"')]
+    dds = re.findall(r"<dd>(.*?)</dd>", answers, re.S)
+    assert len(dds) == 12
+    shown = {k: html.unescape(tex) for k, tex, _ in found}
+    for key in ("coriolis", "coordinates"):
+        assert sum(f"<annotation encoding=\"application/x-tex\">{html.escape(shown[key], quote=False)}</annotation>"
+                   in d for d in dds) == 1, key
+    tex = [html.unescape(a) for d in dds for a in re.findall(r'<annotation encoding="application/x-tex">(.*?)</annotation>', d)]
+    assert len(tex) >= 6 and all("<math" in dds[i] for i in (8, 9, 11))
+    plain = _strip(re.sub(r"<math.*?</math>", "", answers, flags=re.S))
+    for retyped in ("W_ξ =", "arctg(", "du/dt", "sin χ·N", "tg φ/R", "U sin φ", "{math:", "$"):
+        assert retyped not in plain, retyped
 
 
 # -- the PDF ---------------------------------------------------------------------------------
@@ -258,9 +283,12 @@ def test_pdf_header_on_every_page_and_contents_pages(printed):
     s = STRINGS[lang]
     n = len(pages)
     assert n > MIN_PAGES
-    for k, p in enumerate(pages, 1):
+    heads_txt, body = _band(paths["pdf"], *HEADER_BAND), _band(paths["pdf"], *BODY_BAND)
+    assert len(heads_txt) == len(body) == n
+    for k, p in enumerate(heads_txt, 1):  # in the header band: the work's title and "page k / n"
         assert _squash(s["pdf_header"]) in _squash(p), k
-        assert _squash(f"{s['page']} {k} / {n}") in _squash(p), k
+        assert _squash(f"{s['page']} {k} / {n}") in _squash(p), (k, p)
+        assert _squash(f"{s['page']} {k} / {n}") not in _squash(body[k - 1]), k
     # the contents (page 1): every section with a page number; each heading really is there
     heads = section_headings(lang)
     sq = {h: _squash(h) for h in heads}
@@ -279,9 +307,26 @@ def test_pdf_header_on_every_page_and_contents_pages(printed):
     end = first.find(sq[heads[-1]] + str(toc[heads[-1]]))
     assert end >= 0
     after_toc = first[end + len(sq[heads[-1]]):]
+    first_body = _squash(body[0])
+    after_toc_body = first_body[first_body.find(sq[heads[-1]] + str(toc[heads[-1]])) + len(sq[heads[-1]]):]
+    start = {}
     for h, page in toc.items():
-        where = [k + 1 for k, p in enumerate(pages) if sq[h] in (after_toc if k == 0 else _squash(p))]
+        where = [k + 1 for k, p in enumerate(body) if sq[h] in (after_toc_body if k == 0 else _squash(p))]
         assert where and where[0] == page, (h, page, where)
+        start.setdefault(page, h)  # the first section that starts on the page
+    # the running header names the page's section: the first one starting on it, else the one going
+    # on (none on page 1, the title and the contents); a task's number and title with it
+    current = None
+    for k in range(1, n + 1):
+        current = start.get(k, current)
+        hd = _squash(heads_txt[k - 1])
+        if k == 1:
+            assert not any(sq[h] in hd for h in heads), (k, heads_txt[0])
+            continue
+        assert sq[current] in hd, (k, current, heads_txt[k - 1])
+        assert not any(sq[h] in hd for h in heads if h != current and not sq[current].startswith(sq[h])), k
+    tasks = [h for h in heads if re.match(r"\d+\. (Task|Задание)", h)]
+    assert len(tasks) >= 5 and all(any(sq[h] in _squash(x) for x in heads_txt) for h in tasks)
 
 
 def test_pdf_formulas_are_typeset(printed):
@@ -298,6 +343,13 @@ def test_pdf_formulas_are_typeset(printed):
     stacked = [(v, r) for v in vs for r in rs
                if abs((v[0] + v[2]) / 2 - (r[0] + r[2]) / 2) < 2.0 and 0 <= r[1] - v[3] < 4.0]
     assert len(stacked) >= 4, stacked  # the four fractions V/R of the absolute rate (2.3), at least
+    # the answers' formulas typeset too: math italic W (of W_ξ, (2.6)) and arctg on the answers' pages
+    from inslab.report import control_questions
+
+    q0 = _squash(control_questions(lang)[0])
+    k0 = next(k for k, p in enumerate(pages) if k > 0 and q0 in _squash(p))
+    answers = "".join(pages[k0:])
+    assert "\U0001D44A" in answers and "arctg" in answers and "\U0001D712" in answers  # 𝑊, arctg, 𝜒
 
 
 def test_table_numbers_aligned_on_the_separator(printed):
@@ -354,8 +406,28 @@ def test_table_numbers_aligned_on_the_separator(printed):
                 const wide = [...document.querySelectorAll('table.data')].map(t => t.getBoundingClientRect().right);
                 return [worst, n, Math.max(...wide), document.body.getBoundingClientRect().right];
             }""", "," if lang == "ru" else ".")
+            # every word of a header cell (a run of letters and digits) on one line: the boxes of its
+            # characters share one top (a word broken inside, "duratio|n", has two)
+            split, nwords = page.evaluate("""() => {
+                const bad = []; let n = 0;
+                for (const th of document.querySelectorAll('table.data th')) {
+                    const w = document.createTreeWalker(th, NodeFilter.SHOW_TEXT);
+                    let t;
+                    while ((t = w.nextNode())) {
+                        for (const m of t.data.matchAll(/[\\p{L}\\p{N}]+/gu)) {
+                            const r = document.createRange();
+                            r.setStart(t, m.index); r.setEnd(t, m.index + m[0].length);
+                            const tops = new Set([...r.getClientRects()].map(q => Math.round(q.top)));
+                            n += 1;
+                            if (tops.size > 1) bad.push(th.textContent);
+                        }
+                    }
+                }
+                return [bad, n];
+            }""")
         finally:
             b.close()
+    assert nwords > MIN_COLUMNS and not split, split[:5]  # no table header broken inside a word
     worst, ncols, right, body = spread
     assert ncols > MIN_COLUMNS
     assert right <= body + 0.5, (right, body)  # [px]: no table wider than the page (it would be cut)

@@ -73,6 +73,16 @@ EQUATIONS: dict[str, str | dict] = {
     "spec_parking": r"|H| \le 0.25^{\circ},\quad |\varphi| \le 70^{\circ}",
 }
 
+#: formulas stated in sentences (the answers to the control questions), inline, not displayed or
+#: numbered: ``{math:key}`` in a sentence (:func:`rich`) is the MathML of this LaTeX or of an
+#: :data:`EQUATIONS` one
+INLINE: dict[str, str] = {
+    "poisson_vector": r"\dot{\mathbf{u}} = -\boldsymbol{\omega}'\times\mathbf{u}",
+    "eta_axis": r"\boldsymbol{\eta} = \sin\chi\,\mathbf{N} - \cos\chi\,\mathbf{E}",
+    "azimuth_rate": r"U\sin\varphi",
+    "azimuth_omitted": r"\frac{V_E\operatorname{tg}\varphi}{R}",
+}
+
 #: the keys of the derived error equations, in the derivation's state order
 ERROR_KEYS = ("err_dv_xi", "err_dv_eta", "err_alpha_x", "err_alpha_y", "err_alpha_z", "err_beta_x", "err_beta_y",
               "err_beta_z")
@@ -140,12 +150,23 @@ def mathml(tex: str, display: bool = False, lang: str = "en") -> str:
     return out
 
 
-_INLINE = re.compile(r"\$([^$]+)\$|\{eq:(\w+)\}")
+_INLINE = re.compile(r"\$([^$]+)\$|\{eq:(\w+)\}|\{math:(\w+)\}")
+
+
+def inline_latex(key: str, lang: str = "en") -> str:
+    """The LaTeX of ``{math:key}``: an :data:`INLINE` formula, else an :data:`EQUATIONS` one."""
+    if key in INLINE:
+        return INLINE[key]
+    if key in EQUATIONS:
+        return latex(key, lang)
+    raise KeyError(f"{{math:{key}}}: no such formula; expected a key of INLINE or EQUATIONS")
 
 
 def rich(text: str, lang: str = "en", eq_numbers: dict | None = None) -> str:
-    """HTML of a sentence: text escaped, ``$...$`` as inline MathML, ``{eq:key}`` as "(s.n)", the
-    number of the displayed equation ``key`` (from ``eq_numbers``)."""
+    """HTML of a sentence: text escaped, ``$...$`` as inline MathML, ``{math:key}`` as the inline
+    MathML of a formula of :data:`INLINE` or :data:`EQUATIONS` (its LaTeX annotated, as the
+    displayed ones), ``{eq:key}`` as "(s.n)", the number of the displayed equation ``key`` (from
+    ``eq_numbers``)."""
     import html
 
     out, pos = [], 0
@@ -153,6 +174,9 @@ def rich(text: str, lang: str = "en", eq_numbers: dict | None = None) -> str:
         out.append(html.escape(text[pos:m.start()], quote=False))
         if m.group(1) is not None:
             out.append(mathml(m.group(1), False, lang))
+        elif m.group(3) is not None:
+            tex = inline_latex(m.group(3), lang)
+            out.append(_annotate(mathml(tex, False, lang), tex))
         else:
             num = (eq_numbers or {}).get(m.group(2))
             if num is None:

@@ -10,7 +10,7 @@ control questions, and overall conclusions. Both languages come from one Jinja2 
 (``templates/report.html.j2``) with the strings of :mod:`inslab.report.text`. The HTML is
 self-contained (figures embedded as base64 PNG, formulas as MathML); the PDF is the same HTML
 printed by headless Chromium (:mod:`inslab.report.render`, :mod:`inslab.pdf`): A4, running
-header with the work and the page number, tables broken across pages with their header
+header with the work, the page's section (task) and the page number, tables broken across pages with their header
 repeated, figures kept with their captions, the contents with page numbers.
 
 The modules: :mod:`.text` (the words), :mod:`.content` (studies run, tables, numbering, the
@@ -63,11 +63,11 @@ def build_report(scenario=None, outdir="report", lang: str = "en", quick: bool =
         ``"pdf_missing"``: the message (str) when the PDF was skipped for want of Chromium.
     """
     from inslab.pdf import PdfEngineMissing
-    from inslab.studies import STUDIES
+    from inslab.studies import STUDIES, report_studies
 
     if lang not in LANGS:
         raise ValueError(f"lang: expected one of {', '.join(LANGS)}, got {lang!r}")
-    names = list(STUDIES) if studies is None else list(studies)
+    names = report_studies() if studies is None else list(studies)
     unknown = [n for n in names if n not in STUDIES]
     if unknown:
         raise ValueError(f"unknown studies {unknown}; expected some of {', '.join(STUDIES)}")

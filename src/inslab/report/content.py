@@ -15,10 +15,10 @@ from inslab.report.text import (ERROR_LEGEND, FACTOR_LIST, GOAL, OVERALL, QUESTI
 
 def section_headings(lang: str = "en", studies=None) -> list[str]:
     """The headings of the report's sections, in order (for checks)."""
-    from inslab.studies import STUDIES
+    from inslab.studies import STUDIES, report_studies
 
     s = STRINGS[lang]
-    names = list(STUDIES) if studies is None else list(studies)
+    names = report_studies() if studies is None else list(studies)
     out = [s["headings"]["goal"], s["headings"]["system"]]
     for k, name in enumerate(names):
         st = STUDIES[name]
@@ -273,7 +273,7 @@ def _context(results, lang, quick):
         a = a.replace("{coriolis}", note).strip()
         eqs = QUESTION_EQUATIONS.get(i, ())
         see = (" " + s["see"] + " " + ", ".join("{eq:%s}" % e for e in eqs) + ".") if eqs else ""
-        questions.append({"q": q, "a": a, "see": RM.rich(see, lang, eq_numbers) if see else ""})
+        questions.append({"q": q, "a": RM.rich(a, lang, eq_numbers), "see": RM.rich(see, lang, eq_numbers) if see else ""})
     return {
         "lang": lang, "s": s, "headings": headings, "sections": sections, "quick": quick,
         "generated": _dt.datetime.now().strftime("%Y-%m-%d %H:%M"), "version": inslab.__version__,

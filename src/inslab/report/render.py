@@ -8,6 +8,13 @@ fixed-width box, so the second pass does not move anything; it is checked, and r
 twice more if it did). CSS ``target-counter()`` would do this in one pass but Chromium does not
 implement it. The written ``report.html`` is the file that was printed (the page numbers are
 hidden on screen).
+
+The running header names the section (task) of each page. Chromium's header template is the same
+on every page of one print, so the report is printed without one; a second, tiny document of
+as many A4 pages holds only the headers (page k: the work's title, the heading of the section
+page k belongs to, "page k / n") and is printed by the same browser; pypdf lays its page k over
+the report's page k (:func:`stamp_headers`). The report's page objects are kept, so the outline
+(bookmarks), the links and the contents' numbers are untouched, and the page numbers are global.
 """
 from __future__ import annotations
 
@@ -71,13 +78,65 @@ def section_pages(pdf_path: Path, sections: list[dict]) -> dict[str, int]:
     return out
 
 
-def _header(ctx) -> str:
+#: the running header's box on the page: A4 [mm], the left and right page margins of the template's
+#: ``@page`` rule [mm], and its top edge and height inside the 20 mm top margin [mm]
+_PAGE_MM, _SIDES_MM, _HEADER_MM = (210.0, 297.0), (20.0, 16.0), (7.0, 11.0)
+
+
+def page_sections(pages: dict[str, int], sections: list[dict], n: int) -> list[dict | None]:
+    """The section each of the ``n`` pages is headed with: the first section that starts on the page,
+    else the one that goes on; None on page 1 (the title and the contents)."""
+    order = sorted(((pages[s["id"]], k) for k, s in enumerate(sections) if s["id"] in pages))
+    out, cur = [], None
+    for page in range(1, n + 1):
+        here = [sections[k] for p, k in order if p == page]
+        cur = here[0] if here else cur  # the first section that starts on the page, else the one going on
+        out.append(cur if page > 1 else None)  # page 1: the title page with the contents
+    return out
+
+
+def header_pages_html(ctx: dict, pages: dict[str, int], n: int) -> str:
+    """An ``n``-page A4 document holding only the running headers, one page per report page.
+
+    Page k carries the work's title, the heading of the section (task) page k belongs to, and
+    "page k / n"; it is laid over page k of the printed report (:func:`stamp_headers`). Chromium's
+    own header template is the same on every page of a print and cannot name the section.
+    """
     s = ctx["s"]
-    style = "font-family:'DejaVu Sans',sans-serif;font-size:7.5pt;color:#555;width:100%;margin:0 16mm 0 20mm;" \
-            "display:flex;justify-content:space-between;border-bottom:0.5px solid #aaa;padding-bottom:1mm;"
-    return (f'<div style="{style}"><span>{_html.escape(s["pdf_header"])}</span>'
-            f'<span>{_html.escape(s["page"])} <span class="pageNumber"></span> / <span class="totalPages"></span>'
-            f'</span></div>')
+    (w, h), (left, right), (top, height) = _PAGE_MM, _SIDES_MM, _HEADER_MM
+    css = (f"@page {{ size: {w}mm {h}mm; margin: 0; }} html, body {{ margin: 0; padding: 0; }} "
+           f".pg {{ position: relative; width: {w}mm; height: {h - 0.5}mm; overflow: hidden; break-after: page; }} "
+           f".pg:last-child {{ break-after: auto; }} "
+           f".hd {{ position: absolute; left: {left}mm; right: {right}mm; top: {top}mm; height: {height}mm; "
+           "display: flex; align-items: flex-end; justify-content: space-between; gap: 4mm; "
+           "font-family: 'DejaVu Sans', sans-serif; font-size: 7pt; line-height: 1.2; color: #555; "
+           "border-bottom: 0.5px solid #aaa; padding-bottom: 1mm; box-sizing: border-box; } "
+           ".hd .no { white-space: nowrap; }")
+    body = []
+    for k, sec in enumerate(page_sections(pages, ctx["sections"], n), 1):
+        what = _html.escape(s["pdf_header"]) + (f" · {_html.escape(sec['heading'])}" if sec else "")
+        body.append(f'<div class="pg"><div class="hd"><span>{what}</span>'
+                    f'<span class="no">{_html.escape(s["page"])} {k} / {n}</span></div></div>')
+    return (f'<!DOCTYPE html><html lang="{ctx["lang"]}"><head><meta charset="utf-8"><style>{css}</style></head>'
+            f'<body>{"".join(body)}</body></html>')
+
+
+def stamp_headers(report_pdf: Path, headers_pdf: Path, out_pdf: Path) -> None:
+    """Lay page k of ``headers_pdf`` over page k of ``report_pdf`` and write ``out_pdf``.
+
+    The report's page objects are kept (the headers are merged into them), so its outline
+    (bookmarks), links and the contents' page numbers stay as they were.
+    """
+    from pypdf import PdfReader, PdfWriter
+
+    heads = PdfReader(str(headers_pdf))
+    writer = PdfWriter(clone_from=str(report_pdf))
+    if len(heads.pages) != len(writer.pages):
+        raise RuntimeError(f"running headers: {len(heads.pages)} header pages for {len(writer.pages)} report pages")
+    for page, head in zip(writer.pages, heads.pages):
+        page.merge_page(head, over=True)
+    with io.atomic_open(out_pdf, "wb") as fh:
+        writer.write(fh)
 
 
 def write_html_and_pdf(ctx: dict, html_path: Path, pdf_path: Path, *, timeout_s: float = 240) -> dict[str, int]:
@@ -90,7 +149,9 @@ def write_html_and_pdf(ctx: dict, html_path: Path, pdf_path: Path, *, timeout_s:
 
     io.write_text(html_path, render_html(ctx))
     tmp = pdf_path.with_name(f".{pdf_path.name}.pass.pdf")
-    opts = {"title": ctx["s"]["title"], "header_html": _header(ctx), "footer_html": "<span></span>"}
+    head_html = pdf_path.with_name(f".{pdf_path.name}.headers.html")
+    head_pdf = pdf_path.with_name(f".{pdf_path.name}.headers.pdf")
+    opts = {"title": ctx["s"]["title"], "header_html": "<span></span>", "footer_html": "<span></span>"}
     try:
         with Printer(timeout_s) as pr:
             pr.print(html_path, tmp, **opts)
@@ -102,7 +163,13 @@ def write_html_and_pdf(ctx: dict, html_path: Path, pdf_path: Path, *, timeout_s:
                 if again == pages:
                     break
                 pages = again
-        tmp.replace(pdf_path)
+            from pypdf import PdfReader
+
+            n = len(PdfReader(str(tmp)).pages)
+            io.write_text(head_html, header_pages_html(ctx, pages, n))
+            pr.print(head_html, head_pdf, **opts)
+        stamp_headers(tmp, head_pdf, pdf_path)
     finally:
-        tmp.unlink(missing_ok=True)
+        for f in (tmp, head_html, head_pdf):
+            f.unlink(missing_ok=True)
     return pages

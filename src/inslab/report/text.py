@@ -264,14 +264,14 @@ QUESTIONS = {
          "нестабильность коэффициентов передачи — факторы 8, 9, 11, 12; смещение первого интегратора "
          "эквивалентно смещению нуля акселерометра."),
         ("Как компенсируется влияние переносных и кориолисовых ускорений?",
-         "Вычислитель формирует поправку W_ξ = ω_η V_ζ − ω_ζ V_η, W_η = ω_ζ V_ξ − ω_ξ V_ζ по вычисленным "
+         "Вычислитель формирует поправку {math:coriolis} по вычисленным "
          "абсолютной угловой скорости и абсолютной скорости и вычитает её из сигналов акселерометров перед "
          "интегрированием; горизонтальные проекции гравитационного ускорения g' добавляются отдельно. {coriolis}"),
         ("Как используют уравнения Пуассона?",
-         "Уравнения Пуассона du/dt = −ω' × u для столбцов матрицы направляющих косинусов по относительной угловой "
+         "Уравнения Пуассона {math:poisson_vector} для столбцов матрицы направляющих косинусов по относительной угловой "
          "скорости трёхгранника интегрируются вычислителем (шесть из девяти — методом прямоугольников, остальные "
-         "три — из ортогональности); по косинусам находятся φ = arctg(u31/√(1 − u31²)), λ = −arctg(u32/u33), "
-         "χ = arctg(u21/u11). Те же уравнения, проинтегрированные точно, задают истинное движение."),
+         "три — из ортогональности); по косинусам находятся {math:coordinates}. "
+         "Те же уравнения, проинтегрированные точно, задают истинное движение."),
         ("Какие возмущающие факторы не учтены в приведённых реальных уравнениях работы?",
          "В уравнениях методических указаний учтены только ошибки ориентации платформы, постоянные ошибки "
          "акселерометров и постоянные дрейфы гироскопов. Не учтены: смещения нулей и нестабильность "
@@ -282,8 +282,8 @@ QUESTIONS = {
         ("Какой сопровождающий трёхгранник используется в этой системе? Как направлены его оси?",
          "Ортодромический трёхгранник ξηζ: ось ζ — по восходящей нормали к земному эллипсоиду, оси ξ и η — в "
          "горизонтальной плоскости, ξ — по направлению ортодромии под путевым углом χ к северу, η — влево от неё "
-         "(η = sin χ·N − cos χ·E). По азимуту трёхгранник корректируется только с угловой скоростью U sin φ, без "
-         "V_E tg φ/R, т. е. переносится параллельно (трёхгранник «свободного азимута»)."),
+         "({math:eta_axis}). По азимуту трёхгранник корректируется только с угловой скоростью {math:azimuth_rate}, без "
+         "{math:azimuth_omitted}, т. е. переносится параллельно (трёхгранник «свободного азимута»)."),
     ],
     "en": [
         ("How do the equations of real operation differ from the equations of ideal operation?",
@@ -331,13 +331,13 @@ QUESTIONS = {
          "transfer-coefficient errors are factors 8, 9, 11, 12; the first integrator's offset is equivalent to an "
          "accelerometer bias."),
         ("How is the effect of the transport and Coriolis accelerations compensated?",
-         "The computer forms the correction W_ξ = ω_η V_ζ − ω_ζ V_η, W_η = ω_ζ V_ξ − ω_ξ V_ζ from its computed "
+         "The computer forms the correction {math:coriolis} from its computed "
          "absolute rate and absolute velocity and subtracts it from the accelerometer signals before integration; "
          "the horizontal projections g' of gravitational acceleration are added separately. {coriolis}"),
         ("How are the Poisson equations used?",
-         "The Poisson equations du/dt = −ω' × u for the columns of the direction-cosine matrix, driven by the "
+         "The Poisson equations {math:poisson_vector} for the columns of the direction-cosine matrix, driven by the "
          "trihedron's relative rate, are integrated by the computer (six of nine by rectangles, the other three "
-         "from orthogonality); φ = arctg(u31/√(1 − u31²)), λ = −arctg(u32/u33), χ = arctg(u21/u11) follow from "
+         "from orthogonality); {math:coordinates} follow from "
          "the cosines. The same equations, integrated accurately, give the true motion."),
         ("Which disturbing factors are not included in the given equations of real operation?",
          "The manual's equations include only the platform misalignment, constant accelerometer errors and "
@@ -348,8 +348,9 @@ QUESTIONS = {
          "channel, vibration and discretisation errors."),
         ("Which tracking trihedron is used in this system, and how are its axes directed?",
          "The orthodromic trihedron ξηζ: ζ along the upward normal of the Earth ellipsoid, ξ and η horizontal, ξ "
-         "along the orthodrome at the track angle χ from north, η to its left (η = sin χ·N − cos χ·E). In azimuth "
-         "it is corrected only at U sin φ, without V_E tg φ/R, so it is parallel-transported (a wander-azimuth "
+         "along the orthodrome at the track angle χ from north, η to its left ({math:eta_axis}). In azimuth "
+         "it is corrected only at {math:azimuth_rate}, without {math:azimuth_omitted}, so it is parallel-transported "
+         "(a wander-azimuth "
          "frame)."),
     ],
 }
