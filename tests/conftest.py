@@ -86,6 +86,7 @@ def child_env():
     PYTHONPATH=src."""
     path = os.environ.get("PYTHONPATH", "")
     env = dict(os.environ, MPLBACKEND="Agg")
+    env.pop("INSLAB_CLASS_DIR", None)  # a class folder only where a test asks for one (--class)
     if path:
         env["PYTHONPATH"] = os.pathsep.join(os.path.abspath(p) for p in path.split(os.pathsep) if p)
     return env

@@ -42,7 +42,9 @@ def client():
 def small_tasks(monkeypatch):
     """Tasks of any size (the client chooses the chunks): every member run of a reduced study
     becomes several tasks, 4 per worker."""
-    monkeypatch.setattr(B, "MIN_TASK_S", 0.0)
+    import inslab.batch.tasks as tasks  # where the chunk size reads it (inslab.batch re-exports it)
+
+    monkeypatch.setattr(tasks, "MIN_TASK_S", 0.0)
 
 
 def _files(folder):

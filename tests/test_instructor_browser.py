@@ -148,7 +148,9 @@ def test_the_instructor_sees_the_overview_and_exports_csv(page, lab):
     page.fill("#cls-gen-students", "4")
     page.fill("#cls-gen-seed", "5")
     page.click('button[data-action="generate"]')
-    page.wait_for_function("document.getElementById('cls-note').textContent.includes('seed 5')")
+    # a redraw computes the class's answer keys (direct, linear and refined runs): with numba's
+    # caches cold (a fresh install) and both cores busy that takes over a minute
+    page.wait_for_function("document.getElementById('cls-note').textContent.includes('seed 5')", timeout=300_000)
     assert "seed 21" in before
     want = draw_class(4, 5).variants
     got = [page.locator(f'tr[data-student="{v.student}"] td').nth(1).text_content() for v in want]

@@ -125,7 +125,11 @@ def test_lab_class_option_serves_that_folder(cls, monkeypatch, tmp_path, capsys)
 
     seen = {}
     monkeypatch.setattr(lab, "serve", lambda *a, **k: seen.update(dir=os.environ.get("INSLAB_CLASS_DIR")))
-    monkeypatch.delenv("INSLAB_CLASS_DIR", raising=False)
+    # `lab --class` sets INSLAB_CLASS_DIR in this process: setenv first so that monkeypatch
+    # removes it again at teardown (a leaked class folder would put later lab servers behind
+    # the class token)
+    monkeypatch.setenv("INSLAB_CLASS_DIR", "")
+    monkeypatch.delenv("INSLAB_CLASS_DIR")
     code, out, err = run_cli(["lab", "--class", str(tmp_path / "nope"), "--no-browser"], capsys)
     assert code == 2 and "--class" in err and "not a class folder" in err and "Traceback" not in err
     assert not seen
