@@ -55,30 +55,13 @@ def consistency(scenario, batch, aiding=None, seed: int | None = None) -> AidedC
     """The consistency statistics (module docstring) of the aided filter over ``batch`` (an
     :class:`inslab.batch.BatchResult` or a member run that kept every member's series)."""
     from inslab.aiding import filter as KF
-    from inslab.aiding import measurements as MS
-    from inslab.aiding.system import aided_system, build_track
+    from inslab.aiding.run import filter_members
     from inslab.errormodel.models import COLUMNS, ROWS
 
-    if aiding is None:
-        aiding = scenario.aiding
-    dt = scenario.run.output_interval
-    system = aided_system(scenario, aiding)
-    t = np.asarray(batch.t_s, dtype=float)
-    track = build_track(scenario.replace(run=scenario.run.__class__(
-        duration=float(t[-1]), step=scenario.run.step, output_interval=dt,
-        integrator=scenario.run.integrator)), system, dt)
-    if track.t.size != t.size or np.max(np.abs(track.t - t)) > 1e-6 * dt:
-        raise ValueError("aiding: the filter's grid does not match the run's output times")
-    sl = MS.streams(system, track, aiding)
-    cov = KF.covariance_pass(system, track, sl, keep=True)
-    if seed is None:
-        seed = aiding.seed if aiding.seed is not None else (scenario.noise.seed or 0)
-    truth = {c: np.atleast_2d(np.asarray(batch.columns[c], dtype=float)) for c in COLUMNS}
+    f = filter_members(scenario, batch, aiding, seed, keep=True)
+    system, track, t, sl, cov, est, truth, yhat = f
     m = truth[COLUMNS[0]].shape[0]
-    z, _ = MS.simulate(sl, truth, track.ground, aiding, seed, np.arange(m))
-    est = KF.estimate(system, track, cov, z, sl)
     n = system.n
-    yhat = np.einsum("tci,mti->mtc", track.out_rows, est.x_post[:, :, :n])
     cols = {"t_s": t}
     # NEES of the aided error of NEES_COLUMNS against R P R^T
     sel = [ROWS.index(c) for c in NEES_COLUMNS]

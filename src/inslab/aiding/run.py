@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -143,10 +144,24 @@ class AidedMembers:
         return float(np.mean(np.abs(self.aided[column][:, skip:]) <= self.two_sigma[column][skip:]))
 
 
-def aided_members(scenario, batch, aiding=None, seed: int | None = None) -> AidedMembers:
-    """The aided solution of every member of a direct batch (an :class:`inslab.batch.BatchResult`
-    of ``scenario``, e.g. :func:`inslab.batch.monte_carlo`): member i measured with the noise
-    stream i of ``seed`` (default: the aiding's seed, else the scenario's noise seed, else 0)."""
+class MemberFilter(NamedTuple):
+    """One filter run over every member of a direct batch (:func:`filter_members`)."""
+
+    system: object       #: the aided system (:func:`inslab.aiding.system.aided_system`)
+    track: object        #: the filter's track on the run's output grid
+    t: np.ndarray        #: output times [s]
+    streams: list        #: the measurement streams (:func:`inslab.aiding.measurements.streams`)
+    cov: object          #: the covariance pass (:func:`inslab.aiding.filter.covariance_pass`)
+    est: object          #: the members' estimates (:func:`inslab.aiding.filter.estimate`)
+    truth: dict          #: error column -> (members, n_t): the direct model's errors
+    yhat: np.ndarray     #: (members, n_t, len(ROWS)): the estimated output rows
+
+
+def filter_members(scenario, batch, aiding=None, seed: int | None = None, *, keep: bool = False) -> MemberFilter:
+    """The filter over every member of a direct batch (an :class:`inslab.batch.BatchResult` of
+    ``scenario`` or a member run that kept every member's series): member i measured with the
+    noise stream i of ``seed`` (default: the aiding's seed, else the scenario's noise seed, else
+    0); ``keep`` keeps the covariance pass's per-step matrices (the consistency statistics)."""
     if aiding is None:
         aiding = scenario.aiding
     dt = scenario.run.output_interval
@@ -155,8 +170,10 @@ def aided_members(scenario, batch, aiding=None, seed: int | None = None) -> Aide
     track = build_track(scenario.replace(run=scenario.run.__class__(
         duration=float(t[-1]), step=scenario.run.step, output_interval=dt,
         integrator=scenario.run.integrator)), system, dt)
+    if track.t.size != t.size or np.max(np.abs(track.t - t)) > 1e-6 * dt:
+        raise ValueError("aiding: the filter's grid does not match the run's output times")
     sl = MS.streams(system, track, aiding)
-    cov = KF.covariance_pass(system, track, sl)
+    cov = KF.covariance_pass(system, track, sl, keep=keep)
     if seed is None:
         seed = aiding.seed if aiding.seed is not None else (scenario.noise.seed or 0)
     truth = {c: np.atleast_2d(np.asarray(batch.columns[c], dtype=float)) for c in COLUMNS}
@@ -164,6 +181,14 @@ def aided_members(scenario, batch, aiding=None, seed: int | None = None) -> Aide
     z, _ = MS.simulate(sl, truth, track.ground, aiding, seed, np.arange(m))
     est = KF.estimate(system, track, cov, z, sl)
     yhat = np.einsum("tci,mti->mtc", track.out_rows, est.x_post[:, :, :system.n])
-    aided = {c: truth[c] - yhat[:, :, ROWS.index(c)] for c in COLUMNS}
-    two = {c: 2.0 * np.sqrt(cov.out_var[:, ROWS.index(c)]) for c in COLUMNS}
-    return AidedMembers(t, aided, two, cov)
+    return MemberFilter(system, track, t, sl, cov, est, truth, yhat)
+
+
+def aided_members(scenario, batch, aiding=None, seed: int | None = None) -> AidedMembers:
+    """The aided solution of every member of a direct batch (an :class:`inslab.batch.BatchResult`
+    of ``scenario``, e.g. :func:`inslab.batch.monte_carlo`): member i measured with the noise
+    stream i of ``seed`` (default: the aiding's seed, else the scenario's noise seed, else 0)."""
+    f = filter_members(scenario, batch, aiding, seed)
+    aided = {c: f.truth[c] - f.yhat[:, :, ROWS.index(c)] for c in COLUMNS}
+    two = {c: 2.0 * np.sqrt(f.cov.out_var[:, ROWS.index(c)]) for c in COLUMNS}
+    return AidedMembers(f.t, aided, two, f.cov)

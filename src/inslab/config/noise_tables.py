@@ -28,26 +28,26 @@ _NOISE_NOUNS = {"angle_random_walk": "an angle random walk", "rate_random_walk":
                 "velocity_random_walk": "a velocity random walk"}
 
 
-def _density(value, kind: str, si_unit: str, examples: str, key: str) -> float:
-    """A random-walk density (``"0.002 deg/h**0.5"``, ``"20 ug/Hz**0.5"``) in SI; gyro
-    densities must carry an angle unit, and a mass in an accelerometer density means g_n."""
+def _noise_quantity(value, key: str, expected: str, si_unit: str, angle_power: int | None,
+                    g_power: int, angle_hint: str) -> float:
+    """One noise figure written with its unit, in ``si_unit``: a gyro figure must carry radians
+    to the ``angle_power`` (None: an accelerometer figure), and in an accelerometer figure a mass
+    to the ``g_power`` means g_n to that power (``"20 ug/Hz**0.5"``, ``"400 ug**2/Hz"``)."""
     import pint
 
     from inslab.earth import STANDARD_GRAVITY
     from inslab.units import _parse_text, ureg
 
-    expected = f"a non-negative {_NOISE_NOUNS[kind].split(' ', 1)[1]} (e.g. {examples})"
     if isinstance(value, bool) or not isinstance(value, str):
         raise ConfigError(key, value, expected + " written as a string", got=_type_noun(value))
     q = _parse_text(value, key, "ratio")
     if not isinstance(q, ureg.Quantity):
         raise ConfigError(key, value, expected, got="a number without units (add the unit)")
     base = q.to_base_units()
-    angle = dict(base.unit_items()).get("radian", 0)
-    if kind != "velocity_random_walk" and angle != 1:
-        raise ConfigError(key, value, expected, got="a value without an angle unit (write e.g. deg/h**0.5)")
-    if kind == "velocity_random_walk" and base.dimensionality.get("[mass]", 0) == 1:
-        q = q / ureg.gram * (STANDARD_GRAVITY * ureg.meter / ureg.second ** 2)
+    if angle_power is not None and dict(base.unit_items()).get("radian", 0) != angle_power:
+        raise ConfigError(key, value, expected, got=angle_hint)
+    if angle_power is None and base.dimensionality.get("[mass]", 0) == g_power:
+        q = q / ureg.gram ** g_power * (STANDARD_GRAVITY * ureg.meter / ureg.second ** 2) ** g_power
     try:
         x = float(q.to(si_unit).magnitude)
     except pint.DimensionalityError:
@@ -55,6 +55,14 @@ def _density(value, kind: str, si_unit: str, examples: str, key: str) -> float:
     if not math.isfinite(x) or x < 0:
         raise ConfigError(key, value, expected, got="a negative value" if x < 0 else f"{x}")
     return x
+
+
+def _density(value, kind: str, si_unit: str, examples: str, key: str) -> float:
+    """A random-walk density (``"0.002 deg/h**0.5"``, ``"20 ug/Hz**0.5"``) in SI; gyro
+    densities must carry an angle unit, and a mass in an accelerometer density means g_n."""
+    expected = f"a non-negative {_NOISE_NOUNS[kind].split(' ', 1)[1]} (e.g. {examples})"
+    return _noise_quantity(value, key, expected, si_unit, None if kind == "velocity_random_walk" else 1, 1,
+                           "a value without an angle unit (write e.g. deg/h**0.5)")
 
 
 #: the datasheet forms of ``[noise]`` (docs/config.md, docs/stochastic.md "Datasheet figures"):
@@ -73,30 +81,10 @@ FLOOR_TIME_KEYS = {"gyro_bias_instability_floor": "gyro_floor_time",
 def _psd(value, kind: str, si_unit: str, examples: str, key: str) -> float:
     """A white-noise PSD (``"1e-6 (deg/h)**2/Hz"``, ``"400 ug**2/Hz"``) in SI [unit^2/Hz]; gyro
     PSDs must carry angle^2, and a mass in an accelerometer PSD means g_n."""
-    import pint
-
-    from inslab.earth import STANDARD_GRAVITY
-    from inslab.units import _parse_text, ureg
-
     noun = "gyro rate" if kind == "angle_random_walk" else "acceleration"
     expected = f"a non-negative {noun} PSD (e.g. {examples})"
-    if isinstance(value, bool) or not isinstance(value, str):
-        raise ConfigError(key, value, expected + " written as a string", got=_type_noun(value))
-    q = _parse_text(value, key, "ratio")
-    if not isinstance(q, ureg.Quantity):
-        raise ConfigError(key, value, expected, got="a number without units (add the unit)")
-    base = q.to_base_units()
-    if kind == "angle_random_walk" and dict(base.unit_items()).get("radian", 0) != 2:
-        raise ConfigError(key, value, expected, got="a value without an angle squared (write e.g. (deg/h)**2/Hz)")
-    if kind == "velocity_random_walk" and base.dimensionality.get("[mass]", 0) == 2:
-        q = q / ureg.gram ** 2 * (STANDARD_GRAVITY * ureg.meter / ureg.second ** 2) ** 2
-    try:
-        x = float(q.to(si_unit).magnitude)
-    except pint.DimensionalityError:
-        raise ConfigError(key, value, expected, got=f"a quantity of dimension {base.dimensionality}") from None
-    if not math.isfinite(x) or x < 0:
-        raise ConfigError(key, value, expected, got="a negative value" if x < 0 else f"{x}")
-    return x
+    return _noise_quantity(value, key, expected, si_unit, 2 if kind == "angle_random_walk" else None, 2,
+                           "a value without an angle squared (write e.g. (deg/h)**2/Hz)")
 
 
 def _axis_items(raw, dotted: str, size: int) -> list:
