@@ -309,16 +309,18 @@ def test_pdf_header_on_every_page_and_contents_pages(printed):
     after_toc = first[end + len(sq[heads[-1]]):]
     first_body = _squash(body[0])
     after_toc_body = first_body[first_body.find(sq[heads[-1]] + str(toc[heads[-1]])) + len(sq[heads[-1]]):]
-    start = {}
+    start, last = {}, {}
     for h, page in toc.items():
         where = [k + 1 for k, p in enumerate(body) if sq[h] in (after_toc_body if k == 0 else _squash(p))]
         assert where and where[0] == page, (h, page, where)
         start.setdefault(page, h)  # the first section that starts on the page
+        last[page] = h  # the last one: it goes on over the pages after it
     # the running header names the page's section: the first one starting on it, else the one going
     # on (none on page 1, the title and the contents); a task's number and title with it
-    current = None
+    going_on = None
     for k in range(1, n + 1):
-        current = start.get(k, current)
+        current = start.get(k, going_on)
+        going_on = last.get(k, going_on)
         hd = _squash(heads_txt[k - 1])
         if k == 1:
             assert not any(sq[h] in hd for h in heads), (k, heads_txt[0])

@@ -85,13 +85,15 @@ _PAGE_MM, _SIDES_MM, _HEADER_MM = (210.0, 297.0), (20.0, 16.0), (7.0, 11.0)
 
 def page_sections(pages: dict[str, int], sections: list[dict], n: int) -> list[dict | None]:
     """The section each of the ``n`` pages is headed with: the first section that starts on the page,
-    else the one that goes on; None on page 1 (the title and the contents)."""
+    else the one that goes on (the last one started before it); None on page 1 (the title and the
+    contents)."""
     order = sorted(((pages[s["id"]], k) for k, s in enumerate(sections) if s["id"] in pages))
     out, cur = [], None
     for page in range(1, n + 1):
         here = [sections[k] for p, k in order if p == page]
-        cur = here[0] if here else cur  # the first section that starts on the page, else the one going on
-        out.append(cur if page > 1 else None)  # page 1: the title page with the contents
+        shown = here[0] if here else cur  # the first section that starts on the page, else the one going on
+        cur = here[-1] if here else cur  # what goes on over the next pages: the last one started here
+        out.append(shown if page > 1 else None)  # page 1: the title page with the contents
     return out
 
 
