@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.stats import binom, chi2
 
+from _aiding import read_csv as _csv
 from conftest import run_cli, write_file
 from inslab.errormodel.models import COLUMNS
 
@@ -50,13 +51,6 @@ azimuth = "20 arcmin"
 gyro_drift = ["0.01 deg/h", "0.01 deg/h", "0.01 deg/h"]
 accel_bias = ["50 ug", "50 ug"]
 """
-
-
-def _csv(path):
-    with open(path) as f:
-        head = f.readline().strip().split(",")
-    data = np.genfromtxt(path, delimiter=",", skip_header=1)
-    return {h: data[:, i] for i, h in enumerate(head)}
 
 
 def _band(dof):

@@ -206,8 +206,28 @@ def check_columns(columns: dict, t_s: np.ndarray, scenario: Scenario, plan: Moti
 
 
 # -- the run -------------------------------------------------------------------------------
+@dataclass
+class RunState:
+    """What a run carries between chunks, for a stop hook of :func:`run_direct`: the scenario
+    and grid as run, the carried states ``truth`` (6), ``ideal``, ``real`` (members, n_real),
+    ``errs`` (members, n_err) the factors the kernels read at every chunk's start [SI],
+    ``noise_state`` (members, N_STATE) or (0, N_STATE), and the output buffers ``shared``,
+    ``members``. A hook may change ``real``, ``errs``, ``noise_state`` and the output rows
+    already written, in place (never rebind them)."""
+
+    scenario: Scenario
+    grid: RunGrid
+    truth: np.ndarray
+    ideal: np.ndarray
+    real: np.ndarray
+    errs: np.ndarray
+    noise_state: np.ndarray
+    shared: np.ndarray
+    members: np.ndarray
+
+
 def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[int, int], None] | None = None,
-               parallel: bool | None = None, noise_keys=None, noise_states=None) -> DirectStates:
+               parallel: bool | None = None, noise_keys=None, noise_states=None, hook=None) -> DirectStates:
     """Integrate truth, the ideal computer and one real computer per member, for the system
     ``scenario.system.kind``.
 
@@ -227,6 +247,13 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
     noise_states : array_like, optional
         (members, N_STATE) the members' noise states at step 0 (what an alignment hands over,
         :class:`inslab.alignment.handoff.NavigationStart`); default: the stationary start.
+    hook : object, optional
+        A stop hook (the closed-loop feedback, :mod:`inslab.aiding.closed_loop`):
+        ``hook.start(state)`` is called once with the :class:`RunState` after the first output
+        row is written and returns the steps (whole multiples of the output decimation, in
+        1 .. n_steps) after which the run stops (it may act at step 0 itself); after each of
+        them ``hook(k, state)`` may change the carried states in place. The chunks also end at those steps; without a hook, or
+        with no stops, the run is the same bit for bit.
 
     Returns
     -------
@@ -250,16 +277,23 @@ def run_direct(scenario: Scenario, member_errors=None, *, progress: Callable[[in
     noise = run_noise(scenario, g.tau, g.errs.shape[0], noise_keys, noise_states)
     advance = system.stepper(scenario, g, truth, ideal, real, shared, members, parallel=parallel, noise=noise)
     chunk = min(CHUNK_STEPS, max(g.n_steps, 1))
+    stops, state = [], None
+    if hook is not None:   # the steps where the hook acts (the chunks end there too)
+        state = RunState(scenario, g, truth, ideal, real, g.errs, noise[2], shared, members)
+        stops = sorted({int(s) for s in hook.start(state) if 0 < int(s) <= g.n_steps}, reverse=True)
     threads = numba.get_num_threads()
     numba.set_num_threads(threads if parallel else 1)
     try:
         k0 = 0
         while k0 < g.n_steps:
-            k1 = min(k0 + chunk, g.n_steps)
+            k1 = min(k0 + chunk, g.n_steps, stops[-1] if stops else g.n_steps)
             advance(k0, k1)
             # numeric health: the rows this chunk wrote and the states it carries on
             check_chunk(scenario, g.plan, shared, members, slice(k0 // g.decim + 1, k1 // g.decim + 1),
                         parts, k1 * g.tau)
+            if stops and k1 == stops[-1]:
+                stops.pop()
+                hook(k1, state)
             k0 = k1
             if progress is not None:
                 progress(k0, g.n_steps)
@@ -365,7 +399,7 @@ class Result:
         return plot.plot_errors(self, outdir)
 
 
-def simulate(scenario, *, progress: Callable[[int, int], None] | None = None) -> Result:
+def simulate(scenario, *, progress: Callable[[int, int], None] | None = None, hook=None) -> Result:
     """Run the direct simulation of a scenario.
 
     Parameters
@@ -374,6 +408,8 @@ def simulate(scenario, *, progress: Callable[[int, int], None] | None = None) ->
         A scenario, or anything :func:`inslab.load_scenario` accepts.
     progress : callable, optional
         ``progress(steps_done, steps_total)`` after every chunk of steps.
+    hook : object, optional
+        A stop hook of the navigation run (:func:`run_direct`).
 
     Returns
     -------
@@ -394,7 +430,7 @@ def simulate(scenario, *, progress: Callable[[int, int], None] | None = None) ->
         scenario, alignment, noise_states = align_for_navigation(scenario)
     else:
         noise_states = None
-    states = run_direct(scenario, progress=progress, noise_states=noise_states)
+    states = run_direct(scenario, progress=progress, noise_states=noise_states, hook=hook)
     if scenario.run.duration is None:
         scenario = scenario.replace(run=_with_duration(scenario, states.plan.duration))
     cols = output_columns(scenario, states)

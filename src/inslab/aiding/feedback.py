@@ -18,7 +18,10 @@ doppler_scale          the Doppler's readings divided by (1 + k^)
 =====================  ==========================================================================
 
 :data:`FEEDBACK` names the correction of every state-name prefix (used by the docs and the
-CSV header); :func:`apply` is the reset on the linear error state.
+CSV header); :func:`apply` is the reset on the linear error state. The same corrections applied
+physically to the running nonlinear direct run (the computer's state, the platform's state, the
+kernels' factor vector and noise state) are :mod:`inslab.aiding.resets`, sequenced by
+:mod:`inslab.aiding.closed_loop`.
 """
 from __future__ import annotations
 
@@ -53,7 +56,7 @@ def correction(name: str) -> str:
     raise KeyError(f"no feedback is defined for the state {name!r}")
 
 
-def apply(system, x: np.ndarray, xh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def apply(x: np.ndarray, xh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The closed-loop reset of members' true error states ``x`` (m, nz) with their estimates
     ``xh`` (m, nz): (x - xh, 0)."""
     return x - xh, np.zeros_like(xh)

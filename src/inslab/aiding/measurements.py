@@ -65,10 +65,6 @@ class Stream:
     H: np.ndarray
     sigma: float
 
-    @property
-    def R(self) -> np.ndarray:
-        return np.eye(2) * self.sigma ** 2
-
 
 def streams(system, track, aiding) -> list[Stream]:
     """The measurement streams of ``aiding`` (:class:`~inslab.aiding.settings.AidingSettings`)

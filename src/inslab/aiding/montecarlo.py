@@ -1,7 +1,10 @@
 """Consistency statistics of the aided filter over a Monte Carlo set (``inslab montecarlo`` with
 ``[aiding]``, docs/aiding.md).
 
-The truth is the direct (nonlinear) model's error columns of every member; member i is
+The truth is the direct (nonlinear) model's error columns of every member, run free and aided
+**open loop** whatever ``feedback`` says (on the linear model the closed loop has the same
+estimation error, tests/test_aiding_filter.py; one closed-loop run per member is
+:func:`inslab.aiding.closed_loop.closed_loop_members`); member i is
 measured with the aiding noise stream i (:func:`inslab.aiding.run.aided_members`, the same
 gains for all members). Per output time:
 
@@ -26,6 +29,8 @@ import numpy as np
 #: latitude/longitude columns repeat north/east in other units)
 NEES_COLUMNS = ("err_north_m", "err_east_m", "err_vn_mps", "err_ve_mps",
                 "alpha_x_arcmin", "alpha_y_arcmin", "alpha_z_arcmin")
+#: the output times whose NEES is formed together (the members' errors of a block: M x 128 x 7 doubles)
+NEES_BLOCK = 128
 #: probability of a Gaussian inside +-2 sigma
 INSIDE_TWO_SIGMA = 0.9544997361036416
 
@@ -47,8 +52,9 @@ class AidedConsistency:
             if k.endswith(".nis_per_dof"):
                 parts.append(f"{k.split('.')[0]} NIS/dof {np.nanmean(c[k]):.3f}")
         ins = [np.mean(c[k][on]) for k in c if k.endswith(".inside_two_sigma")]
-        parts.append(f"inside the filter's 2σ {min(ins):.1%}–{max(ins):.1%} (Gaussian 95.4 %)")
-        return f"aided filter over {self.members} members: " + ", ".join(parts) + "; wrote aided_stats.csv"
+        parts.append(f"inside the filter's 2σ {min(ins):.1%}–{max(ins):.1%} (Gaussian {100.0 * INSIDE_TWO_SIGMA:.1f} %)")
+        return (f"aided filter over {self.members} members (open loop: on the linear model the closed loop's estimation "
+                "error is the same): " + ", ".join(parts) + "; wrote aided_stats.csv")
 
 
 def consistency(scenario, batch, aiding=None, seed: int | None = None) -> AidedConsistency:
@@ -58,27 +64,30 @@ def consistency(scenario, batch, aiding=None, seed: int | None = None) -> AidedC
     from inslab.aiding.run import filter_members
     from inslab.errormodel.models import COLUMNS, ROWS
 
-    f = filter_members(scenario, batch, aiding, seed, keep=True)
+    f = filter_members(scenario, batch, aiding, seed)
     system, track, t, sl, cov, est, truth, yhat = f
     m = truth[COLUMNS[0]].shape[0]
-    n = system.n
     cols = {"t_s": t}
     # NEES of the aided error of NEES_COLUMNS against R P R^T
     sel = [ROWS.index(c) for c in NEES_COLUMNS]
     R = track.out_rows[:, sel, :]                                     # (n_t, nc, n)
-    C = R @ cov.P_post[:, :n, :n] @ np.transpose(R, (0, 2, 1))       # (n_t, nc, nc)
-    err = np.stack([truth[c] - yhat[:, :, ROWS.index(c)] for c in NEES_COLUMNS], axis=-1)
-    e, dof = KF.nees(err, C)
-    cols["nees_per_dof"] = np.where(dof > 0, e.mean(axis=0) / np.maximum(dof, 1), np.nan)
+    C = R @ cov.P_dx @ np.transpose(R, (0, 2, 1))                    # (n_t, nc, nc)
+    mean = np.empty(t.size)
+    dof = np.empty(t.size, dtype=np.int64)
+    for k0 in range(0, t.size, NEES_BLOCK):                         # blocks of times: small temporaries
+        blk = slice(k0, min(k0 + NEES_BLOCK, t.size))
+        err = np.stack([truth[c][:, blk] - yhat[:, blk, ROWS.index(c)] for c in NEES_COLUMNS], axis=-1)
+        e, dof[blk] = KF.nees(err, C[blk])
+        mean[blk] = e.mean(axis=0)
+    cols["nees_per_dof"] = np.where(dof > 0, mean / np.maximum(dof, 1), np.nan)
     cols["nees_dof"] = dof.astype(float)
     # NIS per kind at its update times
     for j, s in enumerate(sl):
         nis = np.full(t.size, np.nan)
-        for k, gk in enumerate(cov.gains):
-            for jj, _, _, S in gk:
-                if jj == j:
-                    nu = est.innovations[j][:, k]                    # (m, 2)
-                    nis[k] = float(np.mean(np.einsum("mi,mi->m", nu, np.linalg.solve(S, nu.T).T))) / 2.0
+        ks = np.flatnonzero(cov.active[j])
+        if ks.size:
+            nu = np.transpose(est.innovations[j][:, ks], (1, 2, 0))     # (times, 2, m)
+            nis[ks] = np.mean(np.sum(nu * np.linalg.solve(cov.S[j, ks], nu), axis=1), axis=1) / 2.0
         cols[f"{s.kind.name}.nis_per_dof"] = nis
     # coverage of the filter's 2 sigma per column
     for c in COLUMNS:

@@ -1,11 +1,17 @@
 """The aided solution of a scenario's direct run (``inslab run`` with ``[aiding]``, docs/aiding.md).
 
-The direct (nonlinear) model runs free; its error columns are the truth the aids measure
-(:func:`inslab.aiding.measurements.simulate`, member 0 of the measurement seed); the filter on
-the system's linear model estimates the errors, and the aided solution is the direct model's
-errors with the filter's estimates subtracted (**open loop** in the direct run: the
-``closed_loop`` feedback is not applied inside the nonlinear run in this version; on the linear
-model both loops give the same estimation error, tested in tests/test_aiding_filter.py).
+Two loops (``aiding.feedback``):
+
+- **open loop** (:func:`aided_solution`): the direct (nonlinear) model runs free; its error
+  columns are the truth the aids measure (:func:`inslab.aiding.measurements.simulate`, member 0
+  of the measurement seed); the filter on the system's linear model estimates the errors, and
+  the aided solution is the direct model's errors with the filter's estimates subtracted;
+- **closed loop** (:func:`closed_loop_solution`): the direct run is made again with the
+  feedback inside it (:mod:`inslab.aiding.closed_loop`: after every update the estimate resets
+  the computer's position and velocity, torques the platform and compensates the factors, and
+  the filter restarts from zero); the aided solution is that run's own error columns.
+
+In both the free columns are the free run's (``timeseries.csv``).
 
 Files (:func:`write_aided`): ``aided.csv`` -- t_s, for every error column its free value
 (``<col>``), its aided value (``<col>.aided``) and the filter's 2 sigma of the aided error
@@ -16,7 +22,7 @@ innovation (SI; empty where the stream does not measure) and its 2 sigma.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import NamedTuple
 
@@ -39,66 +45,39 @@ class AidedResult:
     system: object = field(repr=False)
     cov: object = field(repr=False)
 
-    def summary(self) -> dict:
-        """Final and max |.| of every aided column and its final filter 2 sigma."""
-        out = {}
-        for c in COLUMNS:
-            a = self.columns[f"{c}.aided"]
-            out[c] = {"final_free": float(self.columns[c][-1]), "final_aided": float(a[-1]),
-                      "max_abs_aided": float(np.max(np.abs(a))),
-                      "final_filter_two_sigma": float(self.columns[f"{c}.filter_two_sigma"][-1])}
-        return out
-
 
 def aided_solution(scenario, result, aiding=None) -> AidedResult:
-    """The aided solution of ``result`` (a direct :class:`inslab.Result` of ``scenario``) on
-    the run's output grid; ``aiding`` an :class:`~inslab.aiding.settings.AidingSettings`
+    """The open-loop aided solution of ``result`` (a direct :class:`inslab.Result` of
+    ``scenario``) on the run's output grid; ``aiding`` an :class:`~inslab.aiding.settings.AidingSettings`
     (default: the scenario's ``aiding``)."""
     if aiding is None:
         aiding = scenario.aiding
-    dt = scenario.run.output_interval
+    system = None
     al = getattr(result, "alignment", None)
     if al is not None and getattr(scenario, "alignment", None) is None:
         # result.scenario is the navigation's (the alignment removed): the prior is the alignment's hand-off
         system = aided_system(scenario.replace(alignment=al.settings), aiding)
-    else:
-        system = aided_system(scenario, aiding)
-    track = build_track(scenario.replace(run=scenario.run.__class__(
-        duration=float(result.columns["t_s"][-1]), step=scenario.run.step, output_interval=dt,
-        integrator=scenario.run.integrator)), system, dt)
-    t = np.asarray(result.columns["t_s"], dtype=float)
-    if track.t.size != t.size or np.max(np.abs(track.t - t)) > 1e-6 * dt:
-        raise ValueError("aiding: the filter's grid does not match the run's output times")
-    sl = MS.streams(system, track, aiding)
-    cov = KF.covariance_pass(system, track, sl)
-    seed = aiding.seed if aiding.seed is not None else scenario.noise.seed
-    truth = {c: np.asarray(result.columns[c], dtype=float)[None] for c in COLUMNS}
-    z, _ = MS.simulate(sl, truth, track.ground, aiding, 0 if seed is None else seed, [0])
-    est = KF.estimate(system, track, cov, z, sl)
-    n = system.n
-    yhat = np.einsum("tci,ti->tc", track.out_rows, est.x_post[0, :, :n])
+    f = filter_members(scenario, result, aiding, system=system)
+    free = {c: f.truth[c][0] for c in COLUMNS}
+    aided = {c: f.truth[c][0] - f.yhat[0, :, ROWS.index(c)] for c in COLUMNS}
+    return _aided_result(f.t, free, aided, f.est.x_post[0, :, f.system.n:], f.system, f.cov, f.streams,
+                         f.est.innovations)
+
+
+def _aided_result(t, free: dict, aided: dict, x, system, cov, streams, innovations) -> AidedResult:
+    """The :class:`AidedResult` of member 0: ``free``/``aided`` error column -> (n_t,), ``x``
+    (n_t, nz - n) the estimate of the states beyond dx, each beside the filter's 2 sigma."""
     cols = {"t_s": t}
     for c in COLUMNS:
-        i = ROWS.index(c)
-        cols[c] = truth[c][0]
-        cols[f"{c}.aided"] = truth[c][0] - yhat[:, i]
-        cols[f"{c}.filter_two_sigma"] = 2.0 * np.sqrt(cov.out_var[:, i])
+        cols[c] = free[c]
+        cols[f"{c}.aided"] = aided[c]
+        cols[f"{c}.filter_two_sigma"] = 2.0 * np.sqrt(cov.out_var[:, ROWS.index(c)])
     states = {"t_s": t}
-    for j in range(n, system.nz):
+    for j in range(system.n, system.nz):
         name = system.names[j]
-        states[name] = est.x_post[0, :, j]
+        states[name] = x[:, j - system.n]
         states[f"{name}.filter_two_sigma"] = 2.0 * np.sqrt(np.clip(cov.P_post_diag[:, j], 0.0, None))
-    innov = {"t_s": t}
-    for j, s in enumerate(sl):
-        sig = np.full((t.size, 2), np.nan)
-        for k, gk in enumerate(cov.gains):
-            for jj, _, _, S in gk:
-                if jj == j:
-                    sig[k] = 2.0 * np.sqrt(np.diag(S))
-        for c, comp in enumerate(s.kind.components):
-            innov[f"{s.kind.name}.{comp}"] = est.innovations[j][0, :, c]
-            innov[f"{s.kind.name}.{comp}.two_sigma"] = sig[:, c]
-    return AidedResult(cols, states, innov, system, cov)
+    return AidedResult(cols, states, _innovation_columns(t, streams, cov, innovations), system, cov)
 
 
 def write_aided(aided: AidedResult, outdir) -> dict:
@@ -111,18 +90,49 @@ def write_aided(aided: AidedResult, outdir) -> dict:
             "innovations": io.write_csv(outdir / "innovations.csv", aided.innovations)}
 
 
+def closed_loop_solution(result, aiding=None) -> AidedResult:
+    """The closed-loop aided solution beside the free run ``result`` (an :class:`inslab.Result`
+    of a scenario with ``[aiding]``; ``aiding`` default: its scenario's): the navigation run
+    made again with the feedback inside (:class:`inslab.aiding.closed_loop.ClosedLoop`), from
+    the same start (with ``[alignment]``: the result's hand-off, its noise states included).
+    ``<col>`` the free run's column, ``<col>.aided`` the closed-loop run's, the states beyond dx
+    their whole estimate (:meth:`~inslab.aiding.closed_loop.ClosedLoop.total_estimate`)."""
+    from inslab.aiding.closed_loop import rerun_closed_loop
+
+    run = rerun_closed_loop(result, aiding)
+    loop = run.loop
+    free = {c: np.asarray(result.columns[c], dtype=float) for c in COLUMNS}
+    aided = {c: np.asarray(run.columns[c], dtype=float) for c in COLUMNS}
+    return _aided_result(np.asarray(result.t_s, dtype=float), free, aided, loop.total_estimate()[0], loop.system,
+                         loop.cov, loop.streams, loop.innovations)
+
+
+def _innovation_columns(t, sl, cov, innovations) -> dict:
+    """innovations.csv's columns: per stream component the innovation of member 0 and its 2 sigma."""
+    innov = {"t_s": t}
+    for j, s in enumerate(sl):
+        sig = np.full((t.size, 2), np.nan)
+        on = cov.active[j]
+        sig[on] = 2.0 * np.sqrt(np.diagonal(cov.S[j, on], axis1=1, axis2=2))
+        for c, comp in enumerate(s.kind.components):
+            innov[f"{s.kind.name}.{comp}"] = innovations[j][0, :, c]
+            innov[f"{s.kind.name}.{comp}.two_sigma"] = sig[:, c]
+    return innov
+
+
 def aided_outputs(result, outdir) -> tuple[AidedResult, str]:
     """The command line's hook (``inslab run`` of a scenario with ``[aiding]``): the aided
-    solution of ``result`` written into ``outdir`` (:func:`write_aided`), and one line saying
+    solution of ``result`` (closed loop: :func:`closed_loop_solution`, open loop:
+    :func:`aided_solution`) written into ``outdir`` (:func:`write_aided`), and one line saying
     what was written and the final aided radial error against its filter 2 sigma."""
     sc = result.scenario
-    aided = aided_solution(sc, result)
+    aided = closed_loop_solution(result) if sc.aiding.closed_loop else aided_solution(sc, result)
     write_aided(aided, outdir)
     c = aided.columns
     r = float(np.hypot(c["err_north_m.aided"][-1], c["err_east_m.aided"][-1]))
     r0 = float(np.hypot(c["err_north_m"][-1], c["err_east_m"][-1]))
     two = float(np.hypot(c["err_north_m.filter_two_sigma"][-1], c["err_east_m.filter_two_sigma"][-1]))
-    loop = "open loop" if not sc.aiding.closed_loop else "open loop in the direct run (closed loop: the linear model's)"
+    loop = "closed loop in the direct run" if sc.aiding.closed_loop else "open loop"
     line = (f"aided ({aided.cov.updates} updates, {loop}): final radial error {r:.1f} m (free {r0:.1f} m), "
             f"filter 2 sigma {two:.1f} m; wrote aided.csv, aided_states.csv, innovations.csv")
     return aided, line
@@ -157,19 +167,21 @@ class MemberFilter(NamedTuple):
     yhat: np.ndarray     #: (members, n_t, len(ROWS)): the estimated output rows
 
 
-def filter_members(scenario, batch, aiding=None, seed: int | None = None, *, keep: bool = False) -> MemberFilter:
+def filter_members(scenario, batch, aiding=None, seed: int | None = None, *, keep: bool = False,
+                   system=None) -> MemberFilter:
     """The filter over every member of a direct batch (an :class:`inslab.batch.BatchResult` of
-    ``scenario`` or a member run that kept every member's series): member i measured with the
-    noise stream i of ``seed`` (default: the aiding's seed, else the scenario's noise seed, else
-    0); ``keep`` keeps the covariance pass's per-step matrices (the consistency statistics)."""
+    ``scenario``, a member run that kept every member's series, or one :class:`inslab.Result`):
+    member i measured with the noise stream i of ``seed`` (default: the aiding's seed, else the
+    scenario's noise seed, else 0); ``keep`` keeps the covariance pass's per-step matrices (the
+    consistency statistics); ``system`` the aided system (default: :func:`aided_system` of
+    ``scenario``; :func:`aided_solution` gives the alignment's hand-off)."""
     if aiding is None:
         aiding = scenario.aiding
     dt = scenario.run.output_interval
-    system = aided_system(scenario, aiding)
+    if system is None:
+        system = aided_system(scenario, aiding)
     t = np.asarray(batch.t_s, dtype=float)
-    track = build_track(scenario.replace(run=scenario.run.__class__(
-        duration=float(t[-1]), step=scenario.run.step, output_interval=dt,
-        integrator=scenario.run.integrator)), system, dt)
+    track = build_track(scenario.replace(run=replace(scenario.run, duration=float(t[-1]))), system, dt)
     if track.t.size != t.size or np.max(np.abs(track.t - t)) > 1e-6 * dt:
         raise ValueError("aiding: the filter's grid does not match the run's output times")
     sl = MS.streams(system, track, aiding)

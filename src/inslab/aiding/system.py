@@ -27,8 +27,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
 
+from inslab.aiding._expm import expm_stack
 from inslab.errormodel import covariance as C
 from inslab.errormodel import models as M
 from inslab._exceptions import ConfigError
@@ -84,16 +84,17 @@ class AidedSystem:
         return slice(s, s + len(self.shaping))
 
     def continuous(self, Fm: np.ndarray, Bm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """A (nz x nz) from F (n x n) and B (n x 26) at one time, and Qc (nz x nz)."""
+        """A (S + (nz, nz)) from F (S + (n, n)) and B (S + (n, 26)) at one time or a stack S of
+        times, and Qc (nz x nz)."""
         n, nz = self.n, self.nz
-        A = np.zeros((nz, nz))
-        A[:n, :n] = Fm
-        A[:n, self.factor_slice] = Bm[:, self.factor_idx]
+        A = np.zeros(Fm.shape[:-2] + (nz, nz))
+        A[..., :n, :n] = Fm
+        A[..., :n, self.factor_slice] = Bm[..., self.factor_idx]
         s0 = self.shaping_slice.start
         Qc = np.zeros((nz, nz))
         for i, (row, lam, q, _) in enumerate(self.shaping):
-            A[row, s0 + i] = 1.0
-            A[s0 + i, s0 + i] = lam
+            A[..., row, s0 + i] = 1.0
+            A[..., s0 + i, s0 + i] = lam
             Qc[s0 + i, s0 + i] = q
         for row, q in self.white:
             Qc[row, row] += q
@@ -108,9 +109,9 @@ class AidedSystem:
         every factor with its prior sigma (independent), the shaping states stationary, the
         Doppler scale with its sigma."""
         sig = self.prior.packed()
-        J = np.zeros((self.nz, N_ERROR_PARAMS))
         if self.start is not None:
             return self._aligned_covariance(G, sig)
+        J = np.zeros((self.nz, N_ERROR_PARAMS))
         J[:self.n] = G
         J[self.factor_slice, self.factor_idx] = np.eye(len(self.factor_idx))
         P0 = (J * sig ** 2) @ J.T
@@ -191,7 +192,7 @@ def aided_system(scenario, aiding) -> AidedSystem:
 
 class Steps:
     """Per-step matrices stored once per segment: ``steps[k]`` is the matrix of step k -> k + 1
-    (``mats[seg[k]]``); ``len`` the number of steps."""
+    (``mats[seg[k]]``)."""
 
     def __init__(self, mats: np.ndarray, seg: np.ndarray):
         self.mats = mats
@@ -199,9 +200,6 @@ class Steps:
 
     def __getitem__(self, k):
         return self.mats[self.seg[k]]
-
-    def __len__(self) -> int:
-        return int(self.seg.size)
 
 
 @dataclass(frozen=True)
@@ -229,9 +227,10 @@ def _discretise(system: AidedSystem, A: np.ndarray, Qc: np.ndarray, dt: float) -
     The constant states (factors, Doppler scale) have zero rows in A, so with D the dynamic
     part (dx and the shaping states) and c the constants, A = [[A_dd, A_dc], [0, 0]] and
     e^(A dt) = [[Phi_dd, Psi A_dc], [0, I]] with [[Phi_dd, Psi], [0, I]] = e^([[A_dd, I], [0, 0]] dt)
-    (scipy's expm per segment; exact, and the inputs' large gains do not enter
-    the exponential's scaling). Qd by Van Loan on the dynamic part (Qc the same for every
-    segment): zero on the constants, which carry no noise.
+    (:func:`inslab.aiding._expm.expm_stack`, every segment at once; exact, and the inputs'
+    large gains do not enter the exponential's scaling). Qd by Van Loan on the dynamic part
+    (:func:`inslab.errormodel.covariance.van_loan`'s formulas, every segment at once; Qc the
+    same for every segment): zero on the constants, which carry no noise.
     """
     k = system.noisy()
     c = np.setdiff1d(np.arange(system.nz), k)
@@ -241,16 +240,21 @@ def _discretise(system: AidedSystem, A: np.ndarray, Qc: np.ndarray, dt: float) -
     E[:, :m, :m] = Add
     E[:, :m, m:] = np.eye(m)
     with one_blas_thread():  # small matrices: BLAS threads only contend
-        X = np.stack([expm(e * dt) for e in E])   # a loop: scipy's stacked expm is far slower here
+        X = expm_stack(E * dt)
     Phi = np.zeros_like(A)
     Phi[:, k[:, None], k] = X[:, :m, :m]
     Phi[:, k[:, None], c] = X[:, :m, m:] @ A[:, k][:, :, c]
     Phi[:, c, c] = 1.0
     Qd = np.zeros_like(A)
-    if np.any(Qc):
-        for s in range(A.shape[0]):
-            _, q = C.van_loan(Add[s], Qc[np.ix_(k, k)], dt)
-            Qd[s][np.ix_(k, k)] = q
+    if np.any(Qc):  # e^([[-A, Qc], [0, A^T]] dt) = [[., Phi^-1 Qd], [0, Phi^T]]
+        V = np.zeros((A.shape[0], 2 * m, 2 * m))
+        V[:, :m, :m] = -Add
+        V[:, :m, m:] = Qc[np.ix_(k, k)]
+        V[:, m:, m:] = np.transpose(Add, (0, 2, 1))
+        with one_blas_thread():
+            V = expm_stack(V * dt)
+        q = np.transpose(V[:, m:, m:], (0, 2, 1)) @ V[:, :m, m:]
+        Qd[:, k[:, None], k] = 0.5 * (q + np.transpose(q, (0, 2, 1)))
     return Phi, Qd
 
 
@@ -298,10 +302,7 @@ def build_track(scenario, system: AidedSystem, dt: float, reference=None) -> Tra
     rl = rm.left()
     Fm = 0.5 * (model.F(rm) + model.F(rl))
     Bm = 0.5 * (model.B(rm) + model.B(rl))
-    A = np.empty((n_seg, system.nz, system.nz))
-    Qc = None
-    for s in range(n_seg):
-        A[s], Qc = system.continuous(Fm[s], Bm[s])
+    A, Qc = system.continuous(Fm, Bm)
     Phi, Qd = _discretise(system, A, Qc, dt)
     seg = np.arange(n_t - 1) // steps
     return Track(t, model.output_rows(grid), ground_velocity(scenario, plan, grid, t),

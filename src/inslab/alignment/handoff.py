@@ -135,10 +135,16 @@ def align_for_navigation(scenario):
     from inslab.alignment.run import align
 
     result = align(scenario)
-    states = None
-    if scenario.noise.enabled:
-        from inslab.noise import continue_states, member_keys
+    return navigation_scenario(scenario, result), result, noise_states_after(scenario, result.run)
 
-        states = continue_states(scenario.noise, result.run.noise_step, scenario.run.step,
-                                 member_keys(scenario.noise.seed, 1), result.run.noise_state)
-    return navigation_scenario(scenario, result), result, states
+
+def noise_states_after(scenario, run):
+    """The one member's noise states (1, N_STATE) at the start of navigation after the alignment
+    ``run`` (its ``noise_step`` and end ``noise_state``), at the navigation's step, or None
+    without ``[noise]`` (the member's one stream, :func:`inslab.noise.continue_states`)."""
+    if not scenario.noise.enabled:
+        return None
+    from inslab.noise import continue_states, member_keys
+
+    return continue_states(scenario.noise, run.noise_step, scenario.run.step, member_keys(scenario.noise.seed, 1),
+                           run.noise_state)

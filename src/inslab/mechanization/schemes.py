@@ -6,6 +6,7 @@ lie on the grid of ``1/substeps`` of the step, because the truth is sampled ther
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -35,7 +36,7 @@ class Tableau:
     def stages(self) -> int:
         return len(self.b)
 
-    @property
+    @cached_property  # a stepper asks at every chunk (a closed-loop run stops at every update)
     def substeps(self) -> int:
         """Smallest m such that every c_i * m is a whole number (truth sampling grid)."""
         for m in range(1, 9):
@@ -43,10 +44,10 @@ class Tableau:
                 return m
         raise ValueError(f"scheme {self.name}: stage times {self.c} are not on a fine grid")
 
-    @property
+    @cached_property
     def stage_substep(self) -> np.ndarray:
         """Index of each stage's time on the substep grid."""
-        return np.round(self.c * self.substeps).astype(np.int64)
+        return np.round(self.c * self.substeps).astype(np.int64)  # cached: the kernels only read it
 
 
 def _tab(name, order, a, b, c, description):
