@@ -8,11 +8,7 @@ time is measured and recorded (tests/artifacts/lab_timing.json), not asserted.
 import copy
 import json
 import os
-import socket
 import statistics
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -21,60 +17,18 @@ import pytest
 playwright_api = pytest.importorskip("playwright.sync_api")
 httpx = pytest.importorskip("httpx")
 
+from conftest import CHROMIUM, CHROMIUM_ARGS, start_lab, stop_lab, watched_page  # noqa: E402,F401 (re-exported)
 from inslab.config import ConfigError, load_scenario  # noqa: E402
 from inslab.lab import service as S  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-CHROMIUM = os.environ.get("INSLAB_CHROMIUM", "/usr/bin/chromium")
 ARTIFACTS = Path(os.environ.get("INSLAB_ARTIFACTS", ROOT / "tests" / "artifacts"))
-CHROMIUM_ARGS = ["--no-sandbox", "--headless", "--disable-gpu", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-dev-shm-usage"]
 WAIT_MS = 60_000  # every wait in the page is bounded by this
 
 if os.environ.get("INSLAB_REQUIRE_BROWSER") == "1" and not Path(CHROMIUM).exists():
     # CI installs Chromium (.ci/run): there a missing browser is a failure, not a skip
     raise RuntimeError(f"INSLAB_REQUIRE_BROWSER=1 but there is no Chromium at {CHROMIUM}")
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason=f"no Chromium at {CHROMIUM}")
-
-
-def _free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def start_lab(*options, token=None):
-    """`inslab lab` in a child process on a free loopback port; (process, base URL)."""
-    port = _free_port()
-    env = dict(os.environ, MPLBACKEND="Agg")
-    env["PYTHONPATH"] = str(ROOT / "src") + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-    proc = subprocess.Popen([sys.executable, "-m", "inslab.cli", "lab", "--port", str(port), "--no-browser", *options],
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    base = f"http://127.0.0.1:{port}"
-    headers = {"Authorization": f"Bearer {token}"} if token else {}
-    t_end = time.monotonic() + 90
-    try:
-        while True:
-            assert proc.poll() is None, proc.stdout.read().decode(errors="replace")
-            try:
-                if httpx.get(base + "/api/health", timeout=2, headers=headers).status_code == 200:
-                    return proc, base
-            except httpx.HTTPError:
-                pass
-            assert time.monotonic() < t_end, "inslab lab did not answer within 90 s"
-            time.sleep(0.2)
-    except BaseException:
-        stop_lab(proc)
-        raise
-
-
-def stop_lab(proc):
-    proc.terminate()
-    try:
-        proc.wait(10)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait(10)
 
 
 @pytest.fixture(scope="module")
@@ -86,28 +40,10 @@ def server():
         stop_lab(proc)
 
 
-@pytest.fixture(scope="module")
-def browser():
-    with playwright_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
-        yield b
-        b.close()
-
-
 @pytest.fixture
 def page(browser, server):
-    ctx = browser.new_context(viewport={"width": 1440, "height": 1000}, accept_downloads=True)
-    pg = ctx.new_page()
-    pg.set_default_timeout(WAIT_MS)
-    pg.external = []
-    pg.errors = []
-    pg.on("request", lambda r: None if r.url.startswith(server) or r.url.startswith("data:") or r.url.startswith("blob:")
-          else pg.external.append(r.url))
-    pg.on("pageerror", lambda e: pg.errors.append(str(e)))
-    yield pg
-    assert pg.external == [], f"the page fetched from the network: {pg.external}"
-    assert pg.errors == [], f"script errors: {pg.errors}"
-    ctx.close()
+    with watched_page(browser, server, WAIT_MS, schemes=("data:", "blob:"), accept_downloads=True) as pg:
+        yield pg
 
 
 def shot(pg, name):

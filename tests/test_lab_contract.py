@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import json
 import os
-import signal
-import socket
 import subprocess
 import sys
 import time
@@ -29,44 +27,19 @@ import pytest
 httpx = pytest.importorskip("httpx")
 schemathesis = pytest.importorskip("schemathesis")
 
-from conftest import child_env  # noqa: E402
+from conftest import child_env, start_lab, stop_lab  # noqa: E402
 
 #: examples per operation (INSLAB_CONTRACT_EXAMPLES raises it for a longer session)
 EXAMPLES = int(os.environ.get("INSLAB_CONTRACT_EXAMPLES", "12"))
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture(scope="module")
 def server():
     """``inslab lab --port <free> --no-browser`` in a child process (its own process group, so
     that its study/report workers stop with it); every wait bounded."""
-    port = _free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "inslab.cli", "lab", "--port", str(port), "--no-browser"],
-                            env=child_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            start_new_session=True)
-    url = f"http://127.0.0.1:{port}"
-    t_end = time.monotonic() + 120
-    while True:
-        assert proc.poll() is None, proc.stderr.read().decode(errors="replace")
-        try:
-            if httpx.get(url + "/api/health", timeout=2).status_code == 200:
-                break
-        except httpx.HTTPError:
-            pass
-        assert time.monotonic() < t_end, "the lab did not start within 120 s"
-        time.sleep(0.2)
+    proc, url = start_lab()
     yield url
-    os.killpg(proc.pid, signal.SIGTERM)
-    try:
-        proc.wait(20)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait(10)
+    stop_lab(proc)
 
 
 #: schemathesis' configuration: every check on; a schema-valid request may still be refused with

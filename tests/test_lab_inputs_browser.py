@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from conftest import start_lab, stop_lab  # noqa: E402
 from test_lab_browser import (CHROMIUM, CHROMIUM_ARGS, WAIT_MS, api, open_lab, playwright_api,  # noqa: E402
-                              pytestmark, run_id, start_lab, stop_lab, traces, wait_run)
+                              pytestmark, run_id, traces, wait_run)
 from test_lab_inputs import track_csv, white_log  # noqa: E402
 
 __all__ = ["pytestmark"]

@@ -13,7 +13,6 @@ from __future__ import annotations
 import csv
 import json
 import os
-import signal
 import socket
 import subprocess
 import sys
@@ -28,7 +27,7 @@ psutil = pytest.importorskip("psutil")
 if __import__("importlib.util").util.find_spec("locust") is None:  # not imported here: gevent patches the process
     pytest.skip("locust is not installed", allow_module_level=True)
 
-from conftest import child_env  # noqa: E402
+from conftest import child_env, start_lab, stop_lab  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 LOCUSTFILE = ROOT / "bench" / "locustfile.py"
@@ -40,29 +39,9 @@ USERS = 20
 RSS_GROWTH_MB = 400
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture(scope="module")
 def server():
-    port = _free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "inslab.cli", "lab", "--port", str(port), "--no-browser"],
-                            env=child_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            start_new_session=True)
-    url = f"http://127.0.0.1:{port}"
-    t_end = time.monotonic() + 120
-    while True:
-        assert proc.poll() is None, proc.stderr.read().decode(errors="replace")
-        try:
-            if httpx.get(url + "/api/health", timeout=2).status_code == 200:
-                break
-        except httpx.HTTPError:
-            pass
-        assert time.monotonic() < t_end, "the lab did not start within 120 s"
-        time.sleep(0.2)
+    proc, url = start_lab()
     # warm: the first run of each flow loads (or compiles) its kernels
     for path, body in (("/api/simulate", {"run": {"duration": "1 min"}}), ("/api/compare", {"run": {"duration": "1 min"}}),
                        ("/api/covariance", {"scenario": {"run": {"duration": "1 min"},
@@ -70,12 +49,7 @@ def server():
                        ("/api/align", {"alignment": {"mode": "emergency"}})):
         assert httpx.post(url + path, json=body, timeout=300).status_code == 200, path
     yield url, proc
-    os.killpg(proc.pid, signal.SIGTERM)
-    try:
-        proc.wait(20)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait(10)
+    stop_lab(proc)
 
 
 def _rss_mb(pid: int) -> float:

@@ -15,6 +15,7 @@ Routes (the OpenAPI schema at ``/docs`` documents every body):
 ``POST /api/montecarlo``                 Monte Carlo set (bounded members)
 ``POST /api/align``                      alignment of the parked platform (``?mode=``) -> columns, final angles
 ``POST /api/covariance``                 covariance analysis: 2-sigma envelopes and the error budget
+``POST /api/aided``                      free vs aided errors and the filter's 2-sigma bands (``[aiding]``)
 ``POST /api/scenario/toml``              the scenario as a TOML file; ``/api/scenario/parse``: TOML -> JSON
 ``POST /api/jobs``                       background job (progress); ``GET /api/jobs/{id}``, files, cancel
 =======================================  =================================================================
@@ -216,6 +217,9 @@ def create_app(*, limits: Limits = DEFAULT_LIMITS, token: str | None = None, lan
     from inslab.lab.inputs import make_router as _inputs_router  # uploaded log and track (issue 24)
 
     app.include_router(_inputs_router())
+    from inslab.lab.aided import make_router as _aided_router  # the Aided tab (issue 23)
+
+    app.include_router(_aided_router())
 
     # -- information ------------------------------------------------------------------------
     @app.get("/api/health", response_model=M.Health, responses=_responses())
@@ -457,6 +461,16 @@ def _warm(compute: Compute):
         S.warm_covariance_kernel()
     except Exception:  # pragma: no cover
         log.exception("warm-up of the covariance kernel failed")
+    try:
+        from inslab.lab.aided import warm_aided_kernels  # the Aided tab's filter (issue 23): it runs a direct run too
+
+        compute.admit()
+        try:
+            compute.submit(warm_aided_kernels).result()
+        finally:
+            compute.release()
+    except Exception:  # pragma: no cover
+        log.exception("warm-up of the aided filter's kernels failed")
 
 
 def resolve_access(host: str, token: str | None) -> tuple[str | None, bool]:

@@ -26,10 +26,12 @@ from pathlib import Path
 from typing import Literal, Optional
 
 from fastapi import APIRouter, Request
-from pydantic import BaseModel, ConfigDict, Field, StrictStr
+from pydantic import BaseModel, Field, StrictStr
 
 from inslab.lab import service as S
 from inslab.lab.contract import _POST, _RUN, _responses
+from inslab.lab.core import _finite_or_none as _num
+from inslab.lab.models import _Strict
 from inslab.lab.schema import whole
 
 #: the largest bootstrap of a fit in the lab (the CLI allows 5000; a request must stay short)
@@ -42,10 +44,6 @@ MAX_AXES = 6
 _UNREADABLE = (UnicodeError, ValueError, OverflowError)
 #: file name of an uploaded track, per format (inslab.track.io.READERS picks the reader by it)
 TRACK_FORMATS = {"csv": "track.csv", "gpx": "track.gpx", "kml": "track.kml"}
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
 
 
 class AllanRequest(_Strict):
@@ -100,11 +98,6 @@ class TrackResponse(BaseModel):
     duration_s: float
 
 
-def _num(x) -> Optional[float]:
-    x = float(x)
-    return x if math.isfinite(x) else None
-
-
 def _reword(exc, tmp: str, field: str) -> S.LabError:
     """The reader's message with the temporary path replaced by the request's field name."""
     msg = str(exc).replace(f"motion.file = {tmp!r}", field).replace(repr(tmp), field).replace(tmp, field)
@@ -127,8 +120,7 @@ def _unreadable(exc, field: str, what: str) -> S.LabError:
 def allan_service(req: AllanRequest) -> dict:
     """``POST /api/allan``: what ``inslab allan`` computes, as a dict (:class:`AllanResponse`)."""
     from inslab._exceptions import ConfigError
-    from inslab.cli_allan import DISPLAY, noise_snippet, rate_display, to_display
-    from inslab.noise.allan_fit import TERMS, fit_allan
+    from inslab.cli_allan import axis_terms, fit_axes, noise_snippet, rate_display
     from inslab.noise.allan_log import read_log
 
     with tempfile.TemporaryDirectory(prefix="inslab-lab-allan-") as tmp:
@@ -143,17 +135,13 @@ def allan_service(req: AllanRequest) -> dict:
         raise S.LabError(f"csv: {len(log.names)} axis columns; expected at most {MAX_AXES} in the lab "
                          "(inslab allan takes more)", key="csv")
     bootstrap, seed = int(req.bootstrap), int(req.seed)
-    results = [fit_allan(log.rates[:, i], log.tau0, bootstrap=bootstrap, seed=seed + i)
-               for i in range(len(log.names))]
+    results = fit_axes(log, bootstrap, seed)
     if not all(math.isfinite(f.values["random_walk"]) for _p, f in results):
         raise S.LabError("csv: the fit did not converge", key="csv")
     unit, scale = rate_display(log.sensor)
     axes = []
     for name, (p, f) in zip(log.names, results):
-        terms = {k: {"unit": DISPLAY[log.sensor][k], "value": _num(to_display(f.values[k], log.sensor, k)),
-                     "sigma": _num(to_display(f.sigma[k], log.sensor, k)),
-                     "lo95": _num(to_display(f.lo[k], log.sensor, k)),
-                     "hi95": _num(to_display(f.hi[k], log.sensor, k))} for k in TERMS}
+        terms = axis_terms(f, log.sensor, num=_num)
         axes.append({"name": name, "adev": [_num(v / scale) for v in p.adev], "lo95": [_num(v / scale) for v in p.lo],
                      "hi95": [_num(v / scale) for v in p.hi], "edf": [_num(v) for v in p.edf],
                      "model": [_num(v / scale) for v in f.curve(p.tau)], "terms": terms,

@@ -18,7 +18,8 @@ from inslab.lab import schema as _schema
 from inslab.lab.limits import DEFAULT_LIMITS
 
 Scenario = _schema.scenario_model("Scenario")
-AlignScenario = _schema.scenario_model("AlignScenario")  # the table, or ?mode= to make one
+#: /api/align's body: the same model (the [alignment] table, or ?mode= to make one)
+AlignScenario = Scenario
 ErrorsTable = _schema.errors_model()
 AttitudeTable = _schema.attitude_model()
 ScenarioDict = dict[str, Any]
@@ -54,6 +55,8 @@ AlignModeName = Literal[_align_modes()]  # type: ignore[valid-type]
 
 
 class _Strict(BaseModel):
+    """A request body: an unknown key is refused (``extra="forbid"``)."""
+
     model_config = ConfigDict(extra="forbid")
 
 

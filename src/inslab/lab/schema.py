@@ -4,10 +4,9 @@ One source of truth: the sections and keys are those of the TOML loader's pydant
 (:data:`inslab.config._ScenarioIn` and the section models under it, ``extra="forbid"``), the
 quantity keys' dimensions and sizes those of the registries the loader reads them with
 (:data:`inslab.errors.FACTORS`, :data:`inslab.config.NOISE_KEYS`, :data:`inslab.config._FLIGHT_KEYS`,
-:data:`inslab.config.ATTITUDE_KEYS`, :data:`inslab.alignment.modes.STAGE_PARAMETERS`) plus the
-table :data:`SCALAR_KEYS` of the plain sections' keys (a table added later may instead give its
-loader model a ``QUANTITY_DIMENSIONS`` class attribute, ``{key: dimension or (dimension,
-length)}``), and the names' choices those of the
+:data:`inslab.config.ATTITUDE_KEYS`, :data:`inslab.config.noise_tables.DATASHEET_KEYS` and
+:data:`~inslab.config.noise_tables.FLOOR_TIME_KEYS`, :data:`inslab.alignment.modes.STAGE_PARAMETERS`) plus the
+table :data:`SCALAR_KEYS` of the plain sections' keys, and the names' choices those of the
 registries the loader matches them against. So the API's description cannot drift from the
 TOML: a key the loader accepts is a field here, and :func:`untyped_keys` names any quantity key
 whose dimension this module does not know (``tests/test_lab_contract.py`` fails on one).
@@ -86,6 +85,7 @@ def quantity_keys() -> dict[str, QuantityKey]:
     list length, from the registries named in the module docstring."""
     from inslab.alignment.modes import STAGE_PARAMETERS
     from inslab.config import _FLIGHT_KEYS, ATTITUDE_KEYS, NOISE_KEYS
+    from inslab.config.noise_tables import DATASHEET_KEYS, FLOOR_TIME_KEYS
     from inslab.errors import FACTORS
 
     out: dict[str, QuantityKey] = {}
@@ -97,57 +97,18 @@ def quantity_keys() -> dict[str, QuantityKey]:
         out[f"errors.{key}"] = QuantityKey(f.dimension, None if f.size == 1 else f.size)
     for key, (size, kind, _si, _ex) in NOISE_KEYS.items():
         out[f"noise.{key}"] = QuantityKey(kind, size, per_axis=True)
-    # the datasheet forms of [noise] (a PSD, an Allan floor read at a time), where the loader has them
-    for key, (size, kind, si_unit, _ex, _target) in (_config_table("DATASHEET_KEYS") or {}).items():
+    # the datasheet forms of [noise] (a PSD, an Allan floor read at a time)
+    for key, (size, kind, si_unit, _ex, _target) in DATASHEET_KEYS.items():
         out[f"noise.{key}"] = QuantityKey(f"{kind}_psd" if si_unit else kind, size, per_axis=True)
-        tkey = (_config_table("FLOOR_TIME_KEYS") or {}).get(key)
+        tkey = FLOOR_TIME_KEYS.get(key)
         if tkey:
             out[f"noise.{tkey}"] = QuantityKey("time", size, per_axis=True)
-    if "max_gap" in (_config_table("TRACK_KEYS") or ()):
-        out["motion.max_gap"] = QuantityKey("time", None)
+    out["motion.max_gap"] = QuantityKey("time", None)  # [motion] of kind "track" (inslab.config.track)
     for key in ATTITUDE_KEYS:
         out[f"attitude.{key}"] = QuantityKey("angle", 2)
     for key, kind in STAGE_PARAMETERS.items():
         if kind == "time":
             out[f"alignment.stages.*.{key}"] = QuantityKey("time", None)
-    # a table added later may say it itself: its loader model's QUANTITY_DIMENSIONS
-    # ({key: dimension or (dimension, length)}), e.g. a new [aiding] table
-    for prefix, model in _loader_models():
-        for key, dim in (getattr(model, "QUANTITY_DIMENSIONS", None) or {}).items():
-            out[prefix + key] = QuantityKey(dim[0], dim[1]) if isinstance(dim, tuple) else QuantityKey(dim, None)
-    return out
-
-
-def _config_table(name: str):
-    """A table of the configuration package by name: ``inslab.config.<name>``, else the one of
-    its modules that defines it (a table not re-exported yet), else None."""
-    import importlib
-    import pkgutil
-
-    from inslab import config as C
-
-    if hasattr(C, name):
-        return getattr(C, name)
-    for info in pkgutil.iter_modules(getattr(C, "__path__", [])):
-        mod = importlib.import_module(f"{C.__name__}.{info.name}")
-        if hasattr(mod, name):
-            return getattr(mod, name)
-    return None
-
-
-def _loader_models():
-    """(dotted prefix, model) of the loader's section models, nested ones too."""
-    from inslab.config import _ScenarioIn
-
-    out = []
-
-    def walk(model, prefix):
-        out.append((prefix, model))
-        for name, field in model.model_fields.items():
-            sub = _submodel(field.annotation)
-            if sub is not None:
-                walk(sub, f"{prefix}{name}.")
-    walk(_ScenarioIn, "")
     return out
 
 
@@ -300,15 +261,12 @@ def _strip_optional(annotation):
 
 
 @functools.lru_cache(maxsize=None)
-def scenario_model(title: str = "Scenario", require_alignment: bool = False):
+def scenario_model(title: str = "Scenario"):
     """The pydantic model of a scenario in the TOML's structure, generated from the loader's
-    models (see the module docstring); ``require_alignment``: the ``alignment`` table required."""
+    models (see the module docstring)."""
     from inslab.config import _ScenarioIn
 
     model = _convert(_ScenarioIn, "", title, _name_choices(), quantity_keys())
-    if require_alignment:
-        align = model.model_fields["alignment"].annotation
-        model = create_model(title, __base__=model, alignment=(_strip_optional(align), ...))
     model.__doc__ = ("A scenario in the TOML's structure (docs/config.md): every section and key optional, "
                      "quantities as strings with units.")
     return model

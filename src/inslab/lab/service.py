@@ -7,7 +7,6 @@ running it, and returns JSON-able dicts. :class:`LabError` carries the HTTP stat
 message of anything the user can fix.
 """
 from __future__ import annotations
-from __future__ import annotations
 
 import json
 import math
@@ -19,12 +18,11 @@ from typing import Any
 import numpy as np
 
 from inslab.lab.core import (  # noqa: F401  (re-exported: the service's one namespace)
-    LabError, _check_finite, _finite_or_none, _json_type, _jsonable, _load, _load_cached, _per_si, _run_warnings,
-    align_size, check_align_size, check_size, load, run_size, series)
+    LabError, _check_finite, _finite_or_none, _json_type, _jsonable, _per_si, _run_warnings, check_align_size,
+    check_size, load, series)
 from inslab.lab.limits import DEFAULT_LIMITS, Limits
-from inslab.lab.scenario_io import (  # noqa: F401
-    DIGITS, _alignment_raw, _flight_raw, _q, _time, _toml_key, _toml_value, default_raw, scenario_from_toml,
-    scenario_to_raw, scenario_toml, to_toml)
+from inslab.lab.scenario_io import (  # noqa: F401  (re-exported: the routes and tests use S.<name>)
+    _q, default_raw, scenario_from_toml, scenario_to_raw, scenario_toml, to_toml)
 
 
 # --------------------------------------------------------------------------------------------
@@ -57,12 +55,7 @@ def spec_lines(t, cols, spec=None) -> dict:
     t = np.asarray(t, dtype=float)
     derived = {}
     for q, (name, unit, _) in _FIGURE_SERIES.items():
-        comps = R.components(cols, q)
-        if R.QUANTITIES[q][1] == "norm":
-            si = np.sqrt(sum(c * c for c in comps))
-        else:
-            si = np.max(np.abs(np.stack(comps)), axis=0)
-        derived[name] = si * _per_si(unit)
+        derived[name] = R.quantity_value(cols, q) * _per_si(unit)
     # the heading error H = d_chi + alpha_z itself (signed), for drawing it and the drift band about H(0)
     derived["heading_error_arcmin"] = R.components(cols, "heading")[0] * _per_si("arcmin")
     figures = []

@@ -8,7 +8,7 @@ the guidance text and the scenario each page loads (:func:`preset`).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 from inslab.errors import ErrorFactors
 from inslab.lab.service import LabError, scenario_to_raw
@@ -242,9 +242,8 @@ def preset(name: str, factor: str | None = None) -> dict:
                            gyro_drift=(0.01 * C.DEG_H, 0.01 * C.DEG_H, 0.05 * C.DEG_H),
                            accel_bias=(100 * C.UG, 100 * C.UG))
     if name == "requirements":
-        sc = st.default_scenario(False)
-        # the flight starts from its alignment: no initial tilt or azimuth in [errors]
-        sc = sc.replace(errors=typical if sc.alignment is None else replace(typical, tilt=(0.0, 0.0), azimuth=0.0))
+        # the flight starts from its alignment: scenario_to_raw leaves [errors]' tilt and azimuth out
+        sc = st.default_scenario(False).replace(errors=typical)
     elif name == "sphere":
         sc = st.default_scenario(False).replace(model=ComputerModel(earth="sphere"))
     elif name == "day":

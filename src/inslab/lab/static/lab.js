@@ -42,6 +42,7 @@
     }
     return data;
   }
+  window.inslabApi = api;  // the one JSON fetch of the page's scripts (upload.js, aided.js)
 
   // a job with progress: POST /api/jobs?wait=..., then poll
   async function job(req, onProgress, signal) {

@@ -15,13 +15,7 @@
   const up = { track: null, allan: null };  // the loaded track (api/track's answer), the last fit
   window.inslabUpload = up;
 
-  async function post(path, body) {
-    const r = await fetch(path, { method: "POST", headers: { "Content-Type": "application/json" },
-      body: JSON.stringify(body), credentials: "same-origin" });
-    const data = await r.json().catch(() => ({ error: `HTTP ${r.status}` }));
-    if (!r.ok) throw new Error(data.error || `HTTP ${r.status}`);
-    return data;
-  }
+  const post = (path, body) => window.inslabApi("POST", path, body);  // lab.js's JSON fetch
 
   function fail(box, err) { box.textContent = err.message; box.hidden = false; }
 
