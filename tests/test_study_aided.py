@@ -171,7 +171,10 @@ def test_quick_study_outputs_are_consistent(tmp_path):
     doc = json.loads((tmp_path / "aided.json").read_text())
     assert len(table) == len(doc["cases"]["case"]) == 4
     assert len(res.conclusions_en) == len(res.conclusions_ru) >= 4
-    rows = res.tables["aided_cases"]
+    assert set(res.tables) == {"aided_cases", "aided_802m"}  # two tables: each fits the report's page
+    assert (tmp_path / "aided_802m.csv").is_file()
+    rows = {**res.tables["aided_cases"], **res.tables["aided_802m"]}
+    assert list(rows) == list(doc["cases"])  # the json holds every column of both
     T = A.default_scenario(True).run.duration
     for i in range(len(rows["case"])):
         r = [rows[f"ratio_{k}"][i] for k in A.FIGURES]
@@ -185,19 +188,19 @@ def test_quick_study_outputs_are_consistent(tmp_path):
     assert all(c in res.cells_ru for c in rows["case"])
 
 
-def test_registered_but_not_in_the_report_by_default():
-    """``aided`` is in STUDIES (the lab lists it) but has in_report False, so ``inslab report``'s
-    default list and its section headings leave it out; every other study stays in."""
+def test_in_the_report_by_default():
+    """``aided`` is in STUDIES (the lab lists it) and in ``inslab report``'s default list, with
+    its chapter heading in both languages."""
     from inslab.lab.models import _study_names
     from inslab.report.content import section_headings
 
     assert "aided" in _study_names()
-    assert "aided" in STUDIES and STUDIES["aided"].in_report is False
-    assert "aided" not in report_studies()
-    assert report_studies() == [n for n in STUDIES if n != "aided" and STUDIES[n].in_report]
-    heads = " ".join(section_headings("en"))
-    assert STUDIES["aided"].title_en not in heads
-    assert STUDIES["alignment"].title_en in heads
+    assert STUDIES["aided"].in_report is True
+    assert "aided" in report_studies()
+    for lang, title in (("en", STUDIES["aided"].title_en), ("ru", STUDIES["aided"].title_ru)):
+        heads = section_headings(lang)
+        assert any(title in h for h in heads), (lang, heads)
+    assert STUDIES["alignment"].title_en in " ".join(section_headings("en"))
 
 
 def test_conclusions_print_the_table(tmp_path):
@@ -208,7 +211,7 @@ def test_conclusions_print_the_table(tmp_path):
     from _printed import assert_number_in, assert_printed
 
     res = STUDIES["aided"].run(None, tmp_path, quick=True)
-    rows = res.tables["aided_cases"]
+    rows = {**res.tables["aided_cases"], **res.tables["aided_802m"]}
     en, ru = res.conclusions_en, res.conclusions_ru
     free = rows["aid"].index("free")
     assert_printed([en[0]], rows["radial_max_m"][free] / 1e3, "km", "free radial")

@@ -18,6 +18,7 @@ the report's page k (:func:`stamp_headers`). The report's page objects are kept,
 """
 from __future__ import annotations
 
+import functools
 import html as _html
 import re
 from pathlib import Path
@@ -25,14 +26,21 @@ from pathlib import Path
 from inslab import io
 
 
-def render_html(ctx: dict, toc_pages: dict | None = None) -> str:
-    """The report's HTML from the template (``toc_pages``: section id -> page number, for print)."""
+@functools.lru_cache(maxsize=1)
+def _template():
+    """The report's compiled template (one per process: a report renders it twice, the second
+    time with the contents' page numbers)."""
     import jinja2
 
     env = jinja2.Environment(loader=jinja2.PackageLoader("inslab", "templates"),
                              autoescape=jinja2.select_autoescape(["html", "j2"]), trim_blocks=False,
                              lstrip_blocks=False, keep_trailing_newline=True)
-    return env.get_template("report.html.j2").render(**ctx, toc_pages=toc_pages or {})
+    return env.get_template("report.html.j2")
+
+
+def render_html(ctx: dict, toc_pages: dict | None = None) -> str:
+    """The report's HTML from the template (``toc_pages``: section id -> page number, for print)."""
+    return _template().render(**ctx, toc_pages=toc_pages or {})
 
 
 def _norm(t: str) -> str:

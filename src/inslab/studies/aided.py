@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from inslab import lang as L
 from inslab.aiding import build_aiding
 from inslab.aiding.filter import covariance_pass
 from inslab.aiding.measurements import streams
@@ -37,6 +38,17 @@ from inslab.studies.requirements_spec import SPEC_802M
 
 #: the degraded INS: the filter's prior 1 sigma (and the factors' true spread) [as in [aiding.prior]]
 BUDGET = {"tilt": "0.2 arcmin", "azimuth": "3 arcmin", "gyro_drift": "0.05 deg/h", "accel_bias": "50 ug"}
+#: the budget's words in the Russian report
+_BUDGET_RU = {"tilt": "наклон", "azimuth": "азимут", "gyro_drift": "дрейф гироскопов",
+              "accel_bias": "смещение акселерометров"}
+
+
+def _budget_ru(key: str, text: str) -> str:
+    """One entry of :data:`BUDGET` in Russian words: "дрейф гироскопов 0,05 °/ч" (the value by
+    :func:`inslab.lang.cell`, as the report's tables write it)."""
+    return f"{_BUDGET_RU[key]} {L.cell(text, 'ru')}"
+
+
 #: position-fix cases: (interval [s], sigma per axis [m])
 FIXES = ((300.0, 50.0), (600.0, 50.0), (1800.0, 50.0), (300.0, 500.0), (600.0, 500.0), (1800.0, 500.0))
 QUICK_FIXES = ((600.0, 50.0), (1800.0, 500.0))
@@ -214,10 +226,11 @@ def run(base, ctx: Context) -> StudyResult:
     d_en, d_ru = C.describe(base)
     ev = Evaluator(base)
     budget = ", ".join(f"{k} {v}" for k, v in BUDGET.items())
+    budget_ru = ", ".join(_budget_ru(k, v) for k, v in BUDGET.items())
     res.method(f"Base scenario: {d_en}; the filter's grid is the output interval ({ev.grid:g} s). The INS is a "
                f"degraded one (1 σ: {budget}), estimated by the filter (gyro drift, accelerometer bias).",
                f"Базовый сценарий: {d_ru}; шаг фильтра равен интервалу вывода ({ev.grid:g} с). ИНС с ухудшенными "
-               f"характеристиками (1 σ: {budget}); фильтр оценивает дрейф гироскопов и смещение акселерометров.")
+               f"характеристиками (1 σ: {budget_ru}); фильтр оценивает дрейф гироскопов и смещение акселерометров.")
     res.method("The errors are the Kalman filter's 2DRMS (2 √(σ_N² + σ_E²) and likewise for velocity and tilt) on the "
                "linear error model: no Monte Carlo. They are checked against 802M: coordinates 3.7 km per hour of "
                "operation, velocity 4 m/s over the first hour, vertical 0.1°. A 1 s Doppler is applied once per grid "
@@ -255,20 +268,31 @@ def run(base, ctx: Context) -> StudyResult:
         rows["outage_capped"].append(None if out is None else out["capped"])
         rows["outage_verified_ratio"].append(None if out is None else out["verified_ratio"])
     res.cells_ru.update(cells_ru)
-    res.add_table("aided_cases", rows, "Free vs aided against 802M (the filter's 2DRMS) and the longest outage of the fixes",
-                  "Без коррекции и с коррекцией по 802M (2DRMS фильтра) и наибольший перерыв поправок",
-                  {"case": "вариант", "aid": "коррекция", "interval_s": "интервал, с", "sigma": "σ (м или м/с)",
-                   "scale_pct": "масштаб, %", "radial_final_m": "2DRMS r в конце, м", "radial_max_m": "max 2DRMS r, м",
-                   "velocity_max_mps": "max 2DRMS v, м/с", "tilt_max_arcmin": "max 2DRMS наклона, угл. мин",
-                   "ratio_coordinates": "доля нормы: координаты", "ratio_ground_speed": "доля нормы: скорость",
-                   "ratio_vertical": "доля нормы: вертикаль", "within_802M": "в норме 802M",
-                   "outage_s": "перерыв, с", "outage_capped": "до конца прогона",
-                   "outage_verified_ratio": "проверка: доля нормы"})
+    ru = {"case": "вариант", "aid": "коррекция", "interval_s": "интервал, с", "sigma": "σ (м или м/с)",
+          "scale_pct": "масштаб, %", "radial_final_m": "2DRMS r в конце, м", "radial_max_m": "max 2DRMS r, м",
+          "velocity_max_mps": "max 2DRMS v, м/с", "tilt_max_arcmin": "max 2DRMS наклона, угл. мин",
+          "ratio_coordinates": "доля нормы: координаты", "ratio_ground_speed": "доля нормы: скорость",
+          "ratio_vertical": "доля нормы: вертикаль", "within_802M": "в норме 802M",
+          "outage_s": "перерыв, с", "outage_capped": "до конца прогона",
+          "outage_verified_ratio": "проверка: доля нормы"}
+    # two tables, so that each fits the report's page width (16 columns do not)
+    res.add_table("aided_cases", {k: rows[k] for k in _CASE_COLUMNS}, "Free vs aided: the filter's 2DRMS",
+                  "Без коррекции и с коррекцией: 2DRMS фильтра", ru)
+    res.add_table("aided_802m", {k: rows[k] for k in _VERDICT_COLUMNS},
+                  "Free vs aided against 802M and the longest outage of the fixes",
+                  "Без коррекции и с коррекцией по 802M и наибольший перерыв поправок", ru)
     _figure(res, ctx, series, t0, rows)
     _conclude(res, rows, t0, base)
     res.data = {"budget": BUDGET, "grid_s": ev.grid, "outage_start_s": t0, "filter_passes": ev.passes,
                 "cases": rows, "scenario": base.to_dict()}
     return res
+
+
+#: the columns of the two tables (aided_cases.csv, aided_802m.csv; aided.json holds both)
+_CASE_COLUMNS = ("case", "aid", "interval_s", "sigma", "scale_pct", "radial_final_m", "radial_max_m",
+                 "velocity_max_mps", "tilt_max_arcmin")
+_VERDICT_COLUMNS = ("case", "ratio_coordinates", "ratio_ground_speed", "ratio_vertical", "within_802M", "outage_s",
+                    "outage_capped", "outage_verified_ratio")
 
 
 def _figure(res, ctx, series, t0, rows):
@@ -351,4 +375,4 @@ STUDY = register(Study(
                "(0.1/0.3 % scale) against 802M, and the longest outage of the fixes within 802M.",
     summary_ru="Ковариация фильтра Калмана ИНС с позиционными поправками (5/10/30 мин, 50/500 м) или ДИСС "
                "(масштаб 0,1/0,3 %) по нормам 802M и наибольший перерыв поправок в пределах нормы.",
-    make_default=default_scenario, runner=run, in_report=False))
+    make_default=default_scenario, runner=run))

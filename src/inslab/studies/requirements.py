@@ -80,6 +80,7 @@ from inslab.studies.requirements_spec import (  # noqa: F401  (re-exported)
     ground_speed_error,
     figure_columns,
     figure_ratio,
+    quantity_value,
     mc_ratio_series,
     evaluate,
 )

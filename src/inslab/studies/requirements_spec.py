@@ -226,14 +226,18 @@ def figure_columns(sc, t, columns: dict, tr=None, pickoffs=None) -> dict:
     return cols
 
 
+def quantity_value(cols: dict, quantity: str) -> np.ndarray:
+    """The quantity's value [SI] per member and output (members, n_out) or (n_out,): the length
+    of its components for a "norm" quantity, else the largest |component| (:data:`QUANTITIES`)."""
+    comps = components(cols, quantity)
+    if QUANTITIES[quantity][1] == "norm":
+        return np.sqrt(sum(c * c for c in comps))
+    return np.max(np.abs(np.stack(comps)), axis=0)
+
+
 def figure_ratio(fig: Figure, t: np.ndarray, cols: dict) -> np.ndarray:
     """max over the window of quantity/limit, one value per member."""
-    comps = components(cols, fig.quantity)
-    combine = QUANTITIES[fig.quantity][1]
-    if combine == "norm":
-        q = np.sqrt(sum(c * c for c in comps))
-    else:
-        q = np.max(np.abs(np.stack(comps)), axis=0)
+    q = quantity_value(cols, fig.quantity)
     w = fig.window(t)
     return np.max(q[..., w] / fig.limit_at(t[w]), axis=-1)
 
