@@ -69,6 +69,14 @@ def test_outputs(run_out):
     assert 0.0332 / 1.6 < gx["floor"]["value"] < 0.0332 * 1.6
     assert gx["terms"]["random_walk"]["lo95"] < gx["terms"]["random_walk"]["value"] < \
         gx["terms"]["random_walk"]["hi95"]
+    # the 'determined' flag is what the interval says: a term is determined exactly when its lower
+    # bound is above 0; one that is not has [0, upper bound] (the random walk, dominant, is)
+    for axis in fit["axes"].values():
+        for name, term in axis["terms"].items():
+            assert term["determined"] == (term["lo95"] > 0), (name, term)
+            if not term["determined"]:
+                assert term["lo95"] == 0 and term["hi95"] >= term["value"], (name, term)
+    assert gx["terms"]["random_walk"]["determined"]
 
 
 def test_snippet_loads_as_noise(run_out):

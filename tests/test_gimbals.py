@@ -381,3 +381,31 @@ def test_timeseries_csv_has_the_attitude_columns_at_the_end(tmp_path, capsys, ki
         assert summ["max_abs"][name] == pytest.approx(np.max(np.abs(r[name])), rel=1e-12)
     assert summ["max_abs"]["err_pitch_digital_arcmin"] > 1.0  # the 1.5' digital pick-off shows
     assert summ["scenario"]["attitude"]["pitch_pickoff"][0] == pytest.approx(ARCMIN)
+
+
+def test_pitch_at_rest_is_not_the_flight_path_angle_of_a_drifting_height():
+    """A recorded track parked for a minute whose height wanders by a few millimetres (as a
+    smoothed GNSS height does), then a take-off run: at rest the pitch stays within
+    atan(|hdot| / 1 m/s) of 0 (the flight-path angle atan2(hdot, s) would read up to 90 deg);
+    above motion.PITCH_MIN_SPEED_MPS it is the flight-path angle atan2(hdot, s) exactly."""
+    from inslab.motion import PITCH_MIN_SPEED_MPS, profile
+
+    pts = [[f"{t!r} s", "55.0 deg", "37.0 deg", f"{100.0 + 0.004 * math.sin(t / 7.0)!r} m"] for t in range(0, 61, 5)]
+    # then a straight run north, the height rising 1 m per 100 m
+    for k, t in enumerate(range(65, 186, 5)):
+        d_m = 0.5 * 0.2 * (t - 60.0) ** 2
+        pts.append([f"{float(t)!r} s", f"{55.0 + d_m / 111_000.0!r} deg", "37.0 deg", f"{100.0 + 0.01 * d_m!r} m"])
+    sc = load_scenario({"run": {"step": "0.5 s", "output_interval": "5 s"}, "motion": {"kind": "track", "waypoints": pts}})
+    p = plan_motion(sc)
+    t = np.arange(0.0, 180.0, 0.5)
+    _, pitch, _ = vehicle_attitude(p, t)
+    prof = profile(p, t)
+    slow = prof.speed < PITCH_MIN_SPEED_MPS
+    assert slow[: int(50 / 0.5)].all() and not slow[-10:].any()
+    bound = np.arctan(np.abs(prof.climb_rate[slow]) / PITCH_MIN_SPEED_MPS)
+    assert np.all(np.abs(pitch[slow]) <= bound + 1e-15)
+    rest = t < 50.0
+    assert np.max(np.abs(pitch[rest])) < 2e-3  # a few mm of height: ~0.6 mm/s, well under 0.1 deg
+    fast = ~slow
+    np.testing.assert_array_equal(pitch[fast], np.arctan2(prof.climb_rate[fast], prof.speed[fast]))
+    assert np.max(pitch[fast]) > 0.5 * math.atan(0.01)  # the run climbs at 1 %: the pitch sees it

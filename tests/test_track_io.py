@@ -178,3 +178,41 @@ def test_cli_exit_code_2_and_relative_file(tmp_path):
     assert p.returncode == 2
     assert "row 7" in p.stderr + p.stdout and "Traceback" not in p.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_splines_fitted_once_for_every_step(monkeypatch):
+    """The load's fit (step None) and the run's (its step) share the splines and residuals
+    (track.fit._fit): the smoothing spline is fitted once; the legs are the same as when the
+    splines are fitted again for the step alone."""
+    from inslab.track import fit as F
+
+    pts = tuple(tuple((t, math.radians(la), math.radians(lo), h)) for t, la, lo, h in _points())
+    calls = []
+    real = F._Splines
+    monkeypatch.setattr(F, "_Splines", lambda *a: calls.append(1) or real(*a))
+    F._fit.cache_clear()
+    F.fit_track.cache_clear()
+    a, f = 6378137.0, 1 / 298.257223563
+    load, run = F.fit_track(pts, a, f, True), F.fit_track(pts, a, f, True, 0.1)
+    assert len(calls) == 1
+    F._fit.cache_clear()
+    F.fit_track.cache_clear()
+    alone = F.fit_track(pts, a, f, True, 0.1)
+    assert len(calls) == 2
+    assert np.array_equal(run.legs, alone.legs) and run.track == alone.track and run.start == load.start
+    assert (run.residual_rms, run.residual_max) == (load.residual_rms, load.residual_max)
+    F._fit.cache_clear()
+    F.fit_track.cache_clear()
+
+
+def test_waypoints_read_as_a_file(tmp_path):
+    """The scenario's waypoints and the same points in a CSV: the same (n, 4) array (times from
+    the first one, the longitude unwrapped across the date line)."""
+    from inslab.config.track import _waypoints
+
+    pts = [(100.0 + t, la, lo, h) for t, la, lo, h in _points(lon0=179.0)]
+    got = _waypoints([[f"{t!r} s", f"{la!r} deg", f"{lo!r} deg", f"{h!r} m"] for t, la, lo, h in pts])
+    want = read_track(_csv(tmp_path / "w.csv", pts))
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    assert got[0, 0] == 0.0 and np.all(np.abs(np.diff(got[:, 2])) < 0.1)
+    assert _waypoints([]).shape == (0, 4)

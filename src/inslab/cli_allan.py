@@ -14,6 +14,8 @@ from typing import Optional
 
 import typer
 
+from inslab.cli_common import _console, staged_output
+
 #: display unit of each fitted term, per sensor: (unit as written in outputs and TOML, pint
 #: expression of it in SI with the rate unit of the sensor; "ugn" is micro g_n)
 DISPLAY = {
@@ -98,6 +100,27 @@ def noise_snippet(sensor: str, names, fits) -> str:
     return "\n".join(lines) + "\n"
 
 
+def fit_axes(log, bootstrap: int, seed: int) -> list:
+    """The Allan points and the fit of every axis of ``log`` (:func:`inslab.noise.allan_fit.fit_allan`,
+    axis i with bootstrap seed ``seed + i``): a list of (points, fit)."""
+    from inslab.noise.allan_fit import fit_allan
+
+    return [fit_allan(log.rates[:, i], log.tau0, bootstrap=bootstrap, seed=seed + i) for i in range(len(log.names))]
+
+
+def axis_terms(fit, sensor: str, num=float) -> dict:
+    """The fitted terms of one axis in their display units (:data:`DISPLAY`):
+    ``{term: {"unit", "value", "sigma", "lo95", "hi95", "determined"}}``, each number passed
+    through ``num``; a term not determined has lo95 = 0 and hi95 its upper bound."""
+    from inslab.noise.allan_fit import TERMS
+
+    return {k: {"unit": DISPLAY[sensor][k], "value": num(to_display(fit.values[k], sensor, k)),
+                "sigma": num(to_display(fit.sigma[k], sensor, k)),
+                "lo95": num(to_display(fit.lo[k], sensor, k)), "hi95": num(to_display(fit.hi[k], sensor, k)),
+                "determined": bool(fit.determined[k])}
+            for k in TERMS}
+
+
 def _plot(path: Path, log, results, unit: str, scale: float) -> None:
     from matplotlib.figure import Figure
 
@@ -128,26 +151,22 @@ def allan(log_file: Path = typer.Argument(..., help="static log: CSV or Parquet,
           seed: int = typer.Option(0, "--seed", help="seed of the bootstrap")):
     """Allan deviation of a static log, fit of quantisation, random walk, bias instability, rate
     random walk and ramp; writes allan.csv, fit.json, allan.png, noise.toml."""
-    from rich.console import Console
     from rich.markup import escape
     from rich.table import Table
 
-    from inslab import io
     from inslab._exceptions import ConfigError
-    from inslab.noise.allan_fit import TERMS, fit_allan
+    from inslab.noise.allan_fit import TERMS
     from inslab.noise.allan_log import read_log
 
     if not 20 <= bootstrap <= 5000:
         raise ConfigError("--bootstrap", bootstrap, "a number of series from 20 to 5000")
-    if out.exists() and not out.is_dir():
-        raise ConfigError("--out", str(out), "a folder (new or existing)", got="an existing file")
-    log = read_log(log_file, units=units, time_column=time_column)
-    results = [fit_allan(log.rates[:, i], log.tau0, bootstrap=bootstrap, seed=seed + i) for i in range(len(log.names))]
-    unit, scale = rate_display(log.sensor)
-    with io.staged_dir(out) as stage:
+    with staged_output(out) as stage:  # --out an existing file: exit 2 before the log is read
         stage = Path(stage)
+        log = read_log(log_file, units=units, time_column=time_column)
+        results = fit_axes(log, bootstrap, seed)
+        unit, scale = rate_display(log.sensor)
         tau = results[0][0].tau
-        cols = [f"tau [s]"] + [f"{n}_{c} [{unit}]" for n in log.names for c in ("adev", "lo95", "hi95")] + \
+        cols = ["tau [s]"] + [f"{n}_{c} [{unit}]" for n in log.names for c in ("adev", "lo95", "hi95")] + \
                [f"{n}_edf" for n in log.names]
         rows = [[f"{t:.10g}"] + [f"{v / scale:.10g}" for p, _f in results for v in (p.adev[j], p.lo[j], p.hi[j])]
                 + [f"{p.edf[j]:.6g}" for p, _f in results] for j, t in enumerate(tau)]
@@ -156,25 +175,24 @@ def allan(log_file: Path = typer.Argument(..., help="static log: CSV or Parquet,
                     "bootstrap": bootstrap, "seed": seed, "interval": "95 %", "axes": {}}
         for name, (_p, f) in zip(log.names, results):
             fit_json["axes"][name] = {
-                "terms": {k: {"unit": DISPLAY[log.sensor][k], "value": to_display(f.values[k], log.sensor, k),
-                              "sigma": to_display(f.sigma[k], log.sensor, k),
-                              "lo95": to_display(f.lo[k], log.sensor, k), "hi95": to_display(f.hi[k], log.sensor, k),
-                              "si": f.values[k]} for k in TERMS},
+                "terms": {k: {**t, "si": f.values[k]} for k, t in axis_terms(f, log.sensor).items()},
                 "floor": {"unit": unit, "value": f.floor / scale, "tau_s": f.floor_time},
                 "gauss_markov": {"unit": unit, "sigma": f.gm_sigma / scale, "correlation_time_s": f.gm_time}}
         (stage / "fit.json").write_text(json.dumps(fit_json, indent=2) + "\n", encoding="utf-8")
         (stage / "noise.toml").write_text(noise_snippet(log.sensor, log.names, [f for _p, f in results]),
                                           encoding="utf-8")
         _plot(stage / "allan.png", log, results, unit, scale)
-    con = Console(highlight=False)
-    table = Table(title=escape(f"{log_file.name}: {log.rates.shape[0]} samples every {log.tau0:g} s (95 % intervals)"))
+    con = _console()
+    table = Table(title=escape(f"{log_file.name}: {log.rates.shape[0]} samples every {log.tau0:g} s (95 % intervals; "
+                               "a term not determined: its upper bound)"))
     table.add_column("term")
     for name in log.names:
         table.add_column(escape(name), justify="right")
     for k in TERMS:
         table.add_row(escape(f"{k} [{DISPLAY[log.sensor][k]}]"),
                       *[f"{to_display(f.values[k], log.sensor, k):.3g} ({to_display(f.lo[k], log.sensor, k):.3g}"
-                        f"-{to_display(f.hi[k], log.sensor, k):.3g})" for _p, f in results])
+                        f"-{to_display(f.hi[k], log.sensor, k):.3g})" if f.determined[k] else
+                        f"not determined (<= {to_display(f.hi[k], log.sensor, k):.3g})" for _p, f in results])
     table.add_row(escape(f"floor [{unit}] at tau [s]"), *[f"{f.floor / scale:.3g} at {f.floor_time:.3g}" for _p, f in results])
     con.print(table)
     con.print(f"wrote {out}/ (allan.csv, fit.json, allan.png, noise.toml)", markup=False, soft_wrap=True)

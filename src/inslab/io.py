@@ -5,6 +5,9 @@ target with :func:`os.replace` (atomic on POSIX and Windows). A whole output fol
 staged with :func:`staged_dir`: the command writes into a temporary sibling of ``--out``,
 which is moved into place only when everything succeeded, so a failure or Ctrl-C leaves the
 previous contents of ``--out`` as they were (docs/robustness.md).
+
+The input tables' CSV rows and header cells are read here too (:func:`csv_rows`,
+:func:`header_cell`: one reader for the track files and the static logs).
 """
 from __future__ import annotations
 
@@ -14,6 +17,7 @@ import io
 import json
 import math
 import os
+import re
 import shutil
 import signal
 import tempfile
@@ -174,3 +178,22 @@ def save_figure(fig, path, dpi: int = 120) -> Path:
     with atomic_open(path, "wb") as fh:
         fig.savefig(fh, format="png", dpi=dpi)
     return Path(path)
+
+
+#: a CSV header cell: a name and optionally its unit in brackets or parentheses, e.g.
+#: ``altitude [ft]``, ``t (min)``
+_HEADER_CELL = re.compile(r"^\s*(?P<name>[^\[(]*?)\s*(?:\[\s*(?P<bracket>[^\]]*?)\s*\]|\(\s*(?P<paren>[^)]*?)\s*\))?\s*$")
+
+
+def csv_rows(path) -> list:
+    """The rows of a UTF-8 CSV file without empty rows and comment lines (first cell starting
+    with ``#``): the header row first (counted from it: row i is the i-th data row)."""
+    with open(path, newline="", encoding="utf-8") as fh:
+        return [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
+
+
+def header_cell(cell: str):
+    """(name, unit or None) of a header cell ``name [unit]`` or ``name (unit)`` (both
+    stripped); None when the cell is not of that form."""
+    m = _HEADER_CELL.match(cell)
+    return (m.group("name"), m.group("bracket") or m.group("paren") or None) if m else None

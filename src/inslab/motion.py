@@ -343,13 +343,21 @@ def profile(plan: MotionPlan, t) -> Profile:
                    L[i, 2], L[i, 4], L[i, 6])
 
 
+#: speed [m/s] below which the pitch is not the flight-path angle (:func:`vehicle_attitude`): a
+#: walking pace, below the slowest flight of any plan kind; above it the pitch is exactly atan2(hdot, s)
+PITCH_MIN_SPEED_MPS = 1.0
+
+
 def vehicle_attitude(plan: MotionPlan, t, gravity: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The vehicle's bank, pitch and heading [rad] along a plan at times ``t`` [s], for a
     model of the gimbals (the truth needs none of them: the platform is stabilised).
 
     - bank of a coordinated turn, atan(s thetadot / g), positive right wing down (a positive
       turn is to the right), g the standard gravity 9.80665 m/s^2 unless ``gravity`` is given;
-    - pitch: the flight-path angle atan(hdot / s) (zero angle of attack; 0 at rest);
+    - pitch: the flight-path angle atan(hdot / s) (zero angle of attack) above
+      :data:`PITCH_MIN_SPEED_MPS`; below it atan(hdot / PITCH_MIN_SPEED_MPS), so that a vehicle at
+      rest whose height drifts by millimetres (a recorded track's smoothed height) reads a pitch
+      near 0, not +-90 deg (the flight-path angle of a vertical velocity); 0 at rest;
     - heading: theta, the velocity's direction from the trihedron's xi axis (clockwise); the
       azimuth is chi(t) + theta with the trihedron's track chi from the truth.
     """
@@ -357,4 +365,5 @@ def vehicle_attitude(plan: MotionPlan, t, gravity: float | None = None) -> tuple
 
     p = profile(plan, t)
     g = STANDARD_GRAVITY if gravity is None else gravity
-    return np.arctan(p.speed * p.turn_rate / g), np.arctan2(p.climb_rate, p.speed), p.heading
+    pitch = np.arctan2(p.climb_rate, np.maximum(p.speed, PITCH_MIN_SPEED_MPS))
+    return np.arctan(p.speed * p.turn_rate / g), pitch, p.heading

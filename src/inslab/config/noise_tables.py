@@ -36,7 +36,7 @@ def _noise_quantity(value, key: str, expected: str, si_unit: str, angle_power: i
     import pint
 
     from inslab.earth import STANDARD_GRAVITY
-    from inslab.units import _parse_text, ureg
+    from inslab.units import _finite, _parse_text, ureg
 
     if isinstance(value, bool) or not isinstance(value, str):
         raise ConfigError(key, value, expected + " written as a string", got=_type_noun(value))
@@ -49,11 +49,12 @@ def _noise_quantity(value, key: str, expected: str, si_unit: str, angle_power: i
     if angle_power is None and base.dimensionality.get("[mass]", 0) == g_power:
         q = q / ureg.gram ** g_power * (STANDARD_GRAVITY * ureg.meter / ureg.second ** 2) ** g_power
     try:
-        x = float(q.to(si_unit).magnitude)
+        si = q.to(si_unit).magnitude
     except pint.DimensionalityError:
         raise ConfigError(key, value, expected, got=f"a quantity of dimension {base.dimensionality}") from None
-    if not math.isfinite(x) or x < 0:
-        raise ConfigError(key, value, expected, got="a negative value" if x < 0 else f"{x}")
+    x = _finite(si, key, value, expected)  # finite, and not a non-zero value that underflowed in SI
+    if x < 0:
+        raise ConfigError(key, value, expected, got="a negative value")
     return x
 
 

@@ -19,6 +19,10 @@ TRACK_KEYS = ("file", "waypoints", "max_gap", "smoothing")
 
 
 def _waypoints(raw) -> np.ndarray:
+    """The scenario's waypoints as (n, 4) SI, times from the first one and the longitude
+    unwrapped (as a track file's points: :func:`inslab.track.io._assemble`)."""
+    from inslab.track.io import _assemble, _seconds
+
     rows = []
     for i, wp in enumerate(raw):
         key = f"motion.waypoints[{i}]"
@@ -27,11 +31,8 @@ def _waypoints(raw) -> np.ndarray:
                                        '["10 min", "55.8 deg", "37.9 deg", "3000 m"]')
         rows.append((parse_quantity(wp[0], "time", f"{key}[0]"), _latitude(wp[1], f"{key}[1]"),
                      parse_quantity(wp[2], "angle", f"{key}[2]"), parse_quantity(wp[3], "length", f"{key}[3]")))
-    pts = np.array(rows, dtype=float).reshape(-1, 4)
-    if len(pts):
-        pts[:, 0] -= pts[0, 0]
-        pts[:, 2] = np.unwrap(pts[:, 2])
-    return pts
+    t = _seconds([r[0] for r in rows], "motion.waypoints") if rows else np.zeros(0)
+    return _assemble(t, np.array([r[1:] for r in rows], dtype=float).reshape(-1, 3))
 
 
 def read_track_motion(m, earth: EarthSettings) -> dict:

@@ -1,7 +1,6 @@
 """Allan deviation: overlapping estimate, the models' theoretical curves, equivalent degrees of freedom."""
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,22 +41,34 @@ def allan_deviation(rate, tau0: float, m=None) -> AllanDeviation:
     """Overlapping Allan deviation of a rate sequence sampled every ``tau0`` [s].
 
     sigma^2(m tau0) = 1 / (2 (n - 2m + 1)) sum_k (ybar_(k+m) - ybar_k)^2, ybar_k the mean of
-    samples k .. k+m-1 (IEEE Std 952, overlapping estimator), from cumulative sums.
+    samples k .. k+m-1 (IEEE Std 952, overlapping estimator), from cumulative sums
+    (:func:`allan_variance`).
     """
     y = np.asarray(rate, dtype=float)
     n = y.size
     if m is None:
         m = octave_factors(n)
     m = np.asarray(m, dtype=np.int64)
-    c = np.concatenate([[0.0], np.cumsum(y - y.mean())])
-    out = np.empty(m.size)
+    return AllanDeviation(m * tau0, m, np.sqrt(allan_variance(y, m)), n)
+
+
+def allan_variance(y, m) -> np.ndarray:
+    """The overlapping Allan variance (:func:`allan_deviation`) along the last axis of ``y``
+    at the averaging factors ``m``: shape y.shape[:-1] + (len(m),) (one series, or the rows of
+    the bootstrap's simulated series at once)."""
+    y = np.asarray(y, dtype=float)
+    m = np.asarray(m, dtype=np.int64)
+    n = y.shape[-1]
+    c = np.concatenate([np.zeros(y.shape[:-1] + (1,)), np.cumsum(y - y.mean(axis=-1, keepdims=True), axis=-1)],
+                       axis=-1)
+    out = np.empty(y.shape[:-1] + (m.size,))
     for j, mm in enumerate(m):
         if 2 * mm > n:
             raise ValueError(f"allan_deviation: m = {mm} needs at least {2 * mm} samples, got {n}")
         # ybar_(k+m) - ybar_k = (c[k+2m] - 2 c[k+m] + c[k]) / m
-        d = (c[2 * mm:] - 2.0 * c[mm:n - mm + 1] + c[:n - 2 * mm + 1]) / mm
-        out[j] = math.sqrt(0.5 * np.mean(d * d))
-    return AllanDeviation(m * tau0, m, out, n)
+        d = (c[..., 2 * mm:] - 2.0 * c[..., mm:n - mm + 1] + c[..., :n - 2 * mm + 1]) / mm
+        out[..., j] = 0.5 * np.mean(d * d, axis=-1)
+    return out
 
 
 def allan_variance_theory(tau, *, arw=0.0, bias_instability=0.0, correlation_time=1.0, rrw=0.0):

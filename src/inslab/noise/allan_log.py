@@ -1,21 +1,22 @@
 """Static sensor logs for ``inslab allan``: a time column and one column per axis (CSV or Parquet).
 
 Header ``time [s], gx [deg/h], gy [deg/h], gz [deg/h]``: the unit of each column in square
-brackets, or one unit for every axis column by ``--units``. The unit says what the column
-holds (:data:`COLUMN_KINDS`): a rate (``deg/h``, ``rad/s``; ``ug``, ``m/s^2``) or an increment
+brackets or parentheses (``gx (deg/h)``; :func:`inslab.io.header_cell`, as a track file's), or
+one unit for every axis column by ``--units``. The unit says what the column holds
+(:data:`COLUMN_KINDS`): a rate (``deg/h``, ``rad/s``; ``ug``, ``m/s^2``) or an increment
 over the sample (``deg``, ``arcsec``; ``m/s``), which is divided by the sample interval.
 Every problem is a :class:`~inslab._exceptions.ConfigError` naming the file and what is wrong
 (exit code 2 in the CLI).
 """
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from inslab._exceptions import ConfigError
+from inslab.io import csv_rows, header_cell
 
 #: dimension of a column's unit (:data:`inslab.units.DIMENSIONS`) -> (sensor, what it holds)
 COLUMN_KINDS = {
@@ -31,7 +32,6 @@ MIN_SAMPLES = 64
 #: the largest departure of a sample interval from the median one [relative]
 UNIFORM_RTOL = 0.01
 _TIME_NAMES = ("t", "time", "timestamp")
-_HEADER = re.compile(r"^\s*(?P<name>[^\[]*?)\s*(\[(?P<unit>[^\]]*)\])?\s*$")
 
 
 @dataclass
@@ -86,11 +86,7 @@ def _table(path: Path):
         return header, cols
     if suffix not in (".csv", ".txt"):
         raise _fail(path, f'unknown file type "{suffix}"; expected .csv or .parquet')
-    import csv
-
-    with open(path, newline="", encoding="utf-8") as fh:
-        rows = list(csv.reader(fh))
-    rows = [r for r in rows if r and not r[0].lstrip().startswith("#")]
+    rows = csv_rows(path)
     if not rows:
         raise _fail(path, "empty file; expected a header line and rows of numbers")
     header = [h.strip() for h in rows[0]]
@@ -112,9 +108,9 @@ def read_log(path, units: str | None = None, time_column: str | None = None) -> 
     if not path.is_file():
         raise _fail(path, "no such file")
     header, cols = _table(path)
-    parsed = [_HEADER.match(h) for h in header]
-    names = [m.group("name") if m else h for m, h in zip(parsed, header)]
-    hunits = [m.group("unit") if m else None for m in parsed]
+    parsed = [header_cell(h) for h in header]
+    names = [c[0] if c else h for c, h in zip(parsed, header)]
+    hunits = [c[1] if c else None for c in parsed]
     want = (time_column,) if time_column else _TIME_NAMES
     it = next((i for i, n in enumerate(names) if n.lower() in want), None)
     if it is None:

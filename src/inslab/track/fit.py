@@ -150,7 +150,25 @@ def _legs(sp: _Splines, duration: float, dt: float):
     hold = np.array([[t[-1], s[-1], 0.0, th[-1], 0.0, h[-1], 0.0]])
     lateral = s[:-1] * thdot
     accel_step = float(max(np.abs(np.diff(sdot)).max(), np.abs(np.diff(lateral)).max())) if n > 1 else 0.0
-    return np.vstack([rows, hold]), accel_step, (t, s, h, sdot, lateral)
+    return np.vstack([rows, hold]), accel_step, (t, s, A, h, sdot, lateral)
+
+
+@lru_cache(maxsize=16)
+def _fit(points: tuple, a: float, f: float, smooth: bool):
+    """The part of :func:`fit_track` that does not depend on the run's step (the GCV smoothing
+    splines take most of a fit's time and are fitted once for the load's check and the run's
+    legs): (splines, duration [s], start (lat, lon, h), residual rms [m], residual max [m])."""
+    from geographiclib.geodesic import Geodesic
+
+    pts = np.asarray(points, dtype=float)
+    sp = _Splines(pts, a, f * (2.0 - f), smooth)
+    lat, lon, hf = sp.llh(pts[:, 0])
+    geod = Geodesic(a, f)
+    horiz = np.array([geod.Inverse(*np.degrees([la, lo, pa, po]))["s12"]
+                      for la, lo, pa, po in zip(lat, lon, pts[:, 1], pts[:, 2])])
+    res = np.hypot(horiz, hf - pts[:, 3])
+    start = tuple(float(v) for v in sp.llh(0.0))
+    return sp, float(pts[-1, 0]), start, float(np.sqrt(np.mean(res ** 2))), float(res.max())
 
 
 @lru_cache(maxsize=16)
@@ -158,36 +176,26 @@ def fit_track(points: tuple, a: float, f: float, smooth: bool, step: float | Non
     """Fit ``points`` ((t [s], lat [rad], lon [rad], h [m]), ...; t from 0, increasing) on the
     ellipsoid of equatorial radius ``a`` [m] and flattening ``f`` and build the legs on a grid
     of whole multiples of the run's ``step`` [s] (None: :data:`MAX_LEG_STEP`, no halving;
-    module docstring)."""
-    from geographiclib.geodesic import Geodesic
-
-    pts = np.asarray(points, dtype=float)
-    sp = _Splines(pts, a, f * (2.0 - f), smooth)
-    duration = float(pts[-1, 0])
+    module docstring). The splines and residuals are shared by every step (:func:`_fit`)."""
+    sp, duration, start, residual_rms, residual_max = _fit(points, a, f, smooth)
     base = MAX_LEG_STEP if step is None else step
     k = max(1, math.floor(MAX_LEG_STEP / base + 1e-9))
     while True:
         dt = k * base
-        legs, accel_step, (t, s, h, sdot, lateral) = _legs(sp, duration, dt)
+        legs, accel_step, (t, s, A, h, sdot, lateral) = _legs(sp, duration, dt)
         if accel_step <= ACCEL_STEP_BOUND or k == 1 or step is None:
             break
         k //= 2
-    lat, lon, hf = sp.llh(pts[:, 0])
-    geod = Geodesic(a, f)
-    horiz = np.array([geod.Inverse(*np.degrees([la, lo, pa, po]))["s12"]
-                      for la, lo, pa, po in zip(lat, lon, pts[:, 1], pts[:, 2])])
-    res = np.hypot(horiz, hf - pts[:, 3])
-    lat0, lon0, h0 = (float(v) for v in sp.llh(0.0))
-    _, az, _, _, _, _ = sp.kinematics(t)
-    track = float(_azimuth(s, az)[0])
+    # the azimuth at the grid's first point (held from the first faster sample when the
+    # vehicle starts slower than MIN_TRACK_SPEED, so it is the grid's, not the splines')
+    track = float(A[0])
     track = (track + math.pi) % (2.0 * math.pi) - math.pi
 
     def at(x, op):
         i = int(op(x))
         return float(x[i]), float(t[min(i, len(t) - 1)])
 
-    return TrackFit(legs, track, (lat0, lon0, h0), duration, dt, accel_step,
-                    float(np.sqrt(np.mean(res ** 2))), float(res.max()), smooth,
+    return TrackFit(legs, track, start, duration, dt, accel_step, residual_rms, residual_max, smooth,
                     at(s, np.argmax), at(np.abs(sdot), np.argmax), at(np.abs(lateral), np.argmax),
                     at(h, np.argmin), at(h, np.argmax))
 

@@ -1,4 +1,4 @@
-"""Reading a recorded track: CSV, GPX and KML files (stdlib ``csv`` and ``xml.etree``).
+"""Reading a recorded track: CSV, GPX and KML files (:func:`inslab.io.csv_rows` and ``xml.etree``).
 
 Every reader returns a (n, 4) array of time [s] from the first point, latitude [rad], longitude
 [rad] (unwrapped, no jump of 2 pi between neighbours) and altitude [m]. Every user mistake is a
@@ -14,9 +14,7 @@ KML: ``gx:Track`` with ``when`` and ``gx:coord`` (lon lat alt [deg, deg, m]).
 """
 from __future__ import annotations
 
-import csv
 import math
-import re
 import xml.etree.ElementTree as ET
 from datetime import datetime, timezone
 from pathlib import Path
@@ -24,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from inslab._exceptions import ConfigError
+from inslab.io import csv_rows, header_cell
 from inslab.units import parse_quantity
 
 KEY = "motion.file"
@@ -32,7 +31,6 @@ _COLUMNS = (("time", ("time", "t"), "time", "s"),
             ("latitude", ("latitude", "lat"), "angle", "deg"),
             ("longitude", ("longitude", "lon", "lng"), "angle", "deg"),
             ("altitude", ("altitude", "alt", "h", "height", "ele", "elevation"), "length", "m"))
-_HEADER = re.compile(r"^\s*([A-Za-z_]+)\s*(?:[\[(]\s*([^\])]*?)\s*[\])])?\s*$")
 
 
 def _time_value(text: str, where: str, path) -> float | datetime:
@@ -73,17 +71,16 @@ def _scale(unit: str, dim: str, column: str, path) -> float:
 
 def read_csv(path: Path) -> np.ndarray:
     """The points of a CSV track (module docstring) as (n, 4) SI."""
-    with open(path, newline="", encoding="utf-8") as f:
-        rows = [r for r in csv.reader(f) if r and not r[0].lstrip().startswith("#")]
+    rows = csv_rows(path)
     if not rows:
         raise ConfigError(KEY, str(path), message=f"{KEY} = {str(path)!r}: the file has no header row")
     found = {}
     for j, cell in enumerate(rows[0]):
-        m = _HEADER.match(cell)
-        name = m.group(1).lower() if m else None
+        cell = header_cell(cell)
+        name = cell[0].lower() if cell else None
         for col, names, dim, unit in _COLUMNS:
             if name in names:
-                found[col] = (j, dim, m.group(2) or unit)
+                found[col] = (j, dim, cell[1] or unit)
     missing = [c[0] for c in _COLUMNS if c[0] not in found]
     if missing:
         raise ConfigError(KEY, str(path), message=(
@@ -109,7 +106,7 @@ def read_csv(path: Path) -> np.ndarray:
     t = _seconds(times, path) if times else np.zeros(0)
     if times and isinstance(times[0], float):
         t = t * scales["time"]
-    return _assemble(t, np.array(data, dtype=float).reshape(-1, 3), path)
+    return _assemble(t, np.array(data, dtype=float).reshape(-1, 3))
 
 
 def _local(tag: str) -> str:
@@ -137,7 +134,7 @@ def read_gpx(path: Path) -> np.ndarray:
                 f"{KEY} = {str(path)!r}: {where}: expected numeric lat, lon attributes and <ele>")) from None
         times.append(_time_value(child["time"], where, path))
         data.append((math.radians(lat), math.radians(lon), ele))
-    return _assemble(_seconds(times, path) if times else np.zeros(0), np.array(data).reshape(-1, 3), path)
+    return _assemble(_seconds(times, path) if times else np.zeros(0), np.array(data).reshape(-1, 3))
 
 
 def read_kml(path: Path) -> np.ndarray:
@@ -161,7 +158,7 @@ def read_kml(path: Path) -> np.ndarray:
                 f"{KEY} = {str(path)!r}: {where}: expected 'longitude latitude altitude', got {c!r}")) from None
         times.append(_time_value(w, where, path))
         data.append((math.radians(lat), math.radians(lon), alt))
-    return _assemble(_seconds(times, path) if times else np.zeros(0), np.array(data).reshape(-1, 3), path)
+    return _assemble(_seconds(times, path) if times else np.zeros(0), np.array(data).reshape(-1, 3))
 
 
 def _parse_xml(path: Path):
@@ -171,7 +168,8 @@ def _parse_xml(path: Path):
         raise ConfigError(KEY, str(path), message=f"{KEY} = {str(path)!r}: not well-formed XML: {exc}") from None
 
 
-def _assemble(t: np.ndarray, llh: np.ndarray, path) -> np.ndarray:
+def _assemble(t: np.ndarray, llh: np.ndarray) -> np.ndarray:
+    """(n, 4) points of times [s] and (n, 3) latitude, longitude, altitude, the longitude unwrapped."""
     pts = np.column_stack([t, llh]) if len(t) else np.zeros((0, 4))
     if len(pts):
         pts[:, 2] = np.unwrap(pts[:, 2])
