@@ -1,4 +1,5 @@
-"""Build hook: compile the ahead-of-time single-run kernel into the package build.
+"""Build hook: compile the ahead-of-time kernels of a single run (``inslab._kernels.aot``:
+the rectangle step loop and the error columns) into the package build.
 
 The metadata lives in pyproject.toml; this file only adds two commands:
 

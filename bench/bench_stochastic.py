@@ -1,15 +1,23 @@
 """Benchmarks of the stochastic part (docs/stochastic.md, "Speed").
 
-    python3 bench/bench_stochastic.py [--quick]
+    python3 bench/bench_stochastic.py [--quick] [--batch-only] [--rounds N] [--threads N]
+                                      [--base DIR]
 
 - covariance of 24 h parked with all 26 random constants and every noise state;
 - covariance of 8 h of cruise with turns (with and without building the reference trajectory,
   which is one noise-free direct run of the ideal computer);
-- the batch kernel (1000 members x 1 h at 0.1 s, rectangle scheme, all cores) without noise,
-  with every noise channel on, with the gyros' ARW + bias instability (the 802M set), and
-  with every sensor's white noise and bias instability (no rate random walk): interleaved
-  rounds, the ratio to the noise-free rate as the median of the per-round ratios (wall and
-  process CPU time; the spread as min/max), with the load average at the start and the end.
+- the batch kernel (1000 members x 1 h at 0.1 s, rectangle scheme, all cores or --threads)
+  without noise, with the gyros' ARW + bias instability (the 802M set: 3 normals per
+  member-step), with every sensor's white noise and bias instability (5 normals) and with
+  every channel (8 normals): interleaved rounds, the ratio to the noise-free rate as the
+  median of the per-round ratios (wall and process CPU time; the spread as min/max), with the
+  load average (/proc/loadavg) at the start and the end.
+
+``--batch-only`` skips the covariance figures. ``--base DIR`` measures the batch kernel side
+by side with another source tree (e.g. ``git archive HEAD | tar -x -C DIR``): every round
+runs each tree in its own process (``PYTHONPATH=DIR/src``, its own numba cache), this tree
+and the base alternately, and reports each tree's ratios and the base's time over this tree's
+per noise set (its median over the rounds, per-round min/max).
 
 Single-threaded BLAS (the small matrices of the covariance analysis lose time to OpenBLAS's
 threads on a shared machine). Prints one JSON object.
@@ -91,44 +99,155 @@ def main(quick=False):
     out["covariance_cruise_8h_given_reference_s"] = best(lambda: covariance(cr, SIGMAS, reference=ref), rep,
                                                           "covariance_cruise_8h_given_reference")
     out["reference_cruise_8h_s"] = best(lambda: L.reference_trajectory(cr, 5.0), rep)
-    members, dur = (200, 600.0) if quick else (1000, 3600.0)
-    sc = Scenario(run=RunSettings(dur, 0.1, 60.0))
-    errs = monte_carlo_errors(SIGMAS, members, 1)
-    keys = member_keys(1, members)
-    steps = members * int(round(dur / 0.1))
-    sets = (("noise_free", NoiseSettings()), ("all_noise", NOISE), ("arw_bias_instability", COMMON),
-            ("white_and_bias_instability", NO_RRW))
-    for name, ns in sets:
-        run_batch(sc.replace(noise=ns), errs[:16], noise_keys=keys[:16])   # compile
-    # interleaved rounds (each round runs the three sets back to back), so that a change of
-    # the machine's load affects the three alike: per-round ratios of wall and CPU time
-    wall = {n: [] for n, _ in sets}
-    cpu = {n: [] for n, _ in sets}
-    rounds = 3 if quick else 5
-    load0 = os.getloadavg()[0]
-    for _ in range(rounds):
-        for name, ns in sets:
-            s = sc.replace(noise=ns)
-            t0, c0 = time.perf_counter(), time.process_time()
-            run_batch(s, errs, noise_keys=keys)
-            wall[name].append(time.perf_counter() - t0)
-            cpu[name].append(time.process_time() - c0)
-    for name, _ in sets:
-        out[f"batch_{name}_member_steps_per_s"] = steps / min(wall[name])
-        out[f"batch_{name}_member_steps_per_cpu_s"] = steps / min(cpu[name])
-    for name in ("all_noise", "arw_bias_instability", "white_and_bias_instability"):
-        rw = np.array(wall["noise_free"]) / np.array(wall[name])
-        rc = np.array(cpu["noise_free"]) / np.array(cpu[name])
-        out[f"batch_{name}_ratio"] = float(np.median(rw))
-        out[f"batch_{name}_ratio_min_max"] = [float(rw.min()), float(rw.max())]
-        out[f"batch_{name}_cpu_ratio"] = float(np.median(rc))
-        out[f"batch_{name}_cpu_ratio_min_max"] = [float(rc.min()), float(rc.max())]
-    out["batch_load_average_start_end"] = [load0, os.getloadavg()[0]]
+    out.update(batch(quick, 3 if quick else 5))
     out.update(CPU)
     out["load_average"] = os.getloadavg()[0]
     print(json.dumps(out, indent=1))
     return out
 
 
+#: the batch kernel's noise sets: name -> (settings, unit normals per member-step)
+SETS = (("noise_free", NoiseSettings(), 0), ("arw_bias_instability", COMMON, 3),
+        ("white_and_bias_instability", NO_RRW, 5), ("all_noise", NOISE, 8))
+
+
+def batch_times(quick, rounds):
+    """Wall and process CPU times [s] of the batch kernel for every noise set of :data:`SETS`,
+    ``rounds`` interleaved rounds (each round runs the sets back to back, so that a change of
+    the machine's load affects them alike): {"wall": {set: [s, ...]}, "cpu": ..., "steps": n}."""
+    members, dur = (200, 600.0) if quick else (1000, 3600.0)
+    sc = Scenario(run=RunSettings(dur, 0.1, 60.0))
+    errs = monte_carlo_errors(SIGMAS, members, 1)
+    keys = member_keys(1, members)
+    for name, ns, _ in SETS:
+        run_batch(sc.replace(noise=ns), errs[:16], noise_keys=keys[:16])   # compile
+    wall = {n: [] for n, _, _ in SETS}
+    cpu = {n: [] for n, _, _ in SETS}
+    for _ in range(rounds):
+        for name, ns, _ in SETS:
+            s = sc.replace(noise=ns)
+            t0, c0 = time.perf_counter(), time.process_time()
+            run_batch(s, errs, noise_keys=keys)
+            wall[name].append(time.perf_counter() - t0)
+            cpu[name].append(time.process_time() - c0)
+    return {"wall": wall, "cpu": cpu, "steps": members * int(round(dur / 0.1))}
+
+
+def batch_figures(t):
+    """The rates and the ratios to the noise-free rate of :func:`batch_times`' result."""
+    out = {}
+    steps = t["steps"]
+    for name, _, _ in SETS:
+        out[f"batch_{name}_member_steps_per_s"] = steps / min(t["wall"][name])
+        out[f"batch_{name}_member_steps_per_cpu_s"] = steps / min(t["cpu"][name])
+    for name, _, normals in SETS[1:]:
+        rw = np.array(t["wall"]["noise_free"]) / np.array(t["wall"][name])
+        rc = np.array(t["cpu"]["noise_free"]) / np.array(t["cpu"][name])
+        out[f"batch_{name}_normals"] = normals
+        out[f"batch_{name}_ratio"] = float(np.median(rw))
+        out[f"batch_{name}_ratio_min_max"] = [float(rw.min()), float(rw.max())]
+        out[f"batch_{name}_cpu_ratio"] = float(np.median(rc))
+        out[f"batch_{name}_cpu_ratio_min_max"] = [float(rc.min()), float(rc.max())]
+    return out
+
+
+def loadavg():
+    """The 1, 5 and 15 min load averages of /proc/loadavg (os.getloadavg elsewhere)."""
+    try:
+        with open("/proc/loadavg") as f:
+            return [float(v) for v in f.read().split()[:3]]
+    except OSError:
+        return list(os.getloadavg())
+
+
+def batch(quick, rounds):
+    """The batch figures of this tree, in this process."""
+    load0 = loadavg()
+    out = batch_figures(batch_times(quick, rounds))
+    out["batch_load_average_start_end"] = [load0, loadavg()]
+    return out
+
+
+def _fail(message):
+    """A usage error: one line on stderr, exit code 2."""
+    print(f"bench_stochastic: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+def _child(tree, quick, rounds, threads):
+    """One process of :func:`side_by_side`: the batch times of the source tree ``tree``."""
+    import subprocess
+
+    env = dict(os.environ, PYTHONPATH=os.path.join(tree, "src"),
+               NUMBA_CACHE_DIR=os.path.join(tree, ".numba-cache-bench"))
+    cmd = [sys.executable, os.path.abspath(__file__), "--batch-child", "--rounds", str(rounds)]
+    cmd += ["--quick"] if quick else []
+    cmd += ["--threads", str(threads)] if threads else []
+    res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800, check=False)
+    if res.returncode != 0:
+        # not a usage error: the child's traceback, exit code 1
+        sys.exit(f"bench_stochastic: the batch run of {tree} failed:\n{res.stderr[-2000:]}")
+    return json.loads(res.stdout)
+
+
+def side_by_side(base, quick, rounds, threads):
+    """This tree and the source tree ``base`` in alternate processes, one round each per
+    process (each process compiles or loads its own kernels first, outside the timing)."""
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    if not os.path.isfile(os.path.join(base, "src", "inslab", "__init__.py")):
+        _fail(f"--base {base!r} is not a source tree of inslab (no src/inslab/__init__.py)")
+    runs = {"this": [], "base": []}
+    loads = []
+    for _ in range(rounds):
+        for name, tree in (("base", base), ("this", here)):
+            loads.append(loadavg())
+            runs[name].append(_child(tree, quick, 1, threads))
+    loads.append(loadavg())
+    out = {"base": os.path.abspath(base), "load_average_per_process": loads}
+    merged = {}
+    for name, rs in runs.items():
+        t = {"wall": {n: [r["wall"][n][0] for r in rs] for n, _, _ in SETS},
+             "cpu": {n: [r["cpu"][n][0] for r in rs] for n, _, _ in SETS}, "steps": rs[0]["steps"]}
+        merged[name] = t
+        out[name] = batch_figures(t)
+        out[name]["times"] = t   # the per-round times, to pool several runs
+    for n, _, normals in SETS:   # base time / this time per round: > 1 when this tree is faster
+        for kind in ("wall", "cpu"):
+            r = np.array(merged["base"][kind][n]) / np.array(merged["this"][kind][n])
+            out[f"speedup_{n}_{kind}"] = float(np.median(r))
+            out[f"speedup_{n}_{kind}_min_max"] = [float(r.min()), float(r.max())]
+    return out
+
+
+def _options(argv):
+    """The command line: flags and the values of --rounds, --threads, --base."""
+    opts = {"quick": "--quick" in argv, "batch_only": "--batch-only" in argv, "child": "--batch-child" in argv,
+            "rounds": None, "threads": 0, "base": None}
+    for key, conv in (("rounds", int), ("threads", int), ("base", str)):
+        flag = "--" + key
+        if flag in argv:
+            i = argv.index(flag)
+            if i + 1 >= len(argv):
+                _fail(f"{flag} needs a value")
+            try:
+                opts[key] = conv(argv[i + 1])
+            except ValueError:
+                _fail(f"{flag} takes {'a directory' if conv is str else 'an integer'}, not {argv[i + 1]!r}")
+    return opts
+
+
 if __name__ == "__main__":
-    main("--quick" in sys.argv)
+    o = _options(sys.argv[1:])
+    if o["threads"]:
+        import numba
+
+        numba.set_num_threads(o["threads"])
+    rounds = o["rounds"] or (3 if o["quick"] else 5)
+    if o["child"]:
+        print(json.dumps(batch_times(o["quick"], rounds)))
+    elif o["base"]:
+        print(json.dumps(side_by_side(o["base"], o["quick"], rounds, o["threads"]), indent=1))
+    elif o["batch_only"]:
+        print(json.dumps(batch(o["quick"], rounds), indent=1))
+    else:
+        main(o["quick"])

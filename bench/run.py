@@ -12,6 +12,7 @@ numba cache. Speed is measured here, never in the unit tests.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import platform
@@ -26,8 +27,12 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
+sys.path.insert(0, str(ROOT / "bench"))
+import startup  # noqa: E402  (bench/startup.py: the start-up figures and their lines of the page)
 #: the version the speed-ups are measured against (before the kernel rework of issue 14)
 DEFAULT_BASE = "946ad9d"
+#: the version the start-up figures are compared with (before issue 26: bench/startup.py)
+STARTUP_BASE = "88902e0"
 
 
 def median_time(fn, repeat):
@@ -136,23 +141,6 @@ def bench_linear(repeat):
     return {"parked_24h_s": t_p, "cruise_2h_s": t_c}
 
 
-def bench_cli(repeat):
-    cmd = [sys.executable, "-m", "inslab.cli"]  # this tree's CLI (PYTHONPATH set by main)
-    cfg = ROOT / "src" / "inslab" / "data" / "default.toml"
-    with tempfile.TemporaryDirectory() as tmp:
-        env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / "numba-cache"), MPLBACKEND="Agg")
-
-        def once():
-            t = time.perf_counter()
-            subprocess.run(cmd + ["run", str(cfg), "--out", str(Path(tmp) / "o")], env=env, check=True,
-                           capture_output=True)
-            return time.perf_counter() - t
-
-        first = once()  # empty numba cache: includes compilation
-        cached = statistics.median([once() for _ in range(repeat)])
-    return {"first_run_s": first, "cached_run_s": cached}
-
-
 def bench_memory():
     """Peak RSS of a fresh process running the 24 h, 0.01 s run (numba cache warm)."""
     # VmHWM (Linux) is the peak RSS of this program's own address space; ru_maxrss would also
@@ -236,17 +224,8 @@ def probe(src: Path, what: str, reps: int, cache: Path) -> list[float]:
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
-def spread(ratios):
-    """Noise of a set of per-round ratios: (max - min) / median."""
-    m = statistics.median(ratios)
-    return (max(ratios) - min(ratios)) / m if m else float("nan")
-
-
-def base_tree(ref: str, tmp: Path) -> Path:
-    """``src/`` of git revision ``ref`` extracted into ``tmp`` (git archive)."""
-    arch = subprocess.run(["git", "-C", str(ROOT), "archive", ref, "src"], check=True, capture_output=True).stdout
-    subprocess.run(["tar", "-x", "-C", str(tmp)], input=arch, check=True)
-    return tmp / "src"
+#: the per-round noise and the base version's tree: written once, in bench/startup.py
+spread, base_tree = startup.spread, startup.base_tree
 
 
 def interleaved(base: Path, cur: Path, what: str, rounds: int, tmp: Path) -> dict:
@@ -335,43 +314,10 @@ def bench_moving(rounds):
             "ratio": (7.2e5 / c) / (8.64e6 / p), "round_ratios": ratios, "noise": spread(ratios)}
 
 
-def bench_cold_start(rounds):
-    """`inslab demo` with an empty numba cache vs with a warm one, interleaved (cold, warm,
-    cold, warm, ...); with the ahead-of-time module (built here when missing) and without it."""
-    from inslab._kernels import aot
-
-    built_s = None
-    if aot.load() is None:
-        t = time.perf_counter()
-        aot.build()
-        built_s = time.perf_counter() - t
-    cmd = [sys.executable, "-m", "inslab.cli", "demo"]
-    res = {"aot_build_s": built_s}
-    with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-
-        def once(cache, extra=None):
-            env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), NUMBA_CACHE_DIR=str(cache), MPLBACKEND="Agg",
-                       **(extra or {}))
-            t = time.perf_counter()
-            p = subprocess.run(cmd + ["--out", str(tmp / "o")], env=env, check=True, capture_output=True, text=True)
-            return time.perf_counter() - t, p.stderr
-
-        for label, extra in (("aot", None), ("jit", {"INSLAB_NO_AOT": "1"})):
-            warm_cache = tmp / f"warm-{label}"
-            once(warm_cache, extra)
-            cold, warm, notice = [], [], ""
-            for r in range(rounds):
-                c, err = once(tmp / f"cold-{label}-{r}", extra)
-                cold.append(c)
-                notice = notice or next((l for l in err.splitlines() if l.startswith("compiling")), "")
-                warm.append(once(warm_cache, extra)[0])
-            ratios = [c / w for c, w in zip(cold, warm)]
-            res[label] = {"cold_s": statistics.median(cold), "warm_s": statistics.median(warm),
-                          "ratio": statistics.median(cold) / statistics.median(warm),
-                          "round_ratios": ratios, "noise": spread(ratios), "notice": notice}
-    res["ratio"] = res["aot"]["ratio"]
-    return res
+def bench_startup(ref, rounds):
+    """Cold and warm `inslab demo` and a cached `inslab run`, this tree and version ``ref``
+    side by side (bench/startup.py)."""
+    return startup.measure(base=ref or None, rounds=rounds, jit_rounds=min(rounds, 3))
 
 
 def bench_alignment(rounds):
@@ -386,7 +332,14 @@ def bench_alignment(rounds):
 
 
 TARGETS = [
-    ("cold `inslab demo` (empty numba cache) / warm `inslab demo`", "cold", "ratio", "<=", 2.0, "ratio"),
+    ("cold `inslab demo` (empty numba cache) / warm `inslab demo`", "startup_this", "ratio", "<=", 1.5, "ratio"),
+    ("the same, CPU time (user + system)", "startup_this_cpu", "ratio", "<=", 1.5, "ratio"),
+    ("cached `inslab run` of the default scenario", "startup_run_this", "run_s", "<=", 1.5, "s"),
+    ("the same, CPU time (user + system)", "startup_run_this", "run_cpu_s", "<=", 1.5, "s"),
+    ("cached `inslab run`: speed-up over the previous version", "startup_run", "speedup", ">=", 1.0, "ratio"),
+    ("the same, CPU time", "startup_run_cpu", "speedup", ">=", 1.0, "ratio"),
+    ("warm `inslab demo`: speed-up over the previous version", "startup_warm", "speedup", ">=", 1.0, "ratio"),
+    ("cold `inslab demo`: speed-up over the previous version", "startup_cold", "speedup", ">=", 1.0, "ratio"),
     ("cruise with turns / parked, steps/s at tau = 0.01 s, one core", "moving", "ratio", ">=", 0.5, "ratio"),
     ("24 h parked at tau = 0.01 s, one core: speed-up over the base version", "base_parked", "speedup", ">=", 1.5,
      "ratio"),
@@ -398,7 +351,6 @@ TARGETS = [
     ("alignment batch, 1000 members x 25 min double gyrocompassing at 0.1 s, exact model, all cores", "alignment",
      "member_steps_per_s", ">=", 100e6, "member-steps/s"),
     ("24 h parked linear solution", "linear", "parked_24h_s", "<=", 0.020, "s"),
-    ("cached `inslab run` of the default scenario", "cli", "cached_run_s", "<=", 2.0, "s"),
     ("peak memory, 24 h at 0.01 s, 10 s output", "memory", "peak_rss_mb", "<=", 300.0, "MB"),
     # measured by bench/dask_cluster.py (docs/scale-out.json, docs/scale-out.md)
     ("local cluster of 2 workers / in-process, Monte Carlo", "dask", "ratio", ">=", 0.8, "x"),
@@ -420,8 +372,6 @@ def fmt(v, unit):
 
 def _noise(res, sec):
     n = (res.get(sec) or {}).get("noise")
-    if n is None and sec == "cold":
-        n = ((res.get("cold") or {}).get("aot") or {}).get("noise")
     return "" if n is None else f"±{50 * n:.0f} %"
 
 
@@ -432,19 +382,29 @@ def write_doc(res, path):
              "repetitions in one run of the script; noise = half the spread (max - min) of the "
              "per-round ratios, relative to their median).", "",
              f"Machine: {m['cpu']}, {m['cores']} cores; Python {m['python']}, NumPy {m['numpy']}, "
-             f"numba {m['numba']}; {m['platform']}. Load while measuring (1-min load average): "
-             f"{m.get('load', 'n/a')}.", "",
+             f"numba {m['numba']}; {m['platform']}. Load while measuring (1, 5, 15 min load averages): "
+             f"{m.get('load', 'n/a')} at the start" + (f", {m['load_end']} at the end" if m.get("load_end") else "")
+             + ".", "",
              ]
     try:
         load1 = float(str(m.get("load", "")).split()[0])
     except (ValueError, IndexError):
         load1 = 0.0
     if load1 > (m.get("cores") or 1):
+        which = "the figures of this run are" if res.get("partial") else "the absolute figures are"
         lines += [f"The machine was shared and loaded (load {load1:.0f} on {m['cores']} cores) while measuring: "
-                  "the absolute figures are slower than on an idle machine and not comparable with their "
-                  "targets (the previous version met them on an idle machine, see the git history of this "
-                  "page; this one is faster by the ratios below); the ratios, measured interleaved, are.", ""]
+                  f"{which} slower than on an idle machine and not comparable with their "
+                  "targets (see the git history of this page for the figures of an idle machine); the ratios, "
+                  "measured interleaved (both sides in the same rounds), are, and a CPU time (user + system) "
+                  "is closer to what an idle machine's wall clock shows than the wall-clock time.", ""]
+    part = res.get("partial")
+    if part:
+        pm = m.get("previous") or {}
+        where = (f", on {pm['cpu']}, {pm.get('cores')} cores" if pm.get("cpu") and pm.get("cpu") != m["cpu"] else "")
+        lines += [f"This run of the script measured only {', '.join(part['measured'])} (load {part['load']}); the "
+                  f"other figures are those of the previous run (load {part['previous_load']}{where}).", ""]
     lines += ["| figure | measured | noise | target | met |", "|---|---:|---:|---:|:---:|"]
+    res = {**res, **startup.sections(res)}
     for label, sec, key, op, target, unit in TARGETS:
         v = (res.get(sec) or {}).get(key)
         if v is None:
@@ -467,22 +427,13 @@ def write_doc(res, path):
         if b:
             lines.append(f"- {label}: {fmt(b['this_s'], 's')} here, {fmt(b['base_s'], 's')} with the base "
                          f"version ({res['base_ref']}), run side by side.")
-    c = res.get("cold")
-    if c:
-        a, j = c["aot"], c["jit"]
-        lines.append(f"- `inslab demo`: warm {fmt(a['warm_s'], 's')}; empty numba cache "
-                     f"{fmt(a['cold_s'], 's')} with the ahead-of-time kernel module, {fmt(j['cold_s'], 's')} "
-                     f"without it (JIT only, ratio {j['ratio']:.2f}; its notice: \"{j['notice']}\")"
-                     + (f"; building the module took {fmt(c['aot_build_s'], 's')}" if c.get("aot_build_s") else "")
-                     + ".")
+    if (res.get("startup") or {}).get("this"):
+        lines += startup.other_figures(res["startup"], fmt)
     if res.get("numpy"):
         lines.append(f"- NumPy twin: {fmt(res['numpy']['numpy_steps_per_s'], 'steps/s')}; kernel on the same "
                      f"scenario {fmt(res['numpy']['kernel_steps_per_s'], 'steps/s')}.")
     if res.get("batch"):
         lines.append(f"- batch with the output columns computed: {fmt(res['batch']['with_output_columns_s'], 's')}.")
-    if res.get("cli"):
-        lines.append(f"- `inslab run` of the default scenario with an empty numba cache: "
-                     f"{fmt(res['cli']['first_run_s'], 's')}.")
     if res.get("linear"):
         lines.append(f"- linear error equations, 2 h cruise: {fmt(res['linear']['cruise_2h_s'], 's')}.")
     lines += ["", "## What bounds the figures", "", NOTES, ""]
@@ -530,16 +481,33 @@ NOTES = """\
   the computers' chain instead of a full RK4 with 4 square roots, 4 divisions and up to 4
   sine/cosine pairs. The remaining gap to the parked rate is the interpolation and the
   truth steps (one per 200 computer steps at 0.01 s).
-- **Cold start**: compiling the single-run kernel and its callees costs several seconds
-  with numba (LLVM optimisation of the whole step loop). `pip install .` compiles it ahead of
-  time into an extension module (numba `pycc`, this CPU; `setup.py`'s `build_py` hook, in the
-  build tree; `python -m inslab._kernels.aot` in a source checkout); with it a first
-  `inslab demo` compiles nothing. The module is used only when its stamp (kernel sources,
-  Python, numba and NumPy versions, host CPU) matches the installed package at run time: if
-  pip's isolated build environment got another numba or NumPy than the installed ones, or the
-  wheel moved to another CPU, the JIT kernel runs. Without it the CLI says so on one line, with the
-  expected time (of an idle machine: under load it takes longer). The remaining warm time is Python imports (pint with its optional-module
-  probes, matplotlib, numba) and writing the three plots.
+- **Cold start**: compiling the kernels of a single run costs several seconds with numba
+  (LLVM optimisation of the whole step loop), and calling any JIT kernel, even one loaded from
+  numba's cache, first sets up numba's compiler (~150 modules, ~0.5 s). `pip install .`
+  compiles every kernel a default run calls ahead of time into one extension module (numba
+  `pycc`, this CPU; `inslab._kernels.aot.AOT_KERNELS`: the rectangle step loop
+  `twin_chunk_rect` and, for one member, the error columns `error_columns`; `setup.py`'s
+  `build_py` hook, in the build tree; `python -m inslab._kernels.aot` in a source checkout):
+  with it a first `inslab demo` compiles nothing and never starts numba's compiler, so cold and
+  warm take the same time (`tests/test_kernel_aot.py` runs `inslab demo` and `inslab run` on an
+  empty numba cache and checks that nothing is written there). The module is used only when its
+  stamp (kernel sources, Python, numba and NumPy versions, host CPU) matches the installed
+  package at run time: if pip's isolated build environment got another numba or NumPy than the
+  installed ones, or the wheel moved to another CPU, the JIT kernels run. Without it the CLI
+  says so on one line, with the expected time (of an idle machine: under load it takes longer).
+- **Start-up** (issue 26): a command imports only what it uses. `import inslab.cli` imports
+  no NumPy; `inslab run` imports no SciPy subpackage (the exact platform's rotations import
+  `scipy.spatial` when they are computed), no Dask, babel or uncertainties (pint probes for
+  them at import: `inslab._pint` imports pint with them hidden), and matplotlib only to draw
+  its plots (`tests/test_startup.py`). pint's registry is built from a disk cache of its parsed
+  definitions (~0.2 s -> ~0.03 s; `INSLAB_UNIT_CACHE`, in the user's cache folder by default;
+  a broken cache falls back to parsing). What is left of a warm `inslab run` is the import of
+  numba (its decorators: the kernel modules are imported even when the compiled module runs
+  them), matplotlib, pint, pydantic, typer and rich, and drawing the three plots (about 0.5 s
+  on an idle machine, a third of it the constrained layout's extra pass). The start-up figures
+  are measured with Python's bytecode cached (in a temporary `PYTHONPYCACHEPREFIX`), as in an
+  installed package; the machine sets `PYTHONDONTWRITEBYTECODE`, which would add the
+  compilation of every inslab module to each run, on both sides alike.
 - **Batch**: the truth and the ideal solution once per step (`shared_chunk`), then the
   members (`members_chunk_rect`) in blocks of 8, each block's states, factors and Newton
   pairs in one flat structure-of-arrays buffer: LLVM vectorises the loop over the block's
@@ -558,6 +526,11 @@ def main(argv=None):
                     help="only the direct-simulation kernels against --base (all, or the FIGUREs named: "
                          + ", ".join(f[0] for f in KERNEL_FIGURES) + "); prints a table, writes nothing")
     ap.add_argument("--rounds", type=int, help="interleaved rounds (default 3 with --quick, else 5)")
+    ap.add_argument("--startup-base", default=STARTUP_BASE,
+                    help="git revision the start-up figures are compared with ('' for none; bench/startup.py)")
+    ap.add_argument("--only", nargs="+", metavar="FIGURE",
+                    help="measure only these sections (startup, moving, base, twin, numpy, batch, alignment, "
+                         "linear, memory); the other figures are kept from the previous run's JSON")
     a = ap.parse_args(argv)
     if a.kernels is not None:
         bad = sorted(set(a.kernels) - {f[0] for f in KERNEL_FIGURES})
@@ -573,31 +546,50 @@ def main(argv=None):
         print(f"wrote {a.out}")
         return
     repeat = 2 if a.quick else 5
-    rounds = 3 if a.quick else 5
+    rounds = a.rounds or (3 if a.quick else 5)
     os.environ["PYTHONPATH"] = str(ROOT / "src")  # every subprocess runs this tree's code
     res = {"machine": machine(), "base_ref": a.base}
     try:
         res["machine"]["load"] = " ".join(f"{x:.1f}" for x in os.getloadavg())
     except OSError:
         pass
-    steps = [("cold", lambda: bench_cold_start(rounds)), ("moving", lambda: bench_moving(rounds)),
-             ("base", lambda: bench_against_base(a.base, rounds)), ("twin", lambda: bench_twin(repeat)),
-             ("numpy", lambda: bench_numpy_ratio(repeat)), ("batch", lambda: bench_batch(repeat)),
-             ("alignment", lambda: bench_alignment(rounds)),
-             ("linear", lambda: bench_linear(repeat)), ("cli", lambda: bench_cli(repeat))]
-    for name, fn in steps:
+    steps = {"startup": lambda: bench_startup(a.startup_base, rounds), "moving": lambda: bench_moving(rounds),
+             "base": lambda: bench_against_base(a.base, rounds), "twin": lambda: bench_twin(repeat),
+             "numpy": lambda: bench_numpy_ratio(repeat), "batch": lambda: bench_batch(repeat),
+             "alignment": lambda: bench_alignment(rounds),
+             "linear": lambda: bench_linear(repeat), "memory": bench_memory}
+    if a.only:
+        bad = sorted(set(a.only) - set(steps))
+        if bad:
+            ap.error(f"--only: unknown figure(s) {', '.join(bad)}; expected some of {', '.join(steps)}")
+        prev_path = Path(a.out).with_suffix(".json")
+        try:
+            prev = json.loads(prev_path.read_text())
+        except (OSError, ValueError):
+            ap.error(f"--only: {prev_path} (the previous run's figures) is missing or not JSON; run without --only")
+        pm = prev.get("machine", {})
+        pm = pm.get("previous", pm) if prev.get("partial") else pm  # the run the kept figures come from
+        res = {**prev, "machine": dict(res["machine"], previous=pm),
+               "partial": {"measured": list(a.only), "load": res["machine"].get("load", "n/a"),
+                           "previous_load": pm.get("load", "n/a")}}
+    for name, fn in steps.items():
+        if a.only and name not in a.only:
+            continue
         print(f"measuring {name} ...", flush=True)
         res[name] = fn()
         print(json.dumps(res[name], indent=1), flush=True)
-    res["base_parked"] = res["base"]["parked"]
-    res["base_batch"] = res["base"]["batch"]
-    res["memory"] = bench_memory()
-    print(res["memory"])
+    if "base" in res:
+        res["base_parked"] = res["base"]["parked"]
+        res["base_batch"] = res["base"]["batch"]
+    for old in ("cold", "cli"):  # the start-up figures of the versions before bench/startup.py
+        res.pop(old, None)
     scale = ROOT / "docs" / "scale-out.json"  # written by bench/dask_cluster.py (slow; run separately)
     if scale.exists():
         sj = json.loads(scale.read_text())
         res["dask"] = sj.get("speed_alternated") or sj.get("speed")
         res["dask_memory"] = sj.get("memory") or sj.get("memory_replay")
+    with contextlib.suppress(OSError):
+        res["machine"]["load_end"] = " ".join(f"{x:.1f}" for x in os.getloadavg())
     write_doc(res, a.out)
     from inslab.io import write_json
 

@@ -52,6 +52,52 @@ def test_log_polynomial_against_numpy_log1p():
     assert err(bad) > 6e-8
 
 
+def test_radius_conversion_is_the_unsigned_one_and_within_the_definitions_error():
+    """The kernels' float32 radius^2 -2 ln u, u = (hi + 0.5) 2^-32 (noise._radius2_32), takes
+    1 - u from ~hi converted as a signed int32 (one AVX2 instruction) where it is used (u >=
+    1/sqrt 2, so ~hi < 2^31): the same bits as the unsigned conversion of the version before,
+    written out here with np.float32 of the unsigned value, on every hi of the 2^21 around
+    the switch to that branch, the 2^20 smallest and largest, and 2^22 random ones; and within
+    4e-7 relative of the float64 definition (np.log) on all of them. A signed conversion of hi
+    itself (wrong above 2^31) fails both."""
+    from numba import njit
+    from inslab.noise import generator as g
+
+    @njit(cache=False)
+    def unsigned_version(hi, out):
+        for n in range(hi.shape[0]):   # noise._radius2_32 of the version before, verbatim
+            h = hi[n]
+            f = g._fma32(np.float32(h), g._U32_SCALE, g._U32_HALF)
+            b = np.uint32(g._f32_bits(f) + g._LOG_OFFSET32)
+            e = np.int32(np.int32(b >> g._S23_32) - g._BIAS32)
+            x = g._bits_f32(np.uint32((b & g._MANTISSA32) + g._SQRTH_BITS32)) - g._ONE32
+            v = g._fma32(np.float32(np.uint32(h ^ g._ALL32)), g._U32_SCALE, g._U32_HALF)
+            x = -v if e == 0 else x
+            z = x * x
+            p = g._fma32(g._fma32(g._fma32(g._fma32(g._fma32(g._fma32(g._LR0, x, g._LR1), x, g._LR2), x, g._LR3),
+                                           x, g._LR4), x, g._LR5), x, g._LR6)
+            out[n] = g._fma32(np.float32(e), g._M2LN2_32, g._fma32(x * z, p, g._fma32(g._MTWO32, x, z)))
+
+    @njit(cache=False)
+    def kernel(hi, out):
+        for n in range(hi.shape[0]):
+            out[n] = g._radius2_32(hi[n])
+
+    switch = int(2.0 ** 32 / math.sqrt(2.0))
+    hi = np.concatenate([np.arange(switch - 2 ** 20, switch + 2 ** 20), np.arange(2 ** 20),
+                         np.arange(2 ** 32 - 2 ** 20, 2 ** 32),
+                         np.random.default_rng(8).integers(0, 2 ** 32, 2 ** 22)]).astype(np.uint32)
+    got, old = np.empty(hi.size, np.float32), np.empty(hi.size, np.float32)
+    kernel(hi, got)
+    unsigned_version(hi, old)
+    np.testing.assert_array_equal(got.view(np.uint32), old.view(np.uint32))
+    # radius^2 within 4e-7 relative (measured 3.6e-7: float32 roundings of the polynomial's
+    # steps; the radius then within 2e-7 plus its square root's 6e-8, inside the 3e-7 of
+    # test_kernel_generator_equals_numpy_implementation's bound)
+    ref = -2.0 * np.log((hi.astype(np.float64) + 0.5) * 2.0 ** -32)
+    assert np.max(np.abs(got / ref - 1.0)) < 4e-7
+
+
 def test_kernel_generator_equals_numpy_implementation():
     keys = nz.member_keys(7, 2)
     steps = np.arange(100_000, dtype=np.int64) * 7919 % 1000003
@@ -166,6 +212,38 @@ def test_block_draws_equal_the_scalar_normals_from_any_first_step():
                         ref = nz.normals_kernel(int(keys[j, 0]), int(keys[j, 1]), k + np.arange(nz.BLOCK_STEPS),
                                                 np.full(nz.BLOCK_STEPS, c))
                         np.testing.assert_array_equal(got[:, j].astype(float), ref)
+
+
+@pytest.mark.parametrize("k_start", [0, 29, nz.ALIGNMENT_STEP0 + 7])
+def test_block_fill_of_every_pair_range_equals_the_scalar_normals(k_start):
+    """Every contiguous range of channel pairs that block_setup/block_fill can be asked to draw
+    (first pair 0-3, 1-4 pairs: the 802M set draws pairs 0-1, every sensor's white noise and
+    bias instability 0-2, every channel 0-3, the accelerometers alone 1-2, the rate random
+    walk alone 2-3), from a step on and off the 16-step grid and in the alignment's range of
+    the stream: each drawn channel of two consecutive fills equals noise.normal (the scalar
+    definition's kernel evaluation, what step_terms and the member kernels use) bit for bit,
+    for every member of the block, and the pairs outside the range stay exactly zero."""
+    B = 8
+    keys = nz.member_keys(2026, B)
+    kk = np.concatenate([keys[:, 0], keys[:, 1]])
+    L = nz.BLOCK_STEPS * B
+    steps = np.arange(2 * nz.BLOCK_STEPS)
+    ref = {(j, c): nz.normals_kernel(int(keys[j, 0]), int(keys[j, 1]), k_start + steps, np.full(steps.size, c))
+           for j in range(B) for c in range(nz.N_STEP_CHANNELS)}
+    for p0 in range(nz.W_PAIRS):
+        for npr in range(1, nz.W_PAIRS - p0 + 1):
+            Z, D, hi, lo, WA, WB = nz.block_work(npr, B)
+            nz.block_setup(kk, B, p0, npr, k_start, Z, D)
+            for fill in range(2):
+                nz.block_fill(Z, D, hi, lo, WA, WB, p0, B)
+                s = slice(fill * nz.BLOCK_STEPS, (fill + 1) * nz.BLOCK_STEPS)
+                for c in range(nz.N_STEP_CHANNELS):
+                    got = (WB if c % 2 else WA)[c // 2 * L:c // 2 * L + L].reshape(nz.BLOCK_STEPS, B)
+                    if not p0 <= c // 2 < p0 + npr:
+                        assert not got.any(), (p0, npr, c)
+                        continue
+                    for j in range(B):
+                        np.testing.assert_array_equal(got[:, j].astype(float), ref[j, c][s], err_msg=f"{p0, npr, c, j}")
 
 
 @pytest.mark.parametrize("group", [None] + list(GROUP_SETS))

@@ -51,6 +51,10 @@ PANELS = {
 }
 
 
+#: the run figures' axes box [fraction of the figure] (8 x 4.5 in)
+RUN_MARGINS = {"left": 0.13, "right": 0.98, "bottom": 0.12, "top": 0.89}
+
+
 def plot_errors(result, outdir=None, title: str | None = None):
     """Figures of the position, velocity and angle errors of a :class:`~inslab.Result`.
 
@@ -75,7 +79,11 @@ def plot_errors(result, outdir=None, title: str | None = None):
         title = "errors from: " + (", ".join(nz) if nz else "no error factor")
     figs = {}
     for name, (heading, series, ylabel) in PANELS.items():
-        fig, ax = _subplots(to_file, figsize=(8, 4.5), layout="constrained")
+        # fixed margins, not the constrained layout (~0.1 s of each figure's ~0.3 s): the room
+        # they leave fits 7-character tick labels and the title (tests/test_plot.py checks every
+        # text inside the figure for tiny, huge and negative errors)
+        fig, ax = _subplots(to_file, figsize=(8, 4.5))
+        fig.subplots_adjust(**RUN_MARGINS)
         for col, label, color in series:
             y = np.asarray(result.columns[col])
             ax.plot(t, y, label=f"{label}  (final {y[-1]:+.4g})", color=color, lw=1.6)

@@ -25,9 +25,8 @@ import math
 import re
 from typing import NamedTuple
 
-import pint
-
 from inslab._exceptions import ConfigError
+from inslab._pint import import_pint, make_registry
 from inslab.earth import STANDARD_GRAVITY
 
 __all__ = [
@@ -41,8 +40,10 @@ __all__ = [
     "format_quantity",
 ]
 
-#: the package's unit registry (use it for every pint quantity inside inslab)
-ureg = pint.UnitRegistry()
+pint = import_pint()  # without its optional-module probes (inslab._pint)
+#: the package's unit registry (use it for every pint quantity inside inslab); its parsed
+#: definitions come from a disk cache when they can (:func:`inslab._pint.make_registry`)
+ureg = make_registry()
 #: quantity constructor of :data:`ureg`
 Q_ = ureg.Quantity
 
@@ -216,18 +217,20 @@ def _magnitude_in(q, unit: str) -> float:
     return mag * factor
 
 
-def _finite(x, key: str, text, dimension: str) -> float:
-    """``x`` as a finite float, else a ConfigError naming ``key`` (infinite, NaN, beyond double
-    precision, or a non-zero value that underflows to 0)."""
-    finite = "a finite " + expected_text(dimension).split(" ", 1)[1]
+def _finite(x, key: str, text, expected: str, finite: str | None = None) -> float:
+    """``x``, the SI value read from ``text``, as a finite float, else a ConfigError naming
+    ``key``: beyond double precision, infinite or NaN (``finite``: what is expected then, default
+    ``expected``), or zero where ``text`` writes a non-zero number (it underflowed: ``"1e-400 s"``
+    as written, or ``"1e-320 ug**2/Hz"`` once in SI). :func:`parse_quantity` and the ``[noise]``
+    figures (:func:`inslab.config.noise_tables._noise_quantity`) check their values with it."""
     try:
         x = float(x)
     except OverflowError:
-        raise ConfigError(key, text, finite, got=_TOO_LARGE) from None
+        raise ConfigError(key, text, finite or expected, got=_TOO_LARGE) from None
     if not math.isfinite(x):
-        raise ConfigError(key, text, finite, got=f"{x}")
+        raise ConfigError(key, text, finite or expected, got=f"{x}")
     if _underflowed(x, text):
-        raise ConfigError(key, text, expected_text(dimension), got=_TOO_SMALL)
+        raise ConfigError(key, text, expected, got=_TOO_SMALL)
     return x
 
 
@@ -274,29 +277,30 @@ def parse_quantity(text, dimension: str, key: str) -> float:
     """
     if dimension not in DIMENSIONS:
         raise ValueError(f"unknown dimension {dimension!r}; expected one of {', '.join(DIMENSIONS)}")
+    expected = expected_text(dimension)
+    finite = "a finite " + expected.split(" ", 1)[1]
     if isinstance(text, bool):
-        raise ConfigError(key, text, expected_text(dimension), got="a boolean")
+        raise ConfigError(key, text, expected, got="a boolean")
     if isinstance(text, (int, float)):
         if dimension == "ratio":
-            return _finite(text, key, text, dimension)
-        raise ConfigError(key, text, expected_text(dimension),
+            return _finite(text, key, text, expected, finite)
+        raise ConfigError(key, text, expected,
                           got="a number without units (write the value as a string with its "
                               "unit)")
     q = _parse_text(text, key, dimension)
     kind = quantity_kind(q)
     if kind == "number" and dimension == "ratio":
-        return _finite(q, key, text, dimension)
+        return _finite(q, key, text, expected, finite)
     if kind == "number":
-        raise ConfigError(key, text, expected_text(dimension),
+        raise ConfigError(key, text, expected,
                           got="a number without units (add the unit)")
     try:
         if kind == dimension:
-            return _finite(_magnitude_in(q, DIMENSIONS[dimension].si_unit), key, text, dimension)
+            return _finite(_magnitude_in(q, DIMENSIONS[dimension].si_unit), key, text, expected, finite)
         if kind == "mass" and dimension == "acceleration":
-            return _finite(_magnitude_in(q, "gram") * STANDARD_GRAVITY, key, text, dimension)
+            return _finite(_magnitude_in(q, "gram") * STANDARD_GRAVITY, key, text, expected, finite)
     except OverflowError:  # a conversion beyond double precision
-        raise ConfigError(key, text, "a finite " + expected_text(dimension).split(" ", 1)[1],
-                          got=_TOO_LARGE) from None
+        raise ConfigError(key, text, finite, got=_TOO_LARGE) from None
     raise ConfigError(key, text, expected_text(dimension), got=_kind_noun(kind))
 
 

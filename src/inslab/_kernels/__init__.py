@@ -15,7 +15,7 @@ import os
 #: typical first compilation of each kernel with its callees [s] (bench/run.py, one core of
 #: the machine of docs/performance.md); used only for the notice
 COMPILE_SECONDS = {"twin_chunk_rect": 6.0, "twin_chunk": 8.0, "shared_chunk": 6.0,
-                   "members_chunk_rect": 8.0, "members_chunk": 9.0, "geo_chunk": 7.0}
+                   "members_chunk_rect": 8.0, "members_chunk": 9.0, "geo_chunk": 7.0, "error_columns": 3.0}
 
 _notify = None
 

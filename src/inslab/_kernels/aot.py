@@ -1,35 +1,54 @@
-"""Ahead-of-time compilation of the single-run kernel (``inslab demo``, ``inslab run``).
+"""Ahead-of-time compilation of the kernels a default run calls (``inslab demo``, ``inslab run``).
 
-``python -m inslab._kernels.aot`` compiles :func:`inslab._kernels.twin.twin_chunk_rect` (the
-rectangle scheme, one member: the default scenario and most single runs) with numba's
-``pycc`` into the extension module ``inslab/_kernels/_aot*.so``, for this machine's CPU. A
-first run then starts without compiling it (the other kernels still compile on first use
-and are cached by numba). It is a build step: run it after installing or after changing the
-kernels' code.
+``python -m inslab._kernels.aot`` compiles the kernels of :data:`AOT_KERNELS` with numba's
+``pycc`` into the extension module ``inslab/_kernels/_aot*.so``, for this machine's CPU:
 
-The module is used only when its stamp (a hash of the kernels' source files) matches the
-sources it is loaded with; otherwise the JIT kernel runs (:func:`load`). Its results are the
-JIT kernel's bit for bit (no fast-math; the fused multiply-adds are explicit), which
-``tests/test_kernel_aot.py`` checks when the module is built.
+- :func:`inslab._kernels.twin.twin_chunk_rect` (the rectangle scheme, one member: the
+  default scenario and most single runs);
+- :func:`inslab._kernels.columns.error_columns` (the error columns of the output), used for
+  runs of one member (compiled without ``parallel``: its loop over the members is serial in
+  the module, so several members take the JIT kernel, which runs them in parallel).
+
+A default run then compiles nothing, and numba's compiler (its target context, ~0.5 s of
+imports and set-up) is never started: the module's functions are plain CPython extension
+functions. The other kernels still compile on first use and are cached by numba. It is a
+build step: run it after installing or after changing the kernels' code.
+
+The module is used only when its stamp (a hash of the kernels' source files, the versions,
+the CPU) matches the sources it is loaded with; otherwise the JIT kernels run (:func:`load`).
+Its results are the JIT kernels' bit for bit (no fast-math; the fused multiply-adds are
+explicit), which ``tests/test_kernel_aot.py`` checks when the module is built.
 """
 from __future__ import annotations
 
 import hashlib
+import importlib
 import os
 import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-#: the files whose code the module compiles (twin_chunk_rect and its building blocks)
-SOURCES = ("twin.py", "truth.py", "computer.py", "layout.py", "geodesy.py")
+#: the files whose code the module compiles (the kernels of AOT_KERNELS and their building blocks)
+SOURCES = ("twin.py", "truth.py", "computer.py", "layout.py", "geodesy.py", "columns.py")
 STAMP = HERE / "_aot_stamp.txt"
 MODULE = "_aot"
 
-# the argument types of twin_chunk as simulation.run_direct passes them
+# the argument types of the kernels as their callers pass them
 _A1 = "f8[::1]"
 _A2 = "f8[:, ::1]"
+_A3 = "f8[:, :, ::1]"
+#: twin_chunk_rect, as simulation.run_direct passes its arguments (mechanization/orthodromic.py)
 SIGNATURE = ("void(i8, i8, f8, {a2}, {a1}, i8[::1], i8, {a2}, {a1}, {a1}, {a1}, {a1}, i8[::1], "
              "{a1}, {a1}, {a2}, {a2}, i8)").format(a1=_A1, a2=_A2)
+#: error_columns(E_true, E_comp, h, ideal, m_r, n_r, real, alpha, a_off, out), as
+#: mechanization.orthodromic._error_columns_kernel passes them (every array C-contiguous)
+COLUMNS_SIGNATURE = "void({a1}, {a1}, {a1}, {a3}, {a1}, {a1}, {a3}, {a3}, i8, {a3})".format(a1=_A1, a3=_A3)
+
+#: the kernels compiled ahead of time: name -> (its module under inslab._kernels, signature)
+AOT_KERNELS = {
+    "twin_chunk_rect": ("twin", SIGNATURE),
+    "error_columns": ("columns", COLUMNS_SIGNATURE),
+}
 
 
 def source_stamp() -> str:
@@ -51,17 +70,27 @@ def source_stamp() -> str:
     return h.hexdigest()
 
 
+_STAMPS = {}
+
+
+def _current_stamp() -> str:
+    """:func:`source_stamp`, computed once per process (it reads the sources and asks LLVM
+    for the CPU)."""
+    if "stamp" not in _STAMPS:
+        _STAMPS["stamp"] = source_stamp()
+    return _STAMPS["stamp"]
+
+
 def build(target_cpu: str = "host", verbose: bool = False) -> Path:
     """Compile the module next to the sources; returns its path."""
     from numba.pycc import CC
-
-    from inslab._kernels import twin
 
     cc = CC(MODULE, __name__)
     cc.output_dir = str(HERE)
     cc.target_cpu = target_cpu
     cc.verbose = verbose
-    cc.export("twin_chunk_rect", SIGNATURE)(twin.twin_chunk_rect.py_func)
+    for name, (module, signature) in AOT_KERNELS.items():
+        cc.export(name, signature)(_jit(name).py_func)
     STAMP.unlink(missing_ok=True)
     cc.compile()
     STAMP.write_text(source_stamp() + "\n")
@@ -75,7 +104,7 @@ def load():
     if os.environ.get("INSLAB_NO_AOT"):
         return None
     try:
-        if STAMP.read_text().strip() != source_stamp():
+        if STAMP.read_text().strip() != _current_stamp():
             return None
         from inslab._kernels import _aot  # noqa: F401  (built by build())
     except (OSError, ImportError):
@@ -83,17 +112,21 @@ def load():
     return _aot
 
 
+def _jit(name: str):
+    """The numba (JIT) dispatcher of kernel ``name`` of :data:`AOT_KERNELS`."""
+    module = AOT_KERNELS[name][0]
+    return getattr(importlib.import_module(f"inslab._kernels.{module}"), name)
+
+
 _KERNELS = {}
 
 
 def kernel(name: str):
-    """The kernel ``name`` of :mod:`inslab._kernels.twin`: the compiled module's when it is
-    built from the current sources and has it, else the numba (JIT) dispatcher."""
+    """The kernel ``name`` of :data:`AOT_KERNELS`: the compiled module's when it is built
+    from the current sources and has it, else the numba (JIT) dispatcher."""
     if name not in _KERNELS:
-        from inslab._kernels import twin
-
         mod = load()
-        _KERNELS[name] = getattr(mod, name, None) or getattr(twin, name)
+        _KERNELS[name] = getattr(mod, name, None) or _jit(name)
     return _KERNELS[name]
 
 

@@ -33,8 +33,10 @@ compensation. ``initial_covariance`` adds a source ``"initial"``: a given covari
 
 Discretisation: parked (F, B constant), exactly on the output interval: the matrix exponential
 of F with B appended, and Van Loan's exponential of [[-A, G Q G^T], [0, A^T]] dt for each noise
-group (one expm per output interval), then every output time from powers of the transition by
-repeated doubling (no step loop). Moving: along the reference trajectory of the direct run
+group (one expm per output interval), then every output time by one step of the time-invariant
+recursions S <- Phi S + Gamma, P <- Phi_z P Phi_z^T + Q_d in a numba kernel that forms only
+the output rows' variances; S and the groups' dx covariances on first use
+(:mod:`.covariance_parked`). Moving: along the reference trajectory of the direct run
 (the same truth), the sensitivity and the covariance ODE P' = A P + P A^T + G Q G^T by the
 classical RK4 method with steps of up to 10 s, the reference sampled at the steps' ends and
 middles (:func:`propagate_moving`, a numba kernel;
@@ -74,14 +76,19 @@ from inslab.errormodel.covariance_sources import (  # noqa: F401  (re-exported)
 )
 from inslab.errormodel.covariance_result import (  # noqa: F401  (re-exported)
     CovarianceResult,
+    Deferred,
     ENVELOPE_PANELS,
     BUDGET_COLUMNS,
     plot_covariance,
 )
+from inslab.errormodel.covariance_parked import (  # noqa: F401  (re-exported)
+    ParkedSystem,
+    _parked,
+    parked_series,
+)
 from inslab.errormodel.covariance_moving import (  # noqa: F401  (re-exported)
     MAX_INTERVAL,
     CORRELATION_STEP_FRACTION,
-    _parked,
     _lyap,
     _sens,
     _stage,

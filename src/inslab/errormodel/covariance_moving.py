@@ -1,24 +1,16 @@
-"""Covariance along a moving reference: the parked closed-form propagation, the RK4 Lyapunov
-and sensitivity kernels (numba), the groups of noise kernels, the start's cross terms."""
+"""Covariance along a moving reference: the RK4 Lyapunov and sensitivity kernels (numba), the
+groups of noise kernels, the start's cross terms (the parked propagation:
+:mod:`.covariance_parked`)."""
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
-from scipy.linalg import expm
 
 from inslab.errormodel import models as M
 from inslab.errors import N_ERROR_PARAMS, ErrorFactors
 from inslab.scenario import Scenario
-from inslab.errormodel._propagation import (
-    _powers_apply,
-    _psd_factor,
-    _rows_times,
-    _series_variance,
-    van_loan,
-)
 from inslab.errormodel.covariance_sources import (
     CovarianceStart,
-    N_COL,
     ROWS,
     _constant_variance,
     noise_groups,
@@ -29,52 +21,6 @@ from inslab.errormodel.covariance_sources import (
 MAX_INTERVAL = 10.0
 #: the covariance step is at most this fraction of the shortest correlation time
 CORRELATION_STEP_FRACTION = 0.1
-
-
-def _parked(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, model: M.LinearModel,
-            start: "CovarianceStart", extras: dict | None = None):
-    ref0 = model.reference_initial(scenario)
-    Fm, Bm, G = model.F(ref0), start.input_matrix(model.B(ref0)), start.initial_matrix(model.initial_matrix(ref0))
-    Hc = model.output_rows(ref0)
-    dt = scenario.run.output_interval
-    n = t_out.size
-    m = model.n_state
-    # constants: [dx; e]' = [[F, B], [0, 0]] [dx; e] -> one exponential
-    A = np.zeros((m + N_ERROR_PARAMS, m + N_ERROR_PARAMS))
-    A[:m, :m] = Fm
-    A[:m, m:] = Bm
-    E = expm(A * dt)
-    Phi, Gam = E[:m, :m], E[:m, m:]
-    W = _powers_apply(Hc, Phi, n)                    # H Phi^j
-    # S_j = Phi^j G + sum_(i<j) Phi^i Gamma  ->  H S_j
-    HS = _rows_times(W, G)
-    HS[1:] += np.cumsum(_rows_times(W[:-1], Gam), axis=0)
-    variance = _constant_variance(HS, sigmas)
-    for grp in start.groups:
-        Az, Qc = grp.continuous(Fm)
-        Phz, Qd = van_loan(Az, Qc, dt)
-        Hz = np.zeros((N_COL, grp.nz))
-        Hz[:, :m] = Hc
-        v = _series_variance(_powers_apply(Hz, Phz, n), grp.initial(), Qd)
-        variance[grp.name] = {c: v[:, i] for i, c in enumerate(ROWS)}
-        if extras is not None:
-            # the full dx covariance and Cov(dx(t), dx(0)) = [Phi^j P0] on dx
-            Wm = _powers_apply(np.eye(grp.nz)[:m], Phz, n)          # (n, m, nz): the dx rows of Phi^j
-            P0 = grp.initial()
-            X = _rows_times(Wm, _psd_factor(P0))
-            P = np.einsum("tik,tjk->tij", X, X)
-            Xq = _rows_times(Wm[:-1], _psd_factor(Qd))
-            P[1:] += np.cumsum(np.einsum("tik,tjk->tij", Xq, Xq), axis=0)
-            extras.setdefault("noise_covariance", {})[grp.name] = 0.5 * (P + P.transpose(0, 2, 1))
-            extras.setdefault("cross", {})[grp.name] = _rows_times(Wm, P0[:, :m])
-    # S at the output times (for the API)
-    Pw = _powers_apply(np.eye(m), Phi, n)
-    S = _rows_times(Pw, G)
-    S[1:] += np.cumsum(_rows_times(Pw[:-1], Gam), axis=0)
-    S[:, :, sigmas.packed() == 0.0] = 0.0   # as the moving method: only the random constants
-    if extras is not None:
-        extras["rows"] = np.broadcast_to(Hc, (n,) + Hc.shape).copy()
-    return variance, S, {}
 
 
 # -- propagation: moving ----------------------------------------------------------------------
@@ -352,7 +298,7 @@ def _moving(scenario: Scenario, sigmas: ErrorFactors, t_out: np.ndarray, referen
     noise_cov = {}
     for g, grp in enumerate(groups):
         P = P_out[:, g]
-        v = np.einsum("tci,tij,tcj->tc", Hc, P, Hc)
+        v = np.sum((Hc @ P) * Hc, axis=2)             # diag(H P H^T) per output (a batched product)
         variance[grp.name] = {c: np.clip(v[:, i], 0.0, None) for i, c in enumerate(ROWS)}
         noise_cov[grp.name] = P
     if extras is not None:
@@ -374,19 +320,20 @@ def start_cross_moving(Fr, Fl, h, stride, groups, every, n_out) -> dict:
         X = P0[:, :m].copy()
         res = np.zeros((n_out, m, m))
         res[0] = X[:m]
-        if not np.any(P0):
+        if not np.any(X):
+            # X' = A X from X(0) = 0 stays 0 (the stationary start: dx(0) is not correlated)
             out[grp.name] = res
             continue
         st_rows, st_lam, _ = grp.states()
         lam = np.asarray(st_lam, dtype=float)[:, None]
-        rows = list(st_rows)
+        E = np.zeros((m, len(st_rows)))          # the states' entry into dx (a row may take several)
+        for a, r in enumerate(st_rows):
+            E[r, a] += 1.0
 
         def deriv(Fm, Y):
             d = np.empty_like(Y)
-            d[:m] = Fm @ Y[:m]
-            if rows:
-                np.add.at(d, rows, Y[m:])
-                d[m:] = lam * Y[m:]
+            d[:m] = Fm @ Y[:m] + E @ Y[m:]
+            d[m:] = lam * Y[m:]
             return d
 
         for k in range(n_steps):

@@ -10,6 +10,22 @@ from inslab.scenario import Scenario
 from inslab.errormodel.covariance_sources import COLUMNS, VarianceTable, constant_sources
 
 
+class Deferred:
+    """A value computed on first use: ``Deferred(f).value()`` is ``f()`` (called once),
+    ``Deferred(other, key).value()`` is ``other.value()[key]``."""
+
+    def __init__(self, source, key=None):
+        self._source, self._key = source, key
+        self._done, self._value = False, None
+
+    def value(self):
+        if not self._done:
+            v = self._source.value() if isinstance(self._source, Deferred) else self._source()
+            self._value = v if self._key is None else v[self._key]
+            self._done = True
+        return self._value
+
+
 @dataclass
 class CovarianceResult(VarianceTable):
     """The covariance analysis of a scenario.
@@ -33,17 +49,19 @@ class CovarianceResult(VarianceTable):
     sensitivity : numpy.ndarray
         (n_out, n, 26) S = d dx / d e at the output times, n the size of the system model's
         dx (8 orthodromic, 7 geographic); the columns of constants with a zero sigma are zero
-        (not computed).
+        (not computed). Parked ("expm"), this, :attr:`dx_covariance` and :attr:`start_cross`
+        are computed on first use (one more run of the recursion that gave the variances).
     noise_covariance : dict of str to numpy.ndarray
         Per noise kind (and ``"initial"``), the (n_out, n, n) covariance of dx it causes
         (moving method only; empty for "expm": :attr:`dx_covariance` has both).
     output_rows : numpy.ndarray
         (n_out, len(ROWS), n) the rows H(t) that give :data:`ROWS` (their units) from dx at
-        the output times (:func:`output_matrix`), for combinations of rows the columns do not
+        the output times (parked: a read-only broadcast of the constant rows)
+        (:func:`output_matrix`), for combinations of rows the columns do not
         hold (:meth:`row_variance`).
     dx_covariance : dict of str to numpy.ndarray
-        As :attr:`noise_covariance`, for both methods (the parked one from the powers of the
-        transition).
+        As :attr:`noise_covariance`, for both methods (the parked one from the recursion of
+        :mod:`.covariance_parked`, on first use).
     start_cross : dict of str to numpy.ndarray
         Per noise group, the (n_out, n, n) cross-covariance Cov(dx(t), dx(0)) = [Phi(t, 0)
         P0] of its joint state (dx, shaping and constant states) restricted to dx (zero without
@@ -61,12 +79,33 @@ class CovarianceResult(VarianceTable):
     t_s: np.ndarray
     variance: dict
     method: str
-    sensitivity: np.ndarray = field(repr=False, default=None)
+    # sensitivity, start_cross and dx_covariance (the properties below) may be given as a
+    # Deferred: computed on first use (the parked method; the variances do not need them)
+    _sensitivity: object = field(repr=False, default=None)
     noise_covariance: dict = field(repr=False, default_factory=dict)
     alignment: object = field(repr=False, default=None)
     output_rows: np.ndarray = field(repr=False, default=None)
-    start_cross: dict = field(repr=False, default_factory=dict)
-    dx_covariance: dict = field(repr=False, default_factory=dict)
+    _start_cross: object = field(repr=False, default_factory=dict)
+    _dx_covariance: object = field(repr=False, default_factory=dict)
+
+    def _resolved(self, name: str):
+        v = getattr(self, name)
+        if isinstance(v, Deferred):
+            v = v.value()
+            setattr(self, name, v)
+        return v
+
+    @property
+    def sensitivity(self) -> np.ndarray:
+        return self._resolved("_sensitivity")
+
+    @property
+    def start_cross(self) -> dict:
+        return self._resolved("_start_cross")
+
+    @property
+    def dx_covariance(self) -> dict:
+        return self._resolved("_dx_covariance")
 
     def row_sensitivity(self, rows, start_rows=None) -> np.ndarray:
         """(n_out, r, 26): d(rows(t) dx(t) - start_rows dx(0)) / d e of the random constants, for

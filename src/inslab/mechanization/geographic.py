@@ -31,7 +31,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from inslab import _kernels, frames
 from inslab._kernels import exact_platform as _kx
@@ -148,6 +147,8 @@ def exact_platform_angles(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     small angles to first order), and the heading error [rad] of the platform's north axis y:
     the angle, counter-clockwise seen from above, from true north to the horizontal projection
     of y (= alpha_z to first order; exact for a pure azimuth error)."""
+    from scipy.spatial.transform import Rotation  # lazy: SciPy only for the exact model (~0.2 s)
+
     q = np.asarray(q, dtype=float)
     rv = _kx.rotation_vector_from_quaternion(q)
     flat = q.reshape(-1, 4)

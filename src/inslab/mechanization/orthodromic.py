@@ -191,8 +191,10 @@ def _error_columns_kernel(states, member, alpha, E_true, E_comp, h, nav, m_r, n_
         a_off = 0
     out = np.empty((real.shape[0], _kc.N_ERROR_COLUMNS, real.shape[1]))
     ideal = np.ascontiguousarray(states.shared[None, :, 10:18])
-    _kc.error_columns(E_true, E_comp, np.ascontiguousarray(h), ideal, np.ascontiguousarray(m_r),
-                      np.ascontiguousarray(n_r), real, a_src, a_off, out)
+    # one member: the ahead-of-time module's (serial) kernel when built; several: numba's parallel one
+    kernel = _aot.kernel("error_columns") if real.shape[0] == 1 else _kc.error_columns
+    kernel(E_true, E_comp, np.ascontiguousarray(h), ideal, np.ascontiguousarray(m_r),
+           np.ascontiguousarray(n_r), real, a_src, a_off, out)
     if member is not None:
         out = out[0]
         return {name: out[c] for c, name in enumerate(ERROR_COLUMNS)}
@@ -223,7 +225,8 @@ def _small_angle_stepper(grid, truth, ideal, real, shared, members, parallel, no
         kernels = [_aot.kernel("twin_chunk_rect") if tab.stages == 1 else _k.twin_chunk]
     else:
         kernels = [_k.shared_chunk, _k.members_chunk_rect if tab.stages == 1 else _k.members_chunk]
-    _kernels.compile_notice(kernels)
+    # one member: its error columns' kernel too (the ahead-of-time module's, else compiled)
+    _kernels.compile_notice(kernels + ([_aot.kernel("error_columns")] if errs.shape[0] == 1 else []))
 
     def advance(k0, k1):
         if fused:

@@ -149,6 +149,7 @@ from inslab.noise.generator import (  # noqa: F401
     _M2LN2_32,
     _MTWO32,
     _radius2_32,
+    _radius32,
     _cos_sin32,
     _box_muller32,
     _box_muller,

@@ -24,7 +24,7 @@ from inslab.noise.layout import (
     S_GYRO,
     S_RRW,
 )
-from inslab.noise.generator import _LOW32, _S32, _box_muller32, _fma64, _mix64, gamma
+from inslab.noise.generator import _LOW32, _S32, _cos_sin32, _fma64, _mix64, _radius32, gamma
 from inslab.noise.discretisation import W_PAIRS, _pair_on
 
 
@@ -87,10 +87,14 @@ def block_fill(Z, D, HI, LO, WA, WB, p0, B):
     for member j at (q BLOCK_STEPS + s) B + j, so that a channel's normals over the steps are
     contiguous (:func:`block_terms`). HI, LO (Z.size) uint32 work: the hashes' halves.
 
-    Two flat loops over the Z.size elements without branches, with a trip count known only
+    Three flat loops over the Z.size elements without branches, with a trip count known only
     at run time (so LLVM vectorises them rather than unrolling them into scalar code; and
-    long, so that the transform's long dependency chains overlap): the 64-bit hashing (8
-    lanes of AVX-512), then the transform in float32 (16 lanes)."""
+    long, so that the transform's long dependency chains overlap): the 64-bit hashing (4
+    lanes of AVX2, 8 of AVX-512), then the transform in float32 (8 or 16 lanes) in two
+    loops, the radius (held in WA) and then the angle's cosine and sine times it: each loop
+    keeps its constants in AVX2's 16 vector registers, where the whole transform reloaded
+    some from memory every iteration (the same operations on the same values: the same bits
+    as :func:`~inslab.noise.generator.normal_pair`)."""
     for n in range(Z.shape[0]):
         z = Z[n]
         h = _mix64(z)
@@ -101,9 +105,12 @@ def block_fill(Z, D, HI, LO, WA, WB, p0, B):
     wa = WA[o:o + Z.shape[0]]   # views: loop-counter indices, no wraparound
     wb = WB[o:o + Z.shape[0]]
     for n in range(Z.shape[0]):
-        a, b = _box_muller32(HI[n], LO[n])
-        wa[n] = a
-        wb[n] = b
+        wa[n] = _radius32(HI[n])
+    for n in range(Z.shape[0]):
+        c, s = _cos_sin32(LO[n])
+        r = wa[n]
+        wa[n] = r * c
+        wb[n] = r * s
 
 
 @njit(cache=True)

@@ -138,7 +138,10 @@ def _radius2_32(hi):
     b = np.uint32(_f32_bits(f) + _LOG_OFFSET32)
     e = np.int32(np.int32(b >> _S23_32) - _BIAS32)
     x = _bits_f32(np.uint32((b & _MANTISSA32) + _SQRTH_BITS32)) - _ONE32
-    v = _fma32(_F32(np.uint32(hi ^ _ALL32)), _U32_SCALE, _U32_HALF)
+    # ~hi converted as a signed int32 (one instruction; the unsigned conversion is five on
+    # AVX2): where v is used (e == 0, u >= 1/sqrt 2, so hi > 2^31) ~hi < 2^31 is non-negative
+    # and both conversions round the same integer, so the value is the same
+    v = _fma32(_F32(np.int32(hi ^ _ALL32)), _U32_SCALE, _U32_HALF)
     x = -v if e == 0 else x
     z = x * x
     # -2 ln(1 + x) = -2 x + x^2 - 2 x^3 P(x): the factor -2 in the coefficients (exact)
@@ -168,10 +171,17 @@ def _cos_sin32(lo):
 
 
 @njit(cache=True, inline="always")
+def _radius32(hi):
+    """The Box-Muller radius r = sqrt(-2 ln u1) of the high half hi (uint32) of a hash, in
+    float32 (:func:`_radius2_32`, then the float32 square root)."""
+    return math.sqrt(_radius2_32(hi))
+
+
+@njit(cache=True, inline="always")
 def _box_muller32(hi, lo):
     """The two normals of the 32-bit halves hi, lo (uint32) of a hash in float32: r =
     sqrt(-2 ln u1), (r cos, r sin)."""
-    r = math.sqrt(_radius2_32(hi))
+    r = _radius32(hi)
     c, s = _cos_sin32(lo)
     return r * c, r * s
 
