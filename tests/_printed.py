@@ -91,3 +91,33 @@ def assert_number_in(text: str, value: float, what: str = ""):
         if abs(x - value) <= 0.5 * 10.0 ** (-dec) * (1 + 1e-9) + 1e-12 * abs(value):
             return
     raise AssertionError(f"{what}: {value!r} is not written in {text!r} (numbers: {found})")
+
+
+# -- the studies' quick runs, once per module ---------------------------------------------------
+def study_at(name, lat_deg=None, track_deg=None):
+    """The study's default scenario (quick form) started at another latitude and/or track [deg]."""
+    from inslab.scenario import StartPoint
+    from inslab.studies import STUDIES
+
+    sc = STUDIES[name].default_scenario(True)
+    st = sc.start
+    lat = st.latitude if lat_deg is None else math.radians(lat_deg)
+    trk = st.track if track_deg is None else math.radians(track_deg)
+    return sc.replace(start=StartPoint(lat, st.longitude, trk, st.altitude))
+
+
+def quick_study_runs(tmp_path_factory):
+    """``get(name, lat_deg=None, track_deg=None)``: the study's quick run (its own scenario, or
+    :func:`study_at` that latitude/track), run once per module and argument set."""
+    from inslab.studies import STUDIES
+
+    cache = {}
+
+    def get(name, lat_deg=None, track_deg=None):
+        key = (name, lat_deg, track_deg)
+        if key not in cache:
+            base = None if lat_deg is None and track_deg is None else study_at(name, lat_deg, track_deg)
+            cache[key] = STUDIES[name].run(base, tmp_path_factory.mktemp(name), quick=True)
+        return cache[key]
+
+    return get

@@ -1,4 +1,5 @@
 """Shared fixtures and scenario builders for the test suite."""
+import contextlib
 import math
 import os
 
@@ -90,6 +91,107 @@ def child_env():
     if path:
         env["PYTHONPATH"] = os.pathsep.join(os.path.abspath(p) for p in path.split(os.pathsep) if p)
     return env
+
+
+def free_port() -> int:
+    """A TCP port free on 127.0.0.1 now (the OS's choice)."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_lab(*options, token=None, env=None, wait_s=120):
+    """``inslab lab --port <free> --no-browser OPTIONS`` in a child process (:func:`child_env`,
+    or ``env``; its own process group, so that its study/report workers stop with it), once
+    ``/api/health`` answers 200 (with ``token``: sent as a bearer token); (process, base URL).
+    Its output goes to a file (read when it fails to start: no pipe to fill); every wait bounded."""
+    import subprocess
+    import sys
+    import tempfile
+    import time
+
+    import httpx
+
+    port = free_port()
+    log = tempfile.TemporaryFile()
+    proc = subprocess.Popen([sys.executable, "-m", "inslab.cli", "lab", "--port", str(port), "--no-browser", *options],
+                            env=child_env() if env is None else env, stdout=log, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+    proc.log = log
+    base = f"http://127.0.0.1:{port}"
+    headers = {"Authorization": f"Bearer {token}"} if token else {}
+    t_end = time.monotonic() + wait_s
+    try:
+        while True:
+            if proc.poll() is not None:
+                log.seek(0)
+                raise AssertionError(f"inslab lab exited with {proc.returncode}:\n"
+                                     + log.read().decode(errors="replace"))
+            try:
+                if httpx.get(base + "/api/health", timeout=2, headers=headers).status_code == 200:
+                    return proc, base
+            except httpx.HTTPError:
+                pass
+            assert time.monotonic() < t_end, f"inslab lab did not answer within {wait_s} s"
+            time.sleep(0.2)
+    except BaseException:
+        stop_lab(proc)
+        raise
+
+
+def stop_lab(proc):
+    """Stop a :func:`start_lab` server and its process group: SIGTERM, then SIGKILL after 20 s."""
+    import signal
+    import subprocess
+
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+    except ProcessLookupError:
+        pass
+    try:
+        proc.wait(20)
+    except subprocess.TimeoutExpired:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(10)
+    log = getattr(proc, "log", None)
+    if log is not None:
+        log.close()
+
+
+#: the Chromium of the browser tests (INSLAB_CHROMIUM overrides) and its headless flags
+CHROMIUM = os.environ.get("INSLAB_CHROMIUM", "/usr/bin/chromium")
+CHROMIUM_ARGS = ["--no-sandbox", "--headless", "--disable-gpu", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-dev-shm-usage"]
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """A headless :data:`CHROMIUM` driven by playwright, one per test module."""
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@contextlib.contextmanager
+def watched_page(browser, server, wait_ms, schemes=("data:",), **context):
+    """A 1440x1000 page of a new context of ``browser`` (``context``: more options), every wait
+    bounded by ``wait_ms``; on leaving: no request outside ``server`` and ``schemes``, no script error."""
+    ctx = browser.new_context(viewport={"width": 1440, "height": 1000}, **context)
+    pg = ctx.new_page()
+    pg.set_default_timeout(wait_ms)
+    pg.external, pg.errors = [], []
+    pg.on("request", lambda r: None if r.url.startswith((server, *schemes)) else pg.external.append(r.url))
+    pg.on("pageerror", lambda e: pg.errors.append(str(e)))
+    yield pg
+    assert pg.external == [], f"the page fetched from the network: {pg.external}"
+    assert pg.errors == [], f"script errors: {pg.errors}"
+    ctx.close()
 
 
 def sigint_default():

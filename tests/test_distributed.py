@@ -7,7 +7,6 @@ off) is shared by the module; every wait is bounded.
 import dataclasses
 import os
 import signal
-import socket
 import time
 import tracemalloc
 
@@ -18,7 +17,7 @@ from inslab import batch as B
 from inslab import io
 from inslab.errors import ErrorFactors, N_ERROR_PARAMS
 
-from conftest import DEG_H, UG, cruise_with_turns, sphere_parked
+from conftest import DEG_H, UG, cruise_with_turns, free_port, sphere_parked
 
 distributed = pytest.importorskip("distributed")
 
@@ -190,14 +189,6 @@ def test_task_memory_does_not_grow_with_its_chunk():
     assert big < 1.3 * small + 2e6, (small, big)
 
 
-def _free_port():
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
-
-
 def _cli(args, capsys):
     from inslab import cli
 
@@ -246,7 +237,7 @@ def test_unreachable_scheduler_is_a_clear_error_within_seconds(tmp_path, capsys)
     cfg.write_text(SHORT, encoding="utf-8")
     sig = tmp_path / "sig.toml"
     sig.write_text('[errors]\naccel_bias = ["100 ug", "100 ug"]\n', encoding="utf-8")
-    addr = f"tcp://127.0.0.1:{_free_port()}"  # nothing listens there
+    addr = f"tcp://127.0.0.1:{free_port()}"  # nothing listens there
     t = time.monotonic()
     code, _, err = _cli(["montecarlo", str(cfg), "--members", "10", "--sigma-file", str(sig), "--scheduler", addr,
                          "--out", str(tmp_path / "o")], capsys)

@@ -346,7 +346,8 @@ CONTEXT = {"motion.speed": {"kind": "cruise"}, "motion.to": {"kind": "route", "s
 
 def _extreme_cases():
     from inslab.config import _FLIGHT_KEYS
-    from inslab.lab.schema import DIMENSION_UNITS, _config_table, quantity_keys
+    from inslab.config.noise_tables import FLOOR_TIME_KEYS
+    from inslab.lab.schema import DIMENSION_UNITS, quantity_keys
 
     cases = []
     for key, q in quantity_keys().items():
@@ -370,7 +371,7 @@ def _extreme_cases():
                     data["motion"]["to"].setdefault(k, "10 deg")
             if section == "noise" and rest.endswith("_psd"):  # a PSD says which side it is
                 data["noise"]["psd_sided"] = "one"
-            floor_of = {t: f for f, t in (_config_table("FLOOR_TIME_KEYS") or {}).items()}
+            floor_of = {t: f for f, t in FLOOR_TIME_KEYS.items()}
             if section == "noise" and rest in floor_of:  # the time an Allan floor is read at
                 floor = quantity_keys()[f"noise.{floor_of[rest]}"]
                 data["noise"][floor_of[rest]] = f"1 {DIMENSION_UNITS[floor.dimension]}"
@@ -407,6 +408,31 @@ def test_numbers_beyond_double_precision_are_a_user_mistake(tmp_path, data, key)
     assert code == 2, (data, err)
     assert "Traceback" not in err and err.startswith("error:"), err
     assert key in err, (key, err)
+
+
+def _noise_underflow_cases():
+    """Every [noise] density and PSD key with a number that is a double as written but whose SI
+    value is below the smallest one (5e-324 times a unit factor < 0.5 is 0.0)."""
+    from inslab.config.noise_tables import DATASHEET_KEYS, NOISE_KEYS
+    from inslab.lab.schema import DIMENSION_UNITS
+
+    keys = {k: (kind, "") for k, (_n, kind, si, _e) in NOISE_KEYS.items() if si}  # the densities
+    keys.update({k: (kind, "_psd") for k, (_n, kind, si, _e, _t) in DATASHEET_KEYS.items() if si})
+    return [pytest.param(k, f"5e-324 {DIMENSION_UNITS[kind + suffix]}", id=k) for k, (kind, suffix) in keys.items()]
+
+
+@pytest.mark.parametrize("key, value", _noise_underflow_cases())
+def test_a_noise_figure_that_underflows_in_si_is_refused(key, value):
+    """A [noise] figure such as "5e-324 ug**2/Hz" is a non-zero double as written, but 0.0 once in
+    SI: refused naming the key, as "1e-320 ug" is in [errors] (before: silently read as 0)."""
+    raw = {"noise": {key: value}}
+    if key.endswith("_psd"):
+        raw["noise"]["psd_sided"] = "one"
+    with pytest.raises(ConfigError, match="too small for double precision") as exc:
+        load_scenario(raw)
+    assert f"noise.{key}" in str(exc.value)
+    with pytest.raises(ConfigError, match="too small for double precision"):
+        load_scenario({"errors": {"accel_bias": ["1e-320 ug", "0 ug"]}})
 
 
 def test_every_quantity_key_is_fuzzed_with_extremes():

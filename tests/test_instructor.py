@@ -119,6 +119,50 @@ def test_accelerometer_bias_error_and_allowable_values(lat):
     assert A.allowable_value(v) == pytest.approx(da * 2.0 / (math.sqrt(2) * da / NU), rel=0.02)
 
 
+@pytest.mark.parametrize("v", [var("10", 5.0, 45.0, figure="vertical"), var("10", 5.0, 45.0, figure="speed_1h"),
+                               var("5", 1.0, 60.0, figure="coordinates", lim=0.5)],
+                         ids=["vertical", "ground-speed-moving", "coordinates"])
+def test_the_key_figures_are_the_802M_figures_of_the_lab(v):
+    """The key's figure is the 802M figure of the lab's lines and the report
+    (requirements_spec.figure_ratio of SPEC_802M on the same run columns), and, computed here
+    from the columns: the vertical √(α_x² + α_y²), the ground-speed error |v + δv| − |v| over
+    the first hour (not |δv|), the radial error against 3.7 km per hour of operation."""
+    from dataclasses import replace
+
+    from inslab.studies.requirements_spec import SPEC_802M, figure_ratio
+
+    t, cols = A._task1_run(v)
+    fig = FIGURES[v.figure]
+    spec = {f.key: f for f in SPEC_802M.figures}[fig.spec_key]
+    ratio = fig.ratio(t, cols, v.limit)
+    assert ratio == float(figure_ratio(replace(spec, limit=v.limit), t, cols))
+    assert fig.limit == spec.limit and fig.unit == spec.unit
+    arcmin = math.radians(1.0 / 60.0)
+    if v.figure == "vertical":
+        ax, ay = np.asarray(cols["alpha_x_arcmin"]) * arcmin, np.asarray(cols["alpha_y_arcmin"]) * arcmin
+        assert ratio == pytest.approx(np.max(np.hypot(ax, ay)) / v.limit, rel=1e-12)
+        assert ratio >= np.max(np.maximum(abs(ax), abs(ay))) / v.limit   # the norm, not the larger component
+    elif v.figure == "speed_1h":
+        first = t <= HOUR + 1e-9
+        vn, ve = np.asarray(cols["vn_mps"])[first], np.asarray(cols["ve_mps"])[first]
+        dn, de = np.asarray(cols["err_vn_mps"])[first], np.asarray(cols["err_ve_mps"])[first]
+        assert np.all(np.hypot(vn, ve) > 100.0)   # flying: the along-track error, not |δv|
+        ground = np.hypot(vn + dn, ve + de) - np.hypot(vn, ve)
+        assert ratio == pytest.approx(np.max(np.abs(ground)) / v.limit, rel=1e-12)
+        assert ratio <= np.max(np.hypot(dn, de)) / v.limit * (1 + 1e-12)   # | |v+δv| − |v| | <= |δv|
+        assert v.limit == 4.0
+    else:
+        radial = np.hypot(np.asarray(cols["err_north_m"]), np.asarray(cols["err_east_m"]))
+        assert v.limit == 0.5 * 3700.0
+        assert ratio == pytest.approx(np.max(radial / (v.limit * np.maximum(t, HOUR) / HOUR)), rel=1e-12)
+
+
+def test_the_802M_names_of_the_figures_are_accepted_in_ranges():
+    assert check_ranges({"figures": ["ground_speed", "coordinates", "vertical"]})["figures"] == \
+        ["speed_1h", "coordinates", "vertical"]
+    assert check_ranges({"figures": ["speed_1h", "ground_speed"]})["figures"] == ["speed_1h"]
+
+
 @pytest.mark.parametrize("v", [var("10", 5.0, 45.0, figure="vertical"), var("5", 1.0, 60.0, figure="coordinates"),
                                var("1", 2.0, 35.0, figure="speed_1h", lim=2.0)], ids=["scale-vertical",
                                                                                        "drift-coords", "tilt-speed"])
@@ -188,16 +232,6 @@ TASK_CASES = [  # (quantity, how the answer is made from the key value in the sh
     ("g_error_1h", lambda x: f"{x:.4g} km", None),
     ("g_error_1h", lambda x: f"{x * 1.3:.4g} km", "off"),
 ]
-
-
-@pytest.mark.parametrize("q, make, mistake", TASK_CASES, ids=[f"{c[0]}-{c[2]}" for c in TASK_CASES])
-def test_each_task_answer_checked(key_55, q, make, mistake):
-    v, key = key_55
-    d = _verdict(v, key, q, make(key[q]["value"]))
-    assert d.ok == (mistake is None), d
-    assert d.mistake == mistake, d
-    if mistake is not None:
-        assert d.reason
 
 
 def test_the_mistakes_are_named_in_both_languages(key_55):
@@ -421,8 +455,13 @@ NEW_TASK_CASES = [
 ]
 
 
-@pytest.mark.parametrize("q, make, mistake", NEW_TASK_CASES, ids=[f"{c[0]}-{c[2]}" for c in NEW_TASK_CASES])
-def test_tasks_3_7_8_9_answers_checked(key_55, q, make, mistake):
+ALL_TASK_CASES = TASK_CASES + NEW_TASK_CASES
+
+
+@pytest.mark.parametrize("q, make, mistake", ALL_TASK_CASES, ids=[f"{c[0]}-{c[2]}" for c in ALL_TASK_CASES])
+def test_each_task_answer_checked(key_55, q, make, mistake):
+    """Every task's right answer is right and each typical mistake is named, with a reason in
+    both languages (tasks 1, 2, 5, 6: TASK_CASES; tasks 3, 7, 8, 9: NEW_TASK_CASES)."""
     v, key = key_55
     d = _verdict(v, key, q, make(key[q]["value"]))
     assert d.ok == (mistake is None), d

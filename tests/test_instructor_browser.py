@@ -5,10 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-import socket
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -16,20 +12,14 @@ import pytest
 playwright_api = pytest.importorskip("playwright.sync_api")
 httpx = pytest.importorskip("httpx")
 
+from conftest import start_lab, stop_lab  # noqa: E402
 from inslab.instructor import sheets, store  # noqa: E402
 from inslab.instructor.variants import DEFAULT_RANGES, draw_class  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = os.environ.get("INSLAB_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_ARGS = ["--no-sandbox", "--headless", "--disable-gpu", "--disable-dev-shm-usage", "--no-first-run"]
 WAIT_MS = 60_000  # every wait in the page is bounded by this
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason=f"no Chromium at {CHROMIUM}")
-
-
-def _free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture(scope="module")
@@ -38,33 +28,11 @@ def lab(tmp_path_factory):
     d = tmp_path_factory.mktemp("browser-class")
     done = sheets.build_class(d, draw_class(4, 21), seed=21, ranges=DEFAULT_RANGES, secret=store.new_secret(),
                               pdf=False)
-    port = _free_port()
-    env = dict(os.environ, MPLBACKEND="Agg")
-    env.pop("INSLAB_CLASS_DIR", None)  # the folder comes from --class
-    env["PYTHONPATH"] = str(ROOT / "src") + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-    proc = subprocess.Popen([sys.executable, "-m", "inslab.cli", "lab", "--port", str(port), "--no-browser",
-                             "--class", str(d)],
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    base = f"http://127.0.0.1:{port}"
+    proc, base = start_lab("--class", str(d))  # child_env(): no INSLAB_CLASS_DIR, the folder comes from --class
     try:
-        t_end = time.monotonic() + 90
-        while True:
-            assert proc.poll() is None, proc.stdout.read().decode(errors="replace")
-            try:
-                if httpx.get(base + "/api/health", timeout=2).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            assert time.monotonic() < t_end, "inslab lab did not answer within 90 s"
-            time.sleep(0.2)
         yield base, done["tokens"], done["key"]
     finally:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(10)
+        stop_lab(proc)
 
 
 @pytest.fixture(scope="module")

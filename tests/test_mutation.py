@@ -71,7 +71,7 @@ def test_every_mutant_anchor_is_found_in_the_source():
 def test_ci_subset_of_mutants_is_killed():
     r = _runner()
     mutants = r.select(fast=True)
-    assert 4 <= len(mutants) <= 8
+    assert 4 <= len(mutants) <= 10  # about 35 s each on the CI machine
     res = r.run(mutants, timeout=600.0, log=lambda *a: None)
     s = r.summary(res)
     assert s["stale"] == 0, [x for x in res if x.status == "stale"]

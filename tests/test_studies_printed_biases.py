@@ -19,37 +19,17 @@ import math
 
 import pytest
 
-from inslab.scenario import StartPoint
-from inslab.studies import STUDIES
 
-from _printed import G_N, U_EARTH, assert_number_in, assert_printed, meridian_radius, normal_gravity, normal_radius
+from _printed import quick_study_runs, G_N, U_EARTH, assert_number_in, assert_printed, meridian_radius, normal_gravity, normal_radius
 
 pytestmark = pytest.mark.slow
 
 MG = 1e-3 * G_N
 
 
-def _at(name, lat_deg=None, track_deg=None):
-    sc = STUDIES[name].default_scenario(True)
-    st = sc.start
-    lat = st.latitude if lat_deg is None else math.radians(lat_deg)
-    trk = st.track if track_deg is None else math.radians(track_deg)
-    return sc.replace(start=StartPoint(lat, st.longitude, trk, st.altitude))
-
-
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
-    cache = {}
-
-    def get(name, lat_deg=None, track_deg=None):
-        key = (name, lat_deg, track_deg)
-        if key not in cache:
-            out = tmp_path_factory.mktemp(name)
-            base = None if lat_deg is None and track_deg is None else _at(name, lat_deg, track_deg)
-            cache[key] = STUDIES[name].run(base, out, quick=True)
-        return cache[key]
-
-    return get
+    return quick_study_runs(tmp_path_factory)
 
 
 def _schuler(lat):

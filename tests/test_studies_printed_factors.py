@@ -20,10 +20,8 @@ import math
 import numpy as np
 import pytest
 
-from inslab.scenario import StartPoint
-from inslab.studies import STUDIES
 
-from _printed import ARCMIN, DEG_H, G_N, U_EARTH, assert_number_in, assert_printed, meridian_radius, \
+from _printed import quick_study_runs, ARCMIN, DEG_H, G_N, U_EARTH, assert_number_in, assert_printed, meridian_radius, \
     normal_gravity, normal_radius
 
 pytestmark = pytest.mark.slow
@@ -32,19 +30,7 @@ DAY = 86400.0
 
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
-    cache = {}
-
-    def get(name, lat_deg=None):
-        if (name, lat_deg) not in cache:
-            base = None
-            if lat_deg is not None:
-                sc = STUDIES[name].default_scenario(True)
-                st = sc.start
-                base = sc.replace(start=StartPoint(math.radians(lat_deg), st.longitude, st.track, st.altitude))
-            cache[(name, lat_deg)] = STUDIES[name].run(base, tmp_path_factory.mktemp(name), quick=True)
-        return cache[(name, lat_deg)]
-
-    return get
+    return quick_study_runs(tmp_path_factory)
 
 
 @pytest.mark.parametrize("lat_deg", [None, 30.0])

@@ -23,10 +23,8 @@ import numpy as np
 import pytest
 
 import inslab
-from inslab.scenario import StartPoint
-from inslab.studies import STUDIES
 
-from _printed import A_WGS84, ARCMIN, F_WGS84, G_N, meridian_radius, normal_gravity, normal_radius
+from _printed import quick_study_runs, A_WGS84, ARCMIN, F_WGS84, G_N, meridian_radius, normal_gravity, normal_radius
 
 pytestmark = pytest.mark.slow
 HOUR = 3600.0
@@ -54,19 +52,7 @@ CRUISE = ("10", "11", "12", "13")
 
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
-    cache = {}
-
-    def get(name, lat_deg=None):
-        if (name, lat_deg) not in cache:
-            base = None
-            if lat_deg is not None:
-                sc = STUDIES[name].default_scenario(True)
-                st = sc.start
-                base = sc.replace(start=StartPoint(math.radians(lat_deg), st.longitude, st.track, st.altitude))
-            cache[(name, lat_deg)] = STUDIES[name].run(base, tmp_path_factory.mktemp(name), quick=True)
-        return cache[(name, lat_deg)]
-
-    return get
+    return quick_study_runs(tmp_path_factory)
 
 
 def _cruise_legs(hours):

@@ -14,9 +14,8 @@ import math
 import numpy as np
 import pytest
 
-from inslab.studies import STUDIES
 
-from _printed import A_WGS84, F_WGS84, G_N, U_EARTH, assert_number_in, assert_printed, meridian_radius, \
+from _printed import quick_study_runs, A_WGS84, F_WGS84, G_N, U_EARTH, assert_number_in, assert_printed, meridian_radius, \
     normal_gravity, normal_radius
 
 pytestmark = pytest.mark.slow
@@ -24,14 +23,7 @@ pytestmark = pytest.mark.slow
 
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
-    cache = {}
-
-    def get(name):
-        if name not in cache:
-            cache[name] = STUDIES[name].run(None, tmp_path_factory.mktemp(name), quick=True)
-        return cache[name]
-
-    return get
+    return quick_study_runs(tmp_path_factory)
 
 
 # -- task 3 -----------------------------------------------------------------------------------

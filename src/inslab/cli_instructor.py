@@ -11,11 +11,7 @@ from typing import Optional
 
 import typer
 
-
-def _console():
-    from rich.console import Console
-
-    return Console(highlight=False)
+from inslab.cli_common import _console, staged_output
 
 
 def variants(students: int = typer.Option(..., "--students", "-n", help="number of students (1-500)"),
@@ -26,18 +22,15 @@ def variants(students: int = typer.Option(..., "--students", "-n", help="number 
                                                                        "(default: the ranges' languages in turn)"),
              pdf: bool = typer.Option(True, "--pdf/--no-pdf", help="also print each sheet to PDF (Chromium)")):
     """Make one variant per student: scenario TOML, sheets (HTML EN/RU, PDF), answer key, tokens."""
-    from inslab import io
     from inslab.instructor import InstructorError, sheets, store
     from inslab.instructor.variants import DEFAULT_RANGES, draw_class, load_ranges
 
     if lang is not None and lang not in ("en", "ru"):
         raise InstructorError(f"--lang {lang!r}: expected 'en' or 'ru'")
-    if out.exists() and not out.is_dir():
-        raise InstructorError(f"--out {out}: expected a folder (new or existing), got an existing file")
-    r = load_ranges(ranges) if ranges is not None else dict(DEFAULT_RANGES)
-    draw = draw_class(students, seed, r, lang)
-    secret = store.read_secret(out) if out.is_dir() else None  # a class made again keeps its tokens
-    with io.staged_dir(out) as stage:
+    with staged_output(out) as stage:  # --out an existing file: exit 2 before anything else is read
+        r = load_ranges(ranges) if ranges is not None else dict(DEFAULT_RANGES)
+        draw = draw_class(students, seed, r, lang)
+        secret = store.read_secret(out) if out.is_dir() else None  # a class made again keeps its tokens
         done = sheets.build_class(stage, draw, seed=seed, ranges=r, secret=secret or store.new_secret(), pdf=pdf)
     con = _console()
     con.print(f"wrote {len(draw.variants)} variants to {out}/ (scenario.toml, sheet_en.html, sheet_ru.html"

@@ -14,10 +14,12 @@ from typing import Callable
 
 import numpy as np
 
-from inslab.earth import EARTH_RATE, earth_model
+from inslab.earth import EARTH_RATE
 from inslab.instructor import answers_more as X
 from inslab.instructor.variants import FIGURES, LONGITUDE_DEG, Variant
+from inslab.mechanization.common import true_earth
 from inslab.studies import _common as C
+from inslab.studies.day import theory_periods
 
 #: the tasks of the manual that have checked answers (number -> (en, ru))
 TASKS = {
@@ -69,24 +71,24 @@ def _task1_run(v: Variant):
     from inslab.simulation import simulate
 
     r = simulate(v.scenario())
+    # the errors and the true ground velocity vn, ve (the 802M ground-speed figure)
     return r.t_s, {k: np.asarray(r[k]) for k in ("err_north_m", "err_east_m", "err_vn_mps", "err_ve_mps",
-                                                  "alpha_x_arcmin", "alpha_y_arcmin")}
+                                                  "alpha_x_arcmin", "alpha_y_arcmin", "vn_mps", "ve_mps")}
 
 
 def _ellipsoid(v: Variant):
-    return earth_model(v.scenario().earth.model, None)
+    return true_earth(v.scenario())
 
 
 def schuler_period(v: Variant) -> float:
-    """2π √(R/g) [s], R = √(M N) the Gaussian radius and g the normal gravity at the latitude."""
-    ell = _ellipsoid(v)
-    r = math.sqrt(float(ell.meridian_radius(v.latitude)) * float(ell.prime_vertical_radius(v.latitude)))
-    return 2.0 * math.pi * math.sqrt(r / float(ell.normal_gravity(v.latitude, 0.0)))
+    """2π √(R/g) [s], R = √(M N) the Gaussian radius and g the normal gravity at the latitude
+    (:func:`inslab.studies.day.theory_periods`, h = 0)."""
+    return theory_periods(_ellipsoid(v), v.latitude)["schuler_s"]
 
 
 def foucault_period(v: Variant) -> float:
-    """2π / (U |sin φ|) [s]."""
-    return 2.0 * math.pi / (EARTH_RATE * abs(math.sin(v.latitude)))
+    """2π / (U |sin φ|) [s] (:func:`inslab.studies.day.theory_periods`)."""
+    return theory_periods(_ellipsoid(v), v.latitude)["foucault_s"]
 
 
 def error_1h(v: Variant) -> float:
@@ -120,10 +122,8 @@ def allowable_value(v: Variant) -> float:
 
 
 def coriolis_acceleration(v: Variant) -> float:
-    """|2 U × v| horizontal [m/s²] for the variant's ground speed: 2 U sin φ V."""
-    w = EARTH_RATE * np.array([0.0, math.cos(v.latitude), math.sin(v.latitude)])  # (east, north, up)
-    vel = np.array([v.speed_mps, 0.0, 0.0])
-    return float(np.hypot(*np.cross(2.0 * w, vel)[:2]))
+    """|2 U × v| horizontal [m/s²] for the variant's ground speed: 2 U |sin φ| V."""
+    return 2.0 * EARTH_RATE * abs(math.sin(v.latitude)) * v.speed_mps
 
 
 @functools.lru_cache(maxsize=64)

@@ -19,8 +19,9 @@ import functools
 import math
 import numpy as np
 
-from inslab.earth import EARTH_RATE, earth_model
+from inslab.earth import EARTH_RATE
 from inslab.instructor.variants import LONGITUDE_DEG
+from inslab.mechanization.common import true_earth
 from inslab.studies import _common as C
 
 #: the azimuth error of tasks 8-9 per unit of the variant's multiplier [rad]
@@ -35,7 +36,7 @@ def _sphere_run(lat_deg: float, speed: float) -> float:
     from inslab.simulation import simulate
 
     sc = C.parked(lat_deg, LONGITUDE_DEG, 90.0, hours=1.0, step=1.0, out=60.0, integrator="rk4")
-    r_mean = earth_model(sc.earth.model, None).mean_radius
+    r_mean = true_earth(sc).mean_radius
     sc = sc.replace(motion=Motion("cruise", speed=speed), model=ComputerModel(earth="sphere", sphere_radius=r_mean))
     r = simulate(sc)
     return C.at_time(r.t_s, C.radial_m(r.columns), C.HOUR)
@@ -49,7 +50,7 @@ def sphere_error_1h(v) -> float:
 def i21_azimuth_rate(v) -> float:
     """U sin φ + V tg φ / N [rad/s]: the geographic trihedron's azimuth command flying east at
     the variant's speed, N the prime-vertical radius of the true Earth at the latitude (h = 0)."""
-    ell = earth_model(C.parked(v.latitude_deg, LONGITUDE_DEG).earth.model, None)
+    ell = true_earth(C.parked(v.latitude_deg, LONGITUDE_DEG))
     n = float(ell.prime_vertical_radius(v.latitude))
     return EARTH_RATE * math.sin(v.latitude) + v.speed_mps * math.tan(v.latitude) / n
 
@@ -78,14 +79,10 @@ def _refined_gaps(lat_deg: float, multiplier: float) -> tuple[float, float]:
 
     sc = refined_scenario(SimpleNamespace(latitude_deg=lat_deg, multiplier=multiplier))
     d = simulate(sc)
-    t = np.asarray(d.t_s, dtype=float)
     dn, de = np.asarray(d["err_north_m"]), np.asarray(d["err_east_m"])
     out = []
     for cols in (solve_linear(sc).columns, solve_refined(sc, order=2).columns):
-        n = np.interp(t, np.asarray(cols["t_s"]), np.asarray(cols["err_north_m"])) if "t_s" in cols else \
-            np.asarray(cols["err_north_m"])
-        e = np.interp(t, np.asarray(cols["t_s"]), np.asarray(cols["err_east_m"])) if "t_s" in cols else \
-            np.asarray(cols["err_east_m"])
+        n, e = np.asarray(cols["err_north_m"]), np.asarray(cols["err_east_m"])  # at the run's output times
         out.append(float(np.max(np.hypot(n - dn, e - de))))
     return out[0], out[1]
 

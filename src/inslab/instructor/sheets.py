@@ -2,7 +2,7 @@
 making of a whole class folder (:func:`build_class`)."""
 from __future__ import annotations
 
-import json
+import functools
 import math
 import time
 from pathlib import Path
@@ -35,7 +35,9 @@ TEXT = {
 }
 
 
+@functools.lru_cache(maxsize=1)
 def _env():
+    """The sheets' jinja2 environment (one, cached: its templates are compiled once)."""
     import jinja2
 
     return jinja2.Environment(loader=jinja2.PackageLoader("inslab", "templates"),
@@ -82,9 +84,10 @@ def build_class(stage: Path, draw: ClassDraw, *, seed: int, ranges: dict, secret
                 progress=None) -> dict:
     """Write a whole class into ``stage``: per student ``scenario.toml``, ``sheet_en.html``,
     ``sheet_ru.html`` and (``pdf``) ``sheet.pdf`` in the variant's language; the class files of
-    :mod:`inslab.instructor.store`. Returns {"tokens", "pdf", "note"}."""
+    :mod:`inslab.instructor.store`. Returns {"tokens", "note", "key"}. The PDFs are printed by
+    one Chromium (:class:`inslab.pdf.Printer`)."""
     stage = Path(stage)
-    key, pdf_note = {}, "written" if pdf else "not asked for"
+    key = {}
     for i, v in enumerate(draw.variants):
         d = stage / v.student
         d.mkdir(parents=True, exist_ok=True)
@@ -95,16 +98,13 @@ def build_class(stage: Path, draw: ClassDraw, *, seed: int, ranges: dict, secret
         if progress is not None:
             progress(i + 1, len(draw.variants))
     if pdf:
-        from inslab.pdf import html_to_pdf
+        from inslab.pdf import Printer
 
-        for v in draw.variants:
-            d = stage / v.student
-            html_to_pdf(d / f"sheet_{v.lang}.html", d / "sheet.pdf", title=f"{TEXT[v.lang]['title']} {v.student}")
+        with Printer() as pr:
+            for v in draw.variants:
+                d = stage / v.student
+                pr.print(d / f"sheet_{v.lang}.html", d / "sheet.pdf", title=f"{TEXT[v.lang]['title']} {v.student}")
     meta = {"seed": seed, "students": len(draw.variants), "ranges": ranges, "distinct": draw.distinct,
             "shared": draw.shared, "note": draw.note, "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     tokens = store.write_class(stage, secret=secret, meta=meta, variants=draw.variants, key=key)
-    return {"tokens": tokens, "pdf": pdf_note, "note": draw.note, "key": key}
-
-
-def key_json(key: dict) -> str:
-    return json.dumps(key, ensure_ascii=False, indent=1)
+    return {"tokens": tokens, "note": draw.note, "key": key}

@@ -12,7 +12,7 @@ from __future__ import annotations
 import itertools
 import math
 import tomllib
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +20,7 @@ import numpy as np
 from inslab.errors import FACTORS
 from inslab.instructor import InstructorError
 from inslab.studies import _common as C
+from inslab.studies.requirements_spec import SPEC_802M, figure_ratio
 from inslab.units import format_quantity, from_si
 
 #: longitude of every variant's start [deg] (Moscow; it does not change any error)
@@ -28,39 +29,51 @@ LONGITUDE_DEG = 37.62
 
 @dataclass(frozen=True)
 class Figure:
-    """An accuracy figure of task 2: ``limit`` [SI] of the 802M sheet on a quantity of the
-    errors; :meth:`ratio` is the largest quantity/limit over the figure's window."""
+    """An accuracy figure of task 2: the 802M figure ``spec_key`` of
+    :data:`inslab.studies.requirements_spec.SPEC_802M` (its quantity, window and growth: the
+    definitions the lab's 802M lines and the report use), under the key's name ``key``, with
+    the sheet's titles. :meth:`ratio` is :func:`~inslab.studies.requirements_spec.figure_ratio`
+    at the variant's limit."""
 
     key: str
+    spec_key: str
     title_en: str
     title_ru: str
-    limit: float          # the 802M limit [SI: m per hour of operation, m/s, rad]
-    unit: str             # display unit of the limit
-    unit_text_en: str
-    unit_text_ru: str
+
+    @property
+    def spec(self):
+        """The 802M figure (:class:`inslab.studies.requirements_spec.Figure`)."""
+        return next(f for f in SPEC_802M.figures if f.key == self.spec_key)
+
+    @property
+    def limit(self) -> float:
+        """The 802M limit [SI: m per hour of operation, m/s, rad]."""
+        return self.spec.limit
+
+    @property
+    def unit(self) -> str:
+        """The display unit of the limit."""
+        return self.spec.unit
 
     def ratio(self, t, cols, limit: float) -> float:
-        """max over the window of quantity(t) / allowed(t) [-] for a limit ``limit`` [SI]."""
-        t = np.asarray(t, dtype=float)
-        if self.key == "coordinates":  # |δr| <= L max(t, 1 h) / 1 h, every t
-            return float(np.max(C.radial_m(cols) / (limit * np.maximum(t, C.HOUR) / C.HOUR)))
-        if self.key == "speed_1h":  # |δv| <= L over the first hour
-            inside = t <= C.HOUR + 1e-9
-            return float(np.max(C.speed_err_mps(cols)[inside]) / limit)
-        # vertical: max(|α_x|, |α_y|) <= L, every t
-        return float(np.max(C.tilt_arcmin(cols) * C.ARCMIN) / limit)
+        """max over the figure's window of quantity(t) / allowed(t) [-] for a limit ``limit`` [SI]
+        (``cols`` a run's columns: the errors and, for the ground speed, ``vn_mps``, ``ve_mps``)."""
+        return float(figure_ratio(replace(self.spec, limit=float(limit)), np.asarray(t, dtype=float), cols))
 
 
-#: the figures a variant may ask for (key -> Figure); limits of the 802M sheet (all 2σ)
+#: the figures a variant may ask for (key -> Figure); the 802M figures (all 2σ)
 FIGURES: dict[str, Figure] = {f.key: f for f in (
-    Figure("coordinates", "coordinates: radial position error per hour of operation",
-           "координаты: радиальная ошибка места за час работы", 3700.0, "km", "km per hour of operation",
-           "км за час работы"),
-    Figure("speed_1h", "ground speed error over the first hour", "ошибка путевой скорости за первый час",
-           4.0, "m/s", "m/s", "м/с"),
-    Figure("vertical", "vertical (attitude) hold: max(|α_x|, |α_y|)", "удержание вертикали: max(|α_x|, |α_y|)",
-           math.radians(0.1), "deg", "deg", "°"),
+    Figure("coordinates", "coordinates", "coordinates: radial position error per hour of operation",
+           "координаты: радиальная ошибка места за час работы"),
+    Figure("speed_1h", "ground_speed", "ground speed error |v + δv| − |v| over the first hour (|δv| at rest)",
+           "ошибка путевой скорости |v + δv| − |v| за первый час (|δv| на стоянке)"),
+    Figure("vertical", "vertical", "vertical (attitude) hold: √(α_x² + α_y²)",
+           "удержание вертикали: √(α_x² + α_y²)"),
 )}
+#: other names of the figures (the 802M keys of :data:`~inslab.studies.requirements_spec.SPEC_802M`),
+#: accepted in a ranges file
+FIGURE_ALIASES = {f.spec_key: f.key for f in FIGURES.values() if f.spec_key != f.key}
+
 
 #: the manual's factors by number ("1", "2", "2b", ... "13")
 MANUAL = {f.number: f for f in C.MANUAL_FACTORS}
@@ -229,10 +242,11 @@ def check_ranges(raw: dict) -> dict:
         r[key] = values
     for key in ("factors", "figures", "languages"):
         allowed = {"factors": list(MANUAL), "figures": list(FIGURES), "languages": ["en", "ru"]}[key]
+        aliases = FIGURE_ALIASES if key == "figures" else {}
         for i, v in enumerate(r[key]):
-            if str(v) not in allowed:
+            if str(v) not in allowed and str(v) not in aliases:
                 raise InstructorError(f"ranges.{key}[{i}] = {v!r}: expected one of {', '.join(allowed)}")
-        r[key] = [str(v) for v in r[key]]
+        r[key] = [aliases.get(str(v), str(v)) for v in r[key]]
     r["multipliers"] = _number_list("multipliers", r["multipliers"], None, None, 1e3, nonzero=True)
     r["latitudes"] = _number_list("latitudes", r["latitudes"], "angle", 5.0, 80.0)
     r["speeds"] = _number_list("speeds", r["speeds"], "speed", 50.0, 1000.0)

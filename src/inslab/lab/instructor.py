@@ -27,17 +27,19 @@ from typing import Literal, Optional, Union
 
 from fastapi import APIRouter, Body, Header, Query, Request
 from fastapi.responses import HTMLResponse, PlainTextResponse
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field
 
 from inslab.lab import service as S
-from inslab.lab.models import ErrorResponse
+from inslab.lab.models import _Strict
 
 STATIC = Path(__file__).with_name("static")
 STUDENT_ID = r"^s[0-9]{2,3}$"
 
 
+# the class routes' own answers; contract._complete_openapi adds the rest to every /api operation
+# (401, 403; 413, 415 and 422 for a POST, 422 where there is a parameter) and the error body of each
 def _e(description: str) -> dict:
-    return {"model": ErrorResponse, "description": description}
+    return {"description": description}
 
 
 _401 = {401: _e("no class token, or not a token of this class")}
@@ -45,12 +47,6 @@ _403 = {403: _e("a student's token on another student's variant or on the instru
 _404 = {404: _e("no class folder, or no such student")}
 _422 = {422: _e("a bad request: unknown answer key, a value that is not a number, a bad parameter")}
 _ALL = {**_401, **_403, **_404, **_422}
-#: a POST may also be refused by the lab's guard: a body too large, not JSON
-_POST = {**_ALL, 413: _e("the request body is above the lab's bound"), 415: _e("the body is not JSON")}
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
 
 
 class QuantityInfo(BaseModel):
@@ -257,7 +253,7 @@ def make_router() -> APIRouter:
         folder, _, _ = _who(request, x_class_token, class_token, instructor=True)
         return KeyResponse(key=folder.key())
 
-    @router.post("/api/class/generate", response_model=OverviewResponse, responses=_POST)
+    @router.post("/api/class/generate", response_model=OverviewResponse, responses=_ALL)
     async def generate(request: Request, req: GenerateRequest = Body(...), x_class_token: Optional[str] = _TOKEN,
                        class_token: Optional[str] = _QTOKEN):
         """Instructor: draw the class again (the secret, hence the tokens, stay; the checks are kept)."""
@@ -282,7 +278,7 @@ def make_router() -> APIRouter:
         v = folder.variants[student]
         return HTMLResponse(render_sheet(v, lang or v.lang))
 
-    @router.post("/api/class/variants/{student}/check", response_model=CheckResponse, responses=_POST)
+    @router.post("/api/class/variants/{student}/check", response_model=CheckResponse, responses=_ALL)
     async def check(request: Request, student: str, req: CheckRequest = Body(...),
                     x_class_token: Optional[str] = _TOKEN, class_token: Optional[str] = _QTOKEN):
         """Check answers of ``student``: which are right, and the reason when one is not."""

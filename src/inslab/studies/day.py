@@ -24,14 +24,28 @@ import math
 import numpy as np
 from scipy.optimize import least_squares
 
-from inslab.earth import earth_model
 from inslab.errors import ErrorFactors
+from inslab.mechanization.common import true_earth
 from inslab.scenario import Motion
 from inslab.simulation import simulate
 from inslab.studies._base import Context, Study, StudyResult, register
 from inslab.studies import _common as C
 
 SIDEREAL_DAY = 2 * math.pi / C.U
+
+
+def theory_periods(ell, lat: float, h: float = 0.0) -> dict:
+    """The periods of the error equations at rest at latitude ``lat`` [rad], height ``h`` [m]
+    on the Earth ``ell`` (an :class:`inslab.earth.Ellipsoid`): ``schuler_s`` = 2π √(R/g) with
+    R = √((M + h)(N + h)) and g the normal gravity, ``foucault_s`` = 2π / (U |sin φ|) (inf on
+    the equator) [s]; and that ``radius_m`` R [m] and ``gravity_mps2`` g [m/s²]."""
+    m_r = float(ell.meridian_radius(lat)) + h
+    n_r = float(ell.prime_vertical_radius(lat)) + h
+    g = float(ell.normal_gravity(lat, h))
+    r_mean = math.sqrt(m_r * n_r)
+    return {"schuler_s": 2 * math.pi * math.sqrt(r_mean / g),
+            "foucault_s": 2 * math.pi / (C.U * abs(math.sin(lat))) if math.sin(lat) != 0 else float("inf"),
+            "radius_m": r_mean, "gravity_mps2": g}
 
 #: the runs: name -> (title en, title ru, ErrorFactors)
 RUNS = {
@@ -163,13 +177,9 @@ def run(base, ctx: Context) -> StudyResult:
                    f"Аналитические решения (inslab.errormodel) недоступны ({why}); выполнено только прямое "
                    "моделирование.")
     lat = sc0.start.latitude
-    ell = earth_model(sc0.earth.model, sc0.earth.radius)
-    m_r = float(ell.meridian_radius(lat)) + sc0.start.altitude
-    n_r = float(ell.prime_vertical_radius(lat)) + sc0.start.altitude
-    g = float(ell.normal_gravity(lat, sc0.start.altitude))
-    r_mean = math.sqrt(m_r * n_r)
-    theory = {"schuler_s": 2 * math.pi * math.sqrt(r_mean / g),
-              "foucault_s": 2 * math.pi / (C.U * abs(math.sin(lat))) if math.sin(lat) != 0 else float("inf"),
+    per = theory_periods(true_earth(sc0), lat, sc0.start.altitude)
+    r_mean, g = per["radius_m"], per["gravity_mps2"]
+    theory = {"schuler_s": per["schuler_s"], "foucault_s": per["foucault_s"],
               "earth_s": SIDEREAL_DAY, "sin_lat": math.sin(lat)}
     results = {}
     res.cells_ru.update({v[0]: v[1] for v in RUNS.values()})
