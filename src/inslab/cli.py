@@ -119,13 +119,14 @@ def summary_table(result):
     return table
 
 
-def _run_and_write(scenario, out: Path, label: str):
+def _run_and_write(scenario, out: Path, label: str, plotter=None):
     from inslab.outputs import write_run
     from inslab.simulation import check_budget, simulate
 
     console = _console()
     announce(check_budget(scenario))
-    with staged_output(out) as stage:
+    # the plot worker (if any) is stopped before the staged folder is moved into place or removed
+    with staged_output(out) as stage, (plotter if plotter is not None else contextlib.nullcontext()):
         bar = LazyProgress(label)
         try:
             t0 = time.perf_counter()
@@ -133,7 +134,7 @@ def _run_and_write(scenario, out: Path, label: str):
             elapsed = time.perf_counter() - t0
         finally:
             bar.close()
-        write_run(result, stage)
+        write_run(result, stage, plotter=plotter)
         aided_line = None
         if getattr(scenario, "aiding", None) is not None:  # [aiding]: the filter's solution beside the free one
             from inslab.aiding.run import aided_outputs
@@ -154,10 +155,30 @@ def _run_and_write(scenario, out: Path, label: str):
 def run(config: Path = typer.Argument(..., help="scenario TOML file"),
         out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder")):
     """Run the direct (ideal vs real) simulation of CONFIG and write its results to --out."""
-    from inslab.config import load_scenario
+    # the figures' process starts first: it imports matplotlib while this one loads and runs
+    plotter = _plot_worker()
+    try:
+        from inslab.config import load_scenario
 
-    scenario = load_scenario(config)
-    _run_and_write(scenario, out, f"simulating {config.name}")
+        scenario = load_scenario(config)
+        _run_and_write(scenario, out, f"simulating {config.name}", plotter=plotter)
+    finally:
+        if plotter is not None:
+            plotter.close()
+
+
+#: whether commands may start a plot worker (:mod:`inslab.plot_worker`): set by :func:`main`,
+#: the console script's own process, where nothing but the command line is imported yet (no
+#: threads to fork from); not in-process callers of :func:`run_cli` or :data:`app` (tests, scripts)
+_PLOT_PROCESS = False
+
+
+def _plot_worker():
+    if not _PLOT_PROCESS:
+        return None
+    from inslab.plot_worker import PlotWorker
+
+    return PlotWorker.start()
 
 
 def alignment_table(res):
@@ -222,9 +243,14 @@ def align(config: Path = typer.Argument(..., help="scenario TOML file (its [alig
 @app.command()
 def demo(out: Path = typer.Option(Path("inslab-demo"), "--out", "-o", help="output folder")):
     """Run the built-in default scenario (1 h parked at Moscow with typical errors)."""
-    from inslab.config import load_default
+    plotter = _plot_worker()  # as in `inslab run`
+    try:
+        from inslab.config import load_default
 
-    _run_and_write(load_default(), out, "simulating the default scenario")
+        _run_and_write(load_default(), out, "simulating the default scenario", plotter=plotter)
+    finally:
+        if plotter is not None:
+            plotter.close()
 
 
 @app.command()
@@ -464,6 +490,8 @@ def run_cli(argv=None) -> int:
 
 def main(argv=None):
     """Entry point of the ``inslab`` console script: :func:`run_cli`, then exit with its code."""
+    global _PLOT_PROCESS
+    _PLOT_PROCESS = True
     try:
         code = run_cli(argv)
     except KeyboardInterrupt:  # a Ctrl-C between the wrapper's own lines

@@ -19,12 +19,19 @@ def summary_document(result) -> dict:
     return doc
 
 
-def write_run(result, outdir, plots: bool = True) -> dict[str, Path]:
+def write_run(result, outdir, plots: bool = True, plotter=None) -> dict[str, Path]:
     """Write the outputs of a :class:`~inslab.Result` into ``outdir`` (each file atomically).
 
-    Returns the paths written, by name.
+    ``plotter``: an :class:`inslab.plot_worker.PlotWorker` that draws the three error figures
+    in its own process while this one writes the tables (the figures are the same; where it
+    cannot, they are drawn here). Returns the paths written, by name.
     """
     outdir = Path(outdir)
+    in_child = False
+    if plots and plotter is not None:
+        from inslab.plot import default_title
+
+        in_child = plotter.submit(result.t_s, result.columns, default_title(result), outdir / "plots")
     paths = {
         "timeseries": io.write_csv(outdir / "timeseries.csv", result.columns),
         "summary": io.write_json(outdir / "summary.json", summary_document(result)),
@@ -36,9 +43,10 @@ def write_run(result, outdir, plots: bool = True) -> dict[str, Path]:
 
             paths["plot_alignment"] = plot_alignment(result.alignment, outdir / "plots" / "alignment.png")
     if plots:
-        from inslab.plot import plot_errors
+        if not (in_child and plotter.wait()):
+            from inslab.plot import plot_errors
 
-        plot_errors(result, outdir / "plots")
+            plot_errors(result, outdir / "plots")
         for name in ("position", "velocity", "angles"):
             paths[f"plot_{name}"] = outdir / "plots" / f"{name}.png"
     return paths

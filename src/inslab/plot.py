@@ -70,13 +70,29 @@ def plot_errors(result, outdir=None, title: str | None = None):
     -------
     dict of str to matplotlib.figure.Figure
     """
+    if title is None:
+        title = default_title(result)
+    return plot_error_columns(result.t_s, result.columns, title, outdir)
+
+
+def default_title(result) -> str:
+    """The run figures' default suptitle prefix: the nonzero error factors of the result's scenario."""
+    nz = result.scenario.errors.nonzero()
+    return "errors from: " + (", ".join(nz) if nz else "no error factor")
+
+
+#: the columns the run figures draw (:data:`PANELS`)
+PANEL_COLUMNS = tuple(col for _, series, _ in PANELS.values() for col, _, _ in series)
+
+
+def plot_error_columns(t_s, columns, title: str, outdir=None):
+    """The figures of :func:`plot_errors` from the output times ``t_s`` [s] and a mapping
+    ``columns`` holding at least :data:`PANEL_COLUMNS` (what a worker process that has no
+    :class:`~inslab.Result` draws: :mod:`inslab.plot_worker`)."""
     from inslab.io import save_figure
 
     to_file = outdir is not None
-    t, tlabel = time_axis(result.t_s)
-    if title is None:
-        nz = result.scenario.errors.nonzero()
-        title = "errors from: " + (", ".join(nz) if nz else "no error factor")
+    t, tlabel = time_axis(t_s)
     figs = {}
     for name, (heading, series, ylabel) in PANELS.items():
         # fixed margins, not the constrained layout (~0.1 s of each figure's ~0.3 s): the room
@@ -85,7 +101,7 @@ def plot_errors(result, outdir=None, title: str | None = None):
         fig, ax = _subplots(to_file, figsize=(8, 4.5))
         fig.subplots_adjust(**RUN_MARGINS)
         for col, label, color in series:
-            y = np.asarray(result.columns[col])
+            y = np.asarray(columns[col])
             ax.plot(t, y, label=f"{label}  (final {y[-1]:+.4g})", color=color, lw=1.6)
         ax.axhline(0.0, color="0.6", lw=0.8)
         ax.set_xlabel(tlabel)
