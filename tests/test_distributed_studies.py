@@ -221,12 +221,9 @@ def test_dashboard_link_of_a_cluster_with_a_dashboard_and_without():
 
 
 def test_cli_study_rejects_an_unreachable_scheduler_within_seconds(tmp_path, capsys):
-    import socket
+    from conftest import free_port
 
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
+    port = free_port()  # free now, nobody listens there
     cfg, spec = _write_inputs(tmp_path)
     t = time.monotonic()
     code, _, err = run_cli(["study", "requirements", str(cfg), "--quick", "--spec", str(spec), "--scheduler",

@@ -3,7 +3,6 @@ access control, never a 500 for anything a user can type, eight users at once.""
 import copy
 import json
 import math
-import socket
 import threading
 import time
 import tomllib
@@ -26,6 +25,7 @@ from inslab.errors import FACTORS  # noqa: E402
 from inslab.lab import Limits, create_app, resolve_access  # noqa: E402
 from inslab.lab import service as S  # noqa: E402
 from inslab.lab.app import STATIC, plotly_js  # noqa: E402
+from conftest import free_port  # noqa: E402
 
 BASE = "http://127.0.0.1:8050"
 
@@ -540,17 +540,11 @@ def test_one_study_process_at_a_time_and_cancel(client):
 
 
 # -- eight users at once ----------------------------------------------------------------------------
-def _free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture(scope="module")
 def live_server():
     import uvicorn
 
-    port = _free_port()
+    port = free_port()
     server = uvicorn.Server(uvicorn.Config(create_app(warm=False), host="127.0.0.1", port=port, log_level="warning"))
     th = threading.Thread(target=server.run, daemon=True)
     th.start()
