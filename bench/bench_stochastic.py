@@ -1,7 +1,7 @@
 """Benchmarks of the stochastic part (docs/stochastic.md, "Speed").
 
     python3 bench/bench_stochastic.py [--quick] [--batch-only] [--rounds N] [--threads N]
-                                      [--base DIR]
+                                      [--base DIR] [--parts]
 
 - covariance of 24 h parked with all 26 random constants and every noise state;
 - covariance of 8 h of cruise with turns (with and without building the reference trajectory,
@@ -12,6 +12,14 @@
   every channel (8 normals): interleaved rounds, the ratio to the noise-free rate as the
   median of the per-round ratios (wall and process CPU time; the spread as min/max), with the
   load average (/proc/loadavg) at the start and the end.
+
+``--parts`` times the batch kernel's noise code alone, one thread, per noise set of the batch
+figures: a block's fill of the normals (``noise.block_fill``), its first loop alone (the
+SplitMix64 hashes) and the terms (``noise.block_terms``), with the kernel's block size as a
+compile-time constant and the kernel's rows of the block buffer (as in the kernel, so that
+the loops vectorise the same way);
+interleaved rounds, the medians and min/max of the thread CPU time per pair of normals and per
+member-step (where the time goes, without the step loop).
 
 ``--batch-only`` skips the covariance figures. ``--base DIR`` measures the batch kernel side
 by side with another source tree (e.g. ``git archive HEAD | tar -x -C DIR``): every round
@@ -219,9 +227,81 @@ def side_by_side(base, quick, rounds, threads):
     return out
 
 
+def parts(quick, rounds):
+    """The noise code of the batch kernel alone (``--parts``): {set: {part: [median, min,
+    max] ns}} per pair of normals (``*_ns_per_pair``) and per member-step
+    (``*_ns_per_member_step``), thread CPU time, ``rounds`` interleaved rounds."""
+    from numba import njit
+
+    from inslab._kernels import members as K
+    from inslab.noise import BLOCK_STEPS, block_fill, block_setup, block_terms, block_work, groups_on, pack, pair_range
+    from inslab.noise.generator import _LOW32, _S32, _mix64
+
+    # the kernel's block size and rows of its block buffer (members._block_noise): globals of
+    # the functions below, so constants when compiling, as in the kernel
+    B = K.BLOCK
+    r_s, r_c = K._NS, K._NC
+    r_d = K._NE + K.ER_DRIFT * BLOCK_STEPS
+    r_b = K._NE + K.ER_BIAS * BLOCK_STEPS
+
+    @njit
+    def fill(Z, D, HI, LO, WA, WB, p0, reps):
+        for _ in range(reps):
+            block_fill(Z, D, HI, LO, WA, WB, p0, B)
+
+    @njit
+    def hashes(Z, D, HI, LO, reps):   # block_fill's first loop
+        for _ in range(reps):
+            for n in range(Z.shape[0]):
+                z = Z[n]
+                h = _mix64(z)
+                Z[n] = z + D[n]
+                HI[n] = np.uint32(h >> _S32)
+                LO[n] = np.uint32(h & _LOW32)
+
+    @njit
+    def terms(p, WA, WB, xb, reps, gyro, rrw, accel):
+        for _ in range(reps):
+            block_terms(p, WA, WB, xb, B, BLOCK_STEPS, r_s, r_c, r_d, r_b, gyro, rrw, accel)
+
+    reps = 2000 if quick else 20000
+    steps = reps * BLOCK_STEPS * B
+    keys = member_keys(1, B)
+    kk = np.concatenate([keys[:, 0], keys[:, 1]])
+    jobs = []
+    for name, ns, _ in SETS[1:]:
+        p = pack(ns, 0.1)
+        p0, npr = pair_range(p)
+        gyro, rrw, accel = groups_on(p)
+        Z, D, HI, LO, WA, WB = block_work(npr, B)
+        block_setup(kk, B, p0, npr, 0, Z, D)
+        xb = np.zeros(K._NW * B)
+        pairs = steps * npr
+        jobs += [(name, "fill", pairs, lambda r, a=(Z, D, HI, LO, WA, WB, p0): fill(*a, r)),
+                 (name, "hash", pairs, lambda r, a=(Z, D, HI, LO): hashes(*a, r)),
+                 (name, "terms", 0, lambda r, a=(p, WA, WB, xb), g=(gyro, rrw, accel): terms(*a, r, *g))]
+    for job in jobs:
+        job[3](1)   # compile
+    t = {(name, part): [] for name, part, _, _ in jobs}
+    for _ in range(rounds):
+        for name, part, _, f in jobs:
+            c0 = time.thread_time()
+            f(reps)
+            t[name, part].append((time.thread_time() - c0) * 1e9)
+    out = {"block": B, "reps": reps}
+    for name, part, pairs, _ in jobs:
+        v = np.array(t[name, part])
+        o = out.setdefault(name, {})
+        for unit, n in (("pair", pairs), ("member_step", steps)):
+            if n:
+                o[f"{part}_ns_per_{unit}"] = [float(np.median(v)) / n, float(v.min()) / n, float(v.max()) / n]
+    return out
+
+
 def _options(argv):
     """The command line: flags and the values of --rounds, --threads, --base."""
     opts = {"quick": "--quick" in argv, "batch_only": "--batch-only" in argv, "child": "--batch-child" in argv,
+            "parts": "--parts" in argv,
             "rounds": None, "threads": 0, "base": None}
     for key, conv in (("rounds", int), ("threads", int), ("base", str)):
         flag = "--" + key
@@ -243,7 +323,12 @@ if __name__ == "__main__":
 
         numba.set_num_threads(o["threads"])
     rounds = o["rounds"] or (3 if o["quick"] else 5)
-    if o["child"]:
+    if o["parts"]:
+        load0 = loadavg()
+        res = parts(o["quick"], rounds)
+        res["load_average_start_end"] = [load0, loadavg()]
+        print(json.dumps(res, indent=1))
+    elif o["child"]:
         print(json.dumps(batch_times(o["quick"], rounds)))
     elif o["base"]:
         print(json.dumps(side_by_side(o["base"], o["quick"], rounds, o["threads"]), indent=1))
