@@ -32,7 +32,7 @@ import startup  # noqa: E402  (bench/startup.py: the start-up figures and their 
 #: the version the speed-ups are measured against (before the kernel rework of issue 14)
 DEFAULT_BASE = "946ad9d"
 #: the version the start-up figures are compared with (before issue 26: bench/startup.py)
-STARTUP_BASE = "88902e0"
+STARTUP_BASE = "5866e70"
 
 
 def median_time(fn, repeat):
@@ -504,8 +504,16 @@ NOTES = """\
   a broken cache falls back to parsing). What is left of a warm `inslab run` is the import of
   numba (its decorators: the kernel modules are imported even when the compiled module runs
   them), matplotlib, pint, pydantic, typer and rich, and drawing the three plots (about 0.5 s
-  on an idle machine, a third of it the constrained layout's extra pass). The start-up figures
-  are measured with Python's bytecode cached (in a temporary `PYTHONPYCACHEPREFIX`), as in an
+  on an idle machine, a third of it the constrained layout's extra pass). The console script
+  draws those plots in a second process (`inslab/plot_worker.py`): `inslab run` and `inslab
+  demo` fork it first thing, it imports matplotlib while the first process loads the scenario,
+  imports the kernels and runs, then it draws the three figures while the first writes the CSV
+  and JSON files (on two cores the two overlap: the wall-clock time falls, the CPU time does
+  not). The figures are the same bytes as drawn in one process (`tests/test_plot_worker.py`);
+  a child that dies, fails or does not answer within 120 s makes the first process draw them
+  itself, and it is stopped and reaped before the staged output folder is moved into place or
+  removed. It needs `os.fork` and two CPUs; `INSLAB_PLOT_PROCESS=off` keeps one process. The
+  start-up figures are measured with Python's bytecode cached (in a temporary `PYTHONPYCACHEPREFIX`), as in an
   installed package; the machine sets `PYTHONDONTWRITEBYTECODE`, which would add the
   compilation of every inslab module to each run, on both sides alike.
 - **Batch**: the truth and the ideal solution once per step (`shared_chunk`), then the

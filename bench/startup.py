@@ -33,7 +33,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the version before issue 26 (lazy imports on the run path, the AOT error-columns kernel)
-DEFAULT_BASE = "88902e0"
+DEFAULT_BASE = "5866e70"
 #: wall-clock bound of one command [s] (a cold JIT demo takes ~10 s on an idle machine)
 COMMAND_TIMEOUT_S = 600
 #: wall-clock bound of building one tree's ahead-of-time module [s]
