@@ -159,7 +159,8 @@ def table(res) -> list[str]:
     for r in res["this"]:
         b = base.get((r["members"], r["model"], r["noise"]))
         prev = _m(b["member_steps_per_s"]) if b else "—"
-        up = f"{r['member_steps_per_s'] / b['member_steps_per_s']:.0f}x" if b else "—"
+        ratio = r['member_steps_per_s'] / b['member_steps_per_s'] if b else None
+        up = "—" if ratio is None else (f"{ratio:.2f}x" if ratio < 10 else f"{ratio:.0f}x")
         lines.append(f"| {r['members']} | {r['model'].replace('_', '-')} | {'on' if r['noise'] else 'off'} | "
                      f"{_m(r['member_steps_per_s'])} ({_m(r['best_member_steps_per_s'])}) | "
                      f"{_m(r['kernel_member_steps_per_s'])} | {prev} | {up} |")

@@ -26,10 +26,12 @@ from inslab.alignment._rhs import (
     P_SWY,
     P_W,
     P_WC,
+    command_offset,
+    level_offset,
     level_rates,
     loop_terms,
     platform_command,
-    quaternion_rates,
+    half_quaternion_rates,
     small_angle_rates,
     specific_force_exact,
     specific_force_small,
@@ -45,27 +47,30 @@ from inslab.alignment._rhs import (
 # latency of its four right-hand sides). The operations are those of rk4_step / rhs in the same
 # order, without fast-math (LLVM neither reassociates nor fuses multiply-adds), so every member
 # gets the bits of advance_member. The only rewrites are ones that IEEE arithmetic makes exact:
-# the gain factors 1 + k formed once per block (the member kernel forms them per call), -K4 and
-# -sin chi~ held in rows; the sway's sines computed once per step and time; the exact model's
-# specific force without sway (_block_step). tests/test_alignment_block.py compares the two
-# kernels bit for bit.
+# the gain factors 1 + k formed once per block and the level and command offsets once per step
+# (the member kernel forms them per call; the exact model's correction gains, drift and omega
+# halved, as rhs does), -K4 and -sin chi~ held in rows;
+# the sway's sines computed once per step and time; the exact model's specific force without
+# sway (_block_step). tests/test_alignment_block.py compares the two kernels bit for bit.
 
 #: members per block of the blocked kernel
 B = 8
 R_X = 0                  # N_X: the state
 R_P = R_X + N_X          # N_P: the parameters P
 R_KS = R_P + N_P         # 2: 1 + accelerometer scale factor
-R_BIAS = R_KS + 2        # 2: accelerometer bias of the current step (constant + noise term)
+R_BIAS = R_KS + 2        # 2: level offset of the current step: accelerometer bias (constant + noise term) + R_IOFF
 R_KI = R_BIAS + 2        # 2: 1 + first-integrator gain
 R_IOFF = R_KI + 2        # 2: first-integrator offset
-R_KC = R_IOFF + 2        # 3: 1 + correction gain
-R_DRIFT = R_KC + 3       # 3: gyro drift of the current step (constant + noise term)
+R_KC = R_IOFF + 2        # 3: 1 + correction gain (exact model: halved)
+R_DRIFT = R_KC + 3       # 3: command offset of the current step: R_KC omega~ + the gyro drift (constant + noise
+                         # term; exact model: halved)
 R_AS = R_DRIFT + 3       # 6: sway accelerations a_xi, a_eta at t, t + tau/2, t + tau (zero without sway)
 R_A = R_AS + 6           # 2: those of the current stage
 R_NK4 = R_A + 2          # -K4 (exactly the negation)
 R_NSE = R_NK4 + 1        # -sin of the computer's heading
 R_AZ = R_NSE + 1         # 1.0 where the azimuth loop is closed (K4 or K5 non-zero), else 0.0
-R_K = R_AZ + 1           # N_X: the derivative of the current stage
+R_HO = R_AZ + 1          # 3: omega / 2 (the exact model's half rates)
+R_K = R_HO + 3           # N_X: the derivative of the current stage
 R_Y = R_K + N_X          # N_X: the state of the next stage
 R_S = R_Y + N_X          # N_X: k1 + 2 k2 (+ 2 k3) of the step
 N_ROWS = R_S + N_X
@@ -103,22 +108,23 @@ def _lane_rhs(x, j, exact, sway):
         fx, fy = specific_force_small(a0, a1, a2, asx, asy, g)
     x[(R_K + 4) * B + j], x[(R_K + 5) * B + j] = level_rates(
         fx, fy, v0, v1, x[R_KS * B + j], x[(R_KS + 1) * B + j], x[R_BIAS * B + j], x[(R_BIAS + 1) * B + j],
-        x[R_KI * B + j], x[(R_KI + 1) * B + j], x[R_IOFF * B + j], x[(R_IOFF + 1) * B + j], x[(R_P + P_K) * B + j])
+        x[R_KI * B + j], x[(R_KI + 1) * B + j], x[(R_P + P_K) * B + j])
     ncx, cy, se, cz = loop_terms(x[(R_P + P_K + 1) * B + j], x[(R_P + P_K + 2) * B + j], v0, v1,
                                  x[(R_Y + 6) * B + j], x[(R_Y + 7) * B + j], x[(R_Y + 8) * B + j],
                                  x[R_NSE * B + j], x[(R_P + P_CE) * B + j], x[R_NK4 * B + j],
                                  x[(R_P + P_K + 4) * B + j])
     x[(R_K + 8) * B + j] = se if x[R_AZ * B + j] != 0.0 else 0.0
     px, py, pz = platform_command(x[R_KC * B + j], x[(R_KC + 1) * B + j], x[(R_KC + 2) * B + j],
-                                  x[(R_P + P_WC) * B + j], x[(R_P + P_WC + 1) * B + j], x[(R_P + P_WC + 2) * B + j],
-                                  ncx, cy, cz, x[R_DRIFT * B + j], x[(R_DRIFT + 1) * B + j], x[(R_DRIFT + 2) * B + j])
-    ox = x[(R_P + P_W) * B + j]
-    oy = x[(R_P + P_W + 1) * B + j]
-    oz = x[(R_P + P_W + 2) * B + j]
-    if exact:
+                                  x[R_DRIFT * B + j], x[(R_DRIFT + 1) * B + j], x[(R_DRIFT + 2) * B + j],
+                                  ncx, cy, cz)
+    if exact:   # (px, py, pz) = omega_p / 2 from the halved rows
         (x[R_K * B + j], x[(R_K + 1) * B + j], x[(R_K + 2) * B + j],
-         x[(R_K + 3) * B + j]) = quaternion_rates(a0, a1, a2, a3, px, py, pz, ox, oy, oz)
+         x[(R_K + 3) * B + j]) = half_quaternion_rates(a0, a1, a2, a3, px, py, pz, x[R_HO * B + j],
+                                                       x[(R_HO + 1) * B + j], x[(R_HO + 2) * B + j])
     else:
+        ox = x[(R_P + P_W) * B + j]
+        oy = x[(R_P + P_W + 1) * B + j]
+        oz = x[(R_P + P_W + 2) * B + j]
         x[R_K * B + j], x[(R_K + 1) * B + j], x[(R_K + 2) * B + j] = small_angle_rates(
             a0, a1, a2, px, py, pz, ox, oy, oz)
     return np.int64(fx == 0.0) | np.int64(fy == 0.0)
@@ -168,11 +174,11 @@ def _lane_end(x, j, s6, exact):
     q2 = _step_end(x, 2, j, s6, x[(R_K + 2) * B + j])
     if exact:
         q3 = _step_end(x, 3, j, s6, x[(R_K + 3) * B + j])
-        nq = np.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-        q0 /= nq
-        q1 /= nq
-        q2 /= nq
-        q3 /= nq
+        r = 1.0 / np.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+        q0 *= r
+        q1 *= r
+        q2 *= r
+        q3 *= r
         x[(R_Y + 3) * B + j] = q3
     else:
         q3 = x[(R_X + 3) * B + j] + s6 * 0.0   # x3 + tau/6 (0 + 2 0 + 2 0 + 0)
@@ -296,6 +302,7 @@ def _advance_block(x, P, err, t0, tau, n_steps, decim, out, o0, noise_p, keys, n
     reads."""
     nm = x.shape[0]
     nbm = min(m0 + B, nm) - m0
+    HK = 0.5 if _EXACT else 1.0   # the exact model's half rates
     NB = nz.BLOCK_STEPS
     if _NOISY:
         p0, npr = nz.pair_range(noise_p)
@@ -326,12 +333,14 @@ def _advance_block(x, P, err, t0, tau, n_steps, decim, out, o0, noise_p, keys, n
         xb[R_AZ * B + j] = 1.0 if (P[m, P_K + 3] != 0.0 or P[m, P_K + 4] != 0.0) else 0.0
         for i in range(2):
             xb[(R_KS + i) * B + j] = 1.0 + err[m, ER_SCALE + i]
-            xb[(R_BIAS + i) * B + j] = err[m, ER_BIAS + i]
             xb[(R_KI + i) * B + j] = 1.0 + err[m, ER_I1_GAIN + i]
             xb[(R_IOFF + i) * B + j] = err[m, ER_I1_OFF + i]
-        for i in range(3):
-            xb[(R_KC + i) * B + j] = 1.0 + err[m, ER_CORR_GAIN + i]
-            xb[(R_DRIFT + i) * B + j] = err[m, ER_DRIFT + i]
+            xb[(R_BIAS + i) * B + j] = level_offset(err[m, ER_BIAS + i], err[m, ER_I1_OFF + i])
+        for i in range(3):   # the exact model's half rates: gains, drift and omega halved (as rhs)
+            xb[(R_KC + i) * B + j] = HK * (1.0 + err[m, ER_CORR_GAIN + i])
+            xb[(R_DRIFT + i) * B + j] = command_offset(xb[(R_KC + i) * B + j], P[m, P_WC + i],
+                                                       HK * err[m, ER_DRIFT + i])
+            xb[(R_HO + i) * B + j] = 0.5 * P[m, P_W + i]
         if _NOISY:
             for s in range(NB):
                 for i in range(3):
@@ -354,12 +363,13 @@ def _advance_block(x, P, err, t0, tau, n_steps, decim, out, o0, noise_p, keys, n
             sa = k % NB
             if sa == 0:
                 _block_noise(Z, D, HI, LO, WA, WB, p0, noise_p, xb, min(NB, n_steps - k), n_gyro, n_rrw, n_accel)
-            for j in range(B):
-                xb[R_DRIFT * B + j] = xb[(R_ND + sa) * B + j]
-                xb[(R_DRIFT + 1) * B + j] = xb[(R_ND + NB + sa) * B + j]
-                xb[(R_DRIFT + 2) * B + j] = xb[(R_ND + 2 * NB + sa) * B + j]
-                xb[R_BIAS * B + j] = xb[(R_NB + sa) * B + j]
-                xb[(R_BIAS + 1) * B + j] = xb[(R_NB + NB + sa) * B + j]
+            for j in range(B):   # the step's command and level offsets (as rhs forms them)
+                for i in range(3):
+                    xb[(R_DRIFT + i) * B + j] = command_offset(xb[(R_KC + i) * B + j], xb[(R_P + P_WC + i) * B + j],
+                                                               HK * xb[(R_ND + i * NB + sa) * B + j])
+                for i in range(2):
+                    xb[(R_BIAS + i) * B + j] = level_offset(xb[(R_NB + i * NB + sa) * B + j],
+                                                            xb[(R_IOFF + i) * B + j])
         if sway:
             _sway_rows(xb, t0 + k * tau, tau)
         _STEP(sway, xb, tau)
@@ -425,7 +435,8 @@ def _make_block_kernels(exact, noisy):
         step = _BLOCK_KERNELS["step", exact] = njit(cache=True, inline="always", error_model="numpy")(
             _specialise(_block_step, f"block_step_{model}", _EXACT=exact))
     adv = njit(cache=True, error_model="numpy")(
-        _specialise(_advance_block, f"advance_block_{name}", _STEP=step, _NOISY=noisy))
+        _specialise(_advance_block, f"advance_block_{name}", _STEP=step, _NOISY=noisy,
+                                _EXACT=exact))
     serial = njit(cache=True)(_specialise(_run_blocks, f"run_blocks_serial_{name}", _ADVANCE=adv))
     parallel = njit(cache=True, parallel=True)(_specialise(_run_blocks, f"run_blocks_parallel_{name}",
                                                            _ADVANCE=adv))

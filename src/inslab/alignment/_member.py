@@ -25,9 +25,9 @@ def rk4_step(exact, x, t, tau, P, err, k1, k2, k3, k4, tmp):
     for n in range(N_X):
         x[n] += tau / 6.0 * (k1[n] + 2.0 * k2[n] + 2.0 * k3[n] + k4[n])
     if exact:
-        nq = np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3])
+        r = 1.0 / np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3])
         for n in range(4):
-            x[n] /= nq
+            x[n] *= r
 
 
 @njit(cache=True)

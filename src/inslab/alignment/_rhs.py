@@ -12,7 +12,18 @@ written twice; inlined, they compile to the code the kernels had with the formul
 (docs/performance.md, "Kernel building blocks"). The blocks take the gains in the form
 1 + k, the loop's east projection and azimuth gain negated (-sin chi~, -K4) and return -c_x:
 each is exactly what the member kernel formed before (a negation is exact and a + (-b) is a - b),
-so both kernels keep their bits.
+so both kernels keep their bits. The bias and the first-integrator offset enter as one sum
+(:func:`level_offset`), the Earth-rate command and the drift as one (:func:`command_offset`):
+the blocked kernel forms them once per step, not per right-hand side. The exact model's
+attitude rates take the half rates omega_p / 2 and omega / 2 (:func:`half_quaternion_rates`):
+both kernels feed :func:`platform_command` the gains 1 + k_c and the drift halved (a halving
+is exact), so that it returns omega_p / 2.
+
+Issue 26 changed the exact model's arithmetic (both kernels alike, so they still agree bit for
+bit; the results moved by rounding only): the quaternion rates as (-q_v . d, q_w d + q_v x s),
+d, s = (omega_p -/+ omega) / 2, in 26 operations instead of 48, and the renormalisation as one
+reciprocal square root and four products instead of four divisions; both models, the offsets
+b + b1 and (1 + k_c) omega~ + drift summed first.
 """
 import numpy as np
 from numba import njit
@@ -76,29 +87,59 @@ def loop_terms(k2, k3, v0, v1, w0, w1, iz, nse, ce, nk4, k5):
 
 
 @njit(cache=True, inline="always")
-def level_rates(fx, fy, v0, v1, ks0, ks1, b0, b1, ki0, ki1, o0, o1, k1):
-    """Derivatives of the velocity integrators [m/s^2]: a~ = (1 + k_s) f_p + b,
-    dv = (1 + k1)(a~ + b1) - K1 v (``ks*``, ``ki*`` the gains 1 + k; ``b*`` the accelerometer
-    biases, ``o*`` the first-integrator offsets)."""
-    mx = ks0 * fx + b0
-    my = ks1 * fy + b1
-    return ki0 * (mx + o0) - k1 * v0, ki1 * (my + o1) - k1 * v1
+def level_offset(b, o):
+    """The levelling channel's offset b + b1 [m/s^2] (accelerometer bias plus first-integrator
+    offset: :func:`level_rates` adds them to (1 + k_s) f_p at once)."""
+    return b + o
 
 
 @njit(cache=True, inline="always")
-def platform_command(kc0, kc1, kc2, wc0, wc1, wc2, ncx, cy, cz, d0, d1, d2):
-    """The platform's absolute rate omega_p = (1 + k_c) o (omega~ + c) + drift [rad/s]
-    (``kc*`` the gains 1 + k_c, ``wc*`` the computer's Earth-rate command, ``ncx`` = -c_x)."""
-    return kc0 * (wc0 - ncx) + d0, kc1 * (wc1 + cy) + d1, kc2 * (wc2 + cz) + d2
+def level_rates(fx, fy, v0, v1, ks0, ks1, c0, c1, ki0, ki1, k1):
+    """Derivatives of the velocity integrators [m/s^2]: a~ = (1 + k_s) f_p + b,
+    dv = (1 + k1)(a~ + b1) - K1 v, as (1 + k1)((1 + k_s) f_p + c) - K1 v with c = b + b1
+    (``ks*``, ``ki*`` the gains 1 + k; ``c*`` from :func:`level_offset`)."""
+    return ki0 * (ks0 * fx + c0) - k1 * v0, ki1 * (ks1 * fy + c1) - k1 * v1
+
+
+@njit(cache=True, inline="always")
+def command_offset(kc, wc, d):
+    """The platform rate without the corrections, (1 + k_c) omega~ + drift [rad/s], one axis
+    (``kc`` the gain 1 + k_c, ``wc`` the computer's Earth-rate command, ``d`` the drift)."""
+    return kc * wc + d
+
+
+@njit(cache=True, inline="always")
+def platform_command(kc0, kc1, kc2, e0, e1, e2, ncx, cy, cz):
+    """The platform's absolute rate omega_p = (1 + k_c) o (omega~ + c) + drift [rad/s], as
+    e + (1 + k_c) o c with e from :func:`command_offset` (``kc*`` the gains 1 + k_c,
+    ``ncx`` = -c_x)."""
+    return e0 - kc0 * ncx, e1 + kc1 * cy, e2 + kc2 * cz
+
+
+@njit(cache=True, inline="always")
+def half_quaternion_rates(qw, qx, qy, qz, hpx, hpy, hpz, hox, hoy, hoz):
+    """dq/dt = q (0, omega_p) / 2 - (0, omega) q / 2 [1/s] of the exact model, from the half rates
+    h_p = omega_p / 2 and h_o = omega / 2 [rad/s], as (-q_v . d, q_w d + q_v x s) with
+    d = h_p - h_o and s = h_p + h_o (26 operations; the product written out term by term takes
+    48). ``n`` = h_o - h_p is -d exactly."""
+    nx = hox - hpx
+    ny = hoy - hpy
+    nz = hoz - hpz
+    sx = hpx + hox
+    sy = hpy + hoy
+    sz = hpz + hoz
+    return (qx * nx + qy * ny + qz * nz,
+            (qy * sz - qz * sy) - qw * nx,
+            (qz * sx - qx * sz) - qw * ny,
+            (qx * sy - qy * sx) - qw * nz)
 
 
 @njit(cache=True, inline="always")
 def quaternion_rates(qw, qx, qy, qz, px, py, pz, ox, oy, oz):
-    """dq/dt = q (0, omega_p) / 2 - (0, omega) q / 2 [1/s] of the exact model."""
-    return (0.5 * (-(qx * px + qy * py + qz * pz) + (ox * qx + oy * qy + oz * qz)),
-            0.5 * (qw * px + (qy * pz - qz * py) - qw * ox - (oy * qz - oz * qy)),
-            0.5 * (qw * py + (qz * px - qx * pz) - qw * oy - (oz * qx - ox * qz)),
-            0.5 * (qw * pz + (qx * py - qy * px) - qw * oz - (ox * qy - oy * qx)))
+    """dq/dt = q (0, omega_p) / 2 - (0, omega) q / 2 [1/s] of the exact model
+    (:func:`half_quaternion_rates` of omega_p / 2, omega / 2: the kernels form the half rates
+    from halved gains, drift and omega, the same bits, as a halving is exact)."""
+    return half_quaternion_rates(qw, qx, qy, qz, 0.5 * px, 0.5 * py, 0.5 * pz, 0.5 * ox, 0.5 * oy, 0.5 * oz)
 
 
 @njit(cache=True, inline="always")
@@ -133,20 +174,26 @@ def rhs(exact, x, t, P, err, dx):
     else:
         fx, fy = specific_force_small(x[0], x[1], x[2], asx, asy, g)
     dx[4], dx[5] = level_rates(fx, fy, x[4], x[5], 1.0 + err[ER_SCALE], 1.0 + err[ER_SCALE + 1],
-                               err[ER_BIAS], err[ER_BIAS + 1], 1.0 + err[ER_I1_GAIN], 1.0 + err[ER_I1_GAIN + 1],
-                               err[ER_I1_OFF], err[ER_I1_OFF + 1], P[P_K])
+                               level_offset(err[ER_BIAS], err[ER_I1_OFF]),
+                               level_offset(err[ER_BIAS + 1], err[ER_I1_OFF + 1]),
+                               1.0 + err[ER_I1_GAIN], 1.0 + err[ER_I1_GAIN + 1], P[P_K])
     dx[6] = x[4]
     dx[7] = x[5]
     ncx, cy, se, cz = loop_terms(P[P_K + 1], P[P_K + 2], x[4], x[5], x[6], x[7], x[8],
                                  -P[P_SE], P[P_CE], -P[P_K + 3], P[P_K + 4])
     # the azimuth integrator runs only while the azimuth loop is closed
     dx[8] = se if (P[P_K + 3] != 0.0 or P[P_K + 4] != 0.0) else 0.0
-    px, py, pz = platform_command(1.0 + err[ER_CORR_GAIN], 1.0 + err[ER_CORR_GAIN + 1], 1.0 + err[ER_CORR_GAIN + 2],
-                                  P[P_WC], P[P_WC + 1], P[P_WC + 2], ncx, cy, cz,
-                                  err[ER_DRIFT], err[ER_DRIFT + 1], err[ER_DRIFT + 2])
+    # the exact model takes the half rates: the gains 1 + k_c, the drift and omega halved
+    hk = 0.5 if exact else 1.0
+    kc0 = hk * (1.0 + err[ER_CORR_GAIN])
+    kc1 = hk * (1.0 + err[ER_CORR_GAIN + 1])
+    kc2 = hk * (1.0 + err[ER_CORR_GAIN + 2])
+    px, py, pz = platform_command(kc0, kc1, kc2, command_offset(kc0, P[P_WC], hk * err[ER_DRIFT]),
+                                  command_offset(kc1, P[P_WC + 1], hk * err[ER_DRIFT + 1]),
+                                  command_offset(kc2, P[P_WC + 2], hk * err[ER_DRIFT + 2]), ncx, cy, cz)
     if exact:
-        dx[0], dx[1], dx[2], dx[3] = quaternion_rates(x[0], x[1], x[2], x[3], px, py, pz,
-                                                      P[P_W], P[P_W + 1], P[P_W + 2])
+        dx[0], dx[1], dx[2], dx[3] = half_quaternion_rates(x[0], x[1], x[2], x[3], px, py, pz,
+                                                           0.5 * P[P_W], 0.5 * P[P_W + 1], 0.5 * P[P_W + 2])
     else:
         dx[0], dx[1], dx[2] = small_angle_rates(x[0], x[1], x[2], px, py, pz, P[P_W], P[P_W + 1], P[P_W + 2])
         dx[3] = 0.0
