@@ -33,6 +33,8 @@ import startup  # noqa: E402  (bench/startup.py: the start-up figures and their 
 DEFAULT_BASE = "946ad9d"
 #: the version the start-up figures are compared with (before issue 26: bench/startup.py)
 STARTUP_BASE = "5866e70"
+#: the version the alignment batch is compared with (before issue 26's right-hand-side change)
+ALIGNMENT_BASE = "d4ed89c"
 
 
 def median_time(fn, repeat):
@@ -326,9 +328,14 @@ def bench_alignment(rounds):
     sys.path.insert(0, str(ROOT / "bench"))
     import alignment as bench_al
 
-    res = bench_al.measure(base=None, rounds=rounds, members=(1000,), models=("exact",), noises=(False,),
-                           verbose=False)
-    return dict(res["this"][0], load_before=res["load_before"], load_after=res["load_after"])
+    res = bench_al.measure(base=ALIGNMENT_BASE, rounds=rounds, members=(1000,), base_members=(1000,),
+                           models=("exact",), noises=(False,), verbose=False)
+    this, base = res["this"][0], (res.get("base") or [None])[0]
+    ratios = ([b / t for t, b in zip(this["round_totals_s"], base["round_totals_s"])] if base else [])
+    return dict(this, load_before=res["load_before"], load_after=res["load_after"], base_ref=ALIGNMENT_BASE,
+                base_member_steps_per_s=base["member_steps_per_s"] if base else None,
+                speedup=(base["total_s"] / this["total_s"]) if base else None,
+                noise=(spread(ratios) if ratios else None))
 
 
 TARGETS = [
@@ -350,6 +357,7 @@ TARGETS = [
     ("batched, 1000 members x 1 h at 0.1 s, all cores", "batch", "member_steps_per_s", ">=", 150e6, "member-steps/s"),
     ("alignment batch, 1000 members x 25 min double gyrocompassing at 0.1 s, exact model, all cores", "alignment",
      "member_steps_per_s", ">=", 100e6, "member-steps/s"),
+    ("alignment batch: speed-up over the previous version", "alignment", "speedup", ">=", 1.0, "ratio"),
     ("24 h parked linear solution", "linear", "parked_24h_s", "<=", 0.020, "s"),
     ("peak memory, 24 h at 0.01 s, 10 s output", "memory", "peak_rss_mb", "<=", 300.0, "MB"),
     # measured by bench/dask_cluster.py (docs/scale-out.json, docs/scale-out.md)
