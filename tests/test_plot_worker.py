@@ -141,7 +141,7 @@ def failing(*a, **k):
     return real(*a, **k)
 plot.plot_error_columns = failing
 from inslab.cli import main
-main(sys.argv[1:])
+main()  # the console script's call: argv from sys.argv
 """
 
 
@@ -170,11 +170,18 @@ def test_the_worker_can_be_switched_off(monkeypatch, value, expected):
 
 
 def test_in_process_callers_never_fork(tmp_path, monkeypatch):
-    """run_cli (tests, scripts) draws in its own process: PlotWorker.start is not called."""
+    """run_cli and main(argv) (tests, scripts) draw in their own process: PlotWorker.start is
+    not called, also after a main(argv) call (which must not leave the worker switched on for
+    later callers in the same process)."""
     from inslab import cli, plot_worker
 
     called = []
     monkeypatch.setattr(plot_worker.PlotWorker, "start", classmethod(lambda cls: called.append(1)))
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["run", str(DEFAULT_TOML), "--out", str(tmp_path / "m")])
+    assert exc.value.code == 0
     assert cli.run_cli(["run", str(DEFAULT_TOML), "--out", str(tmp_path / "o")]) == 0
     assert called == []
-    assert sorted(p.name for p in (tmp_path / "o" / "plots").iterdir()) == FIGURES
+    assert cli._PLOT_PROCESS is False
+    for out in ("m", "o"):
+        assert sorted(p.name for p in (tmp_path / out / "plots").iterdir()) == FIGURES

@@ -167,9 +167,10 @@ def run(config: Path = typer.Argument(..., help="scenario TOML file"),
             plotter.close()
 
 
-#: whether commands may start a plot worker (:mod:`inslab.plot_worker`): set by :func:`main`,
-#: the console script's own process, where nothing but the command line is imported yet (no
-#: threads to fork from); not in-process callers of :func:`run_cli` or :data:`app` (tests, scripts)
+#: whether commands may start a plot worker (:mod:`inslab.plot_worker`): set by :func:`main`
+#: called without argv (the console script's own process, where nothing but the command line is
+#: imported yet: no threads to fork from) for that call only; never for callers of
+#: :func:`run_cli`, :data:`app` or ``main(argv)`` (tests, scripts)
 _PLOT_PROCESS = False
 
 
@@ -491,11 +492,15 @@ def run_cli(argv=None) -> int:
 def main(argv=None):
     """Entry point of the ``inslab`` console script: :func:`run_cli`, then exit with its code."""
     global _PLOT_PROCESS
-    _PLOT_PROCESS = True
+    # the console script's own process only (argv None): callers that pass argv (tests, scripts)
+    # run in processes whose threads a fork would copy; and only for this call
+    before, _PLOT_PROCESS = _PLOT_PROCESS, argv is None
     try:
         code = run_cli(argv)
     except KeyboardInterrupt:  # a Ctrl-C between the wrapper's own lines
         code = EXIT_INTERRUPTED
+    finally:
+        _PLOT_PROCESS = before
     if code == EXIT_INTERRUPTED and argv is None:
         # CPython remembers a KeyboardInterrupt that left code run by exec() (dataclasses,
         # numba and typer build code that way) even when it was caught, and then ends the
