@@ -235,7 +235,7 @@ def parts(quick, rounds):
 
     from inslab._kernels import members as K
     from inslab.noise import BLOCK_STEPS, block_fill, block_setup, block_terms, block_work, groups_on, pack, pair_range
-    from inslab.noise.generator import _LOW32, _S32, _mix64
+    from inslab.noise.blocked import block_hashes
 
     # the kernel's block size and rows of its block buffer (members._block_noise): globals of
     # the functions below, so constants when compiling, as in the kernel
@@ -252,12 +252,7 @@ def parts(quick, rounds):
     @njit
     def hashes(Z, D, HI, LO, reps):   # block_fill's first loop
         for _ in range(reps):
-            for n in range(Z.shape[0]):
-                z = Z[n]
-                h = _mix64(z)
-                Z[n] = z + D[n]
-                HI[n] = np.uint32(h >> _S32)
-                LO[n] = np.uint32(h & _LOW32)
+            block_hashes(Z, D, HI, LO)
 
     @njit
     def terms(p, WA, WB, xb, reps, gyro, rrw, accel):

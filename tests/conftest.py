@@ -161,6 +161,17 @@ def stop_lab(proc):
         log.close()
 
 
+@pytest.fixture(scope="module")
+def server():
+    """``inslab lab`` in a child process for one test module (:func:`start_lab`): its base URL;
+    stopped with the module (a module that needs another server defines its own ``server``)."""
+    proc, base = start_lab()
+    try:
+        yield base
+    finally:
+        stop_lab(proc)
+
+
 #: the Chromium of the browser tests (INSLAB_CHROMIUM overrides) and its headless flags
 CHROMIUM = os.environ.get("INSLAB_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_ARGS = ["--no-sandbox", "--headless", "--disable-gpu", "--disable-background-networking",

@@ -39,15 +39,15 @@ def test_half_quaternion_rates_are_the_quaternion_product_of_the_half_rates():
         assert np.max(np.abs(got - want)) < 1e-15
 
 
-def test_quaternion_rates_are_the_half_rates_of_halved_inputs_bit_for_bit():
+def test_the_rates_of_halved_inputs_are_the_rates_halved_bit_for_bit():
     """The kernels halve the gains, the drift and omega instead of the rates: a halving is exact,
-    so quaternion_rates(q, p, o) is half_quaternion_rates(q, p/2, o/2) to the bit, and the
-    halved platform command is the command halved to the bit."""
+    so half_quaternion_rates(q, p/2, o/2) is half_quaternion_rates(q, p, o) / 2 to the bit, and
+    the halved platform command is the command halved to the bit."""
     rng = np.random.default_rng(27)
     for q in _unit_quaternions(rng, 50):
         p = rng.normal(0.0, 1e-4, 3)
         o = rng.normal(0.0, 1e-4, 3)
-        a = np.array(R.quaternion_rates(*q, *p, *o))
+        a = 0.5 * np.array(R.half_quaternion_rates(*q, *p, *o))
         b = np.array(R.half_quaternion_rates(*q, *(p / 2), *(o / 2)))
         assert a.tobytes() == b.tobytes()
         kc = 1.0 + rng.normal(0.0, 1e-4, 3)

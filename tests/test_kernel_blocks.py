@@ -75,7 +75,7 @@ def test_exact_specific_force_is_the_transposed_rotation_and_its_no_sway_form_th
         assert np.array(fast).tobytes() == np.array(full).tobytes()
 
 
-def test_quaternion_rates_are_half_q_times_p_minus_half_o_times_q():
+def test_half_rates_of_p_and_o_are_half_q_times_p_minus_half_o_times_q():
     rng = np.random.default_rng(8)
 
     def qmul(a, b):
@@ -87,7 +87,7 @@ def test_quaternion_rates_are_half_q_times_p_minus_half_o_times_q():
         q = _quat(rng)
         p = rng.normal(0.0, 1e-4, 3)
         o = rng.normal(0.0, 1e-4, 3)
-        got = np.array(R.quaternion_rates(*q, *p, *o))
+        got = np.array(R.half_quaternion_rates(*q, *(0.5 * p), *(0.5 * o)))  # the kernels' halved inputs
         want = 0.5 * qmul(q, np.r_[0.0, p]) - 0.5 * qmul(np.r_[0.0, o], q)
         assert np.allclose(got, want, rtol=0.0, atol=1e-19)   # rates ~ 1e-4 rad/s: 1e-15 relative
 

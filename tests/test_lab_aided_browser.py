@@ -17,7 +17,7 @@ import pytest
 playwright_api = pytest.importorskip("playwright.sync_api")
 httpx = pytest.importorskip("httpx")
 
-from conftest import CHROMIUM, start_lab, stop_lab, watched_page  # noqa: E402
+from conftest import CHROMIUM, watched_page  # noqa: E402
 from inslab._exceptions import ConfigError  # noqa: E402
 from inslab.config import load_scenario  # noqa: E402
 
@@ -27,15 +27,6 @@ WAIT_MS = 60_000   # every wait in the page is bounded by this
 COLD_MS = 300_000  # the first filter run may load (or compile) the numba kernels on a loaded host
 
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason=f"no Chromium at {CHROMIUM}")
-
-
-@pytest.fixture(scope="module")
-def server():
-    proc, base = start_lab()
-    try:
-        yield base
-    finally:
-        stop_lab(proc)
 
 
 @pytest.fixture

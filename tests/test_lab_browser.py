@@ -31,15 +31,6 @@ if os.environ.get("INSLAB_REQUIRE_BROWSER") == "1" and not Path(CHROMIUM).exists
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason=f"no Chromium at {CHROMIUM}")
 
 
-@pytest.fixture(scope="module")
-def server():
-    proc, base = start_lab()
-    try:
-        yield base
-    finally:
-        stop_lab(proc)
-
-
 @pytest.fixture
 def page(browser, server):
     with watched_page(browser, server, WAIT_MS, schemes=("data:", "blob:"), accept_downloads=True) as pg:

@@ -27,19 +27,13 @@ import pytest
 httpx = pytest.importorskip("httpx")
 schemathesis = pytest.importorskip("schemathesis")
 
-from conftest import child_env, start_lab, stop_lab  # noqa: E402
+from conftest import child_env  # noqa: E402
 
 #: examples per operation (INSLAB_CONTRACT_EXAMPLES raises it for a longer session)
 EXAMPLES = int(os.environ.get("INSLAB_CONTRACT_EXAMPLES", "12"))
 
 
-@pytest.fixture(scope="module")
-def server():
-    """``inslab lab --port <free> --no-browser`` in a child process (its own process group, so
-    that its study/report workers stop with it); every wait bounded."""
-    proc, url = start_lab()
-    yield url
-    stop_lab(proc)
+# the lab's child process: conftest's ``server`` (start_lab: its own process group, every wait bounded)
 
 
 #: schemathesis' configuration: every check on; a schema-valid request may still be refused with

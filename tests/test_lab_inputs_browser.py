@@ -10,21 +10,11 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from conftest import start_lab, stop_lab  # noqa: E402
 from test_lab_browser import (CHROMIUM, CHROMIUM_ARGS, WAIT_MS, api, open_lab, playwright_api,  # noqa: E402
                               pytestmark, run_id, traces, wait_run)
 from test_lab_inputs import track_csv, white_log  # noqa: E402
 
 __all__ = ["pytestmark"]
-
-
-@pytest.fixture(scope="module")
-def server():
-    proc, base = start_lab()
-    try:
-        yield base
-    finally:
-        stop_lab(proc)
 
 
 @pytest.fixture(scope="module")

@@ -21,20 +21,19 @@ FIGURES = ["angles.png", "position.png", "velocity.png"]
 pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="the plot worker needs os.fork")
 
 
+def _env(extra=None):
+    return {**child_env(), "MPLBACKEND": "Agg", **(extra or {})}
+
+
 def _python(code: str, *args, env=None, timeout=600):
-    e = child_env()
-    e["MPLBACKEND"] = "Agg"
-    e.update(env or {})
-    p = subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True, text=True,
-                       env=e, timeout=timeout)
-    return p
+    return subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True, text=True,
+                          env=_env(env), timeout=timeout)
 
 
-def _cli(out, worker: str, *extra_env):
-    env = {"INSLAB_PLOT_PROCESS": worker}
+def _cli(out, worker: str):
+    """`inslab run` of the default through the console script's entry (``python -m inslab.cli``)."""
     return subprocess.run([sys.executable, "-m", "inslab.cli", "run", str(DEFAULT_TOML), "--out", str(out)],
-                          capture_output=True, text=True, env={**child_env(), "MPLBACKEND": "Agg", **env},
-                          timeout=600)
+                          capture_output=True, text=True, env=_env({"INSLAB_PLOT_PROCESS": worker}), timeout=600)
 
 
 def test_the_console_script_s_figures_are_the_files_drawn_in_process(tmp_path):

@@ -156,15 +156,11 @@ def run(config: Path = typer.Argument(..., help="scenario TOML file"),
         out: Path = typer.Option(Path("out"), "--out", "-o", help="output folder")):
     """Run the direct (ideal vs real) simulation of CONFIG and write its results to --out."""
     # the figures' process starts first: it imports matplotlib while this one loads and runs
-    plotter = _plot_worker()
-    try:
+    with _plot_worker() as plotter:
         from inslab.config import load_scenario
 
         scenario = load_scenario(config)
         _run_and_write(scenario, out, f"simulating {config.name}", plotter=plotter)
-    finally:
-        if plotter is not None:
-            plotter.close()
 
 
 #: whether commands may start a plot worker (:mod:`inslab.plot_worker`): set by :func:`main`
@@ -174,12 +170,20 @@ def run(config: Path = typer.Argument(..., help="scenario TOML file"),
 _PLOT_PROCESS = False
 
 
+@contextlib.contextmanager
 def _plot_worker():
-    if not _PLOT_PROCESS:
-        return None
-    from inslab.plot_worker import PlotWorker
+    """A started :class:`~inslab.plot_worker.PlotWorker` (None where :data:`_PLOT_PROCESS` is
+    off or it cannot start), closed on the way out whatever happened."""
+    plotter = None
+    if _PLOT_PROCESS:
+        from inslab.plot_worker import PlotWorker
 
-    return PlotWorker.start()
+        plotter = PlotWorker.start()
+    try:
+        yield plotter
+    finally:
+        if plotter is not None:
+            plotter.close()
 
 
 def alignment_table(res):
@@ -244,14 +248,10 @@ def align(config: Path = typer.Argument(..., help="scenario TOML file (its [alig
 @app.command()
 def demo(out: Path = typer.Option(Path("inslab-demo"), "--out", "-o", help="output folder")):
     """Run the built-in default scenario (1 h parked at Moscow with typical errors)."""
-    plotter = _plot_worker()  # as in `inslab run`
-    try:
+    with _plot_worker() as plotter:  # as in `inslab run`
         from inslab.config import load_default
 
         _run_and_write(load_default(), out, "simulating the default scenario", plotter=plotter)
-    finally:
-        if plotter is not None:
-            plotter.close()
 
 
 @app.command()

@@ -135,14 +135,6 @@ def half_quaternion_rates(qw, qx, qy, qz, hpx, hpy, hpz, hox, hoy, hoz):
 
 
 @njit(cache=True, inline="always")
-def quaternion_rates(qw, qx, qy, qz, px, py, pz, ox, oy, oz):
-    """dq/dt = q (0, omega_p) / 2 - (0, omega) q / 2 [1/s] of the exact model
-    (:func:`half_quaternion_rates` of omega_p / 2, omega / 2: the kernels form the half rates
-    from halved gains, drift and omega, the same bits, as a halving is exact)."""
-    return half_quaternion_rates(qw, qx, qy, qz, 0.5 * px, 0.5 * py, 0.5 * pz, 0.5 * ox, 0.5 * oy, 0.5 * oz)
-
-
-@njit(cache=True, inline="always")
 def small_angle_rates(ax, ay, az, px, py, pz, ox, oy, oz):
     """dalpha/dt = omega_p - omega - omega x alpha [rad/s] of the small-angle model."""
     return (px - ox - (oy * az - oz * ay),

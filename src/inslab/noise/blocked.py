@@ -80,6 +80,19 @@ def block_work(npr, B):
 
 
 @njit(cache=True, inline="always")
+def block_hashes(Z, D, HI, LO):
+    """:func:`block_fill`'s first loop: the SplitMix64 finaliser of every state Z (then
+    advanced by D), its 32-bit halves into HI and LO (``bench/bench_stochastic.py --parts``
+    times it alone)."""
+    for n in range(Z.shape[0]):
+        z = Z[n]
+        h = _mix64(z)
+        Z[n] = z + D[n]
+        HI[n] = np.uint32(h >> _S32)
+        LO[n] = np.uint32(h & _LOW32)
+
+
+@njit(cache=True, inline="always")
 def block_fill(Z, D, HI, LO, WA, WB, p0, B):
     """The normals of the next BLOCK_STEPS steps of a block (states Z, advanced by D: see
     :func:`block_setup`; call once per BLOCK_STEPS steps) into WA and WB (float32, of
@@ -95,12 +108,7 @@ def block_fill(Z, D, HI, LO, WA, WB, p0, B):
     keeps its constants in AVX2's 16 vector registers, where the whole transform reloaded
     some from memory every iteration (the same operations on the same values: the same bits
     as :func:`~inslab.noise.generator.normal_pair`)."""
-    for n in range(Z.shape[0]):
-        z = Z[n]
-        h = _mix64(z)
-        Z[n] = z + D[n]
-        HI[n] = np.uint32(h >> _S32)
-        LO[n] = np.uint32(h & _LOW32)
+    block_hashes(Z, D, HI, LO)
     o = p0 * BLOCK_STEPS * B
     wa = WA[o:o + Z.shape[0]]   # views: loop-counter indices, no wraparound
     wb = WB[o:o + Z.shape[0]]

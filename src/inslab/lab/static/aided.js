@@ -7,10 +7,7 @@
 "use strict";
 
 (function () {
-  const params = new URLSearchParams(location.search);
-  const LANG = ["en", "ru"].includes(params.get("lang")) ? params.get("lang")
-    : (document.documentElement.dataset.defaultLang || "en");
-  const T = window.INSLAB_I18N[LANG];
+  const { LANG, T, fmt, g4 } = window.INSLAB_PAGE;  // i18n.js: the page's language, strings, formats
   const DEBOUNCE_MS = 300;
   const PAL = ["#1f77b4", "#ff7f0e", "#2ca02c"];
   const BAND = ["rgba(31,119,180,0.18)", "rgba(255,127,14,0.18)", "rgba(44,160,44,0.18)"];
@@ -18,8 +15,6 @@
   const STREAMS = ["position_fix", "doppler", "zupt"];
   const $ = (sel) => document.querySelector(sel);
   const $$ = (sel) => Array.from(document.querySelectorAll(sel));
-  const fmt = (s, o) => s.replace(/\{(\w+)\}/g, (_, k) => (k in o ? o[k] : ""));
-  const g4 = (v) => (v === null || v === undefined ? "—" : Number(v).toPrecision(4));
   const CONFIG = { responsive: true, displaylogo: false };
   // the defaults of the streams the default scenario does not switch on
   const OFF = { doppler: { interval: "60 s", sigma: "0.1 m/s", scale_sigma: "500 ppm" },

@@ -4,9 +4,7 @@
 // POST api/class/variants/{student}/check; each answer is marked right, or wrong with the reason.
 "use strict";
 (function () {
-  const params = new URLSearchParams(location.search);
-  const LANG = ["en", "ru"].includes(params.get("lang")) ? params.get("lang")
-    : (document.documentElement.dataset.defaultLang || "en");
+  const { LANG, fmt } = window.INSLAB_PAGE;  // i18n.js: the page's language, strings, formats
   const T = {
     en: {heading: "Check my answers", intro: "Your variant's numbers for this task, checked against the answer key "
            + "with the class token your instructor gave you.", token: "class token", load: "Load my variant",
@@ -24,7 +22,6 @@
          result: "верно {right} из {total}", empty: "Введите хотя бы один ответ.", need_token: "Введите токен группы."},
   }[LANG];
   const KEY = "inslab_class_token";
-  const fmt = (s, o) => s.replace(/\{(\w+)\}/g, (_, k) => (k in o ? o[k] : ""));
   const mine = { variant: null };
   window.inslabClassCheck = mine;  // for the browser tests
 

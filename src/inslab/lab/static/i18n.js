@@ -214,3 +214,18 @@ window.INSLAB_I18N = {
     }
   }
 };
+
+// What every script of the page shares (lab.js, upload.js, aided.js, class_check.js): the
+// page's language (?lang=en|ru, else the server's default), its strings, the message format
+// ("{key}" -> o.key) and numbers to 4 significant digits ("—" for none).
+(function () {
+  const params = new URLSearchParams(location.search);
+  const LANG = ["en", "ru"].includes(params.get("lang")) ? params.get("lang")
+    : (document.documentElement.dataset.defaultLang || "en");
+  window.INSLAB_PAGE = {
+    LANG,
+    T: window.INSLAB_I18N[LANG],
+    fmt: (s, o) => s.replace(/\{(\w+)\}/g, (_, k) => (k in o ? o[k] : "")),
+    g4: (v) => (v === null || v === undefined ? "—" : Number(v).toPrecision(4)),
+  };
+})();

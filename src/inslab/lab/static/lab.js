@@ -5,9 +5,7 @@
 
 (function () {
   const params = new URLSearchParams(location.search);
-  const LANG = ["en", "ru"].includes(params.get("lang")) ? params.get("lang")
-    : (document.documentElement.dataset.defaultLang || "en");
-  const T = window.INSLAB_I18N[LANG];
+  const { LANG, T, fmt } = window.INSLAB_PAGE;  // i18n.js: the page's language, strings, formats
   const DEBOUNCE_MS = 300;
   const COLORS = { a: "#1f77b4", b: "#ff7f0e", c: "#2ca02c", d: "#9467bd", lim: "#d62728", grey: "#7f7f7f" };
 
@@ -21,7 +19,6 @@
 
   const $ = (sel, root = document) => root.querySelector(sel);
   const $$ = (sel, root = document) => Array.from(root.querySelectorAll(sel));
-  const fmt = (s, o) => s.replace(/\{(\w+)\}/g, (_, k) => (k in o ? o[k] : ""));
   const g5 = (v) => (v === null || v === undefined ? "—" : Number(v).toPrecision(5).replace(/\.?0+e/, "e").replace(/(\.\d*?)0+$/, "$1").replace(/\.$/, ""));
 
   // -- API ---------------------------------------------------------------------------------

@@ -5,13 +5,8 @@
 "use strict";
 
 (function () {
-  const params = new URLSearchParams(location.search);
-  const LANG = ["en", "ru"].includes(params.get("lang")) ? params.get("lang")
-    : (document.documentElement.dataset.defaultLang || "en");
-  const T = window.INSLAB_I18N[LANG];
+  const { T, fmt, g4 } = window.INSLAB_PAGE;  // i18n.js: the page's strings and formats
   const $ = (sel) => document.querySelector(sel);
-  const fmt = (s, o) => s.replace(/\{(\w+)\}/g, (_, k) => (k in o ? o[k] : ""));
-  const g4 = (v) => (v === null || v === undefined ? "—" : Number(v).toPrecision(4));
   const up = { track: null, allan: null };  // the loaded track (api/track's answer), the last fit
   window.inslabUpload = up;
 
